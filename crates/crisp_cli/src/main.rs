@@ -1,0 +1,170 @@
+//! `crisp`: the command line face of CRISP Workbench.
+//!
+//! A thin layer over the library crates: it parses arguments, shows progress, and turns every
+//! error into one line on stderr and a non-zero exit code.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use crisp_env::TaskKind;
+use crisp_expert::DemoSet;
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser)]
+#[command(name = "crisp", version, about = "CRISP Workbench: demos, parsing and training for hierarchical RL")]
+struct Cli {
+    /// More log output (repeat for more).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate expert demonstrations and write them to an .npz demo file.
+    Demos {
+        /// The task (maze).
+        #[arg(long)]
+        task: TaskKind,
+        /// How many successful demos to keep.
+        #[arg(long, default_value_t = 100)]
+        count: usize,
+        /// The generator's seed: the same seed gives the same file, byte for byte.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Where to write the demo file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Describe a demo file and replay each demo to check it reaches its goal.
+    Inspect {
+        /// The demo file.
+        file: PathBuf,
+        /// Print one line per episode.
+        #[arg(long)]
+        episodes: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version go to stdout with exit 0; a usage error is one line on stderr.
+            if !e.use_stderr() {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("error: bad arguments");
+            eprintln!("{first} (see `crisp --help`)");
+            return ExitCode::from(2);
+        }
+    };
+    let level = match cli.verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| level.into()))
+        .with_writer(std::io::stderr)
+        .init();
+    match run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(command: Command) -> Result<()> {
+    match command {
+        Command::Demos { task, count, seed, out } => demos(task, count, seed, &out),
+        Command::Inspect { file, episodes } => inspect(&file, episodes),
+    }
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(what.to_owned());
+    bar
+}
+
+fn demos(task: TaskKind, count: usize, seed: u64, out: &std::path::Path) -> Result<()> {
+    if count == 0 {
+        bail!("--count must be at least 1");
+    }
+    tracing::info!(%task, count, seed, out = %out.display(), "generating demos");
+    let progress = bar(count as u64, "demos");
+    let generated = crisp_expert::generate(task, count, seed, &|_attempts, kept| {
+        progress.set_position(kept as u64);
+    });
+    progress.finish_and_clear();
+    let kept = generated.demos.episodes.len();
+    let attempts = kept + generated.failures.len();
+    println!("{kept} of {attempts} attempts reached the goal; {} failed", generated.failures.len());
+    for (k, layout, why) in &generated.failures {
+        println!("  attempt {k} (layout {layout}): {why}");
+    }
+    if kept < count {
+        bail!("only {kept} of the {count} requested demos succeeded; nothing written");
+    }
+    generated.demos.save(out)?;
+    println!("wrote {} demos to {}", kept, out.display());
+    Ok(())
+}
+
+fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
+    // Read once without a task to learn which task it is, then check against that task.
+    let demos = DemoSet::load(file, None)?;
+    let task: TaskKind = demos.task.parse().with_context(|| format!("{}", file.display()))?;
+    let mut env = task.make();
+    let demos = DemoSet::load(file, Some(env.spec()))?;
+    let lengths: Vec<usize> = demos.episodes.iter().map(crisp_expert::Episode::len).collect();
+    let total: usize = lengths.iter().sum();
+    println!("file        {}", file.display());
+    println!("task        {} (generator {}, seed {})", demos.task, demos.generator, demos.generator_seed);
+    println!("episodes    {}", demos.episodes.len());
+    println!(
+        "lengths     min {} / mean {:.1} / max {} ({} transitions)",
+        lengths.iter().min().unwrap_or(&0),
+        total as f64 / lengths.len().max(1) as f64,
+        lengths.iter().max().unwrap_or(&0),
+        total
+    );
+    println!("dims        observation {} / goal {} / action {}", demos.obs_dim, demos.goal_dim, demos.action_dim);
+    let progress = bar(demos.episodes.len() as u64, "replay");
+    let mut ok = 0;
+    let mut worst_error = 0.0f32;
+    let mut lines = Vec::new();
+    for (i, episode) in demos.episodes.iter().enumerate() {
+        let r = crisp_expert::replay(env.as_mut(), episode).with_context(|| format!("{}: episode {i}", file.display()))?;
+        ok += usize::from(r.success);
+        worst_error = worst_error.max(r.max_state_error);
+        lines.push(format!(
+            "  {i:>4}  layout {:>3}  length {:>3}  {}  final distance {:.4} m  max state error {:.2e}",
+            episode.layout,
+            episode.len(),
+            if r.success { "success" } else { "FAILED " },
+            r.final_distance,
+            r.max_state_error
+        ));
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    if per_episode {
+        lines.iter().for_each(|l| println!("{l}"));
+    }
+    println!("replay      {ok}/{} reach the goal; max state error {worst_error:.2e}", demos.episodes.len());
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! The goal-conditioned environment API every task and every learner uses.
+
+use std::ops::Range;
+
+use crate::Scene;
+
+/// What an environment observes at one instant, split as gymnasium's `GoalEnv` does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observation {
+    /// The full observation vector (`EnvSpec::obs_dim` values).
+    pub observation: Vec<f32>,
+    /// The part of the state the goal is about (`EnvSpec::goal_dim` values).
+    pub achieved_goal: Vec<f32>,
+    /// The goal of the current episode (`EnvSpec::goal_dim` values).
+    pub desired_goal: Vec<f32>,
+}
+
+/// The result of one [`Env::step`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// The observation after the action.
+    pub obs: Observation,
+    /// Sparse reward: `0` when the achieved goal is within the task threshold of the desired
+    /// goal, `-1` otherwise (the paper's `r_ex`).
+    pub reward: f32,
+    /// Goal-conditioned tasks never terminate on their own (as in gymnasium-robotics); the
+    /// hierarchy decides whether to stop on success. Always `false` for the current tasks.
+    pub terminated: bool,
+    /// `true` once the episode has run `EnvSpec::max_episode_steps` steps.
+    pub truncated: bool,
+    /// `true` when the achieved goal is within the threshold of the desired goal.
+    pub success: bool,
+}
+
+/// Dimensions, bounds and the paper's per-task settings of one task.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvSpec {
+    /// The task's name as used on the command line and in demo files (`"maze"`).
+    pub name: &'static str,
+    /// Length of the observation vector.
+    pub obs_dim: usize,
+    /// Length of a goal (achieved or desired).
+    pub goal_dim: usize,
+    /// Length of an action.
+    pub action_dim: usize,
+    /// Lower bound of each action dimension.
+    pub action_low: Vec<f32>,
+    /// Upper bound of each action dimension.
+    pub action_high: Vec<f32>,
+    /// Lower bound of each observation dimension.
+    pub obs_low: Vec<f32>,
+    /// Upper bound of each observation dimension.
+    pub obs_high: Vec<f32>,
+    /// Lower bound of each goal dimension: the workspace high-level subgoals are bounded to.
+    pub goal_low: Vec<f32>,
+    /// Upper bound of each goal dimension.
+    pub goal_high: Vec<f32>,
+    /// Success threshold `delta` on the L2 distance between achieved and desired goal.
+    pub distance_threshold: f32,
+    /// Flat horizon `T = H * c` (REFERENCE.md): the episode is truncated after this many steps.
+    pub max_episode_steps: usize,
+    /// Low-level steps per subgoal `c` (REFERENCE.md: 15 for the maze).
+    pub low_level_horizon: usize,
+    /// High-level steps per episode `H` (REFERENCE.md: 15 for the maze).
+    pub high_level_horizon: usize,
+}
+
+/// Errors an environment reports instead of panicking.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum EnvError {
+    /// A vector had the wrong length.
+    #[error("{what} has {got} values, expected {expected}")]
+    WrongDimension {
+        /// Which vector (action, observation, goal).
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length the task expects.
+        expected: usize,
+    },
+    /// A vector held NaN or an infinite value.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NotFinite {
+        /// Which vector.
+        what: &'static str,
+        /// The index of the first bad value.
+        index: usize,
+        /// The value itself.
+        value: f32,
+    },
+    /// The state cannot be set up physically (a gripper inside a wall, a malformed grid).
+    #[error("infeasible state: {0}")]
+    InfeasibleState(String),
+}
+
+impl EnvError {
+    /// Checks that `values` has `expected` finite entries.
+    pub fn check_vector(what: &'static str, values: &[f32], expected: usize) -> Result<(), Self> {
+        if values.len() != expected {
+            return Err(Self::WrongDimension { what, got: values.len(), expected });
+        }
+        if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Self::NotFinite { what, index, value });
+        }
+        Ok(())
+    }
+}
+
+/// The task-instance splits of the paper: 100 instances each for training, testing and
+/// validation (appendix, "Maze navigation task"). An instance is selected by the `seed` of
+/// [`Env::reset`]; for the maze it is the layout index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// Instances `0..100`.
+    Train,
+    /// Instances `100..200`: the held-out instances success is reported on.
+    Test,
+    /// Instances `200..300`.
+    Validation,
+}
+
+impl Split {
+    /// All splits, in index order.
+    pub const ALL: [Split; 3] = [Split::Train, Split::Test, Split::Validation];
+
+    /// The instance indices of this split.
+    pub fn range(self) -> Range<u64> {
+        match self {
+            Split::Train => 0..100,
+            Split::Test => 100..200,
+            Split::Validation => 200..300,
+        }
+    }
+
+    /// The split an instance index belongs to, if any.
+    pub fn of(index: u64) -> Option<Split> {
+        Split::ALL.into_iter().find(|s| s.range().contains(&index))
+    }
+}
+
+/// A goal-conditioned task. See the crate docs for the invariants every implementation keeps.
+pub trait Env: Send {
+    /// Dimensions, bounds and horizons.
+    fn spec(&self) -> &EnvSpec;
+
+    /// Starts a new episode on task instance `seed` (for the maze: layout `seed`, with its
+    /// start and goal). The same seed always gives the same initial observation.
+    fn reset(&mut self, seed: u64) -> Observation;
+
+    /// Applies one action (values outside the bounds are clipped).
+    fn step(&mut self, action: &[f32]) -> Result<Step, EnvError>;
+
+    /// Sparse reward for any pair of goals: `0` within the threshold, `-1` otherwise. Usable
+    /// on relabeled goals.
+    fn compute_reward(&self, achieved_goal: &[f32], desired_goal: &[f32]) -> f32 {
+        if self.is_success(achieved_goal, desired_goal) { 0.0 } else { -1.0 }
+    }
+
+    /// Whether `achieved_goal` is within the task threshold of `desired_goal`.
+    fn is_success(&self, achieved_goal: &[f32], desired_goal: &[f32]) -> bool {
+        goal_distance(achieved_goal, desired_goal) <= self.spec().distance_threshold
+    }
+
+    /// Rebuilds the physics so that the task is in the state `observation` describes (for
+    /// example a state of a demo) with goal `desired_goal`; stepping from there behaves as it
+    /// did when that state was first reached. Resets the step counter.
+    fn reset_to_state(
+        &mut self,
+        observation: &[f32],
+        desired_goal: &[f32],
+    ) -> Result<Observation, EnvError>;
+
+    /// The current observation.
+    fn observe(&self) -> Observation;
+
+    /// Every body with its shape and pose, for viewers and recorders.
+    fn scene(&self) -> Scene;
+}
+
+/// L2 distance between two goals (the paper's `||s_t - g||_2`).
+pub fn goal_distance(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
+}

@@ -1,0 +1,27 @@
+//! Goal-conditioned robotic tasks on [rapier3d], behind one [`Env`] trait.
+//!
+//! Part of CRISP Workbench. Every task here is goal-conditioned in the style of gymnasium's
+//! `GoalEnv`: an [`Observation`] holds the observation vector, the achieved goal and the
+//! desired goal; [`Env::compute_reward`] works on any (achieved, desired) pair so learners can
+//! relabel goals (HER); and every task can be reset to **any state** from an observation
+//! vector ([`Env::reset_to_state`]), which primitive-informed parsing (PIP, Algorithm 1 of the
+//! paper) depends on.
+//!
+//! Invariants:
+//! - An env does no IO and reads no clock: the same seed and the same actions give the same
+//!   trajectory, bit for bit (rapier is deterministic on one platform).
+//! - Bad input (wrong dimensions, NaN, an infeasible state) is an [`EnvError`], never a panic.
+//! - [`Env::scene`] describes every body with its shape and pose, so viewers and recorders
+//!   draw the task without knowing it.
+//!
+//! Tasks: [`maze::MazeEnv`] (four-room maze navigation). The manipulation, rope and kitchen
+//! tasks follow the same trait.
+
+mod env;
+pub mod maze;
+mod scene;
+mod task;
+
+pub use env::{Env, EnvError, EnvSpec, Observation, Split, Step, goal_distance};
+pub use scene::{BodyKind, Scene, SceneBody, SceneMarker, SceneShape};
+pub use task::{TaskKind, UnknownTask};

@@ -1,0 +1,503 @@
+//! Four-room maze navigation (appendix "Maze navigation task").
+//!
+//! A gripper, kept closed at a fixed height over the table, moves through an 11x11 grid
+//! maze to a goal cell. Physics is rapier3d: the walls are fixed cuboids, the gripper a
+//! kinematic ball moved by rapier's kinematic character controller on each of the 20 substeps,
+//! so that in free space one action moves it by exactly `0.05 m * action[..2]`, and at a wall
+//! the controller stops it and slides it along the face (the authors' gripper is likewise
+//! position-controlled at the end effector).
+//!
+//! - **Action** (4-D, each in `[-1, 1]`): xyz offset scaled by 0.05 m per step (z is ignored:
+//!   the height is fixed), and the gripper command, accepted and ignored.
+//! - **Observation** (124-D): gripper position (xyz, metres) then the wall grid, row-major,
+//!   1 for a wall cell (121 values).
+//! - **Goal** (3-D): the xyz position of the goal cell's centre. Success within 0.05 m.
+//! - **Instances**: `reset(seed)` builds layout `seed` ([`MazeLayout::generate`]).
+//! - **Reset to state**: the grid inside the observation vector rebuilds the walls, the first
+//!   three values place the gripper. The gripper is position-controlled, so its position is its
+//!   whole dynamic state: stepping after a reset reproduces the original trajectory exactly.
+
+mod layout;
+
+pub use layout::{GRID, MazeLayout, START_CELL, WALL_COLS, WALL_ROWS};
+use rapier3d::control::{CharacterLength, KinematicCharacterController};
+use rapier3d::parry::shape::Ball;
+use rapier3d::prelude::*;
+
+use crate::env::goal_distance;
+use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
+
+/// Physical and task parameters of the maze. Defaults follow REFERENCE.md.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MazeConfig {
+    /// Side of one grid cell in metres (0.1: an 1.1 m square table).
+    pub cell_size: f32,
+    /// Radius of the gripper's collision ball in metres (0.02).
+    pub gripper_radius: f32,
+    /// Height of the gripper centre above the table in metres (0.05).
+    pub gripper_height: f32,
+    /// Height of the walls in metres (0.1).
+    pub wall_height: f32,
+    /// Metres moved per unit of action per step (0.05, as the Fetch tasks).
+    pub action_scale: f32,
+    /// Physics substeps per action (20, as the authors' MuJoCo tasks).
+    pub substeps: usize,
+    /// Duration of one substep in seconds (0.002: 0.04 s per action).
+    pub substep_dt: f32,
+    /// Success threshold in metres (0.05, REFERENCE.md).
+    pub distance_threshold: f32,
+    /// Low-level steps per subgoal `c` (15) and high-level steps `H` (15).
+    pub low_level_horizon: usize,
+    /// High-level steps per episode `H` (15); the flat horizon is `H * c = 225`.
+    pub high_level_horizon: usize,
+}
+
+impl Default for MazeConfig {
+    fn default() -> Self {
+        Self {
+            cell_size: 0.1,
+            gripper_radius: 0.02,
+            gripper_height: 0.05,
+            wall_height: 0.1,
+            action_scale: 0.05,
+            substeps: 20,
+            substep_dt: 0.002,
+            distance_threshold: 0.05,
+            low_level_horizon: 15,
+            high_level_horizon: 15,
+        }
+    }
+}
+
+impl MazeConfig {
+    /// World position of the centre of cell `(row, col)` at gripper height.
+    pub fn cell_center(&self, (row, col): (usize, usize)) -> [f32; 3] {
+        [
+            (col as f32 + 0.5) * self.cell_size,
+            (row as f32 + 0.5) * self.cell_size,
+            self.gripper_height,
+        ]
+    }
+
+    /// The cell `(row, col)` a world xy position lies in, if on the grid.
+    pub fn cell_of(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        let side = self.cell_size * GRID as f32;
+        if !(0.0..side).contains(&x) || !(0.0..side).contains(&y) {
+            return None;
+        }
+        Some(((y / self.cell_size) as usize, (x / self.cell_size) as usize))
+    }
+
+    /// The wall boxes of a layout in world coordinates: `(center, half_extents)`.
+    pub fn wall_cuboids(&self, layout: &MazeLayout) -> Vec<([f32; 3], [f32; 3])> {
+        let s = self.cell_size;
+        layout
+            .wall_boxes()
+            .into_iter()
+            .map(|(r0, c0, r1, c1)| {
+                let center = [
+                    (c0 + c1 + 1) as f32 * 0.5 * s,
+                    (r0 + r1 + 1) as f32 * 0.5 * s,
+                    0.5 * self.wall_height,
+                ];
+                let half = [
+                    (c1 + 1 - c0) as f32 * 0.5 * s,
+                    (r1 + 1 - r0) as f32 * 0.5 * s,
+                    0.5 * self.wall_height,
+                ];
+                (center, half)
+            })
+            .collect()
+    }
+}
+
+/// The maze task. See the module docs.
+pub struct MazeEnv {
+    config: MazeConfig,
+    spec: EnvSpec,
+    layout: MazeLayout,
+    goal: [f32; 3],
+    world: PhysicsWorld,
+    gripper: RigidBodyHandle,
+    controller: KinematicCharacterController,
+    steps: usize,
+}
+
+impl std::fmt::Debug for MazeEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MazeEnv")
+            .field("config", &self.config)
+            .field("layout", &self.layout)
+            .field("goal", &self.goal)
+            .field("steps", &self.steps)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Default for MazeEnv {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Observation length: gripper xyz plus the 11x11 wall grid.
+pub const OBS_DIM: usize = 3 + GRID * GRID;
+
+impl MazeEnv {
+    /// A maze with the default configuration, on layout 0.
+    pub fn new() -> Self {
+        Self::with_config(MazeConfig::default())
+    }
+
+    /// A maze with a custom configuration, on layout 0.
+    pub fn with_config(config: MazeConfig) -> Self {
+        let side = config.cell_size * GRID as f32;
+        let inner_lo = config.cell_size + config.gripper_radius;
+        let inner_hi = side - config.cell_size - config.gripper_radius;
+        let mut obs_low = vec![0.0; OBS_DIM];
+        let mut obs_high = vec![1.0; OBS_DIM];
+        obs_low[..3].copy_from_slice(&[inner_lo, inner_lo, config.gripper_height]);
+        obs_high[..3].copy_from_slice(&[inner_hi, inner_hi, config.gripper_height]);
+        let spec = EnvSpec {
+            name: "maze",
+            obs_dim: OBS_DIM,
+            goal_dim: 3,
+            action_dim: 4,
+            action_low: vec![-1.0; 4],
+            action_high: vec![1.0; 4],
+            obs_low,
+            obs_high,
+            goal_low: vec![inner_lo, inner_lo, config.gripper_height],
+            goal_high: vec![inner_hi, inner_hi, config.gripper_height],
+            distance_threshold: config.distance_threshold,
+            max_episode_steps: config.low_level_horizon * config.high_level_horizon,
+            low_level_horizon: config.low_level_horizon,
+            high_level_horizon: config.high_level_horizon,
+        };
+        let layout = MazeLayout::generate(0);
+        let start = config.cell_center(layout.start);
+        let goal = config.cell_center(layout.goal);
+        let (world, gripper) = build_world(&config, &layout, start);
+        let controller = gripper_controller(&config);
+        Self { config, spec, layout, goal, world, gripper, controller, steps: 0 }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MazeConfig {
+        &self.config
+    }
+
+    /// The current layout.
+    pub fn layout(&self) -> &MazeLayout {
+        &self.layout
+    }
+
+    /// The gripper's current position.
+    pub fn gripper_position(&self) -> [f32; 3] {
+        self.world.bodies[self.gripper].translation().to_array()
+    }
+
+    /// The distance from the gripper centre to the nearest wall surface (negative inside).
+    pub fn wall_clearance(&self) -> f32 {
+        let p = self.gripper_position();
+        clearance(&self.config, &self.layout, p)
+    }
+
+    fn set_layout(&mut self, layout: MazeLayout, gripper_at: [f32; 3]) {
+        let (world, gripper) = build_world(&self.config, &layout, gripper_at);
+        self.world = world;
+        self.gripper = gripper;
+        self.layout = layout;
+        self.steps = 0;
+    }
+}
+
+/// Distance from point `p` to the nearest wall box surface in the xy plane (negative inside).
+fn clearance(config: &MazeConfig, layout: &MazeLayout, p: [f32; 3]) -> f32 {
+    config
+        .wall_cuboids(layout)
+        .iter()
+        .map(|(c, h)| {
+            let dx = (p[0] - c[0]).abs() - h[0];
+            let dy = (p[1] - c[1]).abs() - h[1];
+            let outside = (dx.max(0.0).powi(2) + dy.max(0.0).powi(2)).sqrt();
+            outside + dx.max(dy).min(0.0)
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+/// The gripper's mover: rapier's kinematic character controller, which shape-casts the ball
+/// along the commanded displacement and slides it along any wall it meets.
+fn gripper_controller(config: &MazeConfig) -> KinematicCharacterController {
+    KinematicCharacterController {
+        up: Vector::Z,
+        // Gap kept between the ball and a wall it slides along.
+        offset: CharacterLength::Absolute(0.1 * config.gripper_radius),
+        slide: true,
+        autostep: None,
+        snap_to_ground: None,
+        ..KinematicCharacterController::default()
+    }
+}
+
+fn build_world(config: &MazeConfig, layout: &MazeLayout, gripper_at: [f32; 3]) -> (PhysicsWorld, RigidBodyHandle) {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, 0.0, -9.81);
+    world.integration_parameters.dt = config.substep_dt;
+    let walls = world.insert_body(RigidBodyBuilder::fixed());
+    for (c, h) in config.wall_cuboids(layout) {
+        world.insert_collider(
+            ColliderBuilder::cuboid(h[0], h[1], h[2]).translation(Vector::from_array(c)),
+            Some(walls),
+        );
+    }
+    let (gripper, _) = world.insert(
+        RigidBodyBuilder::kinematic_position_based()
+            .translation(Vector::new(gripper_at[0], gripper_at[1], config.gripper_height)),
+        ColliderBuilder::ball(config.gripper_radius),
+    );
+    // One step puts the walls into the broad phase that scene queries use.
+    world.step();
+    (world, gripper)
+}
+
+impl Env for MazeEnv {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: u64) -> Observation {
+        let layout = MazeLayout::generate(seed);
+        let start = self.config.cell_center(layout.start);
+        self.goal = self.config.cell_center(layout.goal);
+        self.set_layout(layout, start);
+        self.observe()
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        EnvError::check_vector("action", action, self.spec.action_dim)?;
+        // The commanded xy offset, spread evenly over the substeps. Each substep shape-casts the
+        // ball against the walls and slides it along whatever it meets, so it never enters a wall.
+        let scale = self.config.action_scale / self.config.substeps as f32;
+        let delta = Vector::new(action[0].clamp(-1.0, 1.0) * scale, action[1].clamp(-1.0, 1.0) * scale, 0.0);
+        let ball = Ball::new(self.config.gripper_radius);
+        for _ in 0..self.config.substeps {
+            let pose = *self.world.bodies[self.gripper].position();
+            let movement = {
+                let filter = QueryFilter::default().exclude_rigid_body(self.gripper);
+                let queries = self.world.query_pipeline_with_filter(filter);
+                self.controller.move_shape(self.config.substep_dt, &queries, &ball, &pose, delta, |_| {})
+            };
+            let mut next = pose.translation + movement.translation;
+            next.z = self.config.gripper_height;
+            self.world.bodies[self.gripper].set_next_kinematic_translation(next);
+            self.world.step();
+        }
+        self.steps += 1;
+        let obs = self.observe();
+        let success = self.is_success(&obs.achieved_goal, &obs.desired_goal);
+        Ok(Step {
+            reward: if success { 0.0 } else { -1.0 },
+            terminated: false,
+            truncated: self.steps >= self.spec.max_episode_steps,
+            success,
+            obs,
+        })
+    }
+
+    fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
+        EnvError::check_vector("observation", observation, self.spec.obs_dim)?;
+        EnvError::check_vector("desired goal", desired_goal, self.spec.goal_dim)?;
+        let mut walls = [[false; GRID]; GRID];
+        for (i, &v) in observation[3..].iter().enumerate() {
+            walls[i / GRID][i % GRID] = match v {
+                0.0 => false,
+                1.0 => true,
+                _ => {
+                    return Err(EnvError::InfeasibleState(format!(
+                        "wall grid value {v} at cell {i} is neither 0 nor 1"
+                    )));
+                }
+            };
+        }
+        let mut layout = MazeLayout::from_walls(walls).ok_or_else(|| {
+            EnvError::InfeasibleState("the wall grid is not a closed four-room maze".into())
+        })?;
+        let p = [observation[0], observation[1], self.config.gripper_height];
+        let margin = clearance(&self.config, &layout, p);
+        if margin < self.config.gripper_radius - 0.01 {
+            return Err(EnvError::InfeasibleState(format!(
+                "gripper at ({:.3}, {:.3}) overlaps a wall (clearance {margin:.3} m, radius {} m)",
+                p[0], p[1], self.config.gripper_radius
+            )));
+        }
+        if let Some(cell) = self.config.cell_of(p[0], p[1]) {
+            layout.start = cell;
+        }
+        if let Some(cell) = self.config.cell_of(desired_goal[0], desired_goal[1]) {
+            layout.goal = cell;
+        }
+        self.goal = [desired_goal[0], desired_goal[1], desired_goal[2]];
+        self.set_layout(layout, p);
+        Ok(self.observe())
+    }
+
+    fn observe(&self) -> Observation {
+        let p = self.gripper_position();
+        let mut observation = Vec::with_capacity(OBS_DIM);
+        observation.extend_from_slice(&p);
+        observation.extend(self.layout.wall_vector());
+        Observation { observation, achieved_goal: p.to_vec(), desired_goal: self.goal.to_vec() }
+    }
+
+    fn scene(&self) -> Scene {
+        let side = self.config.cell_size * GRID as f32;
+        let identity = [0.0, 0.0, 0.0, 1.0];
+        let mut bodies = vec![SceneBody {
+            name: "table".into(),
+            kind: BodyKind::Table,
+            shape: SceneShape::Cuboid { half_extents: [0.5 * side, 0.5 * side, 0.01] },
+            translation: [0.5 * side, 0.5 * side, -0.01],
+            rotation: identity,
+        }];
+        for (i, (c, h)) in self.config.wall_cuboids(&self.layout).into_iter().enumerate() {
+            bodies.push(SceneBody {
+                name: format!("wall/{i}"),
+                kind: BodyKind::Wall,
+                shape: SceneShape::Cuboid { half_extents: h },
+                translation: c,
+                rotation: identity,
+            });
+        }
+        bodies.push(SceneBody {
+            name: "gripper".into(),
+            kind: BodyKind::Gripper,
+            shape: SceneShape::Ball { radius: self.config.gripper_radius },
+            translation: self.gripper_position(),
+            rotation: identity,
+        });
+        Scene {
+            bodies,
+            markers: vec![SceneMarker { name: "goal".into(), position: self.goal }],
+            bounds: [[0.0, 0.0, 0.0], [side, side, self.config.wall_height]],
+        }
+    }
+}
+
+/// Distance from the gripper to the goal of an observation (for tests and experts).
+pub fn distance_to_goal(obs: &Observation) -> f32 {
+    goal_distance(&obs.achieved_goal, &obs.desired_goal)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn dimensions_match_the_paper() {
+        let mut env = MazeEnv::new();
+        let obs = env.reset(3);
+        assert_eq!(obs.observation.len(), 124);
+        assert_eq!(obs.achieved_goal.len(), 3);
+        assert_eq!(obs.desired_goal.len(), 3);
+        assert_eq!(env.spec().max_episode_steps, 225);
+    }
+
+    #[test]
+    fn one_action_moves_exactly_the_action_scale_in_free_space() {
+        let mut env = MazeEnv::new();
+        let before = env.reset(0).achieved_goal;
+        let after = env.step(&[0.5, 0.0, 1.0, -1.0]).expect("valid action").obs.achieved_goal;
+        assert!((after[0] - before[0] - 0.025).abs() < 1e-5, "{before:?} -> {after:?}");
+        assert!((after[1] - before[1]).abs() < 1e-6);
+        assert_eq!(after[2], before[2], "the height is fixed");
+    }
+
+    #[test]
+    fn the_gripper_never_passes_through_a_wall() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut env = MazeEnv::new();
+        let mut worst = f32::INFINITY;
+        let mut blocked = 0usize;
+        for layout in 0..12 {
+            env.reset(layout);
+            for _ in 0..600 {
+                // Long pushes in one direction drive the gripper into walls and along them.
+                let a = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.0, 0.0];
+                let repeat = rng.random_range(1..8);
+                for _ in 0..repeat {
+                    let before = env.gripper_position();
+                    let step = env.step(&a).expect("valid action");
+                    let moved = (step.obs.achieved_goal[0] - before[0]).hypot(step.obs.achieved_goal[1] - before[1]);
+                    blocked += usize::from(moved < 0.9 * 0.05 * a[0].hypot(a[1]));
+                    let p = &step.obs.achieved_goal;
+                    let cell = env.config().cell_of(p[0], p[1]).expect("stays on the table");
+                    assert!(!env.layout().is_wall(cell.0, cell.1), "layout {layout}: centre in wall cell {cell:?}");
+                    worst = worst.min(env.wall_clearance());
+                }
+            }
+        }
+        // The controller keeps the ball at the wall face (within a millimetre or so of contact
+        // skin), never inside: a pass-through would show a clearance near or below zero.
+        assert!(worst > MazeConfig::default().gripper_radius - 0.0015, "min clearance {worst}");
+        assert!(blocked > 1000, "the random walk met walls only {blocked} times");
+    }
+
+    #[test]
+    fn stepping_is_deterministic() {
+        let run = || {
+            let mut env = MazeEnv::new();
+            env.reset(5);
+            (0..100)
+                .map(|i| {
+                    let t = i as f32 * 0.37;
+                    env.step(&[t.sin(), t.cos(), 0.0, 0.0]).expect("valid").obs.observation
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn bad_actions_and_states_are_errors() {
+        let mut env = MazeEnv::new();
+        let obs = env.reset(0);
+        assert!(matches!(env.step(&[0.0; 3]), Err(EnvError::WrongDimension { .. })));
+        assert!(matches!(env.step(&[f32::NAN, 0.0, 0.0, 0.0]), Err(EnvError::NotFinite { index: 0, .. })));
+        let mut inside_wall = obs.observation.clone();
+        inside_wall[0] = 0.05; // the border wall column
+        assert!(matches!(env.reset_to_state(&inside_wall, &obs.desired_goal), Err(EnvError::InfeasibleState(_))));
+        let mut bad_grid = obs.observation.clone();
+        bad_grid[10] = 0.5;
+        assert!(matches!(env.reset_to_state(&bad_grid, &obs.desired_goal), Err(EnvError::InfeasibleState(_))));
+        assert!(matches!(env.reset_to_state(&obs.observation[..10], &obs.desired_goal), Err(EnvError::WrongDimension { .. })));
+    }
+
+    #[test]
+    fn reset_to_state_restores_layout_position_and_goal() {
+        let mut env = MazeEnv::new();
+        let obs = env.reset(42);
+        for _ in 0..5 {
+            env.step(&[1.0, 0.3, 0.0, 0.0]).expect("valid");
+        }
+        let mid = env.observe();
+        let mut other = MazeEnv::new();
+        other.reset(7);
+        let back = other.reset_to_state(&mid.observation, &obs.desired_goal).expect("feasible");
+        assert_eq!(back, mid);
+        assert_eq!(other.layout().walls, env.layout().walls);
+        let a = env.step(&[0.2, 1.0, 0.0, 0.0]).expect("valid").obs;
+        let b = other.step(&[0.2, 1.0, 0.0, 0.0]).expect("valid").obs;
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn compute_reward_works_on_relabeled_goals() {
+        let env = MazeEnv::new();
+        assert_eq!(env.compute_reward(&[0.5, 0.5, 0.05], &[0.53, 0.5, 0.05]), 0.0);
+        assert_eq!(env.compute_reward(&[0.5, 0.5, 0.05], &[0.56, 0.5, 0.05]), -1.0);
+    }
+}

@@ -1,0 +1,146 @@
+//! Expert demonstrations: generators for each task and the `.npz` demo file format.
+//!
+//! Part of CRISP Workbench. [`generate`] makes demos for a task in parallel (rayon) with
+//! results that depend only on the seed; [`replay`] checks a demo by resetting the task to its
+//! first state and stepping its actions; [`DemoSet`] reads and writes demo files (see
+//! [`demo`] for the format).
+//!
+//! Generators: the maze's RRT expert ([`maze`]).
+
+pub mod demo;
+pub mod maze;
+pub mod rrt;
+
+use crisp_env::{Env, EnvError, TaskKind, maze::MazeEnv};
+pub use demo::{DemoError, DemoErrorKind, DemoSet, Episode, FORMAT_VERSION, write_atomically};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// Why one demo attempt was discarded.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DemoFailure {
+    /// The planner found no path.
+    #[error("planner: {0}")]
+    Planner(String),
+    /// Following the plan did not end within the goal threshold.
+    #[error("replay ended {distance:.3} m from the goal")]
+    MissedGoal {
+        /// Final distance to the goal.
+        distance: f32,
+    },
+    /// The plan needed more steps than the episode allows.
+    #[error("not done after {steps} steps ({distance:.3} m from the goal)")]
+    TooLong {
+        /// The step budget.
+        steps: usize,
+        /// Distance left.
+        distance: f32,
+    },
+    /// The environment rejected an action or state.
+    #[error("environment: {0}")]
+    Env(String),
+    /// This task has no expert yet.
+    #[error("no expert for task `{0}` yet")]
+    NoExpert(String),
+}
+
+/// The outcome of [`generate`]: the kept demos and every discarded attempt.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    /// The demos that reached their goal, in attempt order.
+    pub demos: DemoSet,
+    /// `(attempt, layout, why)` for each discarded attempt.
+    pub failures: Vec<(u64, u64, DemoFailure)>,
+}
+
+/// The name of a task's demo generator, as recorded in demo files.
+pub fn generator_name(task: TaskKind) -> &'static str {
+    match task {
+        TaskKind::Maze => "rrt",
+    }
+}
+
+/// One demo attempt: attempt `k` uses training instance `k % 100` and a random stream
+/// derived from `(seed, k)`, so results do not depend on threads or order.
+pub fn attempt(task: TaskKind, seed: u64, k: u64) -> Result<Episode, DemoFailure> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(k);
+    let layout = crisp_env::Split::Train.range().start + k % 100;
+    match task {
+        TaskKind::Maze => {
+            let mut env = MazeEnv::new();
+            maze::demo(&mut env, layout, &maze::MazeExpertConfig::default(), &mut rng).map(|(e, _)| e)
+        }
+    }
+}
+
+/// Generates `count` demos that reach their goal. Attempts run in parallel; failed attempts
+/// are replaced by further ones, up to `4 * count + 16` attempts in all. `progress` is called
+/// after each attempt with (attempts done, demos kept).
+pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usize, usize) + Sync)) -> Generated {
+    let spec = task.make().spec().clone();
+    let max_attempts = 4 * count as u64 + 16;
+    let mut kept: Vec<Episode> = Vec::with_capacity(count);
+    let mut failures = Vec::new();
+    let mut next = 0u64;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    while kept.len() < count && next < max_attempts {
+        let batch = ((count - kept.len()) as u64).min(max_attempts - next);
+        let results: Vec<_> = (next..next + batch)
+            .into_par_iter()
+            .map(|k| {
+                let r = attempt(task, seed, k);
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                progress(n, kept.len());
+                (k, r)
+            })
+            .collect();
+        for (k, r) in results {
+            match r {
+                Ok(e) if kept.len() < count => kept.push(e),
+                Ok(_) => {}
+                Err(why) => failures.push((k, k % 100, why)),
+            }
+        }
+        next += batch;
+    }
+    Generated {
+        demos: DemoSet {
+            task: task.name().to_owned(),
+            generator: generator_name(task).to_owned(),
+            generator_seed: seed,
+            obs_dim: spec.obs_dim,
+            goal_dim: spec.goal_dim,
+            action_dim: spec.action_dim,
+            episodes: kept,
+        },
+        failures,
+    }
+}
+
+/// The result of replaying one demo.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    /// Whether the final state is within the goal threshold.
+    pub success: bool,
+    /// Final distance between achieved and desired goal.
+    pub final_distance: f32,
+    /// The largest difference between a replayed observation and the recorded one.
+    pub max_state_error: f32,
+}
+
+/// Replays `episode` on `env`: resets to its first state and steps its actions.
+pub fn replay(env: &mut dyn Env, episode: &Episode) -> Result<Replay, EnvError> {
+    let first = episode.observations.first().map_or(&[][..], Vec::as_slice);
+    let goal = episode.desired_goals.first().map_or(&[][..], Vec::as_slice);
+    let mut obs = env.reset_to_state(first, goal)?;
+    let mut max_state_error = 0.0f32;
+    for (action, recorded) in episode.actions.iter().zip(&episode.observations[1..]) {
+        obs = env.step(action)?.obs;
+        let err = obs.observation.iter().zip(recorded).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+        max_state_error = max_state_error.max(err);
+    }
+    let final_distance = crisp_env::goal_distance(&obs.achieved_goal, &obs.desired_goal);
+    Ok(Replay { success: env.is_success(&obs.achieved_goal, &obs.desired_goal), final_distance, max_state_error })
+}

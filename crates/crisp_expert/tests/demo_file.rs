@@ -1,0 +1,217 @@
+//! The demo file format: round trips, determinism, and a clear error for every bad file.
+
+use std::io::{Cursor, Read, Write};
+use std::path::Path;
+
+use crisp_env::TaskKind;
+use crisp_expert::{DemoErrorKind, DemoSet, Episode};
+
+const BUNDLED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demos/maze.npz");
+
+fn maze_spec() -> crisp_env::EnvSpec {
+    TaskKind::Maze.make().spec().clone()
+}
+
+fn small_set() -> DemoSet {
+    let episode = |layout: u64, len: usize| Episode {
+        layout,
+        observations: (0..=len).map(|t| (0..124).map(|d| (layout * 1000 + t as u64 * 10) as f32 + d as f32 * 0.5).collect()).collect(),
+        achieved_goals: (0..=len).map(|t| vec![t as f32, 1.0, 2.0]).collect(),
+        desired_goals: (0..=len).map(|_| vec![0.5, 0.25, 0.05]).collect(),
+        actions: (0..len).map(|t| vec![t as f32 * 0.1, -0.5, 0.0, 1.0]).collect(),
+    };
+    DemoSet {
+        task: "maze".into(),
+        generator: "test".into(),
+        generator_seed: 42,
+        obs_dim: 124,
+        goal_dim: 3,
+        action_dim: 4,
+        episodes: vec![episode(3, 5), episode(7, 2), episode(9, 8)],
+    }
+}
+
+/// Rewrites one array of an `.npz` file (or drops it with `None`).
+fn replace_array(bytes: &[u8], name: &str, with: Option<Vec<u8>>) -> Vec<u8> {
+    let mut zin = zip::ZipArchive::new(Cursor::new(bytes)).expect("valid zip");
+    let mut zout = zip::ZipWriter::new(Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default();
+    for i in 0..zin.len() {
+        let mut f = zin.by_index(i).expect("entry");
+        let fname = f.name().to_owned();
+        let mut data = Vec::new();
+        f.read_to_end(&mut data).expect("read");
+        if fname == format!("{name}.npy") {
+            match &with {
+                Some(new) => data.clone_from(new),
+                None => continue,
+            }
+        }
+        zout.start_file(fname, opts).expect("start");
+        zout.write_all(&data).expect("write");
+    }
+    zout.finish().expect("finish").into_inner()
+}
+
+fn npy_f32(values: &[f32], shape: &[u64]) -> Vec<u8> {
+    use npyz::WriterBuilder;
+    let mut buf = Vec::new();
+    let mut w = npyz::WriteOptions::new().default_dtype().shape(shape).writer(&mut buf).begin_nd().expect("begin");
+    w.extend(values.iter().copied()).expect("data");
+    w.finish().expect("finish");
+    buf
+}
+
+fn npy_i64(values: &[i64], shape: &[u64]) -> Vec<u8> {
+    use npyz::WriterBuilder;
+    let mut buf = Vec::new();
+    let mut w = npyz::WriteOptions::new().default_dtype().shape(shape).writer(&mut buf).begin_nd().expect("begin");
+    w.extend(values.iter().copied()).expect("data");
+    w.finish().expect("finish");
+    buf
+}
+
+fn load_err(bytes: &[u8]) -> crisp_expert::DemoError {
+    DemoSet::from_npz_bytes("bad.npz", bytes, Some(&maze_spec())).expect_err("a bad file is an error")
+}
+
+#[test]
+fn round_trip_through_a_file() {
+    let set = small_set();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("demos.npz");
+    set.save(&path).expect("save");
+    let back = DemoSet::load(&path, Some(&maze_spec())).expect("load");
+    assert_eq!(back, set);
+    // No temporary file is left behind.
+    assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 1);
+}
+
+#[test]
+fn same_seed_gives_identical_bytes() {
+    let a = crisp_expert::generate(TaskKind::Maze, 12, 5, &|_, _| {}).demos.to_npz_bytes().expect("encode");
+    let b = crisp_expert::generate(TaskKind::Maze, 12, 5, &|_, _| {}).demos.to_npz_bytes().expect("encode");
+    assert_eq!(a, b);
+    let c = crisp_expert::generate(TaskKind::Maze, 12, 6, &|_, _| {}).demos.to_npz_bytes().expect("encode");
+    assert_ne!(a, c, "another seed gives other demos");
+}
+
+#[test]
+fn bundled_file_is_what_the_documented_command_makes() {
+    // `crisp demos --task maze --count 100 --seed 0 --out assets/demos/maze.npz`
+    let generated = crisp_expert::generate(TaskKind::Maze, 100, 0, &|_, _| {});
+    assert!(generated.failures.is_empty(), "{:?}", generated.failures);
+    let bytes = generated.demos.to_npz_bytes().expect("encode");
+    let bundled = std::fs::read(BUNDLED).expect("bundled demos");
+    assert!(bytes == bundled, "assets/demos/maze.npz is stale: regenerate it with the command above");
+}
+
+#[test]
+fn every_bundled_demo_reaches_its_goal_when_replayed() {
+    let mut env = TaskKind::Maze.make();
+    let set = DemoSet::load(BUNDLED, Some(env.spec())).expect("bundled demos load");
+    assert_eq!(set.episodes.len(), 100);
+    for (i, e) in set.episodes.iter().enumerate() {
+        let r = crisp_expert::replay(env.as_mut(), e).expect("replay");
+        assert!(r.success, "demo {i} ends {} m from its goal", r.final_distance);
+        assert!(r.max_state_error <= 1e-4, "demo {i} drifts {}", r.max_state_error);
+    }
+}
+
+#[test]
+fn reset_to_any_demo_state_reproduces_the_rest_of_the_demo() {
+    let mut env = TaskKind::Maze.make();
+    let set = DemoSet::load(BUNDLED, Some(env.spec())).expect("bundled demos load");
+    let mut checked = 0;
+    for e in set.episodes.iter().take(30) {
+        for k in (0..e.len()).step_by(3) {
+            env.reset_to_state(&e.observations[k], &e.desired_goals[k]).expect("demo states are feasible");
+            for t in k..e.len() {
+                let next = env.step(&e.actions[t]).expect("valid").obs.observation;
+                let err = next.iter().zip(&e.observations[t + 1]).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+                assert!(err <= 1e-4, "layout {} from step {k}: step {t} off by {err}", e.layout);
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 100);
+}
+
+fn assert_kind(err: &crisp_expert::DemoError, pred: impl Fn(&DemoErrorKind) -> bool, what: &str) {
+    assert!(pred(&err.kind), "{what}: got {err}");
+    assert!(err.to_string().starts_with("bad.npz: "), "the error names the file: {err}");
+}
+
+#[test]
+fn empty_and_truncated_files_are_clear_errors() {
+    assert_kind(&load_err(&[]), |k| matches!(k, DemoErrorKind::Empty(_)), "zero bytes");
+    let good = small_set().to_npz_bytes().expect("encode");
+    for cut in [10, good.len() / 2, good.len() - 5] {
+        assert_kind(&load_err(&good[..cut]), |k| matches!(k, DemoErrorKind::NotAnArchive(_)), "truncated");
+    }
+    assert_kind(&load_err(b"this is not a zip file at all"), |k| matches!(k, DemoErrorKind::NotAnArchive(_)), "garbage");
+    let mut no_episodes = small_set();
+    no_episodes.episodes.clear();
+    assert!(matches!(no_episodes.to_npz_bytes(), Err(DemoErrorKind::Empty(_))));
+    let no_rows = replace_array(&good, "lengths", Some(npy_i64(&[], &[0])));
+    assert_kind(&load_err(&no_rows), |k| matches!(k, DemoErrorKind::Empty(_)) || matches!(k, DemoErrorKind::BadArray { .. }), "no episodes");
+}
+
+#[test]
+fn missing_arrays_wrong_task_and_wrong_dimensions_are_clear_errors() {
+    let good = small_set().to_npz_bytes().expect("encode");
+    let missing = replace_array(&good, "actions", None);
+    assert_kind(&load_err(&missing), |k| matches!(k, DemoErrorKind::MissingArray(n) if n == "actions"), "missing");
+
+    let mut other = small_set();
+    other.task = "rope".into();
+    let err = load_err(&other.to_npz_bytes().expect("encode"));
+    assert_kind(&err, |k| matches!(k, DemoErrorKind::WrongTask { found, .. } if found == "rope"), "wrong task");
+
+    let mut thin = small_set();
+    thin.obs_dim = 10;
+    for e in &mut thin.episodes {
+        e.observations.iter_mut().for_each(|o| o.truncate(10));
+    }
+    let err = load_err(&thin.to_npz_bytes().expect("encode"));
+    assert_kind(&err, |k| matches!(k, DemoErrorKind::WrongDimension { found: 10, expected: 124, .. }), "wrong obs dim");
+
+    // Shapes that disagree with each other.
+    let bad_shape = replace_array(&good, "observations", Some(npy_f32(&[0.0; 3 * 4 * 124], &[3, 4, 124])));
+    assert_kind(&load_err(&bad_shape), |k| matches!(k, DemoErrorKind::BadArray { name, .. } if name == "observations"), "bad shape");
+    let wrong_dtype = replace_array(&good, "lengths", Some(npy_f32(&[5.0, 2.0, 8.0], &[3])));
+    assert_kind(&load_err(&wrong_dtype), |k| matches!(k, DemoErrorKind::BadArray { name, .. } if name == "lengths"), "wrong dtype");
+    let too_long = replace_array(&good, "lengths", Some(npy_i64(&[5, 2, 99], &[3])));
+    assert_kind(&load_err(&too_long), |k| matches!(k, DemoErrorKind::BadLength { episode: 2, length: 99, .. }), "bad length");
+    let version = replace_array(&good, "format_version", Some(npy_i64(&[7], &[])));
+    assert_kind(&load_err(&version), |k| matches!(k, DemoErrorKind::UnsupportedVersion(7)), "version");
+}
+
+#[test]
+fn nan_and_infinite_values_are_clear_errors() {
+    let set = small_set();
+    let good = set.to_npz_bytes().expect("encode");
+    let (n, t) = (3u64, set.max_len() as u64);
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut obs = vec![0.0f32; (n * (t + 1) * 124) as usize];
+        obs[((t + 1) * 124 + 124 + 3) as usize] = bad; // episode 1, step 1
+        let file = replace_array(&good, "observations", Some(npy_f32(&obs, &[n, t + 1, 124])));
+        let err = load_err(&file);
+        assert_kind(&err, |k| matches!(k, DemoErrorKind::NotFinite { episode: 1, step: 1, .. }), "non-finite observation");
+    }
+    // Padding past an episode's end is not data: a NaN there is ignored.
+    let mut obs = vec![0.0f32; (n * (t + 1) * 124) as usize];
+    obs[((t + 1) * 124 + 7 * 124) as usize] = f32::NAN; // episode 1 (length 2), step 7
+    let file = replace_array(&good, "observations", Some(npy_f32(&obs, &[n, t + 1, 124])));
+    assert!(DemoSet::from_npz_bytes("pad.npz", &file, Some(&maze_spec())).is_ok());
+    // Writing refuses non-finite values too.
+    let mut nan = small_set();
+    nan.episodes[0].actions[1][0] = f32::NAN;
+    assert!(matches!(nan.to_npz_bytes(), Err(DemoErrorKind::NotFinite { .. })));
+}
+
+#[test]
+fn a_missing_file_names_itself() {
+    let err = DemoSet::load(Path::new("/definitely/not/here.npz"), None).expect_err("missing");
+    assert!(err.to_string().contains("/definitely/not/here.npz"), "{err}");
+}
