@@ -43,6 +43,7 @@ pub struct WorkbenchApp {
     env: MazeEnv,
     /// The step of the selected demo whose state is drawn.
     frame: usize,
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     path_input: String,
 }
 
@@ -64,9 +65,16 @@ impl WorkbenchApp {
             env: MazeEnv::new(),
             frame: 0,
         };
-        match app.state.demo_path.clone() {
-            Some(path) => app.load_path(path),
-            None => app.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled),
+        if let Some(path) = app.state.demo_path.clone() {
+            app.load_path(path);
+        }
+        if app.demos.is_none() {
+            // Nothing loaded (no saved file, or it failed): start on the bundled demos, and
+            // keep showing why the saved file did not load.
+            let error = app.load_error.take();
+            app.state.demo_path = None;
+            app.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
+            app.load_error = error.or(app.load_error.take());
         }
         app
     }
@@ -193,9 +201,9 @@ impl WorkbenchApp {
         ui.separator();
 
         ui.horizontal(|ui| {
-            ui.label("Layout");
+            let label = ui.label("Layout");
             let mut layout = self.state.layout;
-            if ui.add(egui::DragValue::new(&mut layout).range(0..=299)).changed() {
+            if ui.add(egui::DragValue::new(&mut layout).range(0..=299)).labelled_by(label.id).changed() {
                 self.state.layout = layout;
                 self.frame = 0;
             }
@@ -229,10 +237,7 @@ impl WorkbenchApp {
     fn scene_ui(&mut self, ui: &mut egui::Ui) {
         let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| [g[0], g[1]]).collect::<Vec<_>>()));
         if let Some((len, _)) = &selected {
-            ui.horizontal(|ui| {
-                ui.label("Step");
-                ui.add(egui::Slider::new(&mut self.frame, 0..=*len));
-            });
+            ui.add(egui::Slider::new(&mut self.frame, 0..=*len).text("Step"));
         } else {
             ui.label("No demo on this layout: showing its start and goal.");
         }

@@ -1,0 +1,61 @@
+//! The `crisp` binary end to end: what a user types, what they see, the exit codes.
+
+use std::process::Command;
+
+fn crisp() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crisp"))
+}
+
+#[test]
+fn demos_then_inspect() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("maze.npz");
+    let run = crisp()
+        .args(["demos", "--task", "maze", "--count", "8", "--seed", "3", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&run.stderr));
+    assert!(stdout.contains("8 of 8 attempts reached the goal; 0 failed"), "{stdout}");
+
+    let again = dir.path().join("again.npz");
+    let status = crisp().args(["demos", "--task", "maze", "--count", "8", "--seed", "3", "--out"]).arg(&again).output().expect("runs");
+    assert!(status.status.success());
+    assert_eq!(std::fs::read(&out).expect("file"), std::fs::read(&again).expect("file"), "same seed, same bytes");
+
+    let inspect = crisp().arg("inspect").arg(&out).arg("--episodes").output().expect("runs");
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(inspect.status.success(), "{text}");
+    assert!(text.contains("episodes    8"), "{text}");
+    assert!(text.contains("observation 124 / goal 3 / action 4"), "{text}");
+    assert!(text.contains("replay      8/8 reach the goal"), "{text}");
+    assert_eq!(text.matches(" success ").count(), 8, "{text}");
+}
+
+fn assert_one_line_error(args: &[&str], code: i32, needle: &str) {
+    let run = crisp().args(args).output().expect("runs");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(code), "{args:?}: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line, no backtrace: {stderr}");
+    assert!(stderr.contains(needle), "{args:?}: {stderr}");
+}
+
+#[test]
+fn wrong_arguments_and_bad_files_exit_non_zero_with_one_line() {
+    assert_one_line_error(&["demos", "--task", "pinball", "--out", "x.npz"], 2, "unknown task \"pinball\"");
+    assert_one_line_error(&["demos", "--task", "maze"], 2, "--out");
+    assert_one_line_error(&["frobnicate"], 2, "frobnicate");
+    assert_one_line_error(&["demos", "--task", "maze", "--count", "0", "--out", "x.npz"], 1, "--count must be at least 1");
+    assert_one_line_error(&["inspect", "/no/such/file.npz"], 1, "/no/such/file.npz");
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let empty = dir.path().join("empty.npz");
+    std::fs::write(&empty, b"").expect("write");
+    let p = empty.display().to_string();
+    assert_one_line_error(&["inspect", &p], 1, "the file is empty");
+    let junk = dir.path().join("junk.npz");
+    std::fs::write(&junk, b"PK\x03\x04 truncated").expect("write");
+    let p = junk.display().to_string();
+    assert_one_line_error(&["inspect", &p], 1, "not a valid .npz archive");
+}
