@@ -1,4 +1,4 @@
-//! The first workbench window, driven by its labels (egui_kittest, no GPU needed).
+//! The first workbench window, driven by its labels (`egui_kittest`, no GPU needed).
 
 use crisp_workbench::{AppState, WorkbenchApp};
 use egui_kittest::Harness;

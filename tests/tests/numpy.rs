@@ -1,4 +1,4 @@
-//! NumPy reads our demo files: the format is what the docs say, for an independent reader.
+//! `NumPy` reads our demo files: the format is what the docs say, for an independent reader.
 //!
 //! Needs a Python with numpy (`python3 -m pip install numpy`; `.ci/run` installs it). Set
 //! `CRISP_PYTHON` to use another interpreter.

@@ -168,7 +168,9 @@ fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
     }
     progress.finish_and_clear();
     if per_episode {
-        lines.iter().for_each(|l| println!("{l}"));
+        for l in &lines {
+            println!("{l}");
+        }
     }
     println!("replay      {ok}/{} reach the goal; max state error {worst_error:.2e}", demos.episodes.len());
     Ok(())

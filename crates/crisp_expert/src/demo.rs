@@ -2,7 +2,7 @@
 //!
 //! # The file format
 //!
-//! A demo file is a NumPy `.npz` archive (a zip of `.npy` arrays, deflate-compressed), so
+//! A demo file is a `NumPy` `.npz` archive (a zip of `.npy` arrays, deflate-compressed), so
 //! `numpy.load("maze.npz")` reads it. With `N` episodes, `T` the longest episode's number of
 //! actions, and `O`, `G`, `A` the task's observation, goal and action dimensions:
 //!
@@ -236,11 +236,10 @@ impl DemoSet {
             return Err(named.err(DemoErrorKind::UnsupportedVersion(version)));
         }
         let task: String = scalar(&named, "task", read("task")?)?;
-        if let Some(spec) = expected {
-            if task != spec.name {
+        if let Some(spec) = expected
+            && task != spec.name {
                 return Err(named.err(DemoErrorKind::WrongTask { found: task, expected: spec.name.to_owned() }));
             }
-        }
         let generator: String = scalar(&named, "generator", read("generator")?)?;
         let generator_seed: u64 = scalar(&named, "generator_seed", read("generator_seed")?)?;
         let (layout_shape, layouts) = array::<i64>(&named, "layout", read("layout")?)?;

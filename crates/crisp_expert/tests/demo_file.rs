@@ -32,7 +32,7 @@ fn small_set() -> DemoSet {
 }
 
 /// Rewrites one array of an `.npz` file (or drops it with `None`).
-fn replace_array(bytes: &[u8], name: &str, with: Option<Vec<u8>>) -> Vec<u8> {
+fn replace_array(bytes: &[u8], name: &str, with: Option<&[u8]>) -> Vec<u8> {
     let mut zin = zip::ZipArchive::new(Cursor::new(bytes)).expect("valid zip");
     let mut zout = zip::ZipWriter::new(Cursor::new(Vec::new()));
     let opts = zip::write::SimpleFileOptions::default();
@@ -43,7 +43,7 @@ fn replace_array(bytes: &[u8], name: &str, with: Option<Vec<u8>>) -> Vec<u8> {
         f.read_to_end(&mut data).expect("read");
         if fname == format!("{name}.npy") {
             match &with {
-                Some(new) => data.clone_from(new),
+                Some(new) => data = new.to_vec(),
                 None => continue,
             }
         }
@@ -153,7 +153,7 @@ fn empty_and_truncated_files_are_clear_errors() {
     let mut no_episodes = small_set();
     no_episodes.episodes.clear();
     assert!(matches!(no_episodes.to_npz_bytes(), Err(DemoErrorKind::Empty(_))));
-    let no_rows = replace_array(&good, "lengths", Some(npy_i64(&[], &[0])));
+    let no_rows = replace_array(&good, "lengths", Some(&npy_i64(&[], &[0])));
     assert_kind(&load_err(&no_rows), |k| matches!(k, DemoErrorKind::Empty(_)) || matches!(k, DemoErrorKind::BadArray { .. }), "no episodes");
 }
 
@@ -177,13 +177,13 @@ fn missing_arrays_wrong_task_and_wrong_dimensions_are_clear_errors() {
     assert_kind(&err, |k| matches!(k, DemoErrorKind::WrongDimension { found: 10, expected: 124, .. }), "wrong obs dim");
 
     // Shapes that disagree with each other.
-    let bad_shape = replace_array(&good, "observations", Some(npy_f32(&[0.0; 3 * 4 * 124], &[3, 4, 124])));
+    let bad_shape = replace_array(&good, "observations", Some(&npy_f32(&[0.0; 3 * 4 * 124], &[3, 4, 124])));
     assert_kind(&load_err(&bad_shape), |k| matches!(k, DemoErrorKind::BadArray { name, .. } if name == "observations"), "bad shape");
-    let wrong_dtype = replace_array(&good, "lengths", Some(npy_f32(&[5.0, 2.0, 8.0], &[3])));
+    let wrong_dtype = replace_array(&good, "lengths", Some(&npy_f32(&[5.0, 2.0, 8.0], &[3])));
     assert_kind(&load_err(&wrong_dtype), |k| matches!(k, DemoErrorKind::BadArray { name, .. } if name == "lengths"), "wrong dtype");
-    let too_long = replace_array(&good, "lengths", Some(npy_i64(&[5, 2, 99], &[3])));
+    let too_long = replace_array(&good, "lengths", Some(&npy_i64(&[5, 2, 99], &[3])));
     assert_kind(&load_err(&too_long), |k| matches!(k, DemoErrorKind::BadLength { episode: 2, length: 99, .. }), "bad length");
-    let version = replace_array(&good, "format_version", Some(npy_i64(&[7], &[])));
+    let version = replace_array(&good, "format_version", Some(&npy_i64(&[7], &[])));
     assert_kind(&load_err(&version), |k| matches!(k, DemoErrorKind::UnsupportedVersion(7)), "version");
 }
 
@@ -195,14 +195,14 @@ fn nan_and_infinite_values_are_clear_errors() {
     for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
         let mut obs = vec![0.0f32; (n * (t + 1) * 124) as usize];
         obs[((t + 1) * 124 + 124 + 3) as usize] = bad; // episode 1, step 1
-        let file = replace_array(&good, "observations", Some(npy_f32(&obs, &[n, t + 1, 124])));
+        let file = replace_array(&good, "observations", Some(&npy_f32(&obs, &[n, t + 1, 124])));
         let err = load_err(&file);
         assert_kind(&err, |k| matches!(k, DemoErrorKind::NotFinite { episode: 1, step: 1, .. }), "non-finite observation");
     }
     // Padding past an episode's end is not data: a NaN there is ignored.
     let mut obs = vec![0.0f32; (n * (t + 1) * 124) as usize];
     obs[((t + 1) * 124 + 7 * 124) as usize] = f32::NAN; // episode 1 (length 2), step 7
-    let file = replace_array(&good, "observations", Some(npy_f32(&obs, &[n, t + 1, 124])));
+    let file = replace_array(&good, "observations", Some(&npy_f32(&obs, &[n, t + 1, 124])));
     assert!(DemoSet::from_npz_bytes("pad.npz", &file, Some(&maze_spec())).is_ok());
     // Writing refuses non-finite values too.
     let mut nan = small_set();

@@ -41,7 +41,7 @@ pub struct MazeConfig {
     pub wall_height: f32,
     /// Metres moved per unit of action per step (0.05, as the Fetch tasks).
     pub action_scale: f32,
-    /// Physics substeps per action (20, as the authors' MuJoCo tasks).
+    /// Physics substeps per action (20, as the authors' `MuJoCo` tasks).
     pub substeps: usize,
     /// Duration of one substep in seconds (0.002: 0.04 s per action).
     pub substep_dt: f32,
