@@ -1,0 +1,457 @@
+//! Primitive-informed parsing (PIP), Algorithm 1 of the paper, and the parsers it is compared
+//! with.
+//!
+//! PIP re-segments state-only expert demos with the **current** low-level primitive: from the
+//! segment's initial state `s_in`, each later demo state `s_i` is handed to the primitive as a
+//! subgoal after a reset to `s_in`; if the primitive does not reach it within `c` steps
+//! (judged by the task's sparse reward: reached when it is 0), the last reachable state
+//! `s_{i-1}` becomes the subgoal of the segment `(s_in, s_{i-1}, g)` and parsing restarts from
+//! `s_{i-1}`. The resulting subgoal transitions form `D_g`, the expert data of the high level.
+//! Two details Algorithm 1 leaves open are settled here: when nothing past `s_in` is reachable
+//! no segment is added (Algorithm 1 would label `s_in` with itself) and parsing restarts from
+//! the failing state; and the last segment is closed by the final demo state when the
+//! primitive reaches it.
+//!
+//! [`PipVariant`] selects:
+//! - [`PipVariant::Paper`]: Algorithm 1 as printed: the **last reachable** state is the subgoal.
+//! - [`PipVariant::Authors`]: the authors' code (REFERENCE.md): the **first unreachable**
+//!   state is the subgoal label, every state inside the segment is paired with it, and parsing
+//!   restarts from the failing index.
+//! - [`PipVariant::FixedWindow`]: RPL's parsing: a subgoal every `k` demo states, no rollouts.
+//!
+//! Besides `D_g`, every parse returns a [`PipTrace`]: each attempt (from which index, which
+//! candidate, reached or not, the closest distance, the steps used, the rolled-out path) and the
+//! resulting segments. It is the tool for debugging a failed segment.
+
+use crisp_env::{Env, EnvError, goal_distance};
+use crisp_expert::Episode;
+use rayon::prelude::*;
+
+/// A low-level policy PIP can roll out: deterministic, shareable across parsing threads.
+pub trait Primitive: Sync {
+    /// The action for `observation` when pursuing `subgoal` (a point in achieved-goal space).
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32>;
+}
+
+impl<F: Fn(&[f32], &[f32]) -> Vec<f32> + Sync> Primitive for F {
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        self(observation, subgoal)
+    }
+}
+
+/// Which parser builds `D_g`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PipVariant {
+    /// Algorithm 1 of the paper: the last reachable state is the subgoal (the default).
+    Paper,
+    /// The authors' code: the first unreachable state is the subgoal label of every state of
+    /// the segment.
+    Authors,
+    /// RPL's fixed-window parsing: a subgoal every `k` demo states.
+    FixedWindow {
+        /// Window length in demo states.
+        k: usize,
+    },
+}
+
+/// PIP settings.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PipConfig {
+    /// The parser (default: the paper's).
+    pub variant: PipVariant,
+    /// Low-level steps the primitive gets per candidate (REFERENCE.md: 15 for the maze, = `c`).
+    pub reach_budget: usize,
+}
+
+impl Default for PipConfig {
+    fn default() -> Self {
+        Self { variant: PipVariant::Paper, reach_budget: 15 }
+    }
+}
+
+/// One subgoal transition of `D_g`: `(s, s_g, g)` and the state the segment ends in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubgoalTransition {
+    /// The observation the segment starts from (`s_in`, or a state inside the segment).
+    pub observation: Vec<f32>,
+    /// The subgoal label, in achieved-goal space.
+    pub subgoal: Vec<f32>,
+    /// The episode's final goal `g`.
+    pub goal: Vec<f32>,
+    /// The observation of the subgoal's demo state.
+    pub next_observation: Vec<f32>,
+    /// Demo index of the start state.
+    pub from: usize,
+    /// Demo index of the subgoal state.
+    pub to: usize,
+}
+
+/// One rollout of the primitive toward a candidate demo state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Attempt {
+    /// Demo index the rollout started from (`s_in`).
+    pub from: usize,
+    /// Demo index of the candidate subgoal (`s_i`).
+    pub candidate: usize,
+    /// Whether the primitive reached it within the budget.
+    pub reached: bool,
+    /// The closest the achieved goal came to the candidate.
+    pub closest_distance: f32,
+    /// Steps taken (stops early once reached).
+    pub steps_used: usize,
+    /// Achieved goals along the rollout, the start included.
+    pub path: Vec<Vec<f32>>,
+}
+
+/// A segment of the parsed demo: the subgoal for the states from `start` is state `end`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Segment {
+    /// Demo index of the segment's initial state.
+    pub start: usize,
+    /// Demo index of its subgoal.
+    pub end: usize,
+}
+
+/// Everything PIP did on one demo.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct PipTrace {
+    /// Index of the demo in its set.
+    pub demo: usize,
+    /// Every rollout, in order.
+    pub attempts: Vec<Attempt>,
+    /// The resulting segments, in order.
+    pub segments: Vec<Segment>,
+}
+
+impl PipTrace {
+    /// The attempts that missed their candidate.
+    pub fn failed_attempts(&self) -> impl Iterator<Item = &Attempt> {
+        self.attempts.iter().filter(|a| !a.reached)
+    }
+}
+
+/// The result of parsing one demo.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Parsed {
+    /// Its subgoal transitions.
+    pub transitions: Vec<SubgoalTransition>,
+    /// What happened.
+    pub trace: PipTrace,
+}
+
+/// Rolls the primitive out for at most `budget` steps from demo state `from` toward demo state
+/// `candidate`.
+fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: usize, candidate: usize, budget: usize) -> Result<Attempt, EnvError> {
+    let mut obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
+    let subgoal = &demo.achieved_goals[candidate];
+    let mut path = vec![obs.achieved_goal.clone()];
+    let mut closest = goal_distance(&obs.achieved_goal, subgoal);
+    // A state already within reach counts as reached with zero steps.
+    let mut reached = env.compute_reward(&obs.achieved_goal, subgoal) == 0.0;
+    let mut steps_used = 0;
+    while !reached && steps_used < budget {
+        let action = primitive.act(&obs.observation, subgoal);
+        obs = env.step(&action)?.obs;
+        steps_used += 1;
+        path.push(obs.achieved_goal.clone());
+        closest = closest.min(goal_distance(&obs.achieved_goal, subgoal));
+        reached = env.compute_reward(&obs.achieved_goal, subgoal) == 0.0;
+    }
+    Ok(Attempt { from, candidate, reached, closest_distance: closest, steps_used, path })
+}
+
+fn transition(demo: &Episode, from: usize, to: usize) -> SubgoalTransition {
+    SubgoalTransition {
+        observation: demo.observations[from].clone(),
+        subgoal: demo.achieved_goals[to].clone(),
+        goal: demo.desired_goals[from].clone(),
+        next_observation: demo.observations[to].clone(),
+        from,
+        to,
+    }
+}
+
+/// Parses one demo (see the module docs for the variants).
+pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index: usize, config: &PipConfig) -> Result<Parsed, EnvError> {
+    let last = demo.observations.len().saturating_sub(1);
+    let mut out = Parsed { transitions: Vec::new(), trace: PipTrace { demo: index, ..PipTrace::default() } };
+    if last == 0 {
+        return Ok(out);
+    }
+    let push_segment = |out: &mut Parsed, start: usize, end: usize, all_pairs: bool| {
+        out.trace.segments.push(Segment { start, end });
+        let starts = if all_pairs { start..end } else { start..start + 1 };
+        out.transitions.extend(starts.map(|s| transition(demo, s, end)));
+    };
+    match config.variant {
+        PipVariant::FixedWindow { k } => {
+            let k = k.max(1);
+            let mut start = 0;
+            while start < last {
+                let end = (start + k).min(last);
+                push_segment(&mut out, start, end, false);
+                start = end;
+            }
+        }
+        PipVariant::Paper => {
+            let mut s_in = 0;
+            let mut last_reached = 0;
+            for i in 1..=last {
+                let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
+                let reached = a.reached;
+                out.trace.attempts.push(a);
+                if reached {
+                    last_reached = i;
+                } else if last_reached > s_in {
+                    // Unreachable: the last reachable state closes the segment and parsing
+                    // goes on from it (Algorithm 1's `s_in <- s_{i-1}`).
+                    push_segment(&mut out, s_in, last_reached, false);
+                    s_in = last_reached;
+                } else {
+                    // Not even the next demo state is reachable from s_in: Algorithm 1 would
+                    // label s_in with itself. No segment; restart from the failing state, as
+                    // the authors' code does. The trace keeps the failed attempt.
+                    s_in = i;
+                    last_reached = i;
+                }
+            }
+            // The loop ends without a segment toward the final state: close it with one when
+            // the primitive reaches the final state from s_in (reusing the last attempt when it
+            // was exactly that one).
+            if s_in < last {
+                let tried = out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last);
+                let reached = match tried {
+                    Some(a) => a.reached,
+                    None => {
+                        let a = attempt(env, primitive, demo, s_in, last, config.reach_budget)?;
+                        let reached = a.reached;
+                        out.trace.attempts.push(a);
+                        reached
+                    }
+                };
+                if reached {
+                    push_segment(&mut out, s_in, last, false);
+                }
+            }
+        }
+        PipVariant::Authors => {
+            let mut s_in = 0;
+            let mut i = 1;
+            while i <= last {
+                let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
+                let reached = a.reached;
+                out.trace.attempts.push(a);
+                if !reached {
+                    // The first unreachable state labels every state of the segment; parsing
+                    // restarts from it.
+                    push_segment(&mut out, s_in, i, true);
+                    s_in = i;
+                }
+                i += 1;
+            }
+            if s_in < last {
+                push_segment(&mut out, s_in, last, true);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Parses every demo in parallel. Each worker builds its own env with `make_env`; results are
+/// in demo order and do not depend on scheduling.
+pub fn parse_all(
+    demos: &[Episode],
+    make_env: &(dyn Fn() -> Box<dyn Env> + Sync),
+    primitive: &dyn Primitive,
+    config: &PipConfig,
+) -> Result<Vec<Parsed>, EnvError> {
+    demos
+        .par_iter()
+        .enumerate()
+        .map_init(make_env, |env, (i, demo)| parse(env.as_mut(), primitive, demo, i, config))
+        .collect()
+}
+
+/// Summary statistics of a parse, as logged every PIP rebuild.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct PipStats {
+    /// Mean number of segments per demo.
+    pub segments_per_demo: f32,
+    /// Mean distance, in goal space, between a segment's start and its subgoal.
+    pub mean_subgoal_distance: f32,
+    /// Fraction of attempts that missed.
+    pub failed_fraction: f32,
+    /// Total primitive steps spent.
+    pub rollout_steps: usize,
+}
+
+/// Statistics over parsed demos.
+pub fn stats(demos: &[Episode], parsed: &[Parsed]) -> PipStats {
+    let segments: usize = parsed.iter().map(|p| p.trace.segments.len()).sum();
+    let attempts: usize = parsed.iter().map(|p| p.trace.attempts.len()).sum();
+    let failed: usize = parsed.iter().map(|p| p.trace.failed_attempts().count()).sum();
+    let distances: Vec<f32> = parsed
+        .iter()
+        .zip(demos)
+        .flat_map(|(p, d)| p.trace.segments.iter().map(move |s| goal_distance(&d.achieved_goals[s.start], &d.achieved_goals[s.end])))
+        .collect();
+    PipStats {
+        segments_per_demo: segments as f32 / parsed.len().max(1) as f32,
+        mean_subgoal_distance: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
+        failed_fraction: failed as f32 / attempts.max(1) as f32,
+        rollout_steps: parsed.iter().flat_map(|p| &p.trace.attempts).map(|a| a.steps_used).sum(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crisp_env::{EnvSpec, Observation, Scene, Step};
+
+    /// A point on a line: `x += clamp(a, -1, 1) * 0.1`; reached within 0.05.
+    struct Line {
+        spec: EnvSpec,
+        x: f32,
+        goal: f32,
+    }
+
+    impl Line {
+        fn new() -> Self {
+            let spec = EnvSpec {
+                name: "line",
+                obs_dim: 1,
+                goal_dim: 1,
+                action_dim: 1,
+                action_low: vec![-1.0],
+                action_high: vec![1.0],
+                obs_low: vec![-10.0],
+                obs_high: vec![10.0],
+                goal_low: vec![-10.0],
+                goal_high: vec![10.0],
+                distance_threshold: 0.05,
+                max_episode_steps: 100,
+                low_level_horizon: 3,
+                high_level_horizon: 10,
+            };
+            Self { spec, x: 0.0, goal: 1.0 }
+        }
+    }
+
+    impl Env for Line {
+        fn spec(&self) -> &EnvSpec {
+            &self.spec
+        }
+        fn reset(&mut self, _seed: u64) -> Observation {
+            self.x = 0.0;
+            self.observe()
+        }
+        fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+            self.x += action[0].clamp(-1.0, 1.0) * 0.1;
+            let obs = self.observe();
+            let success = self.is_success(&obs.achieved_goal, &obs.desired_goal);
+            Ok(Step { obs, reward: if success { 0.0 } else { -1.0 }, terminated: false, truncated: false, success })
+        }
+        fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
+            self.x = observation[0];
+            self.goal = desired_goal[0];
+            Ok(self.observe())
+        }
+        fn observe(&self) -> Observation {
+            Observation { observation: vec![self.x], achieved_goal: vec![self.x], desired_goal: vec![self.goal] }
+        }
+        fn scene(&self) -> Scene {
+            Scene { bodies: vec![], markers: vec![], bounds: [[0.0; 3], [1.0; 3]] }
+        }
+    }
+
+    /// Demo states at 0, 0.1, ..., 1.0 (eleven states).
+    fn demo() -> Episode {
+        let xs: Vec<Vec<f32>> = (0..=10).map(|i| vec![i as f32 * 0.1]).collect();
+        Episode {
+            layout: 0,
+            observations: xs.clone(),
+            achieved_goals: xs.clone(),
+            desired_goals: vec![vec![1.0]; 11],
+            actions: vec![vec![1.0]; 10],
+        }
+    }
+
+    /// Full speed toward the subgoal: covers 0.1 per step, so with a budget of 3 steps it
+    /// reaches states up to 3 demo states ahead (0.3 + threshold 0.05) and not 4 (0.4).
+    fn primitive(obs: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        vec![((subgoal[0] - obs[0]) / 0.1).clamp(-1.0, 1.0)]
+    }
+
+    fn segments(variant: PipVariant) -> (Vec<(usize, usize)>, Parsed) {
+        let config = PipConfig { variant, reach_budget: 3 };
+        let parsed = parse(&mut Line::new(), &primitive, &demo(), 0, &config).expect("parses");
+        (parsed.trace.segments.iter().map(|s| (s.start, s.end)).collect(), parsed)
+    }
+
+    #[test]
+    fn paper_variant_takes_the_last_reachable_state() {
+        let (segs, parsed) = segments(PipVariant::Paper);
+        assert_eq!(segs, vec![(0, 3), (3, 6), (6, 9), (9, 10)]);
+        // One transition per segment, labelled with the subgoal state's achieved goal.
+        let t: Vec<_> = parsed.transitions.iter().map(|t| (t.from, t.to)).collect();
+        assert_eq!(t, segs);
+        assert!((parsed.transitions[1].subgoal[0] - 0.6).abs() < 1e-6);
+        // The failures are the candidates four states ahead.
+        let failed: Vec<_> = parsed.trace.failed_attempts().map(|a| (a.from, a.candidate)).collect();
+        assert_eq!(failed, vec![(0, 4), (3, 7), (6, 10)]);
+        let miss = parsed.trace.failed_attempts().next().expect("a failure");
+        assert_eq!(miss.steps_used, 3);
+        assert!((miss.closest_distance - 0.1).abs() < 1e-5, "{}", miss.closest_distance);
+        assert_eq!(miss.path.len(), 4, "start plus three steps");
+    }
+
+    #[test]
+    fn authors_variant_takes_the_first_unreachable_state_for_every_state_of_the_segment() {
+        let (segs, parsed) = segments(PipVariant::Authors);
+        assert_eq!(segs, vec![(0, 4), (4, 8), (8, 10)]);
+        let t: Vec<_> = parsed.transitions.iter().map(|t| (t.from, t.to)).collect();
+        let want: Vec<_> = (0..4).map(|s| (s, 4)).chain((4..8).map(|s| (s, 8))).chain((8..10).map(|s| (s, 10))).collect();
+        assert_eq!(t, want);
+    }
+
+    #[test]
+    fn fixed_window_parsing_gives_windows_of_k() {
+        for k in [1, 2, 3, 4, 7, 20] {
+            let (segs, parsed) = segments(PipVariant::FixedWindow { k });
+            assert!(parsed.trace.attempts.is_empty(), "no rollouts");
+            assert_eq!(segs.first().map(|s| s.0), Some(0));
+            assert_eq!(segs.last().map(|s| s.1), Some(10));
+            for w in segs.windows(2) {
+                assert_eq!(w[0].1, w[1].0, "segments chain");
+            }
+            for &(a, b) in &segs[..segs.len() - 1] {
+                assert_eq!(b - a, k.min(10), "k = {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_primitive_that_cannot_move_adds_no_segment() {
+        let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3 };
+        let still = |_: &[f32], _: &[f32]| vec![0.0];
+        let parsed = parse(&mut Line::new(), &still, &demo(), 0, &config).expect("parses");
+        assert!(parsed.trace.segments.is_empty());
+        assert!(parsed.transitions.is_empty());
+        assert!(parsed.trace.attempts.iter().all(|a| !a.reached && a.steps_used == 3));
+    }
+
+    #[test]
+    fn parse_all_is_parallel_and_deterministic() {
+        let demos = vec![demo(); 16];
+        let make = || -> Box<dyn Env> { Box::new(Line::new()) };
+        let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3 };
+        let a = parse_all(&demos, &make, &primitive, &config).expect("parses");
+        let b = parse_all(&demos, &make, &primitive, &config).expect("parses");
+        assert_eq!(a, b);
+        assert!(a.iter().enumerate().all(|(i, p)| p.trace.demo == i));
+        let s = stats(&demos, &a);
+        assert!((s.segments_per_demo - 4.0).abs() < 1e-6);
+    }
+}

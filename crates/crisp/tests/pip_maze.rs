@@ -1,0 +1,45 @@
+//! PIP on the bundled maze demos with a scripted straight-line primitive.
+
+use crisp::pip::{self, PipConfig, PipVariant};
+use crisp_env::TaskKind;
+use crisp_expert::DemoSet;
+
+const BUNDLED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demos/maze.npz");
+
+/// Heads straight for the subgoal at full speed: blind to walls, like an untrained but
+/// well-aimed primitive.
+fn straight(obs: &[f32], subgoal: &[f32]) -> Vec<f32> {
+    vec![((subgoal[0] - obs[0]) / 0.05).clamp(-1.0, 1.0), ((subgoal[1] - obs[1]) / 0.05).clamp(-1.0, 1.0), 0.0, 0.0]
+}
+
+#[test]
+fn straight_line_primitive_segments_every_bundled_demo() {
+    let demos = DemoSet::load(BUNDLED, Some(TaskKind::Maze.make().spec())).expect("bundled demos");
+    let make = || TaskKind::Maze.make();
+    for variant in [PipVariant::Paper, PipVariant::Authors] {
+        let config = PipConfig { variant, reach_budget: 15 };
+        let parsed = pip::parse_all(&demos.episodes, &make, &straight, &config).expect("parses");
+        for (p, d) in parsed.iter().zip(&demos.episodes) {
+            // The RRT path is piecewise straight, so a straight-line primitive reaches the
+            // goal segment by segment: the segments chain from the start to the final state.
+            let segs = &p.trace.segments;
+            assert_eq!(segs.first().map(|s| s.start), Some(0), "{variant:?} demo {}", p.trace.demo);
+            assert_eq!(segs.last().map(|s| s.end), Some(d.len()), "{variant:?} demo {}", p.trace.demo);
+            assert!(segs.windows(2).all(|w| w[0].end == w[1].start));
+        }
+        let stats = pip::stats(&demos.episodes, &parsed);
+        assert!(stats.segments_per_demo >= 1.0 && stats.mean_subgoal_distance > 0.0, "{stats:?}");
+    }
+}
+
+#[test]
+fn a_shorter_reach_budget_gives_more_segments() {
+    let demos = DemoSet::load(BUNDLED, Some(TaskKind::Maze.make().spec())).expect("bundled demos");
+    let make = || TaskKind::Maze.make();
+    let count = |budget| {
+        let config = PipConfig { variant: PipVariant::Paper, reach_budget: budget };
+        pip::stats(&demos.episodes, &pip::parse_all(&demos.episodes, &make, &straight, &config).expect("parses")).segments_per_demo
+    };
+    let (short, long) = (count(3), count(15));
+    assert!(short > long, "budget 3: {short} segments per demo, budget 15: {long}");
+}
