@@ -1,7 +1,16 @@
 //! CRISP: primitive-informed parsing, the two-level hierarchy, the trainer and its baselines.
 //!
 //! Part of CRISP Workbench. Headless: the CLI, the workbench and the tests drive it the same
-//! way. So far: [`pip`] (Algorithm 1 of the paper, the authors' variant, and RPL's fixed-window
-//! parsing), with the full per-attempt trace the workbench's PIP stepper shows.
+//! way.
+//! - [`pip`]: Algorithm 1 of the paper, the authors' variant, and RPL's fixed-window parsing,
+//!   with the full per-attempt trace the workbench's PIP stepper shows.
+//! - [`config`]: every hyperparameter ([`config::TrainConfig`]) and the methods
+//!   ([`config::Method`]).
+//! - [`trainer`]: Algorithm 2 (CRISP) and every baseline from one loop.
 
+pub mod config;
 pub mod pip;
+pub mod trainer;
+
+/// The bundled maze demos, so a run has data with no file at hand.
+pub const BUNDLED_MAZE_DEMOS: &[u8] = include_bytes!("../../../assets/demos/maze.npz");

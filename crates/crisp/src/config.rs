@@ -1,0 +1,209 @@
+//! Every hyperparameter of a training run, in one serde struct per component. Each field's
+//! doc gives the paper's or the authors' value (REFERENCE.md); `TrainConfig::paper()` is the
+//! paper's table, `TrainConfig::default()` a smaller preset that fits two CPU cores.
+
+use crisp_env::TaskKind;
+use crisp_learn::discriminator::DiscriminatorConfig;
+use crisp_learn::normalizer::NormalizerConfig;
+use crisp_learn::sac::SacConfig;
+
+use crate::pip::{PipConfig, PipVariant};
+
+/// Which algorithm the trainer runs. All share one trainer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// CRISP with the LSGAN IRL regularizer at both levels, `D_g` from PIP.
+    CrispIrl,
+    /// CRISP with the BC (Q-filtered) regularizer at both levels, `D_g` from PIP.
+    CrispBc,
+    /// CRISP-IRL with `D_g` from fixed-window parsing.
+    CrispRpl,
+    /// Relay policy learning as the paper compares it: fixed-window parsing, BC regularization.
+    Rpl,
+    /// Two-level SAC, no demos.
+    Hier,
+    /// HIER with a penalty on the high level whenever the primitive misses its subgoal.
+    HierNeg,
+    /// One-level SAC over the full horizon.
+    Flat,
+}
+
+impl Method {
+    /// Every method.
+    pub const ALL: [Method; 7] = [Method::CrispIrl, Method::CrispBc, Method::CrispRpl, Method::Rpl, Method::Hier, Method::HierNeg, Method::Flat];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::CrispIrl => "crisp-irl",
+            Method::CrispBc => "crisp-bc",
+            Method::CrispRpl => "crisp-rpl",
+            Method::Rpl => "rpl",
+            Method::Hier => "hier",
+            Method::HierNeg => "hier-neg",
+            Method::Flat => "flat",
+        }
+    }
+
+    /// Whether the method uses the demos.
+    pub fn uses_demos(self) -> bool {
+        matches!(self, Method::CrispIrl | Method::CrispBc | Method::CrispRpl | Method::Rpl)
+    }
+
+    /// Whether the regularizer is the adversarial (IRL) one; otherwise BC.
+    pub fn adversarial(self) -> bool {
+        matches!(self, Method::CrispIrl | Method::CrispRpl)
+    }
+
+    /// Whether `D_g` comes from PIP (re-parsed every `p` epochs) rather than a fixed window.
+    pub fn uses_pip(self) -> bool {
+        matches!(self, Method::CrispIrl | Method::CrispBc)
+    }
+
+    /// Whether the agent is hierarchical.
+    pub fn hierarchical(self) -> bool {
+        self != Method::Flat
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            let known: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
+            format!("unknown method {s:?} (known: {})", known.join(", "))
+        })
+    }
+}
+
+/// A training run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The task (maze).
+    pub task: TaskKind,
+    /// The algorithm.
+    pub method: Method,
+    /// Seed of everything random in the run.
+    pub seed: u64,
+    /// Epochs; one epoch = one training episode, then the updates (REFERENCE.md).
+    pub epochs: usize,
+    /// Gradient updates per level per epoch (10).
+    pub updates_per_epoch: usize,
+    /// Batch rows per update (paper 1024; CPU preset 256).
+    pub batch_size: usize,
+    /// Rows of each batch's regularizer drawn from the expert data (128).
+    pub expert_batch: usize,
+    /// Replay capacity in transitions per level (1e7 in the authors' code; 1e6 here).
+    pub replay_capacity: usize,
+    /// HER relabeling: `k` future goals per real one (4); 0 turns HER off.
+    pub her_k: usize,
+    /// Probability of a uniformly random action while exploring (0.2).
+    pub random_eps: f64,
+    /// Gaussian noise added to explored actions (0.05).
+    pub noise_eps: f32,
+    /// Regularizer weight `psi` (REFERENCE.md: 0.001 for the maze).
+    pub psi: f32,
+    /// Weight of the RL term in the actor loss when a regularizer is on (0.001).
+    pub rl_weight: f32,
+    /// The high-level learner.
+    pub high: SacConfig,
+    /// The low-level learner (the primitive).
+    pub low: SacConfig,
+    /// The discriminators of CRISP-IRL and CRISP-RPL.
+    pub discriminator: DiscriminatorConfig,
+    /// Observation normalization (eps 0.01, clip 5, raw clip 200).
+    pub normalizer: NormalizerConfig,
+    /// PIP settings (variant, reach budget `c`).
+    pub pip: PipConfig,
+    /// `D_g` is rebuilt every `pip_period` epochs (`p`: 50 for the maze).
+    pub pip_period: usize,
+    /// RPL's window `k` in demo states for fixed-window parsing.
+    pub rpl_window: usize,
+    /// HIER-NEG's extra reward when the primitive misses its subgoal (-1).
+    pub miss_penalty: f32,
+    /// Evaluate every this many epochs (and at the end).
+    pub eval_every: usize,
+    /// Evaluation episodes on the test layouts, deterministic actions (100).
+    pub eval_episodes: usize,
+    /// The demo file (the bundled maze demos when empty).
+    pub demos: Option<std::path::PathBuf>,
+    /// How many demos to use (all when `None`; the paper uses 100).
+    pub demo_count: Option<usize>,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            task: TaskKind::Maze,
+            method: Method::CrispIrl,
+            seed: 0,
+            epochs: 2100,
+            updates_per_epoch: 10,
+            batch_size: 256,
+            expert_batch: 128,
+            replay_capacity: 1_000_000,
+            her_k: 4,
+            random_eps: 0.2,
+            noise_eps: 0.05,
+            psi: 0.001,
+            rl_weight: 0.001,
+            high: SacConfig::default(),
+            low: SacConfig::default(),
+            discriminator: DiscriminatorConfig::default(),
+            normalizer: NormalizerConfig::default(),
+            pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
+            pip_period: 50,
+            rpl_window: 15,
+            miss_penalty: -1.0,
+            eval_every: 50,
+            eval_episodes: 100,
+            demos: None,
+            demo_count: None,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// The paper's table: 3 x 512 networks, batch 1024.
+    pub fn paper() -> Self {
+        Self { batch_size: 1024, high: SacConfig::paper(), low: SacConfig::paper(), ..Self::default() }
+    }
+
+    /// Checks the values that would make a run meaningless or panic.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("epochs", self.epochs),
+            ("batch_size", self.batch_size),
+            ("pip_period", self.pip_period),
+            ("rpl_window", self.rpl_window),
+            ("eval_every", self.eval_every),
+            ("pip.reach_budget", self.pip.reach_budget),
+        ];
+        for (name, v) in positive {
+            if v == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.random_eps) {
+            return Err(format!("random_eps must be in [0, 1], got {}", self.random_eps));
+        }
+        for (name, v) in [("psi", self.psi), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps)] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(format!("{name} must be finite and non-negative, got {v}"));
+            }
+        }
+        if self.high.hidden.is_empty() || self.low.hidden.is_empty() {
+            return Err("networks need at least one hidden layer".into());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,589 @@
+//! The trainer: Algorithm 2 of the paper (CRISP) and every baseline, from one loop.
+//!
+//! One epoch = one training episode collected with both levels exploring, then
+//! `updates_per_epoch` gradient updates of each level (the two levels update at the same time on
+//! two named threads), a PIP rebuild of `D_g` every `pip_period` epochs for the PIP methods,
+//! and an evaluation on the held-out test layouts every `eval_every` epochs.
+//!
+//! The hierarchy (Problem Formulation): every `c` steps the high level proposes a subgoal `s_g`
+//! in achieved-goal space, bounded to the workspace; the low level acts toward it for at most
+//! `c` steps (stopping once it is reached) with sparse reward
+//! `r_in = -1(||s_t - s_g|| > delta)`; the high level's transition ends in the state the low
+//! level reached, with `r_ex = -1(||s_t - g|| > delta)`.
+
+use std::time::Instant;
+
+use crisp_env::{Env, EnvSpec, Observation, Split, goal_distance};
+use crisp_expert::{DemoSet, Episode};
+use crisp_learn::bc::Bc;
+use crisp_learn::discriminator::{Discriminator, DiscriminatorStats};
+use crisp_learn::normalizer::Normalizer;
+use crisp_learn::replay::{Dims, Replay, ReplayEpisode, future_p};
+use crisp_learn::sac::{ActorRegularizer, Batch, Sac, SacConfig, SacLosses};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::config::{Method, TrainConfig};
+use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, Primitive, SubgoalTransition};
+
+/// Why a run cannot start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The configuration is invalid.
+    #[error("invalid config: {0}")]
+    Config(String),
+    /// The demos could not be loaded.
+    #[error(transparent)]
+    Demos(#[from] crisp_expert::DemoError),
+    /// The environment rejected something.
+    #[error("environment: {0}")]
+    Env(#[from] crisp_env::EnvError),
+    /// A loss went NaN or infinite.
+    #[error("training diverged: {0}")]
+    NonFinite(#[from] crisp_learn::NonFinite),
+}
+
+/// A learner of one level with its normalizers and replay.
+struct Level {
+    sac: Sac,
+    obs_norm: Normalizer,
+    goal_norm: Normalizer,
+    replay: Replay,
+    rng: ChaCha8Rng,
+    obs_dim: usize,
+    goal_dim: usize,
+    action_dim: usize,
+}
+
+impl Level {
+    fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, seed: u64) -> Self {
+        let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
+        Self {
+            sac: Sac::new(obs_dim + goal_dim, action_dim, sac, seed),
+            obs_norm: Normalizer::new(obs_dim, config.normalizer.clone()),
+            goal_norm: Normalizer::new(goal_dim, config.normalizer.clone()),
+            replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
+            obs_dim,
+            goal_dim,
+            action_dim,
+        }
+    }
+
+    /// `[norm(obs), norm(goal)]` rows.
+    fn input(&self, obs: &[f32], goals: &[f32]) -> Vec<f32> {
+        let rows = obs.len() / self.obs_dim;
+        let mut o = obs.to_vec();
+        let mut g = goals.to_vec();
+        self.obs_norm.normalize(&mut o);
+        self.goal_norm.normalize(&mut g);
+        let mut out = Vec::with_capacity(rows * (self.obs_dim + self.goal_dim));
+        for r in 0..rows {
+            out.extend_from_slice(&o[r * self.obs_dim..(r + 1) * self.obs_dim]);
+            out.extend_from_slice(&g[r * self.goal_dim..(r + 1) * self.goal_dim]);
+        }
+        out
+    }
+
+    fn act(&self, obs: &[f32], goal: &[f32], deterministic: bool, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        self.sac.act(&self.input(obs, goal), 1, deterministic, rng)
+    }
+
+    /// Exploration: SAC's sample plus Gaussian noise, or a uniform action with `random_eps`.
+    fn explore(&self, obs: &[f32], goal: &[f32], config: &TrainConfig, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        if rng.random_bool(config.random_eps) {
+            return (0..self.action_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        }
+        let noise = Normal::new(0.0, config.noise_eps.max(1e-9)).unwrap_or_else(|_| Normal::new(0.0, 1e-9).expect("valid"));
+        self.act(obs, goal, false, rng).into_iter().map(|a| (a + noise.sample(rng)).clamp(-1.0, 1.0)).collect()
+    }
+}
+
+/// A deterministic low-level policy snapshot that PIP rolls out.
+struct PrimitivePolicy<'a> {
+    level: &'a Level,
+}
+
+impl Primitive for PrimitivePolicy<'_> {
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        let input = self.level.input(observation, subgoal);
+        self.level.sac.act_deterministic(&input, 1)
+    }
+}
+
+/// Maps a subgoal between goal space and the high level's `[-1, 1]` actions.
+#[derive(Clone, Debug)]
+struct GoalBox {
+    low: Vec<f32>,
+    high: Vec<f32>,
+}
+
+impl GoalBox {
+    fn to_goal(&self, action: &[f32]) -> Vec<f32> {
+        action.iter().zip(self.low.iter().zip(&self.high)).map(|(a, (l, h))| l + (a.clamp(-1.0, 1.0) + 1.0) * 0.5 * (h - l)).collect()
+    }
+
+    fn to_action(&self, goal: &[f32]) -> Vec<f32> {
+        goal.iter()
+            .zip(self.low.iter().zip(&self.high))
+            .map(|(g, (l, h))| if h > l { (2.0 * (g - l) / (h - l) - 1.0).clamp(-1.0, 1.0) } else { 0.0 })
+            .collect()
+    }
+}
+
+/// Averages of what one epoch's updates measured, and the run's evaluation when it ran.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct EpochMetrics {
+    /// The epoch just finished (1-based).
+    pub epoch: usize,
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Whether the training episode reached its goal.
+    pub train_success: bool,
+    /// Success rate on the test layouts (deterministic), when evaluated this epoch.
+    pub test_success: Option<f32>,
+    /// Mean distance between each subgoal and the state the primitive reached (the paper's
+    /// non-stationarity metric, Q3), over the evaluation episodes.
+    pub nonstationarity: Option<f32>,
+    /// The low level's (or the flat agent's) losses.
+    pub low: SacLosses,
+    /// The high level's losses.
+    pub high: Option<SacLosses>,
+    /// The low-level discriminator.
+    pub disc_low: Option<DiscriminatorStats>,
+    /// The high-level discriminator.
+    pub disc_high: Option<DiscriminatorStats>,
+    /// PIP statistics, when `D_g` was rebuilt this epoch.
+    pub pip: Option<PipStats>,
+    /// Environment steps per second of this epoch's rollout.
+    pub env_steps_per_s: f32,
+    /// Gradient updates (both levels) per second this epoch.
+    pub updates_per_s: f32,
+}
+
+/// The subgoals of the curriculum at one point of training.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CurriculumSnapshot {
+    /// The epoch.
+    pub epoch: usize,
+    /// Per evaluation episode: its layout, the subgoals the high level proposed and the states
+    /// the primitive reached for each.
+    pub proposed: Vec<(u64, Vec<Vec<f32>>, Vec<Vec<f32>>)>,
+    /// The `D_g` subgoals in force (with their demo's layout).
+    pub d_g: Vec<(u64, Vec<f32>)>,
+}
+
+/// What [`Trainer::step_epoch`] produced.
+#[derive(Clone, Debug, Default)]
+pub struct EpochReport {
+    /// Metrics.
+    pub metrics: EpochMetrics,
+    /// A curriculum snapshot, at every PIP rebuild and evaluation.
+    pub snapshot: Option<CurriculumSnapshot>,
+    /// The PIP traces of this epoch's rebuild.
+    pub pip: Option<Vec<Parsed>>,
+}
+
+/// A training run of any method.
+pub struct Trainer {
+    config: TrainConfig,
+    env: Box<dyn Env>,
+    spec: EnvSpec,
+    rng: ChaCha8Rng,
+    demos: Vec<Episode>,
+    high: Option<Level>,
+    low: Level,
+    disc_high: Option<Discriminator>,
+    disc_low: Option<Discriminator>,
+    goals: GoalBox,
+    d_g: Vec<SubgoalTransition>,
+    d_g_layouts: Vec<u64>,
+    /// Low-level expert rows: observation, subgoal, action.
+    low_expert: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)>,
+    epoch: usize,
+    env_steps: u64,
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer").field("config", &self.config).field("epoch", &self.epoch).finish_non_exhaustive()
+    }
+}
+
+fn sparse_reward(threshold: f32) -> impl Fn(&[f32], &[f32]) -> f32 + Sync {
+    move |a: &[f32], g: &[f32]| if goal_distance(a, g) <= threshold { 0.0 } else { -1.0 }
+}
+
+impl Trainer {
+    /// Sets up a run: validates the config, loads the demos the method needs, builds the
+    /// learners.
+    pub fn new(config: TrainConfig) -> Result<Self, TrainError> {
+        config.validate().map_err(TrainError::Config)?;
+        let env = config.task.make();
+        let spec = env.spec().clone();
+        let demos = if config.method.uses_demos() {
+            let set = match &config.demos {
+                Some(path) => DemoSet::load(path, Some(&spec))?,
+                None => DemoSet::from_npz_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, Some(&spec))?,
+            };
+            let n = config.demo_count.unwrap_or(set.episodes.len()).min(set.episodes.len());
+            set.episodes.into_iter().take(n).collect()
+        } else {
+            Vec::new()
+        };
+        let regularized = config.method.uses_demos();
+        let sac_for = |base: &SacConfig| SacConfig { rl_weight: if regularized { config.rl_weight } else { 1.0 }, ..base.clone() };
+        let seed = config.seed;
+        let low = Level::new(&spec, spec.action_dim, sac_for(&config.low), &config, seed.wrapping_mul(2).wrapping_add(1));
+        let high = config
+            .method
+            .hierarchical()
+            .then(|| Level::new(&spec, spec.goal_dim, sac_for(&config.high), &config, seed.wrapping_mul(2).wrapping_add(2)));
+        let adversarial = config.method.uses_demos() && config.method.adversarial();
+        let in_dim = spec.obs_dim + spec.goal_dim;
+        let disc_low = adversarial.then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
+        let disc_high = (adversarial && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.discriminator.clone(), seed ^ 0xd15c_0002));
+        let goals = GoalBox { low: spec.goal_low.clone(), high: spec.goal_high.clone() };
+        let mut trainer = Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            env,
+            spec,
+            demos,
+            high,
+            low,
+            disc_high,
+            disc_low,
+            goals,
+            d_g: Vec::new(),
+            d_g_layouts: Vec::new(),
+            low_expert: Vec::new(),
+            epoch: 0,
+            env_steps: 0,
+            config,
+        };
+        trainer.prime_normalizers();
+        Ok(trainer)
+    }
+
+    /// The resolved configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    /// Epochs done.
+    pub fn epoch(&self) -> usize {
+        self.epoch
+    }
+
+    /// Whether every configured epoch is done.
+    pub fn finished(&self) -> bool {
+        self.epoch >= self.config.epochs
+    }
+
+    /// The demos in use.
+    pub fn demos(&self) -> &[Episode] {
+        &self.demos
+    }
+
+    /// The demo states update the normalizers first, so expert rows are on the policy's scale.
+    fn prime_normalizers(&mut self) {
+        for e in &self.demos {
+            let obs: Vec<f32> = e.observations.concat();
+            let ag: Vec<f32> = e.achieved_goals.concat();
+            for level in std::iter::once(&mut self.low).chain(self.high.as_mut()) {
+                level.obs_norm.update(&obs);
+                level.goal_norm.update(&ag);
+            }
+        }
+    }
+
+    /// Rebuilds `D_g` (and the low level's expert rows) from the demos.
+    fn rebuild_d_g(&mut self) -> Result<Vec<Parsed>, TrainError> {
+        let config = match self.config.method {
+            Method::CrispIrl | Method::CrispBc => self.config.pip.clone(),
+            _ => PipConfig { variant: PipVariant::FixedWindow { k: self.config.rpl_window }, ..self.config.pip.clone() },
+        };
+        let task = self.config.task;
+        let make = move || task.make();
+        let parsed = pip::parse_all(&self.demos, &make, &PrimitivePolicy { level: &self.low }, &config)?;
+        self.d_g.clear();
+        self.d_g_layouts.clear();
+        self.low_expert.clear();
+        for (p, demo) in parsed.iter().zip(&self.demos) {
+            self.d_g.extend(p.transitions.iter().cloned());
+            self.d_g_layouts.extend(p.transitions.iter().map(|_| demo.layout));
+            // Every demo state inside a segment is an expert low-level row toward the
+            // segment's subgoal (Eq. 2's D_g^L).
+            for s in &p.trace.segments {
+                for t in s.start..s.end {
+                    self.low_expert.push((demo.observations[t].clone(), demo.achieved_goals[s.end].clone(), demo.actions[t].clone()));
+                }
+            }
+        }
+        Ok(parsed)
+    }
+
+    /// Runs one epoch: maybe rebuild `D_g`, collect an episode, update both levels, maybe
+    /// evaluate.
+    pub fn step_epoch(&mut self) -> Result<EpochReport, TrainError> {
+        let mut report = EpochReport::default();
+        let rebuild = self.config.method.uses_demos() && (self.epoch == 0 || (self.config.method.uses_pip() && self.epoch % self.config.pip_period == 0));
+        if rebuild {
+            let parsed = self.rebuild_d_g()?;
+            report.metrics.pip = Some(pip::stats(&self.demos, &parsed));
+            report.pip = Some(parsed);
+        }
+
+        let t0 = Instant::now();
+        let (steps, success) = self.collect()?;
+        let rollout_s = t0.elapsed().as_secs_f32();
+        self.env_steps += steps as u64;
+
+        let t1 = Instant::now();
+        let (low, high, disc_low, disc_high) = self.update()?;
+        let update_s = t1.elapsed().as_secs_f32();
+        self.epoch += 1;
+
+        let m = &mut report.metrics;
+        m.epoch = self.epoch;
+        m.env_steps = self.env_steps;
+        m.train_success = success;
+        m.low = low;
+        m.high = high;
+        m.disc_low = disc_low;
+        m.disc_high = disc_high;
+        m.env_steps_per_s = steps as f32 / rollout_s.max(1e-9);
+        let updates = self.config.updates_per_epoch * (1 + usize::from(self.high.is_some()));
+        m.updates_per_s = updates as f32 / update_s.max(1e-9);
+        if self.epoch % self.config.eval_every == 0 || self.finished() || rebuild {
+            let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.eval_episodes)?;
+            if self.epoch % self.config.eval_every == 0 || self.finished() {
+                report.metrics.test_success = Some(success);
+                report.metrics.nonstationarity = nonstat;
+            }
+            report.snapshot = Some(CurriculumSnapshot {
+                epoch: self.epoch,
+                proposed,
+                d_g: self.d_g.iter().zip(&self.d_g_layouts).map(|(t, &l)| (l, t.subgoal.clone())).collect(),
+            });
+        }
+        Ok(report)
+    }
+
+    /// Collects one exploring training episode into the replays. Returns (steps, success).
+    fn collect(&mut self) -> Result<(usize, bool), TrainError> {
+        let layout = self.rng.random_range(Split::Train.range());
+        let mut obs = self.env.reset(layout);
+        let c = self.spec.low_level_horizon;
+        let h_steps = if self.high.is_some() { self.spec.high_level_horizon } else { 1 };
+        let low_budget = if self.high.is_some() { c } else { self.spec.max_episode_steps };
+        let mut low_ep = ReplayEpisode::default();
+        let mut high_ep = ReplayEpisode::default();
+        push_state(&mut low_ep, &obs);
+        push_state(&mut high_ep, &obs);
+        high_ep.goals.extend_from_slice(&obs.desired_goal);
+        let mut steps = 0;
+        let mut success = false;
+        'episode: for _ in 0..h_steps {
+            let (subgoal, high_action) = match &self.high {
+                Some(high) => {
+                    let a = high.explore(&obs.observation, &obs.desired_goal, &self.config, &mut self.rng);
+                    (self.goals.to_goal(&a), a)
+                }
+                None => (obs.desired_goal.clone(), Vec::new()),
+            };
+            let mut reached = false;
+            for _ in 0..low_budget {
+                let a = self.low.explore(&obs.observation, &subgoal, &self.config, &mut self.rng);
+                let step = self.env.step(&a)?;
+                steps += 1;
+                low_ep.goals.extend_from_slice(&subgoal);
+                low_ep.actions.extend_from_slice(&a);
+                low_ep.penalties.push(0.0);
+                low_ep.len += 1;
+                push_state(&mut low_ep, &step.obs);
+                obs = step.obs;
+                success |= step.success;
+                reached = goal_distance(&obs.achieved_goal, &subgoal) <= self.spec.distance_threshold;
+                if reached || step.success || step.truncated {
+                    break;
+                }
+            }
+            if self.high.is_some() {
+                high_ep.actions.extend_from_slice(&high_action);
+                let miss = if self.config.method == Method::HierNeg && !reached { self.config.miss_penalty } else { 0.0 };
+                high_ep.penalties.push(miss);
+                high_ep.len += 1;
+                push_state(&mut high_ep, &obs);
+            }
+            if success {
+                break 'episode;
+            }
+        }
+        if let Some(high) = &mut self.high {
+            high.obs_norm.update(&high_ep.obs);
+            high.goal_norm.update(&high_ep.goals);
+            high.replay.push(high_ep);
+        }
+        self.low.obs_norm.update(&low_ep.obs);
+        self.low.goal_norm.update(&low_ep.goals);
+        self.low.replay.push(low_ep);
+        Ok((steps, success))
+    }
+
+    /// The per-epoch updates of both levels, the high level on a second named thread.
+    #[allow(clippy::type_complexity)]
+    fn update(&mut self) -> Result<(SacLosses, Option<SacLosses>, Option<DiscriminatorStats>, Option<DiscriminatorStats>), TrainError> {
+        let config = &self.config;
+        let reward = sparse_reward(self.spec.distance_threshold);
+        let adversarial = config.method.adversarial();
+        let regularized = config.method.uses_demos();
+        let low_rows: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> = self.low_expert.clone();
+        let high_rows: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> =
+            self.d_g.iter().map(|t| (t.observation.clone(), t.goal.clone(), self.goals.to_action(&t.subgoal))).collect();
+        let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
+        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[(Vec<f32>, Vec<f32>, Vec<f32>)], goal_is_obs_goal: bool| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
+            let _ = goal_is_obs_goal;
+            let mut sum = SacLosses::default();
+            let mut dsum: Option<DiscriminatorStats> = None;
+            let p = if config.her_k > 0 { future_p(config.her_k) } else { 0.0 };
+            for _ in 0..config.updates_per_epoch {
+                if level.replay.is_empty() {
+                    break;
+                }
+                let s = level.replay.sample(config.batch_size, p, &mut level.rng, &reward);
+                let batch = Batch {
+                    len: s.len,
+                    obs: level.input(&s.obs, &s.goals),
+                    actions: s.actions,
+                    rewards: s.rewards,
+                    next_obs: level.input(&s.next_obs, &s.goals),
+                    dones: vec![0.0; s.len],
+                };
+                let losses = if regularized && !rows.is_empty() {
+                    let n = config.expert_batch.min(rows.len()).max(1);
+                    let mut eo = Vec::with_capacity(n * level.obs_dim);
+                    let mut eg = Vec::with_capacity(n * level.goal_dim);
+                    let mut ea = Vec::with_capacity(n * level.action_dim);
+                    for _ in 0..n {
+                        let (o, g, a) = &rows[level.rng.random_range(0..rows.len())];
+                        eo.extend_from_slice(o);
+                        eg.extend_from_slice(g);
+                        ea.extend_from_slice(a);
+                    }
+                    let input = level.input(&eo, &eg);
+                    if adversarial {
+                        let d = disc.as_mut().expect("adversarial methods have discriminators");
+                        let policy = level.sac.act(&input, n, false, &mut level.rng);
+                        let stats = d.update(&input, &ea, &policy, n)?;
+                        let acc = dsum.get_or_insert_with(DiscriminatorStats::default);
+                        acc.loss += stats.loss;
+                        acc.expert_mean += stats.expert_mean;
+                        acc.policy_mean += stats.policy_mean;
+                        let reg = d.regularizer(&input, n, config.psi);
+                        level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
+                    } else {
+                        let device = level.sac.device().clone();
+                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.obs_dim + level.goal_dim, action_dim: level.action_dim, weight: config.psi, q_filter: true, device: &device };
+                        level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
+                    }
+                } else {
+                    level.sac.update(&batch, None)?
+                };
+                sum.critic += losses.critic;
+                sum.actor += losses.actor;
+                sum.regularizer += losses.regularizer;
+                sum.entropy += losses.entropy;
+                sum.q_mean += losses.q_mean;
+                sum.alpha = losses.alpha;
+            }
+            let k = config.updates_per_epoch.max(1) as f32;
+            for v in [&mut sum.critic, &mut sum.actor, &mut sum.regularizer, &mut sum.entropy, &mut sum.q_mean] {
+                *v /= k;
+            }
+            if let Some(d) = &mut dsum {
+                d.loss /= k;
+                d.expert_mean /= k;
+                d.policy_mean /= k;
+            }
+            Ok((sum, dsum))
+        };
+        let (low_result, high_result) = std::thread::scope(|scope| {
+            let high_thread = high.as_mut().map(|h| {
+                std::thread::Builder::new()
+                    .name("crisp-update-high".into())
+                    .spawn_scoped(scope, || run_level(h, disc_high, &high_rows, true))
+            });
+            let low_result = run_level(low, disc_low, &low_rows, false);
+            let high_result = match high_thread {
+                Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| Err(TrainError::Config("the high-level update thread panicked".into())))),
+                Some(Err(e)) => Some(Err(TrainError::Config(format!("cannot start the high-level update thread: {e}")))),
+                None => None,
+            };
+            (low_result, high_result)
+        });
+        let (low_losses, disc_low_stats) = low_result?;
+        let (high_losses, disc_high_stats) = match high_result.transpose()? {
+            Some((l, d)) => (Some(l), d),
+            None => (None, None),
+        };
+        Ok((low_losses, high_losses, disc_low_stats, disc_high_stats))
+    }
+
+    /// Deterministic evaluation on `episodes` layouts of `range`: success rate, the
+    /// non-stationarity distance, and the proposed subgoals of the first episodes.
+    #[allow(clippy::type_complexity)]
+    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize) -> Result<(f32, Option<f32>, Vec<(u64, Vec<Vec<f32>>, Vec<Vec<f32>>)>), TrainError> {
+        let mut successes = 0;
+        let mut dist_sum = 0.0f32;
+        let mut dist_n = 0usize;
+        let mut proposed = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let span = (range.end - range.start).max(1);
+        for i in 0..episodes {
+            let layout = range.start + i as u64 % span;
+            let mut obs = self.env.reset(layout);
+            let c = self.spec.low_level_horizon;
+            let (h_steps, low_budget) = if self.high.is_some() { (self.spec.high_level_horizon, c) } else { (1, self.spec.max_episode_steps) };
+            let mut subgoals = Vec::new();
+            let mut reached_states = Vec::new();
+            let mut success = false;
+            for _ in 0..h_steps {
+                let subgoal = match &self.high {
+                    Some(high) => self.goals.to_goal(&high.act(&obs.observation, &obs.desired_goal, true, &mut rng)),
+                    None => obs.desired_goal.clone(),
+                };
+                for _ in 0..low_budget {
+                    let a = self.low.act(&obs.observation, &subgoal, true, &mut rng);
+                    let step = self.env.step(&a)?;
+                    obs = step.obs;
+                    success |= step.success;
+                    if success || goal_distance(&obs.achieved_goal, &subgoal) <= self.spec.distance_threshold || step.truncated {
+                        break;
+                    }
+                }
+                if self.high.is_some() {
+                    dist_sum += goal_distance(&obs.achieved_goal, &subgoal);
+                    dist_n += 1;
+                    subgoals.push(subgoal);
+                    reached_states.push(obs.achieved_goal.clone());
+                }
+                if success {
+                    break;
+                }
+            }
+            successes += usize::from(success);
+            if proposed.len() < 10 {
+                proposed.push((layout, subgoals, reached_states));
+            }
+        }
+        let rate = successes as f32 / episodes.max(1) as f32;
+        Ok((rate, (dist_n > 0).then(|| dist_sum / dist_n as f32), proposed))
+    }
+}
+
+fn push_state(ep: &mut ReplayEpisode, obs: &Observation) {
+    ep.obs.extend_from_slice(&obs.observation);
+    ep.achieved.extend_from_slice(&obs.achieved_goal);
+}

@@ -1,0 +1,52 @@
+//! The learning pieces of CRISP, on [burn] (flex CPU backend, autodiff).
+//!
+//! Part of CRISP Workbench. One file per algorithm core, each citing what it implements:
+//! - [`nn`]: MLPs with seeded initialization, soft target updates.
+//! - [`sac`]: soft actor-critic (tanh-squashed Gaussian actor, twin critics, target networks).
+//! - [`discriminator`]: the LSGAN discriminator of Eq. 1 and 2 of the paper.
+//! - [`bc`]: behaviour cloning with the Q-filter (REFERENCE.md).
+//! - [`normalizer`]: running observation normalization.
+//! - [`replay`]: episodic replay with HER "future" relabeling.
+//!
+//! Everything here is deterministic given a seed: network initialization and every sampled
+//! noise come from seeded `ChaCha8` streams, never from burn's global RNG.
+
+pub mod bc;
+pub mod discriminator;
+pub mod nn;
+pub mod normalizer;
+pub mod replay;
+pub mod sac;
+
+use burn::tensor::{Device, Tensor, TensorData};
+
+/// The device everything trains on: burn's pure-Rust CPU backend with autodiff.
+pub fn train_device() -> Device {
+    Device::flex().autodiff()
+}
+
+/// A `[rows, cols]` tensor from row-major values.
+pub fn matrix(values: &[f32], rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    debug_assert_eq!(values.len(), rows * cols, "matrix of {rows}x{cols}");
+    Tensor::from_data(TensorData::new(values.to_vec(), [rows, cols]), device)
+}
+
+/// The values of a tensor, row-major.
+pub fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+}
+
+/// A loss that came out NaN or infinite.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{what} is not finite ({value})")]
+pub struct NonFinite {
+    /// Which loss.
+    pub what: &'static str,
+    /// Its value.
+    pub value: f32,
+}
+
+/// Checks that a scalar loss is finite.
+pub fn finite(what: &'static str, value: f32) -> Result<f32, NonFinite> {
+    if value.is_finite() { Ok(value) } else { Err(NonFinite { what, value }) }
+}

@@ -1,0 +1,111 @@
+//! Multi-layer perceptrons with seeded initialization, and soft target updates.
+
+use burn::module::{Module, Param};
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Hidden activation of an [`Mlp`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    /// `tanh` (the authors' networks, REFERENCE.md).
+    Tanh,
+    /// `relu`.
+    Relu,
+}
+
+/// A fully connected network: `hidden.len()` hidden layers with an activation, then a linear
+/// output layer.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    layers: Vec<Linear>,
+    #[module(skip)]
+    activation: Activation,
+}
+
+/// A linear layer with weights drawn from `U(-k, k)`, `k = 1/sqrt(d_in)` (burn's and
+/// PyTorch's default), from a seeded stream.
+pub fn linear(d_in: usize, d_out: usize, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
+    let k = 1.0 / (d_in as f32).sqrt();
+    let mut layer = LinearConfig::new(d_in, d_out).init(device);
+    let w: Vec<f32> = (0..d_in * d_out).map(|_| rng.random_range(-k..k)).collect();
+    let b: Vec<f32> = (0..d_out).map(|_| rng.random_range(-k..k)).collect();
+    layer.weight = Param::from_tensor(Tensor::from_data(TensorData::new(w, [d_in, d_out]), device));
+    layer.bias = Some(Param::from_tensor(Tensor::from_data(TensorData::new(b, [d_out]), device)));
+    layer
+}
+
+impl Mlp {
+    /// `d_in -> hidden[0] -> ... -> d_out`.
+    pub fn new(d_in: usize, hidden: &[usize], d_out: usize, activation: Activation, rng: &mut ChaCha8Rng, device: &Device) -> Self {
+        let mut dims = vec![d_in];
+        dims.extend_from_slice(hidden);
+        dims.push(d_out);
+        let layers = dims.windows(2).map(|w| linear(w[0], w[1], rng, device)).collect();
+        Self { layers, activation }
+    }
+
+    /// `[batch, d_in] -> [batch, d_out]`.
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(x);
+            if i < last {
+                x = match self.activation {
+                    Activation::Tanh => x.tanh(),
+                    Activation::Relu => burn::tensor::activation::relu(x),
+                };
+            }
+        }
+        x
+    }
+
+    /// The hidden representation before the output layer (for heads that share a body).
+    pub fn forward_hidden(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len() - 1;
+        for layer in &self.layers[..last] {
+            x = layer.forward(x);
+            x = match self.activation {
+                Activation::Tanh => x.tanh(),
+                Activation::Relu => burn::tensor::activation::relu(x),
+            };
+        }
+        x
+    }
+
+    /// Soft target update `self = (1 - tau) * self + tau * online`, on detached copies (the
+    /// target never carries gradients). With `tau = 0.2` this is the authors'
+    /// `target = 0.8 * target + 0.2 * online`.
+    #[must_use]
+    pub fn soft_update(mut self, online: &Mlp, tau: f32) -> Self {
+        for (t, o) in self.layers.iter_mut().zip(&online.layers) {
+            let w = t.weight.val().detach() * (1.0 - tau) + o.weight.val().detach() * tau;
+            t.weight = Param::from_tensor(w.detach()).set_require_grad(false);
+            if let (Some(tb), Some(ob)) = (&t.bias, &o.bias) {
+                let b = tb.val().detach() * (1.0 - tau) + ob.val().detach() * tau;
+                t.bias = Some(Param::from_tensor(b.detach()).set_require_grad(false));
+            }
+        }
+        self
+    }
+
+    /// A detached copy of `online` (weights copied, no shared graph, no gradients).
+    pub fn copy_of(online: &Mlp) -> Self {
+        let layers = online
+            .layers
+            .iter()
+            .map(|l| {
+                // A fresh layer, not a clone: cloning a trained module and detaching it has
+                // broken gradients on the original in burn 0.22 (STACK.md).
+                let [d_in, d_out] = l.weight.val().dims();
+                let mut c = LinearConfig::new(d_in, d_out).init(&l.weight.val().device());
+                c.weight = Param::from_tensor(l.weight.val().detach()).set_require_grad(false);
+                c.bias = l.bias.as_ref().map(|b| Param::from_tensor(b.val().detach()).set_require_grad(false));
+                c
+            })
+            .collect();
+        Self { layers, activation: online.activation }
+    }
+}

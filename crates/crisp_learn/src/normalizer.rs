@@ -1,0 +1,101 @@
+//! Running observation normalization, as HER's baselines code does it (REFERENCE.md: eps 0.01,
+//! clip 5, raw values clipped to 200 first).
+
+/// Normalization settings.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NormalizerConfig {
+    /// Floor of the standard deviation (0.01).
+    pub eps: f32,
+    /// Normalized values are clipped to `[-clip, clip]` (5).
+    pub clip: f32,
+    /// Raw values are clipped to `[-raw_clip, raw_clip]` before anything (200).
+    pub raw_clip: f32,
+}
+
+impl Default for NormalizerConfig {
+    fn default() -> Self {
+        Self { eps: 0.01, clip: 5.0, raw_clip: 200.0 }
+    }
+}
+
+/// Running mean and standard deviation per dimension.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Normalizer {
+    config: NormalizerConfig,
+    sum: Vec<f64>,
+    sum_sq: Vec<f64>,
+    count: f64,
+    mean: Vec<f32>,
+    std: Vec<f32>,
+}
+
+impl Normalizer {
+    /// A normalizer for `dim` values (identity until it sees data).
+    pub fn new(dim: usize, config: NormalizerConfig) -> Self {
+        Self { config, sum: vec![0.0; dim], sum_sq: vec![0.0; dim], count: 0.0, mean: vec![0.0; dim], std: vec![1.0; dim] }
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// Adds rows (`values.len()` a multiple of the dimension) and recomputes mean and std.
+    pub fn update(&mut self, values: &[f32]) {
+        let dim = self.dim();
+        for row in values.chunks_exact(dim) {
+            for (i, &v) in row.iter().enumerate() {
+                let v = f64::from(v.clamp(-self.config.raw_clip, self.config.raw_clip));
+                self.sum[i] += v;
+                self.sum_sq[i] += v * v;
+            }
+            self.count += 1.0;
+        }
+        if self.count > 0.0 {
+            let eps2 = f64::from(self.config.eps).powi(2);
+            for i in 0..dim {
+                let m = self.sum[i] / self.count;
+                self.mean[i] = m as f32;
+                self.std[i] = (self.sum_sq[i] / self.count - m * m).max(eps2).sqrt() as f32;
+            }
+        }
+    }
+
+    /// Normalizes rows in place: `clip((clip_raw(x) - mean) / std, -clip, clip)`.
+    pub fn normalize(&self, values: &mut [f32]) {
+        let dim = self.dim();
+        let (raw, clip) = (self.config.raw_clip, self.config.clip);
+        for row in values.chunks_exact_mut(dim) {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = ((v.clamp(-raw, raw) - self.mean[i]) / self.std[i]).clamp(-clip, clip);
+            }
+        }
+    }
+
+    /// Current mean.
+    pub fn mean(&self) -> &[f32] {
+        &self.mean
+    }
+
+    /// Current standard deviation.
+    pub fn std(&self) -> &[f32] {
+        &self.std
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalizes_with_running_statistics_eps_and_clip() {
+        let mut n = Normalizer::new(2, NormalizerConfig::default());
+        n.update(&[1.0, 5.0, 3.0, 5.0]);
+        assert_eq!(n.mean(), &[2.0, 5.0]);
+        assert_eq!(n.std(), &[1.0, 0.01], "a constant dimension gets the eps floor");
+        let mut x = [4.0, 5.5];
+        n.normalize(&mut x);
+        assert_eq!(x, [2.0, 5.0], "(4-2)/1 = 2; (5.5-5)/0.01 = 50 clipped to 5");
+    }
+}

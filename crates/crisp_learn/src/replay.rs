@@ -1,0 +1,188 @@
+//! Episodic replay with HER "future" relabeling (Andrychowicz et al. 2017).
+//!
+//! Episodes are stored whole. A sampled transition `(o_t, a_t, o_{t+1})` keeps its episode's
+//! goal with probability `1/(1+k)` and otherwise takes the achieved goal of a uniformly chosen
+//! later step `t' in (t, T]` ("future", `k = 4`: 80% relabeled). The reward is recomputed for
+//! the (possibly relabeled) goal by the task's `compute_reward`.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// One stored episode of one level.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReplayEpisode {
+    /// `T + 1` observations, flattened `[T+1, obs_dim]`.
+    pub obs: Vec<f32>,
+    /// `T + 1` achieved goals, flattened `[T+1, goal_dim]`.
+    pub achieved: Vec<f32>,
+    /// The episode's goal (`goal_dim`; for the low level, each step's subgoal: `[T, goal_dim]`).
+    pub goals: Vec<f32>,
+    /// `T` actions, flattened `[T, action_dim]`.
+    pub actions: Vec<f32>,
+    /// `T` extra rewards added to the sparse reward (HIER-NEG's miss penalty; else zero).
+    pub penalties: Vec<f32>,
+    /// Number of transitions `T`.
+    pub len: usize,
+}
+
+/// A sampled transition batch, before normalization.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sample {
+    /// Rows.
+    pub len: usize,
+    /// `[len, obs_dim]`.
+    pub obs: Vec<f32>,
+    /// `[len, goal_dim]`: the goal the transition is judged against.
+    pub goals: Vec<f32>,
+    /// `[len, action_dim]`.
+    pub actions: Vec<f32>,
+    /// `[len]`.
+    pub rewards: Vec<f32>,
+    /// `[len, obs_dim]`.
+    pub next_obs: Vec<f32>,
+}
+
+/// Dimensions of a buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Dims {
+    /// Observation length.
+    pub obs: usize,
+    /// Goal length.
+    pub goal: usize,
+    /// Action length.
+    pub action: usize,
+}
+
+/// A FIFO buffer of episodes, bounded in transitions.
+#[derive(Clone, Debug)]
+pub struct Replay {
+    dims: Dims,
+    capacity: usize,
+    episodes: std::collections::VecDeque<ReplayEpisode>,
+    transitions: usize,
+    /// Whether each step carries its own goal (`goals` is `[T, goal_dim]`).
+    per_step_goal: bool,
+}
+
+impl Replay {
+    /// A buffer holding at most `capacity` transitions. `per_step_goal` for buffers whose
+    /// goal changes within an episode (the low level's subgoals).
+    pub fn new(dims: Dims, capacity: usize, per_step_goal: bool) -> Self {
+        Self { dims, capacity, episodes: std::collections::VecDeque::new(), transitions: 0, per_step_goal }
+    }
+
+    /// Stored transitions.
+    pub fn len(&self) -> usize {
+        self.transitions
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.transitions == 0
+    }
+
+    /// Adds an episode, dropping the oldest ones beyond capacity. Empty episodes are ignored.
+    pub fn push(&mut self, episode: ReplayEpisode) {
+        if episode.len == 0 {
+            return;
+        }
+        debug_assert_eq!(episode.obs.len(), (episode.len + 1) * self.dims.obs);
+        debug_assert_eq!(episode.actions.len(), episode.len * self.dims.action);
+        self.transitions += episode.len;
+        self.episodes.push_back(episode);
+        while self.transitions > self.capacity && self.episodes.len() > 1 {
+            if let Some(old) = self.episodes.pop_front() {
+                self.transitions -= old.len;
+            }
+        }
+    }
+
+    /// Samples `n` transitions (episodes weighted by length), relabeling goals with
+    /// probability `future_p` (`1 - 1/(1+k)`), rewards from `reward(achieved_next, goal)`.
+    pub fn sample(&self, n: usize, future_p: f64, rng: &mut ChaCha8Rng, reward: &dyn Fn(&[f32], &[f32]) -> f32) -> Sample {
+        let Dims { obs: od, goal: gd, action: ad } = self.dims;
+        let mut s = Sample { len: n, ..Sample::default() };
+        if self.episodes.is_empty() {
+            s.len = 0;
+            return s;
+        }
+        for _ in 0..n {
+            // A uniformly chosen stored transition.
+            let mut k = rng.random_range(0..self.transitions);
+            let ep = self.episodes.iter().find(|e| {
+                if k < e.len {
+                    true
+                } else {
+                    k -= e.len;
+                    false
+                }
+            });
+            let Some(ep) = ep.or(self.episodes.back()) else { break };
+            let t = k.min(ep.len - 1);
+            let goal: &[f32] = if rng.random_bool(future_p) {
+                let future = rng.random_range(t + 1..=ep.len);
+                &ep.achieved[future * gd..(future + 1) * gd]
+            } else if self.per_step_goal {
+                &ep.goals[t * gd..(t + 1) * gd]
+            } else {
+                &ep.goals[..gd]
+            };
+            let next_achieved = &ep.achieved[(t + 1) * gd..(t + 2) * gd];
+            s.obs.extend_from_slice(&ep.obs[t * od..(t + 1) * od]);
+            s.next_obs.extend_from_slice(&ep.obs[(t + 1) * od..(t + 2) * od]);
+            s.actions.extend_from_slice(&ep.actions[t * ad..(t + 1) * ad]);
+            s.goals.extend_from_slice(goal);
+            s.rewards.push(reward(next_achieved, goal) + ep.penalties.get(t).copied().unwrap_or(0.0));
+        }
+        s
+    }
+}
+
+/// `future_p` for `k` relabeled goals per real one: `1 - 1/(1+k)` (k = 4 gives 0.8).
+pub fn future_p(k: usize) -> f64 {
+    1.0 - 1.0 / (1.0 + k as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn line_episode(len: usize) -> ReplayEpisode {
+        ReplayEpisode {
+            obs: (0..=len).map(|t| t as f32).collect(),
+            achieved: (0..=len).map(|t| t as f32).collect(),
+            goals: vec![100.0],
+            actions: vec![1.0; len],
+            penalties: vec![0.0; len],
+            len,
+        }
+    }
+
+    #[test]
+    fn her_relabels_to_future_achieved_goals_and_recomputes_rewards() {
+        let mut r = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false);
+        r.push(line_episode(10));
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let reward = |a: &[f32], g: &[f32]| if (a[0] - g[0]).abs() < 0.5 { 0.0 } else { -1.0 };
+        let s = r.sample(2000, future_p(4), &mut rng, &reward);
+        let relabeled = s.goals.iter().filter(|&&g| g != 100.0).count() as f64 / 2000.0;
+        assert!((relabeled - 0.8).abs() < 0.03, "{relabeled}");
+        for i in 0..s.len {
+            let (o, g) = (s.obs[i], s.goals[i]);
+            assert!(g == 100.0 || (g > o && g <= 10.0), "a future goal: obs {o}, goal {g}");
+            assert_eq!(s.next_obs[i], o + 1.0);
+            assert_eq!(s.rewards[i], reward(&[o + 1.0], &[g]));
+        }
+        assert!(s.rewards.iter().any(|&r| r == 0.0), "relabeling creates successes");
+    }
+
+    #[test]
+    fn capacity_drops_the_oldest_episodes() {
+        let mut r = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 25, false);
+        for _ in 0..5 {
+            r.push(line_episode(10));
+        }
+        assert_eq!(r.len(), 20);
+    }
+}
