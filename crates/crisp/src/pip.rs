@@ -275,7 +275,7 @@ pub fn parse_all(
 }
 
 /// Summary statistics of a parse, as logged every PIP rebuild.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize)]
 pub struct PipStats {
     /// Mean number of segments per demo.
     pub segments_per_demo: f32,

@@ -382,7 +382,6 @@ impl Trainer {
         let mut high_ep = ReplayEpisode::default();
         push_state(&mut low_ep, &obs);
         push_state(&mut high_ep, &obs);
-        high_ep.goals.extend_from_slice(&obs.desired_goal);
         let mut steps = 0;
         let mut success = false;
         'episode: for _ in 0..h_steps {
@@ -411,6 +410,7 @@ impl Trainer {
                 }
             }
             if self.high.is_some() {
+                high_ep.goals.extend_from_slice(&obs.desired_goal);
                 high_ep.actions.extend_from_slice(&high_action);
                 let miss = if self.config.method == Method::HierNeg && !reached { self.config.miss_penalty } else { 0.0 };
                 high_ep.penalties.push(miss);

@@ -1,0 +1,71 @@
+//! Every method runs a few epochs on the maze; the same seed gives the same metrics.
+
+use crisp::config::{Method, TrainConfig};
+use crisp::trainer::{EpochMetrics, Trainer};
+use crisp_learn::sac::SacConfig;
+
+fn tiny(method: Method, seed: u64) -> TrainConfig {
+    let net = SacConfig { hidden: vec![32, 32], ..SacConfig::default() };
+    TrainConfig {
+        method,
+        seed,
+        epochs: 4,
+        updates_per_epoch: 2,
+        batch_size: 32,
+        expert_batch: 16,
+        high: net.clone(),
+        low: net,
+        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![32], ..Default::default() },
+        pip_period: 2,
+        eval_every: 2,
+        eval_episodes: 3,
+        demo_count: Some(6),
+        ..TrainConfig::default()
+    }
+}
+
+fn run(config: TrainConfig) -> Vec<EpochMetrics> {
+    let mut trainer = Trainer::new(config).expect("valid config");
+    let mut out = Vec::new();
+    while !trainer.finished() {
+        let mut m = trainer.step_epoch().expect("epoch runs").metrics;
+        // Timing is not part of the result.
+        m.env_steps_per_s = 0.0;
+        m.updates_per_s = 0.0;
+        out.push(m);
+    }
+    out
+}
+
+#[test]
+fn every_method_runs_a_few_epochs() {
+    for method in Method::ALL {
+        let metrics = run(tiny(method, 0));
+        assert_eq!(metrics.len(), 4, "{method}");
+        let last = metrics.last().expect("epochs");
+        assert!(last.test_success.is_some(), "{method}: evaluated at the end");
+        assert!(last.env_steps > 0);
+        assert!(last.low.critic.is_finite() && last.low.actor.is_finite(), "{method}: {last:?}");
+        assert_eq!(last.high.is_some(), method != Method::Flat, "{method}");
+        assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl), "{method}");
+        let rebuilt = metrics.iter().filter(|m| m.pip.is_some()).count();
+        let want = match method {
+            Method::CrispIrl | Method::CrispBc => 2, // epochs 0 and 2
+            Method::CrispRpl | Method::Rpl => 1,     // fixed windows never change
+            _ => 0,
+        };
+        assert_eq!(rebuilt, want, "{method}");
+    }
+}
+
+#[test]
+fn same_seed_same_metrics() {
+    assert_eq!(run(tiny(Method::CrispIrl, 7)), run(tiny(Method::CrispIrl, 7)));
+    assert_ne!(run(tiny(Method::Hier, 7)), run(tiny(Method::Hier, 8)));
+}
+
+#[test]
+fn invalid_configs_are_refused() {
+    let err = Trainer::new(TrainConfig { batch_size: 0, ..TrainConfig::default() }).expect_err("invalid");
+    assert!(err.to_string().contains("batch_size must be at least 1"), "{err}");
+}
