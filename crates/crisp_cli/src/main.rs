@@ -39,6 +39,30 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Train a method on a task; writes the resolved config and per-epoch metrics to --out.
+    Train {
+        /// The task (maze).
+        #[arg(long, default_value = "maze")]
+        task: TaskKind,
+        /// crisp-irl, crisp-bc, crisp-rpl, rpl, hier, hier-neg or flat.
+        #[arg(long, default_value = "crisp-irl")]
+        method: crisp::config::Method,
+        /// Seed of the run.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A TOML file with any TrainConfig fields (task, method and seed flags override it).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Start from the paper's table (3x512 networks, batch 1024) instead of the CPU preset.
+        #[arg(long)]
+        paper: bool,
+        /// Number of epochs (one training episode each).
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Describe a demo file and replay each demo to check it reaches its goal.
     Inspect {
         /// The demo file.
@@ -91,6 +115,7 @@ fn run(command: Command) -> Result<()> {
     match command {
         Command::Demos { task, count, seed, out } => demos(task, count, seed, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
+        Command::Train { task, method, seed, config, paper, epochs, out } => train(task, method, seed, config.as_deref(), paper, epochs, &out),
     }
 }
 
@@ -173,5 +198,92 @@ fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
         }
     }
     println!("replay      {ok}/{} reach the goal; max state error {worst_error:.2e}", demos.episodes.len());
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn train(
+    task: TaskKind,
+    method: crisp::config::Method,
+    seed: u64,
+    config_file: Option<&std::path::Path>,
+    paper: bool,
+    epochs: Option<usize>,
+    out: &std::path::Path,
+) -> Result<()> {
+    use std::io::Write as _;
+    let mut config = match config_file {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+            toml::from_str::<crisp::config::TrainConfig>(&text).with_context(|| format!("{}: invalid config", path.display()))?
+        }
+        None if paper => crisp::config::TrainConfig::paper(),
+        None => crisp::config::TrainConfig::default(),
+    };
+    config.task = task;
+    config.method = method;
+    config.seed = seed;
+    if let Some(e) = epochs {
+        config.epochs = e;
+    }
+    config.validate().map_err(|e| anyhow::anyhow!("invalid config: {e}"))?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let resolved = toml::to_string_pretty(&config).context("cannot encode the config")?;
+    crisp_expert::write_atomically(&out.join("config.toml"), resolved.as_bytes()).with_context(|| format!("{}", out.display()))?;
+    tracing::info!("resolved config:\n{resolved}");
+
+    let mut trainer = crisp::trainer::Trainer::new(config.clone())?;
+    let csv_path = out.join("metrics.csv");
+    let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?);
+    writeln!(csv, "epoch,env_steps,train_success,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s")?;
+    let progress = bar(config.epochs as u64, method.name());
+    let opt = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
+    let mut last_success = None;
+    while !trainer.finished() {
+        let m = trainer.step_epoch()?.metrics;
+        let h = m.high.clone().unwrap_or_default();
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            m.epoch,
+            m.env_steps,
+            u8::from(m.train_success),
+            opt(m.test_success),
+            opt(m.nonstationarity),
+            m.low.critic,
+            m.low.actor,
+            m.low.regularizer,
+            m.low.entropy,
+            if m.high.is_some() { h.critic.to_string() } else { String::new() },
+            if m.high.is_some() { h.actor.to_string() } else { String::new() },
+            if m.high.is_some() { h.regularizer.to_string() } else { String::new() },
+            if m.high.is_some() { h.entropy.to_string() } else { String::new() },
+            opt(m.disc_low.as_ref().map(|d| d.expert_mean)),
+            opt(m.disc_low.as_ref().map(|d| d.policy_mean)),
+            opt(m.disc_high.as_ref().map(|d| d.expert_mean)),
+            opt(m.disc_high.as_ref().map(|d| d.policy_mean)),
+            opt(m.pip.as_ref().map(|p| p.segments_per_demo)),
+            opt(m.pip.as_ref().map(|p| p.mean_subgoal_distance)),
+            opt(m.pip.as_ref().map(|p| p.failed_fraction)),
+            m.env_steps_per_s,
+            m.updates_per_s
+        )?;
+        if let Some(s) = m.test_success {
+            csv.flush()?;
+            last_success = Some(s);
+        }
+        progress.set_message(format!("test success {}", last_success.map_or("-".into(), |s| format!("{s:.2}"))));
+        progress.inc(1);
+    }
+    csv.flush()?;
+    progress.finish_and_clear();
+    println!(
+        "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
+        method,
+        task,
+        config.epochs,
+        last_success.map_or("-".into(), |s| format!("{s:.2}")),
+        out.display()
+    );
     Ok(())
 }
