@@ -222,14 +222,11 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
             // was exactly that one).
             if s_in < last {
                 let tried = out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last);
-                let reached = match tried {
-                    Some(a) => a.reached,
-                    None => {
-                        let a = attempt(env, primitive, demo, s_in, last, config.reach_budget)?;
-                        let reached = a.reached;
-                        out.trace.attempts.push(a);
-                        reached
-                    }
+                let reached = if let Some(a) = tried { a.reached } else {
+                    let a = attempt(env, primitive, demo, s_in, last, config.reach_budget)?;
+                    let reached = a.reached;
+                    out.trace.attempts.push(a);
+                    reached
                 };
                 if reached {
                     push_segment(&mut out, s_in, last, false);

@@ -162,6 +162,10 @@ pub struct EpochMetrics {
     pub updates_per_s: f32,
 }
 
+/// One evaluation episode's curriculum: its layout, the subgoals the high level proposed, and
+/// the states the primitive reached for each.
+pub type ProposedSubgoals = (u64, Vec<Vec<f32>>, Vec<Vec<f32>>);
+
 /// The subgoals of the curriculum at one point of training.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CurriculumSnapshot {
@@ -169,7 +173,7 @@ pub struct CurriculumSnapshot {
     pub epoch: usize,
     /// Per evaluation episode: its layout, the subgoals the high level proposed and the states
     /// the primitive reached for each.
-    pub proposed: Vec<(u64, Vec<Vec<f32>>, Vec<Vec<f32>>)>,
+    pub proposed: Vec<ProposedSubgoals>,
     /// The `D_g` subgoals in force (with their demo's layout).
     pub d_g: Vec<(u64, Vec<f32>)>,
 }
@@ -328,7 +332,7 @@ impl Trainer {
     /// evaluate.
     pub fn step_epoch(&mut self) -> Result<EpochReport, TrainError> {
         let mut report = EpochReport::default();
-        let rebuild = self.config.method.uses_demos() && (self.epoch == 0 || (self.config.method.uses_pip() && self.epoch % self.config.pip_period == 0));
+        let rebuild = self.config.method.uses_demos() && (self.epoch == 0 || (self.config.method.uses_pip() && self.epoch.is_multiple_of(self.config.pip_period)));
         if rebuild {
             let parsed = self.rebuild_d_g()?;
             report.metrics.pip = Some(pip::stats(&self.demos, &parsed));
@@ -356,9 +360,9 @@ impl Trainer {
         m.env_steps_per_s = steps as f32 / rollout_s.max(1e-9);
         let updates = self.config.updates_per_epoch * (1 + usize::from(self.high.is_some()));
         m.updates_per_s = updates as f32 / update_s.max(1e-9);
-        if self.epoch % self.config.eval_every == 0 || self.finished() || rebuild {
+        if self.epoch.is_multiple_of(self.config.eval_every) || self.finished() || rebuild {
             let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.eval_episodes)?;
-            if self.epoch % self.config.eval_every == 0 || self.finished() {
+            if self.epoch.is_multiple_of(self.config.eval_every) || self.finished() {
                 report.metrics.test_success = Some(success);
                 report.metrics.nonstationarity = nonstat;
             }
@@ -533,8 +537,7 @@ impl Trainer {
 
     /// Deterministic evaluation on `episodes` layouts of `range`: success rate, the
     /// non-stationarity distance, and the proposed subgoals of the first episodes.
-    #[allow(clippy::type_complexity)]
-    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize) -> Result<(f32, Option<f32>, Vec<(u64, Vec<Vec<f32>>, Vec<Vec<f32>>)>), TrainError> {
+    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize) -> Result<(f32, Option<f32>, Vec<ProposedSubgoals>), TrainError> {
         let mut successes = 0;
         let mut dist_sum = 0.0f32;
         let mut dist_n = 0usize;

@@ -50,7 +50,7 @@ enum Command {
         /// Seed of the run.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// A TOML file with any TrainConfig fields (task, method and seed flags override it).
+        /// A TOML file with any `TrainConfig` fields (task, method and seed flags override it).
         #[arg(long)]
         config: Option<PathBuf>,
         /// Start from the paper's table (3x512 networks, batch 1024) instead of the CPU preset.
@@ -61,6 +61,16 @@ enum Command {
         epochs: Option<usize>,
         /// Output directory.
         #[arg(long)]
+        out: PathBuf,
+    },
+    /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes and
+    /// write the results to --out (JSON).
+    Bench {
+        /// Updates timed per learner and shape.
+        #[arg(long, default_value_t = 50)]
+        updates: usize,
+        /// Where to write the results.
+        #[arg(long, default_value = "docs/results/sac_throughput.json")]
         out: PathBuf,
     },
     /// Describe a demo file and replay each demo to check it reaches its goal.
@@ -115,6 +125,7 @@ fn run(command: Command) -> Result<()> {
     match command {
         Command::Demos { task, count, seed, out } => demos(task, count, seed, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
+        Command::Bench { updates, out } => bench(updates, &out),
         Command::Train { task, method, seed, config, paper, epochs, out } => train(task, method, seed, config.as_deref(), paper, epochs, &out),
     }
 }
@@ -285,5 +296,35 @@ fn train(
         last_success.map_or("-".into(), |s| format!("{s:.2}")),
         out.display()
     );
+    Ok(())
+}
+
+fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
+    // The maze's low level: 124 observation + 3 goal inputs, 4 actions.
+    let (obs_dim, action_dim) = (127, 4);
+    let mut results = Vec::new();
+    for (hidden, batch) in [(vec![256, 256, 256], 256), (vec![512, 512, 512], 1024)] {
+        for activation in [crisp_learn::nn::Activation::Tanh, crisp_learn::nn::Activation::Relu] {
+            for learners in [1, 2] {
+                let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners);
+                println!(
+                    "{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s",
+                    hidden.len(),
+                    hidden[0],
+                    activation,
+                    batch,
+                    learners,
+                    r.updates_per_s
+                );
+                results.push(r);
+            }
+        }
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let json = serde_json::to_string_pretty(&results)?;
+    crisp_expert::write_atomically(out, json.as_bytes()).with_context(|| format!("{}", out.display()))?;
+    println!("wrote {}", out.display());
     Ok(())
 }

@@ -31,7 +31,7 @@ use crate::{NonFinite, finite, matrix, values};
 pub struct DiscriminatorConfig {
     /// Hidden widths (the authors: as the policy networks; CPU default 2 x 256).
     pub hidden: Vec<usize>,
-    /// Hidden activation (tanh).
+    /// Hidden activation (relu on CPU, as the policies).
     pub activation: Activation,
     /// Adam learning rate (1e-3).
     pub lr: f64,
@@ -39,7 +39,7 @@ pub struct DiscriminatorConfig {
 
 impl Default for DiscriminatorConfig {
     fn default() -> Self {
-        Self { hidden: vec![256, 256], activation: Activation::Tanh, lr: 1e-3 }
+        Self { hidden: vec![256, 256], activation: Activation::Relu, lr: 1e-3 }
     }
 }
 
@@ -164,7 +164,7 @@ mod tests {
         let want = 0.5 * (0.01 + 0.25) / 2.0 + 0.5 * (0.04 + 0.36) / 2.0;
         assert!((l - want).abs() < 1e-6, "{l} vs {want}");
         let g = values(lsgan_generator_loss(t(&[0.2, 0.6])))[0];
-        assert!((g - (0.64 + 0.16) / 2.0).abs() < 1e-6, "{g}");
+        assert!((g - f32::midpoint(0.64, 0.16)).abs() < 1e-6, "{g}");
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! noise come from seeded `ChaCha8` streams, never from burn's global RNG.
 
 pub mod bc;
+pub mod bench;
 pub mod discriminator;
 pub mod nn;
 pub mod normalizer;

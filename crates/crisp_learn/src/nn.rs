@@ -26,7 +26,7 @@ pub struct Mlp {
 }
 
 /// A linear layer with weights drawn from `U(-k, k)`, `k = 1/sqrt(d_in)` (burn's and
-/// PyTorch's default), from a seeded stream.
+/// `PyTorch`'s default), from a seeded stream.
 pub fn linear(d_in: usize, d_out: usize, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
     let k = 1.0 / (d_in as f32).sqrt();
     let mut layer = LinearConfig::new(d_in, d_out).init(device);

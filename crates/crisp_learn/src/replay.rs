@@ -97,7 +97,7 @@ impl Replay {
         }
     }
 
-    /// Samples `n` transitions (episodes weighted by length), relabeling goals with
+    /// Samples `n` transitions (a uniform episode, then a uniform step), relabeling goals with
     /// probability `future_p` (`1 - 1/(1+k)`), rewards from `reward(achieved_next, goal)`.
     pub fn sample(&self, n: usize, future_p: f64, rng: &mut ChaCha8Rng, reward: &dyn Fn(&[f32], &[f32]) -> f32) -> Sample {
         let Dims { obs: od, goal: gd, action: ad } = self.dims;
@@ -107,18 +107,9 @@ impl Replay {
             return s;
         }
         for _ in 0..n {
-            // A uniformly chosen stored transition.
-            let mut k = rng.random_range(0..self.transitions);
-            let ep = self.episodes.iter().find(|e| {
-                if k < e.len {
-                    true
-                } else {
-                    k -= e.len;
-                    false
-                }
-            });
-            let Some(ep) = ep.or(self.episodes.back()) else { break };
-            let t = k.min(ep.len - 1);
+            // As HER's baselines code: a uniform episode, then a uniform step in it.
+            let ep = &self.episodes[rng.random_range(0..self.episodes.len())];
+            let t = rng.random_range(0..ep.len);
             let goal: &[f32] = if rng.random_bool(future_p) {
                 let future = rng.random_range(t + 1..=ep.len);
                 &ep.achieved[future * gd..(future + 1) * gd]
@@ -174,7 +165,7 @@ mod tests {
             assert_eq!(s.next_obs[i], o + 1.0);
             assert_eq!(s.rewards[i], reward(&[o + 1.0], &[g]));
         }
-        assert!(s.rewards.iter().any(|&r| r == 0.0), "relabeling creates successes");
+        assert!(s.rewards.contains(&0.0), "relabeling creates successes");
     }
 
     #[test]

@@ -29,7 +29,8 @@ use crate::{NonFinite, finite, matrix, values};
 pub struct SacConfig {
     /// Hidden layer widths (paper: 3 x 512; default CPU preset: 3 x 256).
     pub hidden: Vec<usize>,
-    /// Hidden activation (paper: tanh).
+    /// Hidden activation (paper: tanh; CPU preset: relu, because burn-flex computes tanh with
+    /// scalar libm calls: 41% of an update's time at 3x256, see docs/results/).
     pub activation: Activation,
     /// Actor learning rate (1e-3).
     pub actor_lr: f64,
@@ -59,7 +60,7 @@ impl Default for SacConfig {
     fn default() -> Self {
         Self {
             hidden: vec![256, 256, 256],
-            activation: Activation::Tanh,
+            activation: Activation::Relu,
             actor_lr: 1e-3,
             critic_lr: 1e-3,
             betas: (0.9, 0.999),
@@ -76,9 +77,9 @@ impl Default for SacConfig {
 }
 
 impl SacConfig {
-    /// The paper's table: 3 x 512 hidden units.
+    /// The paper's table: 3 x 512 hidden units, tanh.
     pub fn paper() -> Self {
-        Self { hidden: vec![512, 512, 512], ..Self::default() }
+        Self { hidden: vec![512, 512, 512], activation: Activation::Tanh, ..Self::default() }
     }
 }
 
@@ -112,6 +113,7 @@ pub fn squashed_gaussian(mean: Tensor<2>, log_std: Tensor<2>, eps: Tensor<2>) ->
 
 /// The critic target `y = r + gamma (1 - done) (min(q1', q2') - alpha log pi')`, optionally
 /// clipped to `[-1/(1-gamma), 0]`. All inputs `[batch, 1]`.
+#[allow(clippy::too_many_arguments)] // the equation's own terms, named as in it
 pub fn critic_target(reward: Tensor<2>, done: Tensor<2>, q1_next: Tensor<2>, q2_next: Tensor<2>, logp_next: Tensor<2>, gamma: f32, alpha: f32, clip: bool) -> Tensor<2> {
     let soft_v = q1_next.min_pair(q2_next) - logp_next * alpha;
     let y = reward + (done.neg() + 1.0) * soft_v * gamma;
@@ -359,8 +361,7 @@ impl Sac {
         if self.config.auto_alpha {
             self.tune_alpha(entropy);
         }
-        let target = std::mem::replace(&mut self.target, TwinCritic::copy_of(&self.critic));
-        self.target = target.soft_update(&self.critic, self.config.tau);
+        self.target = self.target.clone().soft_update(&self.critic, self.config.tau);
 
         Ok(SacLosses { critic: critic_value, actor: actor_value, regularizer: reg_value, entropy, q_mean, alpha })
     }
