@@ -62,19 +62,6 @@ impl Mlp {
         x
     }
 
-    /// The hidden representation before the output layer (for heads that share a body).
-    pub fn forward_hidden(&self, mut x: Tensor<2>) -> Tensor<2> {
-        let last = self.layers.len() - 1;
-        for layer in &self.layers[..last] {
-            x = layer.forward(x);
-            x = match self.activation {
-                Activation::Tanh => x.tanh(),
-                Activation::Relu => burn::tensor::activation::relu(x),
-            };
-        }
-        x
-    }
-
     /// Soft target update `self = (1 - tau) * self + tau * online`, on detached copies (the
     /// target never carries gradients). With `tau = 0.2` this is the authors'
     /// `target = 0.8 * target + 0.2 * online`.
