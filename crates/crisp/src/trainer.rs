@@ -44,6 +44,9 @@ pub enum TrainError {
     NonFinite(#[from] crisp_learn::NonFinite),
 }
 
+/// An expert row of a regularizer: observation, goal, action.
+type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
+
 /// A learner of one level with its normalizers and replay.
 struct Level {
     sac: Sac,
@@ -203,8 +206,10 @@ pub struct Trainer {
     goals: GoalBox,
     d_g: Vec<SubgoalTransition>,
     d_g_layouts: Vec<u64>,
-    /// Low-level expert rows: observation, subgoal, action.
-    low_expert: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)>,
+    /// Low-level expert rows: observation, subgoal, action (Eq. 2's `D_g^L`).
+    low_expert: Vec<ExpertRow>,
+    /// High-level expert rows from `D_g`: observation, final goal, subgoal as a `[-1, 1]` action.
+    high_expert: Vec<ExpertRow>,
     epoch: usize,
     env_steps: u64,
 }
@@ -262,6 +267,7 @@ impl Trainer {
             d_g: Vec::new(),
             d_g_layouts: Vec::new(),
             low_expert: Vec::new(),
+            high_expert: Vec::new(),
             epoch: 0,
             env_steps: 0,
             config,
@@ -314,8 +320,10 @@ impl Trainer {
         self.d_g.clear();
         self.d_g_layouts.clear();
         self.low_expert.clear();
+        self.high_expert.clear();
         for (p, demo) in parsed.iter().zip(&self.demos) {
             self.d_g.extend(p.transitions.iter().cloned());
+            self.high_expert.extend(p.transitions.iter().map(|t| (t.observation.clone(), t.goal.clone(), self.goals.to_action(&t.subgoal))));
             self.d_g_layouts.extend(p.transitions.iter().map(|_| demo.layout));
             // Every demo state inside a segment is an expert low-level row toward the
             // segment's subgoal (Eq. 2's D_g^L).
@@ -443,12 +451,9 @@ impl Trainer {
         let reward = sparse_reward(self.spec.distance_threshold);
         let adversarial = config.method.adversarial();
         let regularized = config.method.uses_demos();
-        let low_rows: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> = self.low_expert.clone();
-        let high_rows: Vec<(Vec<f32>, Vec<f32>, Vec<f32>)> =
-            self.d_g.iter().map(|t| (t.observation.clone(), t.goal.clone(), self.goals.to_action(&t.subgoal))).collect();
+        let (low_rows, high_rows) = (&self.low_expert, &self.high_expert);
         let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
-        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[(Vec<f32>, Vec<f32>, Vec<f32>)], goal_is_obs_goal: bool| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
-            let _ = goal_is_obs_goal;
+        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[ExpertRow]| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
             let mut sum = SacLosses::default();
             let mut dsum: Option<DiscriminatorStats> = None;
             let p = if config.her_k > 0 { future_p(config.her_k) } else { 0.0 };
@@ -517,9 +522,9 @@ impl Trainer {
             let high_thread = high.as_mut().map(|h| {
                 std::thread::Builder::new()
                     .name("crisp-update-high".into())
-                    .spawn_scoped(scope, || run_level(h, disc_high, &high_rows, true))
+                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows))
             });
-            let low_result = run_level(low, disc_low, &low_rows, false);
+            let low_result = run_level(low, disc_low, low_rows);
             let high_result = match high_thread {
                 Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| Err(TrainError::Config("the high-level update thread panicked".into())))),
                 Some(Err(e)) => Some(Err(TrainError::Config(format!("cannot start the high-level update thread: {e}")))),
