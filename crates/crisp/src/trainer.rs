@@ -144,6 +144,9 @@ pub struct EpochMetrics {
     pub env_steps: u64,
     /// Whether the training episode reached its goal.
     pub train_success: bool,
+    /// Fraction of the training episode's subgoals the primitive reached within `c` steps
+    /// (`None` for the flat agent): is the primitive learning?
+    pub subgoal_reach: Option<f32>,
     /// Success rate on the test layouts (deterministic), when evaluated this epoch.
     pub test_success: Option<f32>,
     /// Mean distance between each subgoal and the state the primitive reached (the paper's
@@ -348,7 +351,7 @@ impl Trainer {
         }
 
         let t0 = Instant::now();
-        let (steps, success) = self.collect()?;
+        let (steps, success, reach) = self.collect()?;
         let rollout_s = t0.elapsed().as_secs_f32();
         self.env_steps += steps as u64;
 
@@ -361,6 +364,7 @@ impl Trainer {
         m.epoch = self.epoch;
         m.env_steps = self.env_steps;
         m.train_success = success;
+        m.subgoal_reach = reach;
         m.low = low;
         m.high = high;
         m.disc_low = disc_low;
@@ -383,8 +387,9 @@ impl Trainer {
         Ok(report)
     }
 
-    /// Collects one exploring training episode into the replays. Returns (steps, success).
-    fn collect(&mut self) -> Result<(usize, bool), TrainError> {
+    /// Collects one exploring training episode into the replays. Returns (steps, success,
+    /// fraction of subgoals reached).
+    fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
         let layout = self.rng.random_range(Split::Train.range());
         let mut obs = self.env.reset(layout);
         let c = self.spec.low_level_horizon;
@@ -396,6 +401,7 @@ impl Trainer {
         push_state(&mut high_ep, &obs);
         let mut steps = 0;
         let mut success = false;
+        let (mut proposed, mut reached_count) = (0usize, 0usize);
         'episode: for _ in 0..h_steps {
             let (subgoal, high_action) = match &self.high {
                 Some(high) => {
@@ -422,6 +428,8 @@ impl Trainer {
                 }
             }
             if self.high.is_some() {
+                proposed += 1;
+                reached_count += usize::from(reached);
                 high_ep.goals.extend_from_slice(&obs.desired_goal);
                 high_ep.actions.extend_from_slice(&high_action);
                 let miss = if self.config.method == Method::HierNeg && !reached { self.config.miss_penalty } else { 0.0 };
@@ -441,7 +449,8 @@ impl Trainer {
         self.low.obs_norm.update(&low_ep.obs);
         self.low.goal_norm.update(&low_ep.goals);
         self.low.replay.push(low_ep);
-        Ok((steps, success))
+        let reach = (proposed > 0).then(|| reached_count as f32 / proposed as f32);
+        Ok((steps, success, reach))
     }
 
     /// The per-epoch updates of both levels, the high level on a second named thread.

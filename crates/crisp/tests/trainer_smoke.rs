@@ -47,6 +47,8 @@ fn every_method_runs_a_few_epochs() {
         assert!(last.env_steps > 0);
         assert!(last.low.critic.is_finite() && last.low.actor.is_finite(), "{method}: {last:?}");
         assert_eq!(last.high.is_some(), method != Method::Flat, "{method}");
+        assert_eq!(last.subgoal_reach.is_some(), method != Method::Flat, "{method}");
+        assert!(last.subgoal_reach.is_none_or(|r| (0.0..=1.0).contains(&r)));
         assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl), "{method}");
         let rebuilt = metrics.iter().filter(|m| m.pip.is_some()).count();
         let want = match method {

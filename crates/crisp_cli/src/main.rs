@@ -246,7 +246,7 @@ fn train(
     let mut trainer = crisp::trainer::Trainer::new(config.clone())?;
     let csv_path = out.join("metrics.csv");
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?);
-    writeln!(csv, "epoch,env_steps,train_success,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s")?;
+    writeln!(csv, "epoch,env_steps,train_success,subgoal_reach,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s")?;
     let progress = bar(config.epochs as u64, method.name());
     let opt = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
     let mut last_success = None;
@@ -255,10 +255,11 @@ fn train(
         let h = m.high.clone().unwrap_or_default();
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             m.epoch,
             m.env_steps,
             u8::from(m.train_success),
+            opt(m.subgoal_reach),
             opt(m.test_success),
             opt(m.nonstationarity),
             m.low.critic,
