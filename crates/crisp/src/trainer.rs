@@ -22,7 +22,7 @@ use crisp_learn::replay::{Dims, Replay, ReplayEpisode, future_p};
 use crisp_learn::sac::{ActorRegularizer, Batch, Sac, SacConfig, SacLosses};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, StandardNormal};
 
 use crate::config::{Method, TrainConfig};
 use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, Primitive, SubgoalTransition};
@@ -98,8 +98,13 @@ impl Level {
         if rng.random_bool(config.random_eps) {
             return (0..self.action_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
         }
-        let noise = Normal::new(0.0, config.noise_eps.max(1e-9)).unwrap_or_else(|_| Normal::new(0.0, 1e-9).expect("valid"));
-        self.act(obs, goal, false, rng).into_iter().map(|a| (a + noise.sample(rng)).clamp(-1.0, 1.0)).collect()
+        self.act(obs, goal, false, rng)
+            .into_iter()
+            .map(|a| {
+                let n: f32 = StandardNormal.sample(rng);
+                (a + config.noise_eps * n).clamp(-1.0, 1.0)
+            })
+            .collect()
     }
 }
 
@@ -252,7 +257,7 @@ impl Trainer {
             .method
             .hierarchical()
             .then(|| Level::new(&spec, spec.goal_dim, sac_for(&config.high), &config, seed.wrapping_mul(2).wrapping_add(2)));
-        let adversarial = config.method.uses_demos() && config.method.adversarial();
+        let adversarial = config.method.adversarial();
         let in_dim = spec.obs_dim + spec.goal_dim;
         let disc_low = adversarial.then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
         let disc_high = (adversarial && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.discriminator.clone(), seed ^ 0xd15c_0002));
@@ -387,70 +392,85 @@ impl Trainer {
         Ok(report)
     }
 
-    /// Collects one exploring training episode into the replays. Returns (steps, success,
-    /// fraction of subgoals reached).
-    fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
-        let layout = self.rng.random_range(Split::Train.range());
+    /// Runs one episode of the hierarchy on `layout`: exploring (training) or with
+    /// deterministic actions (evaluation). Both share this loop so that training and evaluation
+    /// run exactly the same hierarchy.
+    fn rollout(&mut self, layout: u64, explore: bool) -> Result<Rollout, TrainError> {
         let mut obs = self.env.reset(layout);
-        let c = self.spec.low_level_horizon;
-        let h_steps = if self.high.is_some() { self.spec.high_level_horizon } else { 1 };
-        let low_budget = if self.high.is_some() { c } else { self.spec.max_episode_steps };
-        let mut low_ep = ReplayEpisode::default();
-        let mut high_ep = ReplayEpisode::default();
-        push_state(&mut low_ep, &obs);
-        push_state(&mut high_ep, &obs);
-        let mut steps = 0;
-        let mut success = false;
-        let (mut proposed, mut reached_count) = (0usize, 0usize);
-        'episode: for _ in 0..h_steps {
+        let hierarchical = self.high.is_some();
+        let (h_steps, low_budget) =
+            if hierarchical { (self.spec.high_level_horizon, self.spec.low_level_horizon) } else { (1, self.spec.max_episode_steps) };
+        let mut r = Rollout::default();
+        push_state(&mut r.low, &obs);
+        push_state(&mut r.high, &obs);
+        // Deterministic actions draw nothing from the stream, so evaluation leaves it as it was.
+        let rng = &mut self.rng;
+        for _ in 0..h_steps {
             let (subgoal, high_action) = match &self.high {
                 Some(high) => {
-                    let a = high.explore(&obs.observation, &obs.desired_goal, &self.config, &mut self.rng);
+                    let a = if explore {
+                        high.explore(&obs.observation, &obs.desired_goal, &self.config, rng)
+                    } else {
+                        high.act(&obs.observation, &obs.desired_goal, true, rng)
+                    };
                     (self.goals.to_goal(&a), a)
                 }
                 None => (obs.desired_goal.clone(), Vec::new()),
             };
             let mut reached = false;
             for _ in 0..low_budget {
-                let a = self.low.explore(&obs.observation, &subgoal, &self.config, &mut self.rng);
+                let a = if explore {
+                    self.low.explore(&obs.observation, &subgoal, &self.config, rng)
+                } else {
+                    self.low.act(&obs.observation, &subgoal, true, rng)
+                };
                 let step = self.env.step(&a)?;
-                steps += 1;
-                low_ep.goals.extend_from_slice(&subgoal);
-                low_ep.actions.extend_from_slice(&a);
-                low_ep.penalties.push(0.0);
-                low_ep.len += 1;
-                push_state(&mut low_ep, &step.obs);
+                r.steps += 1;
+                r.low.goals.extend_from_slice(&subgoal);
+                r.low.actions.extend_from_slice(&a);
+                r.low.penalties.push(0.0);
+                r.low.len += 1;
+                push_state(&mut r.low, &step.obs);
                 obs = step.obs;
-                success |= step.success;
+                r.success |= step.success;
                 reached = goal_distance(&obs.achieved_goal, &subgoal) <= self.spec.distance_threshold;
                 if reached || step.success || step.truncated {
                     break;
                 }
             }
-            if self.high.is_some() {
-                proposed += 1;
-                reached_count += usize::from(reached);
-                high_ep.goals.extend_from_slice(&obs.desired_goal);
-                high_ep.actions.extend_from_slice(&high_action);
+            if hierarchical {
+                r.reached_count += usize::from(reached);
+                r.high.goals.extend_from_slice(&obs.desired_goal);
+                r.high.actions.extend_from_slice(&high_action);
                 let miss = if self.config.method == Method::HierNeg && !reached { self.config.miss_penalty } else { 0.0 };
-                high_ep.penalties.push(miss);
-                high_ep.len += 1;
-                push_state(&mut high_ep, &obs);
+                r.high.penalties.push(miss);
+                r.high.len += 1;
+                push_state(&mut r.high, &obs);
+                r.subgoals.push(subgoal);
+                r.reached_states.push(obs.achieved_goal.clone());
             }
-            if success {
-                break 'episode;
+            if r.success {
+                break;
             }
         }
+        Ok(r)
+    }
+
+    /// Collects one exploring training episode into the replays. Returns (steps, success,
+    /// fraction of subgoals reached).
+    fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
+        let layout = self.rng.random_range(Split::Train.range());
+        let r = self.rollout(layout, true)?;
+        let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);
         if let Some(high) = &mut self.high {
-            high.obs_norm.update(&high_ep.obs);
-            high.goal_norm.update(&high_ep.goals);
-            high.replay.push(high_ep);
+            high.obs_norm.update(&r.high.obs);
+            high.goal_norm.update(&r.high.goals);
+            high.replay.push(r.high);
         }
-        self.low.obs_norm.update(&low_ep.obs);
-        self.low.goal_norm.update(&low_ep.goals);
-        self.low.replay.push(low_ep);
-        let reach = (proposed > 0).then(|| reached_count as f32 / proposed as f32);
-        Ok((steps, success, reach))
+        self.low.obs_norm.update(&r.low.obs);
+        self.low.goal_norm.update(&r.low.goals);
+        self.low.replay.push(r.low);
+        Ok((r.steps, r.success, reach))
     }
 
     /// The per-epoch updates of both levels, the high level on a second named thread.
@@ -556,48 +576,38 @@ impl Trainer {
         let mut dist_sum = 0.0f32;
         let mut dist_n = 0usize;
         let mut proposed = Vec::new();
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
         let span = (range.end - range.start).max(1);
         for i in 0..episodes {
             let layout = range.start + i as u64 % span;
-            let mut obs = self.env.reset(layout);
-            let c = self.spec.low_level_horizon;
-            let (h_steps, low_budget) = if self.high.is_some() { (self.spec.high_level_horizon, c) } else { (1, self.spec.max_episode_steps) };
-            let mut subgoals = Vec::new();
-            let mut reached_states = Vec::new();
-            let mut success = false;
-            for _ in 0..h_steps {
-                let subgoal = match &self.high {
-                    Some(high) => self.goals.to_goal(&high.act(&obs.observation, &obs.desired_goal, true, &mut rng)),
-                    None => obs.desired_goal.clone(),
-                };
-                for _ in 0..low_budget {
-                    let a = self.low.act(&obs.observation, &subgoal, true, &mut rng);
-                    let step = self.env.step(&a)?;
-                    obs = step.obs;
-                    success |= step.success;
-                    if success || goal_distance(&obs.achieved_goal, &subgoal) <= self.spec.distance_threshold || step.truncated {
-                        break;
-                    }
-                }
-                if self.high.is_some() {
-                    dist_sum += goal_distance(&obs.achieved_goal, &subgoal);
-                    dist_n += 1;
-                    subgoals.push(subgoal);
-                    reached_states.push(obs.achieved_goal.clone());
-                }
-                if success {
-                    break;
-                }
+            let r = self.rollout(layout, false)?;
+            for (subgoal, reached) in r.subgoals.iter().zip(&r.reached_states) {
+                dist_sum += goal_distance(reached, subgoal);
+                dist_n += 1;
             }
-            successes += usize::from(success);
+            successes += usize::from(r.success);
             if proposed.len() < 10 {
-                proposed.push((layout, subgoals, reached_states));
+                proposed.push((layout, r.subgoals, r.reached_states));
             }
         }
         let rate = successes as f32 / episodes.max(1) as f32;
         Ok((rate, (dist_n > 0).then(|| dist_sum / dist_n as f32), proposed))
     }
+}
+
+/// One episode of the hierarchy, as [`Trainer::rollout`] ran it.
+#[derive(Default)]
+struct Rollout {
+    /// The low level's (or the flat agent's) transitions, with each step's subgoal.
+    low: ReplayEpisode,
+    /// The high level's transitions (empty for the flat agent).
+    high: ReplayEpisode,
+    /// Each proposed subgoal, and the state the primitive reached for it.
+    subgoals: Vec<Vec<f32>>,
+    reached_states: Vec<Vec<f32>>,
+    /// How many subgoals the primitive reached.
+    reached_count: usize,
+    steps: usize,
+    success: bool,
 }
 
 fn push_state(ep: &mut ReplayEpisode, obs: &Observation) {

@@ -289,14 +289,12 @@ impl Sac {
     /// Actions for a batch of observations: `tanh(mu)` when deterministic, else sampled with
     /// noise from `rng`. Values in `[-1, 1]`, row-major.
     pub fn act(&self, obs: &[f32], rows: usize, deterministic: bool, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        if deterministic {
+            return self.act_deterministic(obs, rows);
+        }
         let (mean, log_std) = self.actor.forward(matrix(obs, rows, self.obs_dim, &self.device));
-        let a = if deterministic {
-            mean.tanh()
-        } else {
-            let eps: Vec<f32> = (0..rows * self.action_dim).map(|_| StandardNormal.sample(rng)).collect();
-            squashed_gaussian(mean, log_std, matrix(&eps, rows, self.action_dim, &self.device)).0
-        };
-        values(a.detach())
+        let eps: Vec<f32> = (0..rows * self.action_dim).map(|_| StandardNormal.sample(rng)).collect();
+        values(squashed_gaussian(mean, log_std, matrix(&eps, rows, self.action_dim, &self.device)).0.detach())
     }
 
     /// Deterministic actions `tanh(mu)` for a batch of observations.
