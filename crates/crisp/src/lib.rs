@@ -7,7 +7,9 @@
 //! - [`config`]: every hyperparameter ([`config::TrainConfig`]) and the methods
 //!   ([`config::Method`]).
 //! - [`trainer`]: Algorithm 2 (CRISP) and every baseline from one loop.
+//! - [`checkpoint`]: whole-run checkpoints and resume.
 
+pub mod checkpoint;
 pub mod config;
 pub mod pip;
 pub mod trainer;

@@ -42,20 +42,23 @@ pub enum TrainError {
     /// A loss went NaN or infinite.
     #[error("training diverged: {0}")]
     NonFinite(#[from] crisp_learn::NonFinite),
+    /// A checkpoint could not be written or read.
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] crisp_learn::checkpoint::CheckpointError),
 }
 
 /// An expert row of a regularizer: observation, goal, action.
 type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
 
 /// A learner of one level with its normalizers and replay.
-struct Level {
-    sac: Sac,
-    obs_norm: Normalizer,
-    goal_norm: Normalizer,
-    replay: Replay,
-    rng: ChaCha8Rng,
-    obs_dim: usize,
-    goal_dim: usize,
+pub(crate) struct Level {
+    pub(crate) sac: Sac,
+    pub(crate) obs_norm: Normalizer,
+    pub(crate) goal_norm: Normalizer,
+    pub(crate) replay: Replay,
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) obs_dim: usize,
+    pub(crate) goal_dim: usize,
     action_dim: usize,
 }
 
@@ -202,24 +205,24 @@ pub struct EpochReport {
 
 /// A training run of any method.
 pub struct Trainer {
-    config: TrainConfig,
-    env: Box<dyn Env>,
-    spec: EnvSpec,
-    rng: ChaCha8Rng,
-    demos: Vec<Episode>,
-    high: Option<Level>,
-    low: Level,
-    disc_high: Option<Discriminator>,
-    disc_low: Option<Discriminator>,
+    pub(crate) config: TrainConfig,
+    pub(crate) env: Box<dyn Env>,
+    pub(crate) spec: EnvSpec,
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) demos: Vec<Episode>,
+    pub(crate) high: Option<Level>,
+    pub(crate) low: Level,
+    pub(crate) disc_high: Option<Discriminator>,
+    pub(crate) disc_low: Option<Discriminator>,
     goals: GoalBox,
-    d_g: Vec<SubgoalTransition>,
-    d_g_layouts: Vec<u64>,
+    pub(crate) d_g: Vec<SubgoalTransition>,
+    pub(crate) d_g_layouts: Vec<u64>,
     /// Low-level expert rows: observation, subgoal, action (Eq. 2's `D_g^L`).
-    low_expert: Vec<ExpertRow>,
+    pub(crate) low_expert: Vec<ExpertRow>,
     /// High-level expert rows from `D_g`: observation, final goal, subgoal as a `[-1, 1]` action.
-    high_expert: Vec<ExpertRow>,
-    epoch: usize,
-    env_steps: u64,
+    pub(crate) high_expert: Vec<ExpertRow>,
+    pub(crate) epoch: usize,
+    pub(crate) env_steps: u64,
 }
 
 impl std::fmt::Debug for Trainer {

@@ -21,6 +21,7 @@ use burn::tensor::{Device, Tensor};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::checkpoint::{Archive, CheckpointError};
 use crate::nn::{Activation, Mlp};
 use crate::sac::{Actor, ActorRegularizer, TwinCritic, squashed_gaussian};
 use crate::{NonFinite, finite, matrix, values};
@@ -119,6 +120,22 @@ impl Discriminator {
         let grads = GradientsParams::from_grads(loss.backward(), &self.net);
         self.net = self.opt.step(self.config.lr, self.net.clone(), grads);
         Ok(DiscriminatorStats { loss: value, expert_mean, policy_mean })
+    }
+
+    /// Stores the network and its optimizer under `prefix`.
+    pub fn save(&self, prefix: &str, archive: &mut Archive) -> Result<(), CheckpointError> {
+        self.net.mlp.save(prefix, archive);
+        let bytes = self.opt.into_bytes().map_err(|e| archive.state_error(format!("{prefix} optimizer: {e}")))?;
+        archive.blobs.insert(prefix.to_owned(), bytes.to_vec());
+        Ok(())
+    }
+
+    /// Restores what [`Discriminator::save`] stored.
+    pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
+        self.net.mlp.load(prefix, archive, true)?;
+        let blob = archive.blob(prefix)?;
+        self.opt = self.opt.clone().from_bytes(burn::tensor::Bytes::from_bytes_vec(blob.to_vec())).map_err(|e| archive.state_error(format!("{prefix} optimizer record: {e}")))?;
+        Ok(())
     }
 
     /// The adversarial actor term on these (expert) observations, weighted by `weight`.

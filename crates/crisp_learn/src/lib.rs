@@ -7,12 +7,14 @@
 //! - [`bc`]: behaviour cloning with the Q-filter (REFERENCE.md).
 //! - [`normalizer`]: running observation normalization.
 //! - [`replay`]: episodic replay with HER "future" relabeling.
+//! - [`checkpoint`]: checkpoint archives (safetensors weights, burn optimizer records, JSON state).
 //!
 //! Everything here is deterministic given a seed: network initialization and every sampled
 //! noise come from seeded `ChaCha8` streams, never from burn's global RNG.
 
 pub mod bc;
 pub mod bench;
+pub mod checkpoint;
 pub mod discriminator;
 pub mod nn;
 pub mod normalizer;

@@ -1,10 +1,12 @@
 //! Multi-layer perceptrons with seeded initialization, and soft target updates.
 
-use burn::module::{Module, Param};
+use burn::module::{Module, Param, ParamId};
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+
+use crate::checkpoint::{Archive, Array, CheckpointError};
 
 /// Hidden activation of an [`Mlp`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -94,5 +96,52 @@ impl Mlp {
             })
             .collect();
         Self { layers, activation: online.activation }
+    }
+}
+
+/// A parameter holding `data` with the given burn id (so optimizer records keyed by id apply).
+fn restored_param<const D: usize>(id: u64, data: TensorData, device: &Device) -> Param<Tensor<D>> {
+    let (_, value, mapper) = Param::from_tensor(Tensor::<D>::from_data(data, device)).consume();
+    Param::from_mapped_value(ParamId::from(id), value, mapper)
+}
+
+impl Mlp {
+    /// Stores the weights as `<prefix>.<layer>.weight` (`[d_in, d_out]`) and `.bias`, with
+    /// their parameter ids.
+    pub fn save(&self, prefix: &str, archive: &mut Archive) {
+        for (i, l) in self.layers.iter().enumerate() {
+            let w = l.weight.val();
+            let name = format!("{prefix}.{i}.weight");
+            archive.param_ids.insert(name.clone(), l.weight.id.val());
+            archive.weights.insert(name, Array::F32 { shape: w.dims().to_vec(), data: crate::values(w.detach()) });
+            if let Some(b) = &l.bias {
+                let name = format!("{prefix}.{i}.bias");
+                archive.param_ids.insert(name.clone(), b.id.val());
+                archive.weights.insert(name, Array::F32 { shape: b.val().dims().to_vec(), data: crate::values(b.val().detach()) });
+            }
+        }
+    }
+
+    /// Restores weights saved by [`Mlp::save`] into a network of the same shape. `trainable`
+    /// networks get gradients back; targets stay detached.
+    pub fn load(&mut self, prefix: &str, archive: &Archive, trainable: bool) -> Result<(), CheckpointError> {
+        for (i, l) in self.layers.iter_mut().enumerate() {
+            let device = l.weight.val().device();
+            let [d_in, d_out] = l.weight.val().dims();
+            let name = format!("{prefix}.{i}.weight");
+            let (shape, data) = archive.f32s(true, &name, Some(d_in * d_out))?;
+            if shape != [d_in, d_out] {
+                return Err(archive.state_error(format!("{name}: shape {shape:?}, expected [{d_in}, {d_out}]")));
+            }
+            let id = archive.param_ids.get(&name).copied().unwrap_or_else(|| ParamId::new().val());
+            let w: Param<Tensor<2>> = restored_param(id, TensorData::new(data.to_vec(), [d_in, d_out]), &device);
+            l.weight = if trainable { w } else { w.set_require_grad(false) };
+            let name = format!("{prefix}.{i}.bias");
+            let (_, data) = archive.f32s(true, &name, Some(d_out))?;
+            let id = archive.param_ids.get(&name).copied().unwrap_or_else(|| ParamId::new().val());
+            let b: Param<Tensor<1>> = restored_param(id, TensorData::new(data.to_vec(), [d_out]), &device);
+            l.bias = Some(if trainable { b } else { b.set_require_grad(false) });
+        }
+        Ok(())
     }
 }

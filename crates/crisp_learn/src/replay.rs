@@ -8,6 +8,8 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::checkpoint::{Archive, Array, CheckpointError};
+
 /// One stored episode of one level.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReplayEpisode {
@@ -126,6 +128,63 @@ impl Replay {
             s.rewards.push(reward(next_achieved, goal) + ep.penalties.get(t).copied().unwrap_or(0.0));
         }
         s
+    }
+}
+
+impl Replay {
+    /// Stores every episode under `prefix` as concatenated arrays plus their lengths.
+    pub fn save(&self, prefix: &str, archive: &mut Archive) {
+        let mut lens = Vec::with_capacity(self.episodes.len());
+        let (mut obs, mut achieved, mut goals, mut actions, mut penalties) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for e in &self.episodes {
+            lens.push(e.len as u64);
+            obs.extend_from_slice(&e.obs);
+            achieved.extend_from_slice(&e.achieved);
+            goals.extend_from_slice(&e.goals);
+            actions.extend_from_slice(&e.actions);
+            penalties.extend_from_slice(&e.penalties);
+        }
+        let flat = |data: Vec<f32>| Array::F32 { shape: vec![data.len()], data };
+        archive.buffers.insert(format!("{prefix}.lens"), Array::U64 { shape: vec![lens.len()], data: lens });
+        for (name, data) in [("obs", obs), ("achieved", achieved), ("goals", goals), ("actions", actions), ("penalties", penalties)] {
+            archive.buffers.insert(format!("{prefix}.{name}"), flat(data));
+        }
+    }
+
+    /// Restores the episodes [`Replay::save`] stored into an empty buffer of the same dims.
+    pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
+        let Dims { obs: od, goal: gd, action: ad } = self.dims;
+        let lens = archive.u64s(&format!("{prefix}.lens"))?;
+        let total: usize = lens.iter().map(|&l| l as usize).sum();
+        let goal_rows = |len: usize| if self.per_step_goal { len } else { 1 };
+        let goal_total: usize = lens.iter().map(|&l| goal_rows(l as usize)).sum();
+        let n = lens.len();
+        let get = |name: &str, len: usize| archive.f32s(false, &format!("{prefix}.{name}"), Some(len)).map(|(_, d)| d);
+        let obs = get("obs", (total + n) * od)?;
+        let achieved = get("achieved", (total + n) * gd)?;
+        let goals = get("goals", goal_total * gd)?;
+        let actions = get("actions", total * ad)?;
+        let penalties = get("penalties", total)?;
+        self.episodes.clear();
+        self.transitions = 0;
+        let (mut o, mut g, mut t) = (0, 0, 0);
+        for &len in lens {
+            let len = len as usize;
+            let gr = goal_rows(len);
+            self.episodes.push_back(ReplayEpisode {
+                obs: obs[o * od..(o + len + 1) * od].to_vec(),
+                achieved: achieved[o * gd..(o + len + 1) * gd].to_vec(),
+                goals: goals[g * gd..(g + gr) * gd].to_vec(),
+                actions: actions[t * ad..(t + len) * ad].to_vec(),
+                penalties: penalties[t..t + len].to_vec(),
+                len,
+            });
+            o += len + 1;
+            g += gr;
+            t += len;
+            self.transitions += len;
+        }
+        Ok(())
     }
 }
 

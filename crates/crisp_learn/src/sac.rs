@@ -19,6 +19,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::checkpoint::{Archive, CheckpointError};
 use crate::nn::{Activation, Mlp};
 use crate::{NonFinite, finite, matrix, values};
 
@@ -199,6 +200,14 @@ pub struct SacLosses {
     pub alpha: f32,
 }
 
+/// The scalar state of a [`Sac`] learner in a checkpoint.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SacScalars {
+    log_alpha: f32,
+    alpha_adam: (f32, f32, u32),
+    rng: ChaCha8Rng,
+}
+
 /// An extra actor loss term computed from the actor's own actions on some states.
 pub trait ActorRegularizer {
     /// Weight `w_reg` of the term in the actor loss.
@@ -362,6 +371,39 @@ impl Sac {
         self.target = self.target.clone().soft_update(&self.critic, self.config.tau);
 
         Ok(SacLosses { critic: critic_value, actor: actor_value, regularizer: reg_value, entropy, q_mean, alpha })
+    }
+
+    /// Stores networks, optimizer states, `alpha` and the noise stream under `prefix`.
+    pub fn save(&self, prefix: &str, archive: &mut Archive) -> Result<(), CheckpointError> {
+        self.actor.body.save(&format!("{prefix}.actor"), archive);
+        self.critic.q1.save(&format!("{prefix}.critic.q1"), archive);
+        self.critic.q2.save(&format!("{prefix}.critic.q2"), archive);
+        self.target.q1.save(&format!("{prefix}.target.q1"), archive);
+        self.target.q2.save(&format!("{prefix}.target.q2"), archive);
+        for (name, opt) in [("actor", &self.actor_opt), ("critic", &self.critic_opt)] {
+            let bytes = opt.into_bytes().map_err(|e| archive.state_error(format!("{prefix}.{name} optimizer: {e}")))?;
+            archive.blobs.insert(format!("{prefix}.{name}"), bytes.to_vec());
+        }
+        archive.put_state(&format!("{prefix}.scalars"), &SacScalars { log_alpha: self.log_alpha, alpha_adam: self.alpha_adam, rng: self.rng.clone() });
+        Ok(())
+    }
+
+    /// Restores what [`Sac::save`] stored into a learner built with the same configuration.
+    pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
+        self.actor.body.load(&format!("{prefix}.actor"), archive, true)?;
+        self.critic.q1.load(&format!("{prefix}.critic.q1"), archive, true)?;
+        self.critic.q2.load(&format!("{prefix}.critic.q2"), archive, true)?;
+        self.target.q1.load(&format!("{prefix}.target.q1"), archive, false)?;
+        self.target.q2.load(&format!("{prefix}.target.q2"), archive, false)?;
+        for (name, opt) in [("actor", &mut self.actor_opt), ("critic", &mut self.critic_opt)] {
+            let blob = archive.blob(&format!("{prefix}.{name}"))?;
+            *opt = opt.clone().from_bytes(burn::tensor::Bytes::from_bytes_vec(blob.to_vec())).map_err(|e| archive.state_error(format!("{prefix}.{name} optimizer record: {e}")))?;
+        }
+        let s: SacScalars = archive.state(&format!("{prefix}.scalars"))?;
+        self.log_alpha = s.log_alpha;
+        self.alpha_adam = s.alpha_adam;
+        self.rng = s.rng;
+        Ok(())
     }
 
     /// One Adam step on `log alpha` for `J(alpha) = -alpha (log pi + H_target)`.

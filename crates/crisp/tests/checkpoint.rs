@@ -1,0 +1,69 @@
+//! A checkpoint resumes a run exactly: the epochs after it give identical metrics.
+
+use crisp::checkpoint;
+use crisp::config::{Method, TrainConfig};
+use crisp::trainer::{EpochMetrics, Trainer};
+use crisp_learn::sac::SacConfig;
+
+fn tiny(method: Method) -> TrainConfig {
+    let net = SacConfig { hidden: vec![24, 24], ..SacConfig::default() };
+    TrainConfig {
+        method,
+        seed: 3,
+        epochs: 6,
+        updates_per_epoch: 2,
+        batch_size: 32,
+        expert_batch: 16,
+        high: net.clone(),
+        low: net,
+        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![24], ..Default::default() },
+        pip_period: 4,
+        eval_every: 2,
+        eval_episodes: 2,
+        demo_count: Some(5),
+        ..TrainConfig::default()
+    }
+}
+
+fn epoch(t: &mut Trainer) -> EpochMetrics {
+    let mut m = t.step_epoch().expect("epoch runs").metrics;
+    m.env_steps_per_s = 0.0;
+    m.updates_per_s = 0.0;
+    m
+}
+
+#[test]
+fn a_checkpoint_round_trip_resumes_to_identical_next_epoch_losses() {
+    // IRL has every part (two levels, two discriminators, D_g, a PIP rebuild at epoch 4); BC
+    // the Q-filter path; flat the single-level layout.
+    for method in [Method::CrispIrl, Method::CrispBc, Method::Flat] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut original = Trainer::new(tiny(method)).expect("valid");
+        for _ in 0..3 {
+            epoch(&mut original);
+        }
+        let saved = checkpoint::save_in_run(&original, dir.path()).expect("checkpoint");
+        let after: Vec<_> = (0..3).map(|_| epoch(&mut original)).collect();
+
+        let mut resumed = Trainer::from_checkpoint(&checkpoint::resolve(dir.path()).expect("latest")).expect("resume");
+        assert_eq!(resumed.epoch(), 3);
+        let again: Vec<_> = (0..3).map(|_| epoch(&mut resumed)).collect();
+        assert_eq!(after, again, "{method}: resumed run differs (checkpoint {})", saved.display());
+        assert!(after[0].low.critic > 0.0 && after[0].low.critic.is_finite());
+    }
+}
+
+#[test]
+fn a_damaged_checkpoint_is_a_clear_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut t = Trainer::new(tiny(Method::Hier)).expect("valid");
+    epoch(&mut t);
+    let ckpt = checkpoint::save_in_run(&t, dir.path()).expect("checkpoint");
+    let buffers = ckpt.join("buffers.safetensors");
+    let bytes = std::fs::read(&buffers).expect("read");
+    std::fs::write(&buffers, &bytes[..bytes.len() / 2]).expect("truncate");
+    let err = Trainer::from_checkpoint(&ckpt).expect_err("truncated").to_string();
+    assert!(err.contains("buffers.safetensors"), "{err}");
+    let err = checkpoint::resolve(&dir.path().join("nothing-here")).expect_err("no checkpoint").to_string();
+    assert!(err.contains("nothing-here"), "{err}");
+}
