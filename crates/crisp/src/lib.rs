@@ -8,10 +8,13 @@
 //!   ([`config::Method`]).
 //! - [`trainer`]: Algorithm 2 (CRISP) and every baseline from one loop.
 //! - [`checkpoint`]: whole-run checkpoints and resume.
+//! - [`run`]: a run behind a handle (own thread natively, ticked on the web): pause, resume,
+//!   stop, checkpoint, and a bounded channel of events.
 
 pub mod checkpoint;
 pub mod config;
 pub mod pip;
+pub mod run;
 pub mod trainer;
 
 /// The bundled maze demos, so a run has data with no file at hand.

@@ -11,7 +11,7 @@
 //! `r_in = -1(||s_t - s_g|| > delta)`; the high level's transition ends in the state the low
 //! level reached, with `r_ex = -1(||s_t - g|| > delta)`.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use crisp_env::{Env, EnvSpec, Observation, Split, goal_distance};
 use crisp_expert::{DemoSet, Episode};
@@ -550,6 +550,10 @@ impl Trainer {
             }
             Ok((sum, dsum))
         };
+        // The web has no threads: the levels update one after the other there.
+        #[cfg(target_arch = "wasm32")]
+        let (low_result, high_result) = (run_level(low, disc_low, low_rows), high.as_mut().map(|h| run_level(h, disc_high, high_rows)));
+        #[cfg(not(target_arch = "wasm32"))]
         let (low_result, high_result) = std::thread::scope(|scope| {
             let high_thread = high.as_mut().map(|h| {
                 std::thread::Builder::new()

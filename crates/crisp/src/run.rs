@@ -1,0 +1,347 @@
+//! A training run behind a handle: the one way the CLI, the workbench and the tests drive a
+//! [`Trainer`].
+//!
+//! On native targets the run lives on its own named thread (`crisp-train-<name>`); commands go
+//! in over a channel and [`Event`]s come out over a **bounded** channel, so a slow reader holds
+//! the trainer back instead of piling up memory. On the web (no threads) the same handle runs
+//! epochs inside [`TrainerHandle::tick`] with a time budget per frame.
+//!
+//! A run that fails (an error, a NaN loss, a panic inside an epoch) reports
+//! [`Event::Failed`] with the reason and ends; the caller lives on.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::mpsc;
+
+use web_time::{Duration, Instant};
+
+use crate::checkpoint;
+use crate::config::TrainConfig;
+use crate::trainer::{EpochReport, TrainError, Trainer};
+
+/// What a caller asks of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// Stop stepping until [`Command::Resume`].
+    Pause,
+    /// Go on after a pause.
+    Resume,
+    /// End the run after the current epoch.
+    Stop,
+    /// Write a checkpoint into this run directory (`checkpoints/epoch-N`, `latest`).
+    Checkpoint(PathBuf),
+}
+
+/// What a run reports.
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// One epoch finished: metrics, and the curriculum snapshot and PIP traces when there were.
+    Epoch(Box<EpochReport>),
+    /// A checkpoint was written to this directory.
+    Checkpointed(PathBuf),
+    /// The run paused.
+    Paused,
+    /// The run resumed.
+    Resumed,
+    /// Every configured epoch is done.
+    Finished {
+        /// Epochs run.
+        epochs: usize,
+    },
+    /// The run was stopped.
+    Stopped {
+        /// Epochs run.
+        epochs: usize,
+    },
+    /// The run failed and ended.
+    Failed(String),
+}
+
+/// How a run is driven.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Events the channel holds before the trainer waits for the reader (64).
+    pub event_capacity: usize,
+    /// Checkpoint into this run directory every `checkpoint_every` epochs and at the end.
+    pub out_dir: Option<PathBuf>,
+    /// Epochs between automatic checkpoints (0: only at the end; needs `out_dir`).
+    pub checkpoint_every: usize,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self { event_capacity: 64, out_dir: None, checkpoint_every: 0 }
+    }
+}
+
+/// The state machine shared by the thread and the inline driver.
+struct Driver {
+    trainer: Trainer,
+    options: RunOptions,
+    paused: bool,
+    done: bool,
+}
+
+impl Driver {
+    /// Applies a command; returns the events it caused.
+    fn command(&mut self, c: Command, out: &mut dyn FnMut(Event)) {
+        match c {
+            Command::Pause if !self.paused => {
+                self.paused = true;
+                out(Event::Paused);
+            }
+            Command::Resume if self.paused => {
+                self.paused = false;
+                out(Event::Resumed);
+            }
+            Command::Stop => {
+                self.done = true;
+                self.checkpoint_at_end(out);
+                out(Event::Stopped { epochs: self.trainer.epoch() });
+            }
+            Command::Checkpoint(dir) => match checkpoint::save_in_run(&self.trainer, &dir) {
+                Ok(path) => out(Event::Checkpointed(path)),
+                Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
+            },
+            Command::Pause | Command::Resume => {}
+        }
+    }
+
+    fn checkpoint_at_end(&mut self, out: &mut dyn FnMut(Event)) {
+        if let Some(dir) = self.options.out_dir.clone() {
+            match checkpoint::save_in_run(&self.trainer, &dir) {
+                Ok(path) => out(Event::Checkpointed(path)),
+                Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
+            }
+        }
+    }
+
+    /// Runs one epoch (catching panics) and reports it.
+    fn step(&mut self, out: &mut dyn FnMut(Event)) {
+        let trainer = &mut self.trainer;
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.step_epoch()));
+        match result {
+            Ok(Ok(report)) => {
+                out(Event::Epoch(Box::new(report)));
+                let epoch = self.trainer.epoch();
+                if self.trainer.finished() {
+                    self.done = true;
+                    self.checkpoint_at_end(out);
+                    out(Event::Finished { epochs: epoch });
+                } else if self.options.checkpoint_every > 0
+                    && epoch.is_multiple_of(self.options.checkpoint_every)
+                    && let Some(dir) = self.options.out_dir.clone()
+                {
+                    match checkpoint::save_in_run(&self.trainer, &dir) {
+                        Ok(path) => out(Event::Checkpointed(path)),
+                        Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
+                    }
+                }
+            }
+            Ok(Err(e)) => {
+                self.done = true;
+                out(Event::Failed(e.to_string()));
+            }
+            Err(panic) => {
+                self.done = true;
+                let why = panic.downcast_ref::<&str>().map(|s| (*s).to_owned()).or_else(|| panic.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into());
+                out(Event::Failed(format!("the trainer panicked: {why}")));
+            }
+        }
+    }
+}
+
+enum Mode {
+    #[cfg(not(target_arch = "wasm32"))]
+    Thread { commands: mpsc::Sender<Command>, events: mpsc::Receiver<Event>, thread: Option<std::thread::JoinHandle<()>> },
+    Inline { driver: Box<Driver>, commands: VecDeque<Command>, events: VecDeque<Event> },
+}
+
+/// A training run that can be paused, resumed, stopped and checkpointed, reporting [`Event`]s.
+pub struct TrainerHandle {
+    name: String,
+    config: TrainConfig,
+    mode: Mode,
+    ended: bool,
+}
+
+impl std::fmt::Debug for TrainerHandle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrainerHandle").field("name", &self.name).field("ended", &self.ended).finish_non_exhaustive()
+    }
+}
+
+impl TrainerHandle {
+    /// Starts `trainer` on its own thread (native) or inline (web: see [`TrainerHandle::tick`]).
+    pub fn spawn(name: &str, trainer: Trainer, options: RunOptions) -> Result<Self, TrainError> {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let config = trainer.config().clone();
+            let (command_tx, command_rx) = mpsc::channel::<Command>();
+            let (event_tx, event_rx) = mpsc::sync_channel::<Event>(options.event_capacity.max(1));
+            let mut driver = Driver { trainer, options, paused: false, done: false };
+            let thread = std::thread::Builder::new()
+                .name(format!("crisp-train-{name}"))
+                .spawn(move || {
+                    let alive = std::cell::Cell::new(true);
+                    let mut send = |e: Event| {
+                        // The reader hung up: nobody listens, end the run.
+                        if event_tx.send(e).is_err() {
+                            alive.set(false);
+                        }
+                    };
+                    while !driver.done && alive.get() {
+                        let next = if driver.paused { command_rx.recv().ok() } else { command_rx.try_recv().ok() };
+                        if let Some(c) = next {
+                            driver.command(c, &mut send);
+                            continue;
+                        }
+                        if driver.paused {
+                            // The sender is gone: nobody can resume us.
+                            break;
+                        }
+                        driver.step(&mut send);
+                    }
+                })
+                .map_err(|e| TrainError::Config(format!("cannot start the training thread: {e}")))?;
+            Ok(Self { name: name.to_owned(), config, mode: Mode::Thread { commands: command_tx, events: event_rx, thread: Some(thread) }, ended: false })
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            Ok(Self::inline(name, trainer, options))
+        }
+    }
+
+    /// A run stepped by [`TrainerHandle::tick`] on the caller's thread (what the web build
+    /// does; native callers may use it too).
+    pub fn inline(name: &str, trainer: Trainer, options: RunOptions) -> Self {
+        let config = trainer.config().clone();
+        let driver = Box::new(Driver { trainer, options, paused: false, done: false });
+        Self { name: name.to_owned(), config, mode: Mode::Inline { driver, commands: VecDeque::new(), events: VecDeque::new() }, ended: false }
+    }
+
+    /// The run's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The run's resolved configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    /// Sends a command (ignored once the run has ended).
+    pub fn send(&mut self, command: Command) {
+        match &mut self.mode {
+            #[cfg(not(target_arch = "wasm32"))]
+            Mode::Thread { commands, .. } => {
+                let _ignored_after_the_end = commands.send(command);
+            }
+            Mode::Inline { commands, .. } => commands.push_back(command),
+        }
+    }
+
+    /// Pauses the run.
+    pub fn pause(&mut self) {
+        self.send(Command::Pause);
+    }
+
+    /// Resumes the run.
+    pub fn resume(&mut self) {
+        self.send(Command::Resume);
+    }
+
+    /// Stops the run after the current epoch.
+    pub fn stop(&mut self) {
+        self.send(Command::Stop);
+    }
+
+    /// Asks for a checkpoint into run directory `dir`.
+    pub fn checkpoint(&mut self, dir: PathBuf) {
+        self.send(Command::Checkpoint(dir));
+    }
+
+    /// For inline runs: apply queued commands, then run epochs until `budget` is spent (at
+    /// least one epoch when not paused). Native threaded runs need no ticking.
+    pub fn tick(&mut self, budget: Duration) {
+        if let Mode::Inline { driver, commands, events } = &mut self.mode {
+            let mut push = |e: Event| events.push_back(e);
+            while let Some(c) = commands.pop_front() {
+                driver.command(c, &mut push);
+            }
+            let start = Instant::now();
+            while !driver.done && !driver.paused {
+                driver.step(&mut push);
+                if start.elapsed() >= budget {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Every event that has arrived, oldest first, without waiting.
+    pub fn drain(&mut self) -> Vec<Event> {
+        let events: Vec<Event> = match &mut self.mode {
+            #[cfg(not(target_arch = "wasm32"))]
+            Mode::Thread { events, .. } => events.try_iter().collect(),
+            Mode::Inline { events, .. } => events.drain(..).collect(),
+        };
+        self.note_end(&events);
+        events
+    }
+
+    /// Waits for the next event (native threaded runs; inline runs tick once). `None` once the
+    /// run has ended and every event was read.
+    pub fn next_event(&mut self, timeout: Duration) -> Option<Event> {
+        let event = match &mut self.mode {
+            #[cfg(not(target_arch = "wasm32"))]
+            Mode::Thread { events, .. } => events.recv_timeout(timeout).ok(),
+            Mode::Inline { events, .. } => {
+                if events.is_empty() {
+                    self.tick(timeout);
+                }
+                match &mut self.mode {
+                    Mode::Inline { events, .. } => events.pop_front(),
+                    #[cfg(not(target_arch = "wasm32"))]
+                    Mode::Thread { .. } => None,
+                }
+            }
+        };
+        if let Some(e) = &event {
+            self.note_end(std::slice::from_ref(e));
+        }
+        event
+    }
+
+    fn note_end(&mut self, events: &[Event]) {
+        if events.iter().any(|e| matches!(e, Event::Finished { .. } | Event::Stopped { .. } | Event::Failed(_))) {
+            self.ended = true;
+        }
+    }
+
+    /// Whether the run has reported its end (finished, stopped or failed).
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+
+    /// Waits for the thread to end (native); the remaining events are dropped.
+    pub fn join(mut self) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Mode::Thread { thread, events, .. } = &mut self.mode {
+            // Keep draining so a trainer blocked on a full channel can finish.
+            if let Some(t) = thread.take() {
+                while !t.is_finished() {
+                    let _dropped = events.recv_timeout(Duration::from_millis(20));
+                }
+                let _already_reported = t.join();
+            }
+        }
+    }
+}
+
+impl Drop for TrainerHandle {
+    fn drop(&mut self) {
+        // Dropping the handle stops its run; the thread ends when it next sends or polls.
+        self.send(Command::Stop);
+    }
+}

@@ -1,0 +1,117 @@
+//! The trainer handle: pause, resume, stop, checkpoint, events, and failures that end a run
+//! without taking the caller down.
+
+use std::time::Duration;
+
+use crisp::config::{Method, TrainConfig};
+use crisp::run::{Event, RunOptions, TrainerHandle};
+use crisp::trainer::Trainer;
+use crisp_learn::sac::SacConfig;
+
+fn tiny(method: Method, epochs: usize) -> TrainConfig {
+    let net = SacConfig { hidden: vec![16], ..SacConfig::default() };
+    TrainConfig {
+        method,
+        epochs,
+        updates_per_epoch: 1,
+        batch_size: 16,
+        expert_batch: 8,
+        high: net.clone(),
+        low: net,
+        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() },
+        eval_every: 1000,
+        eval_episodes: 1,
+        demo_count: Some(3),
+        ..TrainConfig::default()
+    }
+}
+
+fn wait_for(h: &mut TrainerHandle, what: &str, pred: impl Fn(&Event) -> bool) -> Vec<Event> {
+    let mut seen = Vec::new();
+    for _ in 0..2000 {
+        if let Some(e) = h.next_event(Duration::from_millis(50)) {
+            let hit = pred(&e);
+            seen.push(e);
+            if hit {
+                return seen;
+            }
+        }
+    }
+    panic!("no {what} event; saw {seen:?}");
+}
+
+#[test]
+fn a_threaded_run_pauses_resumes_checkpoints_and_stops() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let trainer = Trainer::new(tiny(Method::Hier, 10_000)).expect("valid");
+    let mut h = TrainerHandle::spawn("test", trainer, RunOptions { event_capacity: 4, ..RunOptions::default() }).expect("spawn");
+    wait_for(&mut h, "epoch", |e| matches!(e, Event::Epoch(_)));
+    h.pause();
+    wait_for(&mut h, "paused", |e| matches!(e, Event::Paused));
+    std::thread::sleep(Duration::from_millis(300));
+    let during_pause = h.drain();
+    assert!(during_pause.iter().all(|e| !matches!(e, Event::Epoch(_))), "epochs ran while paused: {during_pause:?}");
+    h.checkpoint(dir.path().to_path_buf());
+    let seen = wait_for(&mut h, "checkpointed", |e| matches!(e, Event::Checkpointed(_)));
+    let Some(Event::Checkpointed(path)) = seen.last() else { unreachable!() };
+    assert!(path.join("weights.safetensors").is_file(), "{}", path.display());
+    h.resume();
+    wait_for(&mut h, "resumed", |e| matches!(e, Event::Resumed));
+    let before = match wait_for(&mut h, "epoch", |e| matches!(e, Event::Epoch(_))).pop() {
+        Some(Event::Epoch(r)) => r.metrics.epoch,
+        _ => unreachable!(),
+    };
+    h.stop();
+    let end = wait_for(&mut h, "stopped", |e| matches!(e, Event::Stopped { .. }));
+    let Some(Event::Stopped { epochs }) = end.last() else { unreachable!() };
+    assert!(*epochs >= before);
+    assert!(h.ended());
+    h.join();
+}
+
+#[test]
+fn a_run_finishes_and_writes_its_last_checkpoint() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let trainer = Trainer::new(tiny(Method::Flat, 3)).expect("valid");
+    let options = RunOptions { out_dir: Some(dir.path().to_path_buf()), checkpoint_every: 2, ..RunOptions::default() };
+    let mut h = TrainerHandle::spawn("finish", trainer, options).expect("spawn");
+    let events = wait_for(&mut h, "finished", |e| matches!(e, Event::Finished { .. }));
+    let epochs = events.iter().filter(|e| matches!(e, Event::Epoch(_))).count();
+    let checkpoints = events.iter().filter(|e| matches!(e, Event::Checkpointed(_))).count();
+    assert_eq!((epochs, checkpoints), (3, 2), "{events:?}");
+    assert!(dir.path().join("checkpoints/epoch-000003/state.json").is_file());
+    h.join();
+}
+
+#[test]
+fn an_inline_run_steps_in_ticks() {
+    let trainer = Trainer::new(tiny(Method::Flat, 3)).expect("valid");
+    let mut h = TrainerHandle::inline("web-like", trainer, RunOptions::default());
+    h.tick(Duration::ZERO);
+    let first = h.drain();
+    assert_eq!(first.iter().filter(|e| matches!(e, Event::Epoch(_))).count(), 1, "a zero budget still runs one epoch: {first:?}");
+    h.pause();
+    h.tick(Duration::from_secs(1));
+    assert!(matches!(h.drain().as_slice(), [Event::Paused]));
+    h.resume();
+    h.tick(Duration::from_secs(60));
+    let rest = h.drain();
+    assert_eq!(rest.iter().filter(|e| matches!(e, Event::Epoch(_))).count(), 2, "{rest:?}");
+    assert!(matches!(rest.last(), Some(Event::Finished { epochs: 3 })), "{rest:?}");
+    assert!(h.ended());
+}
+
+#[test]
+fn a_diverging_run_reports_why_and_ends() {
+    // A learning rate this large blows the losses up: the run must end with Failed.
+    let mut config = tiny(Method::Flat, 200);
+    config.low.actor_lr = 1e30;
+    config.low.critic_lr = 1e30;
+    let trainer = Trainer::new(config).expect("valid");
+    let mut h = TrainerHandle::spawn("diverges", trainer, RunOptions::default()).expect("spawn");
+    let events = wait_for(&mut h, "failed", |e| matches!(e, Event::Failed(_)));
+    let Some(Event::Failed(why)) = events.last() else { unreachable!() };
+    assert!(why.contains("not finite"), "{why}");
+    assert!(h.ended());
+    h.join();
+}
