@@ -55,6 +55,32 @@ pub enum PipVariant {
     },
 }
 
+impl std::str::FromStr for PipVariant {
+    type Err = String;
+
+    /// `paper`, `authors`, or `window:K` (fixed windows of `K` demo states).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "paper" => Ok(Self::Paper),
+            "authors" => Ok(Self::Authors),
+            _ => match s.strip_prefix("window:").map(str::parse::<usize>) {
+                Some(Ok(k)) if k > 0 => Ok(Self::FixedWindow { k }),
+                _ => Err(format!("unknown PIP variant {s:?} (known: paper, authors, window:K with K >= 1)")),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for PipVariant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Paper => f.write_str("paper"),
+            Self::Authors => f.write_str("authors"),
+            Self::FixedWindow { k } => write!(f, "window:{k}"),
+        }
+    }
+}
+
 /// PIP settings.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -198,15 +224,18 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
         PipVariant::Paper => {
             let mut s_in = 0;
             let mut last_reached = 0;
-            for i in 1..=last {
+            let mut i = 1;
+            while i <= last {
                 let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
                 let reached = a.reached;
                 out.trace.attempts.push(a);
                 if reached {
                     last_reached = i;
+                    i += 1;
                 } else if last_reached > s_in {
                     // Unreachable: the last reachable state closes the segment and parsing
-                    // goes on from it (Algorithm 1's `s_in <- s_{i-1}`).
+                    // goes on from it (Algorithm 1's `s_in <- s_{i-1}`), trying `s_i` again
+                    // from there.
                     push_segment(&mut out, s_in, last_reached, false);
                     s_in = last_reached;
                 } else {
@@ -215,6 +244,7 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
                     // the authors' code does. The trace keeps the failed attempt.
                     s_in = i;
                     last_reached = i;
+                    i += 1;
                 }
             }
             // The loop ends without a segment toward the final state: close it with one when
@@ -395,13 +425,27 @@ mod tests {
         let t: Vec<_> = parsed.transitions.iter().map(|t| (t.from, t.to)).collect();
         assert_eq!(t, segs);
         assert!((parsed.transitions[1].subgoal[0] - 0.6).abs() < 1e-6);
-        // The failures are the candidates four states ahead.
+        // The failures are the candidates four states ahead; after each, the failed candidate is
+        // tried again from the new s_in.
         let failed: Vec<_> = parsed.trace.failed_attempts().map(|a| (a.from, a.candidate)).collect();
         assert_eq!(failed, vec![(0, 4), (3, 7), (6, 10)]);
+        let tried: Vec<_> = parsed.trace.attempts.iter().map(|a| (a.from, a.candidate)).collect();
+        let want = vec![(0, 1), (0, 2), (0, 3), (0, 4), (3, 4), (3, 5), (3, 6), (3, 7), (6, 7), (6, 8), (6, 9), (6, 10), (9, 10)];
+        assert_eq!(tried, want);
         let miss = parsed.trace.failed_attempts().next().expect("a failure");
         assert_eq!(miss.steps_used, 3);
         assert!((miss.closest_distance - 0.1).abs() < 1e-5, "{}", miss.closest_distance);
         assert_eq!(miss.path.len(), 4, "start plus three steps");
+    }
+
+    #[test]
+    fn paper_variant_with_a_one_state_primitive_gives_one_state_segments() {
+        // A budget of one step reaches exactly the next demo state: every state is a subgoal,
+        // and no state is skipped after a miss.
+        let config = PipConfig { variant: PipVariant::Paper, reach_budget: 1 };
+        let parsed = parse(&mut Line::new(), &primitive, &demo(), 0, &config).expect("parses");
+        let segs: Vec<_> = parsed.trace.segments.iter().map(|s| (s.start, s.end)).collect();
+        assert_eq!(segs, (0..10).map(|i| (i, i + 1)).collect::<Vec<_>>());
     }
 
     #[test]

@@ -176,6 +176,43 @@ pub struct EpochMetrics {
     pub updates_per_s: f32,
 }
 
+impl EpochMetrics {
+    /// The columns of [`EpochMetrics::csv_row`] (`metrics.csv`).
+    pub const CSV_HEADER: &'static str = "epoch,env_steps,train_success,subgoal_reach,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s";
+
+    /// One `metrics.csv` row; values that were not measured this epoch are empty.
+    pub fn csv_row(&self) -> String {
+        let opt = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
+        let high = |f: fn(&SacLosses) -> f32| opt(self.high.as_ref().map(f));
+        [
+            self.epoch.to_string(),
+            self.env_steps.to_string(),
+            u8::from(self.train_success).to_string(),
+            opt(self.subgoal_reach),
+            opt(self.test_success),
+            opt(self.nonstationarity),
+            self.low.critic.to_string(),
+            self.low.actor.to_string(),
+            self.low.regularizer.to_string(),
+            self.low.entropy.to_string(),
+            high(|h| h.critic),
+            high(|h| h.actor),
+            high(|h| h.regularizer),
+            high(|h| h.entropy),
+            opt(self.disc_low.as_ref().map(|d| d.expert_mean)),
+            opt(self.disc_low.as_ref().map(|d| d.policy_mean)),
+            opt(self.disc_high.as_ref().map(|d| d.expert_mean)),
+            opt(self.disc_high.as_ref().map(|d| d.policy_mean)),
+            opt(self.pip.as_ref().map(|p| p.segments_per_demo)),
+            opt(self.pip.as_ref().map(|p| p.mean_subgoal_distance)),
+            opt(self.pip.as_ref().map(|p| p.failed_fraction)),
+            self.env_steps_per_s.to_string(),
+            self.updates_per_s.to_string(),
+        ]
+        .join(",")
+    }
+}
+
 /// One evaluation episode's curriculum: its layout, the subgoals the high level proposed, and
 /// the states the primitive reached for each.
 pub type ProposedSubgoals = (u64, Vec<Vec<f32>>, Vec<Vec<f32>>);
@@ -574,6 +611,14 @@ impl Trainer {
             None => (None, None),
         };
         Ok((low_losses, high_losses, disc_low_stats, disc_high_stats))
+    }
+
+    /// Runs PIP over `demos` with the current primitive (deterministic low-level actions) and
+    /// `config`, without touching the run's `D_g`: what `crisp parse` and the PIP stepper show.
+    pub fn parse(&self, demos: &[Episode], config: &PipConfig) -> Result<Vec<Parsed>, TrainError> {
+        let task = self.config.task;
+        let make = move || task.make();
+        Ok(pip::parse_all(demos, &make, &PrimitivePolicy { level: &self.low }, config)?)
     }
 
     /// Deterministic evaluation on `episodes` layouts of `range`: success rate, the

@@ -39,7 +39,9 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Train a method on a task; writes the resolved config and per-epoch metrics to --out.
+    /// Train a method on a task. --out gets the resolved config (config.toml), per-epoch
+    /// metrics (metrics.csv), checkpoints (checkpoints/epoch-N, latest) and a rerun recording
+    /// (recording.rrd).
     Train {
         /// The task (maze).
         #[arg(long, default_value = "maze")]
@@ -59,9 +61,49 @@ enum Command {
         /// Number of epochs (one training episode each).
         #[arg(long)]
         epochs: Option<usize>,
+        /// Epochs between checkpoints (0: only at the end).
+        #[arg(long, default_value_t = 100)]
+        checkpoint_every: usize,
+        /// Go on from the latest checkpoint in --out (with --epochs: up to that many in all).
+        #[arg(long)]
+        resume: bool,
+        /// Do not write recording.rrd.
+        #[arg(long)]
+        no_recording: bool,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Evaluate a checkpoint (deterministic actions) on a range of layouts, e.g. 100..200 (the
+    /// test split) or 0..100 (training).
+    Eval {
+        /// A checkpoint directory, or a run directory (its latest checkpoint).
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Layouts `A..B` (end excluded).
+        #[arg(long, default_value = "100..200")]
+        layouts: String,
+        /// Episodes (default: one per layout).
+        #[arg(long)]
+        episodes: Option<usize>,
+    },
+    /// Run PIP alone with a checkpoint's primitive over a demo file and summarize its trace.
+    Parse {
+        /// The demo file.
+        #[arg(long)]
+        demos: PathBuf,
+        /// A checkpoint directory, or a run directory (its latest checkpoint).
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// paper, authors or window:K (default: the run's own).
+        #[arg(long)]
+        variant: Option<crisp::pip::PipVariant>,
+        /// Print every attempt of every demo.
+        #[arg(long)]
+        attempts: bool,
+        /// Also write the traces as a rerun recording.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
     },
     /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes and
     /// write the results to --out (JSON).
@@ -126,7 +168,12 @@ fn run(command: Command) -> Result<()> {
         Command::Demos { task, count, seed, out } => demos(task, count, seed, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
         Command::Bench { updates, out } => bench(updates, &out),
-        Command::Train { task, method, seed, config, paper, epochs, out } => train(task, method, seed, config.as_deref(), paper, epochs, &out),
+        Command::Train { task, method, seed, config, paper, epochs, checkpoint_every, resume, no_recording, out } => {
+            let options = TrainOptions { checkpoint_every, resume, recording: !no_recording };
+            train(task, method, seed, config.as_deref(), paper, epochs, &options, &out)
+        }
+        Command::Eval { checkpoint, layouts, episodes } => eval(&checkpoint, &layouts, episodes),
+        Command::Parse { demos, checkpoint, variant, attempts, rrd } => parse(&demos, &checkpoint, variant, attempts, rrd.as_deref()),
     }
 }
 
@@ -212,6 +259,13 @@ fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
     Ok(())
 }
 
+/// How `crisp train` runs.
+struct TrainOptions {
+    checkpoint_every: usize,
+    resume: bool,
+    recording: bool,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn train(
     task: TaskKind,
@@ -220,75 +274,109 @@ fn train(
     config_file: Option<&std::path::Path>,
     paper: bool,
     epochs: Option<usize>,
+    options: &TrainOptions,
     out: &std::path::Path,
 ) -> Result<()> {
     use std::io::Write as _;
-    let mut config = match config_file {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-            toml::from_str::<crisp::config::TrainConfig>(&text).with_context(|| format!("{}: invalid config", path.display()))?
+    let (trainer, config) = if options.resume {
+        if config_file.is_some() || paper {
+            bail!("--resume takes the run's own config; drop --config/--paper");
         }
-        None if paper => crisp::config::TrainConfig::paper(),
-        None => crisp::config::TrainConfig::default(),
+        let dir = crisp::checkpoint::resolve(out)?;
+        let mut config = crisp::checkpoint::read_config(&dir)?;
+        if let Some(e) = epochs {
+            config.epochs = e;
+        }
+        if (config.task, config.method, config.seed) != (task, method, seed) && (method, seed) != (crisp::config::Method::CrispIrl, 0) {
+            bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task, config.seed);
+        }
+        let trainer = crisp::trainer::Trainer::from_checkpoint_with(&dir, config.clone())?;
+        println!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
+        (trainer, config)
+    } else {
+        let mut config = match config_file {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+                toml::from_str::<crisp::config::TrainConfig>(&text).with_context(|| format!("{}: invalid config", path.display()))?
+            }
+            None if paper => crisp::config::TrainConfig::paper(),
+            None => crisp::config::TrainConfig::default(),
+        };
+        config.task = task;
+        config.method = method;
+        config.seed = seed;
+        if let Some(e) = epochs {
+            config.epochs = e;
+        }
+        config.validate().map_err(|e| anyhow::anyhow!("invalid config: {e}"))?;
+        (crisp::trainer::Trainer::new(config.clone())?, config)
     };
-    config.task = task;
-    config.method = method;
-    config.seed = seed;
-    if let Some(e) = epochs {
-        config.epochs = e;
-    }
     config.validate().map_err(|e| anyhow::anyhow!("invalid config: {e}"))?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let resolved = toml::to_string_pretty(&config).context("cannot encode the config")?;
     crisp_expert::write_atomically(&out.join("config.toml"), resolved.as_bytes()).with_context(|| format!("{}", out.display()))?;
     tracing::info!("resolved config:\n{resolved}");
 
-    let mut trainer = crisp::trainer::Trainer::new(config.clone())?;
+    let start_epoch = trainer.epoch();
     let csv_path = out.join("metrics.csv");
-    let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?);
-    writeln!(csv, "epoch,env_steps,train_success,subgoal_reach,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s")?;
+    let mut csv = if options.resume && csv_path.is_file() {
+        // Keep the rows up to the checkpoint; later ones belong to the abandoned tail.
+        let text = std::fs::read_to_string(&csv_path).with_context(|| format!("{}", csv_path.display()))?;
+        let kept: Vec<&str> = text.lines().take(start_epoch + 1).collect();
+        crisp_expert::write_atomically(&csv_path, format!("{}\n", kept.join("\n")).as_bytes()).with_context(|| format!("{}", csv_path.display()))?;
+        std::io::BufWriter::new(std::fs::OpenOptions::new().append(true).open(&csv_path).with_context(|| format!("{}", csv_path.display()))?)
+    } else {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?);
+        writeln!(f, "{}", crisp::trainer::EpochMetrics::CSV_HEADER)?;
+        f
+    };
+    let mut recorder = if options.recording {
+        let path = out.join(if start_epoch > 0 { format!("recording-from-{start_epoch}.rrd") } else { "recording.rrd".into() });
+        Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.demos().to_vec())?)
+    } else {
+        None
+    };
+    let run_options = crisp::run::RunOptions { out_dir: Some(out.to_path_buf()), checkpoint_every: options.checkpoint_every, ..Default::default() };
+    let mut handle = crisp::run::TrainerHandle::spawn(&format!("{method}-{seed}"), trainer, run_options)?;
     let progress = bar(config.epochs as u64, method.name());
-    let opt = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
+    progress.set_position(start_epoch as u64);
     let mut last_success = None;
-    while !trainer.finished() {
-        let m = trainer.step_epoch()?.metrics;
-        let h = m.high.clone().unwrap_or_default();
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            m.epoch,
-            m.env_steps,
-            u8::from(m.train_success),
-            opt(m.subgoal_reach),
-            opt(m.test_success),
-            opt(m.nonstationarity),
-            m.low.critic,
-            m.low.actor,
-            m.low.regularizer,
-            m.low.entropy,
-            if m.high.is_some() { h.critic.to_string() } else { String::new() },
-            if m.high.is_some() { h.actor.to_string() } else { String::new() },
-            if m.high.is_some() { h.regularizer.to_string() } else { String::new() },
-            if m.high.is_some() { h.entropy.to_string() } else { String::new() },
-            opt(m.disc_low.as_ref().map(|d| d.expert_mean)),
-            opt(m.disc_low.as_ref().map(|d| d.policy_mean)),
-            opt(m.disc_high.as_ref().map(|d| d.expert_mean)),
-            opt(m.disc_high.as_ref().map(|d| d.policy_mean)),
-            opt(m.pip.as_ref().map(|p| p.segments_per_demo)),
-            opt(m.pip.as_ref().map(|p| p.mean_subgoal_distance)),
-            opt(m.pip.as_ref().map(|p| p.failed_fraction)),
-            m.env_steps_per_s,
-            m.updates_per_s
-        )?;
-        if let Some(s) = m.test_success {
-            csv.flush()?;
-            last_success = Some(s);
+    let mut failure = None;
+    while let Some(event) = handle.next_event(std::time::Duration::from_secs(3600)) {
+        match event {
+            crisp::run::Event::Epoch(report) => {
+                let m = &report.metrics;
+                writeln!(csv, "{}", m.csv_row())?;
+                if let Some(r) = recorder.as_mut() {
+                    r.log_epoch(&report)?;
+                }
+                if let Some(s) = m.test_success {
+                    csv.flush()?;
+                    last_success = Some(s);
+                }
+                progress.set_message(format!("test success {}", last_success.map_or("-".into(), |s| format!("{s:.2}"))));
+                progress.inc(1);
+            }
+            crisp::run::Event::Checkpointed(dir) => {
+                csv.flush()?;
+                tracing::info!(dir = %dir.display(), "checkpoint written");
+            }
+            crisp::run::Event::Failed(why) => failure = Some(why),
+            crisp::run::Event::Finished { .. } | crisp::run::Event::Stopped { .. } | crisp::run::Event::Paused | crisp::run::Event::Resumed => {}
         }
-        progress.set_message(format!("test success {}", last_success.map_or("-".into(), |s| format!("{s:.2}"))));
-        progress.inc(1);
+        if handle.ended() {
+            break;
+        }
     }
     csv.flush()?;
+    if let Some(r) = recorder.take() {
+        r.finish()?;
+    }
     progress.finish_and_clear();
+    handle.join();
+    if let Some(why) = failure {
+        bail!("{method} on {task} (seed {seed}) failed: {why}");
+    }
     println!(
         "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
         method,
@@ -297,6 +385,76 @@ fn train(
         last_success.map_or("-".into(), |s| format!("{s:.2}")),
         out.display()
     );
+    Ok(())
+}
+
+/// `A..B` as a layout range.
+fn layout_range(text: &str) -> Result<std::ops::Range<u64>> {
+    let (a, b) = text.split_once("..").with_context(|| format!("--layouts {text:?}: expected A..B, e.g. 100..200"))?;
+    let (a, b): (u64, u64) = (a.trim().parse().with_context(|| format!("--layouts {text:?}: bad start"))?, b.trim().parse().with_context(|| format!("--layouts {text:?}: bad end"))?);
+    if b <= a {
+        bail!("--layouts {text:?}: the range is empty");
+    }
+    Ok(a..b)
+}
+
+fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>) -> Result<()> {
+    let range = layout_range(layouts)?;
+    let dir = crisp::checkpoint::resolve(checkpoint)?;
+    let mut trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
+    let n = episodes.unwrap_or((range.end - range.start) as usize);
+    let (success, nonstat, _) = trainer.evaluate(range.clone(), n)?;
+    let splits = [crisp_env::Split::Train, crisp_env::Split::Test, crisp_env::Split::Validation];
+    let split = splits.iter().find(|s| s.range().start <= range.start && range.end <= s.range().end).map_or("mixed splits".to_owned(), |s| format!("{s:?} split").to_lowercase());
+    println!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
+    println!("layouts     {}..{} ({split}), {n} episodes, deterministic actions", range.start, range.end);
+    println!("success     {success:.3}");
+    if let Some(d) = nonstat {
+        println!("non-stationarity distance  {d:.4} (mean distance from each subgoal to where the primitive got)");
+    }
+    Ok(())
+}
+
+fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Option<crisp::pip::PipVariant>, attempts: bool, rrd: Option<&std::path::Path>) -> Result<()> {
+    let dir = crisp::checkpoint::resolve(checkpoint)?;
+    let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
+    let env = trainer.config().task.make();
+    let demos = DemoSet::load(demos_path, Some(env.spec()))?;
+    let mut pip = trainer.config().pip.clone();
+    if let Some(v) = variant {
+        pip.variant = v;
+    }
+    let progress = bar(1, "parse");
+    let parsed = trainer.parse(&demos.episodes, &pip)?;
+    progress.finish_and_clear();
+    let stats = crisp::pip::stats(&demos.episodes, &parsed);
+    println!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
+    println!("demos       {} ({} episodes)", demos_path.display(), demos.episodes.len());
+    println!("variant     {} (reach budget {} steps)", pip.variant, pip.reach_budget);
+    println!("segments    {:.2} per demo, mean subgoal distance {:.3}", stats.segments_per_demo, stats.mean_subgoal_distance);
+    println!("attempts    {:.1}% missed, {} primitive steps", 100.0 * stats.failed_fraction, stats.rollout_steps);
+    println!("D_g         {} subgoal transitions", parsed.iter().map(|p| p.transitions.len()).sum::<usize>());
+    for (i, p) in parsed.iter().enumerate() {
+        let t = &p.trace;
+        let segments: Vec<String> = t.segments.iter().map(|s| format!("{}->{}", s.start, s.end)).collect();
+        println!("  demo {i:>3}  length {:>3}  {} attempts, {} missed  segments {}", demos.episodes[i].len(), t.attempts.len(), t.failed_attempts().count(), segments.join(" "));
+        if attempts {
+            for a in &t.attempts {
+                println!(
+                    "      from {:>3} to {:>3}: {}  closest {:.4}  steps {}",
+                    a.from,
+                    a.candidate,
+                    if a.reached { "reached" } else { "MISSED " },
+                    a.closest_distance,
+                    a.steps_used
+                );
+            }
+        }
+    }
+    if let Some(path) = rrd {
+        crisp_record::record_pip(path, &demos.episodes, &parsed, &pip.variant.to_string())?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
 

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# SAC update throughput, ours (burn) against PyTorch on the CPU, same shapes, one run.
+# Installs torch from PyPI into a venv (CRISP_BENCH_VENV, default /var/cache/crisp-bench/venv),
+# builds `crisp` in release, times both, and writes docs/results/sac_vs_pytorch.{json,md}.
+#   bash scripts/bench_sac_vs_pytorch.sh [UPDATES]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+updates="${1:-50}"
+venv="${CRISP_BENCH_VENV:-/var/cache/crisp-bench/venv}"
+if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install -q torch
+fi
+cargo build --release -p crisp_cli
+out=docs/results
+mkdir -p "$out"
+tmp="$(mktemp -d)"
+./target/release/crisp bench --updates "$updates" --out "$tmp/ours.json" > "$tmp/ours.txt"
+# PyTorch on one thread, and on both cores (the same budget our two learners get).
+"$venv/bin/python" scripts/sac_torch.py --threads 1 --updates "$updates" > "$tmp/torch.jsonl"
+"$venv/bin/python" scripts/sac_torch.py --threads 2 --updates "$updates" >> "$tmp/torch.jsonl"
+"$venv/bin/python" - "$tmp/ours.json" "$tmp/torch.jsonl" "$out" "$updates" <<'PY'
+import json, sys, platform, os
+ours = json.load(open(sys.argv[1]))
+torch_rows = [json.loads(l) for l in open(sys.argv[2]) if l.strip()]
+out, updates = sys.argv[3], sys.argv[4]
+def shape(r): return (r["hidden"][0], len(r["hidden"]), r["activation"], r["batch"])
+rows = []
+for o in ours:
+    k = shape(o)
+    t1 = next(t for t in torch_rows if shape(t) == k and t["threads"] == 1)
+    t2 = next(t for t in torch_rows if shape(t) == k and t["threads"] == 2)
+    rows.append({"shape": f"{k[1]}x{k[0]} {k[2]} batch {k[3]}", "ours_learners": o["learners"], "ours_updates_per_s": o["updates_per_s"],
+                 "pytorch_1_thread": t1["updates_per_s"], "pytorch_2_threads": t2["updates_per_s"],
+                 "ratio_vs_pytorch_same_cores": o["updates_per_s"] / (t1 if o["learners"] == 1 else t2)["updates_per_s"]})
+json.dump({"updates_timed": int(updates), "torch": torch_rows[0]["torch"], "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "rows": rows}, open(f"{out}/sac_vs_pytorch.json", "w"), indent=2)
+with open(f"{out}/sac_vs_pytorch.md", "w") as f:
+    f.write("# SAC update throughput: burn (ours) against PyTorch, CPU\n\n")
+    f.write(f"Written by `bash scripts/bench_sac_vs_pytorch.sh {updates}` ({updates} timed updates per cell; torch {torch_rows[0]['torch']} from PyPI; {os.cpu_count()} CPUs).\n")
+    f.write("One update = critic step, actor step, soft target update, on the maze low level's shapes (127 inputs, 4 actions).\n")
+    f.write("Ours with 1 learner runs on one core; with 2 learners, two SAC learners update at once on the two cores (what the trainer does with the two levels), counted together. It is compared with PyTorch on 1 thread and on 2 threads respectively.\n\n")
+    f.write("| shape | our learners | ours (updates/s) | PyTorch 1 thread | PyTorch 2 threads | ours / PyTorch (same cores) |\n|---|---|---|---|---|---|\n")
+    for r in rows:
+        f.write(f"| {r['shape']} | {r['ours_learners']} | {r['ours_updates_per_s']:.1f} | {r['pytorch_1_thread']:.1f} | {r['pytorch_2_threads']:.1f} | {r['ratio_vs_pytorch_same_cores']:.2f}x |\n")
+print(open(f"{out}/sac_vs_pytorch.md").read())
+PY
+rm -rf "$tmp"

@@ -1,0 +1,65 @@
+//! rerun's own reader accepts our recordings: a short training and a PIP parse, written
+//! headless, pass `rerun rrd verify`, and hold the entities we log.
+//!
+//! Needs the `rerun` command of the `rerun-sdk` PyPI package at the crate's version
+//! (`python3 -m pip install rerun-sdk==0.36.3`; `.ci/setup` installs it). Set `CRISP_RERUN` to
+//! use another binary.
+
+use std::process::Command;
+
+use crisp::config::{Method, TrainConfig};
+use crisp::trainer::Trainer;
+use crisp_learn::sac::SacConfig;
+
+fn rerun(args: &[&str], file: &std::path::Path) -> String {
+    let bin = std::env::var("CRISP_RERUN").unwrap_or_else(|_| "rerun".into());
+    let out = Command::new(&bin)
+        .args(args)
+        .arg(file)
+        .env("RERUN_ANALYTICS", "0")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start `{bin}` ({e}): install it with `python3 -m pip install rerun-sdk==0.36.3` (or `bash .ci/setup`), or set CRISP_RERUN"));
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "`{bin} {}` failed on {}:\n{text}", args.join(" "), file.display());
+    text
+}
+
+#[test]
+fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
+    let net = SacConfig { hidden: vec![16], ..SacConfig::default() };
+    let config = TrainConfig {
+        method: Method::CrispIrl,
+        epochs: 3,
+        updates_per_epoch: 1,
+        batch_size: 16,
+        expert_batch: 8,
+        high: net.clone(),
+        low: net,
+        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() },
+        pip_period: 2,
+        eval_every: 1,
+        eval_episodes: 2,
+        demo_count: Some(4),
+        ..TrainConfig::default()
+    };
+    let mut trainer = Trainer::new(config).expect("valid");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run_path = dir.path().join("run.rrd");
+    let mut recorder = crisp_record::RunRecorder::create(&run_path, "test run", trainer.demos().to_vec()).expect("recording");
+    while !trainer.finished() {
+        recorder.log_epoch(&trainer.step_epoch().expect("epoch")).expect("log");
+    }
+    recorder.finish().expect("finish");
+    assert!(!dir.path().join("run.rrd.tmp").exists(), "the temporary file is renamed away");
+    assert!(rerun(&["rrd", "verify"], &run_path).contains("verified without error"));
+    let stats = rerun(&["rrd", "stats"], &run_path);
+    for entity in ["/metrics/test_success", "/metrics/low/critic", "/curriculum/proposed", "/curriculum/d_g", "/pip/demo_0/attempts", "/pip/demo_3/subgoals"] {
+        assert!(stats.contains(entity), "{entity} missing from the recording:\n{stats}");
+    }
+
+    let demos = trainer.demos().to_vec();
+    let parsed = trainer.parse(&demos, &trainer.config().pip).expect("parse");
+    let pip_path = dir.path().join("pip.rrd");
+    crisp_record::record_pip(&pip_path, &demos, &parsed, "paper").expect("pip recording");
+    assert!(rerun(&["rrd", "verify"], &pip_path).contains("verified without error"));
+}
