@@ -12,6 +12,22 @@ use crisp_env::TaskKind;
 use crisp_expert::DemoSet;
 use indicatif::{ProgressBar, ProgressStyle};
 
+/// `println!` that ends the program quietly when stdout is closed (`crisp parse ... | head`)
+/// instead of panicking on the broken pipe.
+macro_rules! out {
+    ($($arg:tt)*) => { emit(format_args!($($arg)*)) };
+}
+
+fn emit(line: std::fmt::Arguments) {
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    if let Err(e) = writeln!(stdout, "{line}")
+        && e.kind() == std::io::ErrorKind::BrokenPipe
+    {
+        std::process::exit(0);
+    }
+}
+
 #[derive(Parser)]
 #[command(name = "crisp", version, about = "CRISP Workbench: demos, parsing and training for hierarchical RL")]
 struct Cli {
@@ -200,15 +216,15 @@ fn demos(task: TaskKind, count: usize, seed: u64, out: &std::path::Path) -> Resu
     progress.finish_and_clear();
     let kept = generated.demos.episodes.len();
     let attempts = kept + generated.failures.len();
-    println!("{kept} of {attempts} attempts reached the goal; {} failed", generated.failures.len());
+    out!("{kept} of {attempts} attempts reached the goal; {} failed", generated.failures.len());
     for (k, layout, why) in &generated.failures {
-        println!("  attempt {k} (layout {layout}): {why}");
+        out!("  attempt {k} (layout {layout}): {why}");
     }
     if kept < count {
         bail!("only {kept} of the {count} requested demos succeeded; nothing written");
     }
     generated.demos.save(out)?;
-    println!("wrote {} demos to {}", kept, out.display());
+    out!("wrote {} demos to {}", kept, out.display());
     Ok(())
 }
 
@@ -220,17 +236,17 @@ fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
     let demos = DemoSet::load(file, Some(env.spec()))?;
     let lengths: Vec<usize> = demos.episodes.iter().map(crisp_expert::Episode::len).collect();
     let total: usize = lengths.iter().sum();
-    println!("file        {}", file.display());
-    println!("task        {} (generator {}, seed {})", demos.task, demos.generator, demos.generator_seed);
-    println!("episodes    {}", demos.episodes.len());
-    println!(
+    out!("file        {}", file.display());
+    out!("task        {} (generator {}, seed {})", demos.task, demos.generator, demos.generator_seed);
+    out!("episodes    {}", demos.episodes.len());
+    out!(
         "lengths     min {} / mean {:.1} / max {} ({} transitions)",
         lengths.iter().min().unwrap_or(&0),
         total as f64 / lengths.len().max(1) as f64,
         lengths.iter().max().unwrap_or(&0),
         total
     );
-    println!("dims        observation {} / goal {} / action {}", demos.obs_dim, demos.goal_dim, demos.action_dim);
+    out!("dims        observation {} / goal {} / action {}", demos.obs_dim, demos.goal_dim, demos.action_dim);
     let progress = bar(demos.episodes.len() as u64, "replay");
     let mut ok = 0;
     let mut worst_error = 0.0f32;
@@ -252,10 +268,10 @@ fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
     progress.finish_and_clear();
     if per_episode {
         for l in &lines {
-            println!("{l}");
+            out!("{l}");
         }
     }
-    println!("replay      {ok}/{} reach the goal; max state error {worst_error:.2e}", demos.episodes.len());
+    out!("replay      {ok}/{} reach the goal; max state error {worst_error:.2e}", demos.episodes.len());
     Ok(())
 }
 
@@ -291,7 +307,7 @@ fn train(
             bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task, config.seed);
         }
         let trainer = crisp::trainer::Trainer::from_checkpoint_with(&dir, config.clone())?;
-        println!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
+        out!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
         (trainer, config)
     } else {
         let mut config = match config_file {
@@ -373,11 +389,15 @@ fn train(
         r.finish()?;
     }
     progress.finish_and_clear();
+    let ended = handle.ended();
     handle.join();
+    if !ended && failure.is_none() {
+        failure = Some("the training thread ended without reporting why".into());
+    }
     if let Some(why) = failure {
         bail!("{method} on {task} (seed {seed}) failed: {why}");
     }
-    println!(
+    out!(
         "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
         method,
         task,
@@ -406,11 +426,11 @@ fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>) ->
     let (success, nonstat, _) = trainer.evaluate(range.clone(), n)?;
     let splits = [crisp_env::Split::Train, crisp_env::Split::Test, crisp_env::Split::Validation];
     let split = splits.iter().find(|s| s.range().start <= range.start && range.end <= s.range().end).map_or("mixed splits".to_owned(), |s| format!("{s:?} split").to_lowercase());
-    println!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
-    println!("layouts     {}..{} ({split}), {n} episodes, deterministic actions", range.start, range.end);
-    println!("success     {success:.3}");
+    out!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
+    out!("layouts     {}..{} ({split}), {n} episodes, deterministic actions", range.start, range.end);
+    out!("success     {success:.3}");
     if let Some(d) = nonstat {
-        println!("non-stationarity distance  {d:.4} (mean distance from each subgoal to where the primitive got)");
+        out!("non-stationarity distance  {d:.4} (mean distance from each subgoal to where the primitive got)");
     }
     Ok(())
 }
@@ -428,19 +448,19 @@ fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Op
     let parsed = trainer.parse(&demos.episodes, &pip)?;
     progress.finish_and_clear();
     let stats = crisp::pip::stats(&demos.episodes, &parsed);
-    println!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
-    println!("demos       {} ({} episodes)", demos_path.display(), demos.episodes.len());
-    println!("variant     {} (reach budget {} steps)", pip.variant, pip.reach_budget);
-    println!("segments    {:.2} per demo, mean subgoal distance {:.3}", stats.segments_per_demo, stats.mean_subgoal_distance);
-    println!("attempts    {:.1}% missed, {} primitive steps", 100.0 * stats.failed_fraction, stats.rollout_steps);
-    println!("D_g         {} subgoal transitions", parsed.iter().map(|p| p.transitions.len()).sum::<usize>());
+    out!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
+    out!("demos       {} ({} episodes)", demos_path.display(), demos.episodes.len());
+    out!("variant     {} (reach budget {} steps)", pip.variant, pip.reach_budget);
+    out!("segments    {:.2} per demo, mean subgoal distance {:.3}", stats.segments_per_demo, stats.mean_subgoal_distance);
+    out!("attempts    {:.1}% missed, {} primitive steps", 100.0 * stats.failed_fraction, stats.rollout_steps);
+    out!("D_g         {} subgoal transitions", parsed.iter().map(|p| p.transitions.len()).sum::<usize>());
     for (i, p) in parsed.iter().enumerate() {
         let t = &p.trace;
         let segments: Vec<String> = t.segments.iter().map(|s| format!("{}->{}", s.start, s.end)).collect();
-        println!("  demo {i:>3}  length {:>3}  {} attempts, {} missed  segments {}", demos.episodes[i].len(), t.attempts.len(), t.failed_attempts().count(), segments.join(" "));
+        out!("  demo {i:>3}  length {:>3}  {} attempts, {} missed  segments {}", demos.episodes[i].len(), t.attempts.len(), t.failed_attempts().count(), segments.join(" "));
         if attempts {
             for a in &t.attempts {
-                println!(
+                out!(
                     "      from {:>3} to {:>3}: {}  closest {:.4}  steps {}",
                     a.from,
                     a.candidate,
@@ -453,7 +473,7 @@ fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Op
     }
     if let Some(path) = rrd {
         crisp_record::record_pip(path, &demos.episodes, &parsed, &pip.variant.to_string())?;
-        println!("wrote {}", path.display());
+        out!("wrote {}", path.display());
     }
     Ok(())
 }
@@ -466,7 +486,7 @@ fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
         for activation in [crisp_learn::nn::Activation::Tanh, crisp_learn::nn::Activation::Relu] {
             for learners in [1, 2] {
                 let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners);
-                println!(
+                out!(
                     "{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s",
                     hidden.len(),
                     hidden[0],
@@ -484,6 +504,6 @@ fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
     }
     let json = serde_json::to_string_pretty(&results)?;
     crisp_expert::write_atomically(out, json.as_bytes()).with_context(|| format!("{}", out.display()))?;
-    println!("wrote {}", out.display());
+    out!("wrote {}", out.display());
     Ok(())
 }
