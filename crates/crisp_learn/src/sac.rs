@@ -224,6 +224,11 @@ pub struct Sac {
     action_dim: usize,
     device: Device,
     actor: Actor,
+    /// The actor on the plain (non-autodiff) device, refreshed after every update: acting
+    /// through the tracked actor would record autodiff graph nodes that no backward pass ever
+    /// consumes, and the next backward pass then pays for all of them (an evaluation's ~45k
+    /// forward passes made the following update take minutes).
+    policy: Actor,
     critic: TwinCritic,
     target: TwinCritic,
     actor_opt: ModuleOptimizer,
@@ -247,6 +252,7 @@ impl Sac {
         let actor = Actor::new(obs_dim, action_dim, &config, &mut rng, &device);
         let critic = TwinCritic::new(obs_dim, action_dim, &config, &mut rng, &device);
         let target = TwinCritic::copy_of(&critic);
+        let policy = actor.valid();
         let adam = |_lr: f64| AdamConfig::new().with_beta_1(config.betas.0).with_beta_2(config.betas.1).with_epsilon(1e-8).init();
         Self {
             actor_opt: adam(config.actor_lr),
@@ -258,6 +264,7 @@ impl Sac {
             action_dim,
             device,
             actor,
+            policy,
             critic,
             target,
             rng,
@@ -301,15 +308,16 @@ impl Sac {
         if deterministic {
             return self.act_deterministic(obs, rows);
         }
-        let (mean, log_std) = self.actor.forward(matrix(obs, rows, self.obs_dim, &self.device));
+        let plain = Device::flex();
+        let (mean, log_std) = self.policy.forward(matrix(obs, rows, self.obs_dim, &plain));
         let eps: Vec<f32> = (0..rows * self.action_dim).map(|_| StandardNormal.sample(rng)).collect();
-        values(squashed_gaussian(mean, log_std, matrix(&eps, rows, self.action_dim, &self.device)).0.detach())
+        values(squashed_gaussian(mean, log_std, matrix(&eps, rows, self.action_dim, &plain)).0)
     }
 
     /// Deterministic actions `tanh(mu)` for a batch of observations.
     pub fn act_deterministic(&self, obs: &[f32], rows: usize) -> Vec<f32> {
-        let (mean, _) = self.actor.forward(matrix(obs, rows, self.obs_dim, &self.device));
-        values(mean.tanh().detach())
+        let (mean, _) = self.policy.forward(matrix(obs, rows, self.obs_dim, &Device::flex()));
+        values(mean.tanh())
     }
 
     /// One gradient step of the critics, then of the actor (with an optional regularizer),
@@ -365,6 +373,7 @@ impl Sac {
         let grads = GradientsParams::from_grads(loss_pi.backward(), &self.actor);
         self.actor = self.actor_opt.step(self.config.actor_lr, self.actor.clone(), grads);
 
+        self.policy = self.actor.valid();
         if self.config.auto_alpha {
             self.tune_alpha(entropy);
         }
@@ -391,6 +400,7 @@ impl Sac {
     /// Restores what [`Sac::save`] stored into a learner built with the same configuration.
     pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
         self.actor.body.load(&format!("{prefix}.actor"), archive, true)?;
+        self.policy = self.actor.valid();
         self.critic.q1.load(&format!("{prefix}.critic.q1"), archive, true)?;
         self.critic.q2.load(&format!("{prefix}.critic.q2"), archive, true)?;
         self.target.q1.load(&format!("{prefix}.target.q1"), archive, false)?;
