@@ -1,7 +1,7 @@
 //! rerun's own reader accepts our recordings: a short training and a PIP parse, written
 //! headless, pass `rerun rrd verify`, and hold the entities we log.
 //!
-//! Needs the `rerun` command of the `rerun-sdk` PyPI package at the crate's version
+//! Needs the `rerun` command of the `rerun-sdk` `PyPI` package at the crate's version
 //! (`python3 -m pip install rerun-sdk==0.36.3`; `.ci/setup` installs it). Set `CRISP_RERUN` to
 //! use another binary.
 
@@ -12,15 +12,22 @@ use crisp::trainer::Trainer;
 use crisp_learn::sac::SacConfig;
 
 fn rerun(args: &[&str], file: &std::path::Path) -> String {
-    let bin = std::env::var("CRISP_RERUN").unwrap_or_else(|_| "rerun".into());
-    let out = Command::new(&bin)
-        .args(args)
-        .arg(file)
-        .env("RERUN_ANALYTICS", "0")
-        .output()
-        .unwrap_or_else(|e| panic!("cannot start `{bin}` ({e}): install it with `python3 -m pip install rerun-sdk==0.36.3` (or `bash .ci/setup`), or set CRISP_RERUN"));
+    // `CRISP_RERUN`, else `rerun` on PATH, else the same CLI through `python3 -m rerun`.
+    let attempt = |program: &str, prefix: &[&str]| Command::new(program).args(prefix).args(args).arg(file).env("RERUN_ANALYTICS", "0").output();
+    let (label, out) = match std::env::var("CRISP_RERUN") {
+        Ok(bin) => (bin.clone(), attempt(&bin, &[])),
+        Err(_) => match attempt("rerun", &[]) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let python = std::env::var("CRISP_PYTHON").unwrap_or_else(|_| "python3".into());
+                (format!("{python} -m rerun"), attempt(&python, &["-m", "rerun"]))
+            }
+            other => ("rerun".into(), other),
+        },
+    };
+    let out = out.unwrap_or_else(|e| panic!("cannot start `{label}` ({e}): install it with `python3 -m pip install rerun-sdk==0.36.3` (or `bash .ci/setup`), or set CRISP_RERUN"));
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success(), "`{bin} {}` failed on {}:\n{text}", args.join(" "), file.display());
+    assert!(!text.contains("No module named rerun"), "rerun-sdk is not installed: `python3 -m pip install rerun-sdk==0.36.3` (or `bash .ci/setup`)");
+    assert!(out.status.success(), "`{label} {}` failed on {}:\n{text}", args.join(" "), file.display());
     text
 }
 

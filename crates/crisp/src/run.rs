@@ -2,7 +2,7 @@
 //! [`Trainer`].
 //!
 //! On native targets the run lives on its own named thread (`crisp-train-<name>`); commands go
-//! in over a channel and [`Event`]s come out over a **bounded** channel, so a slow reader holds
+//! in over a small bounded channel and [`Event`]s come out over a **bounded** channel, so a slow reader holds
 //! the trainer back instead of piling up memory. On the web (no threads) the same handle runs
 //! epochs inside [`TrainerHandle::tick`] with a time budget per frame.
 //!
@@ -153,7 +153,7 @@ impl Driver {
 
 enum Mode {
     #[cfg(not(target_arch = "wasm32"))]
-    Thread { commands: mpsc::Sender<Command>, events: mpsc::Receiver<Event>, thread: Option<std::thread::JoinHandle<()>> },
+    Thread { commands: mpsc::SyncSender<Command>, events: mpsc::Receiver<Event>, thread: Option<std::thread::JoinHandle<()>> },
     Inline { driver: Box<Driver>, commands: VecDeque<Command>, events: VecDeque<Event> },
 }
 
@@ -177,7 +177,8 @@ impl TrainerHandle {
         #[cfg(not(target_arch = "wasm32"))]
         {
             let config = trainer.config().clone();
-            let (command_tx, command_rx) = mpsc::channel::<Command>();
+            // Commands are few (a person clicking); 32 queued ones are far more than a run lags behind.
+            let (command_tx, command_rx) = mpsc::sync_channel::<Command>(32);
             let (event_tx, event_rx) = mpsc::sync_channel::<Event>(options.event_capacity.max(1));
             let mut driver = Driver { trainer, options, paused: false, done: false };
             let thread = std::thread::Builder::new()
@@ -235,7 +236,8 @@ impl TrainerHandle {
         match &mut self.mode {
             #[cfg(not(target_arch = "wasm32"))]
             Mode::Thread { commands, .. } => {
-                let _ignored_after_the_end = commands.send(command);
+                // Fails only once the run has ended, or with 32 commands already queued.
+                let _ignored_after_the_end = commands.try_send(command);
             }
             Mode::Inline { commands, .. } => commands.push_back(command),
         }

@@ -94,7 +94,7 @@ fn an_inline_run_steps_in_ticks() {
     h.tick(Duration::from_secs(1));
     assert!(matches!(h.drain().as_slice(), [Event::Paused]));
     h.resume();
-    h.tick(Duration::from_secs(60));
+    h.tick(Duration::from_mins(1));
     let rest = h.drain();
     assert_eq!(rest.iter().filter(|e| matches!(e, Event::Epoch(_))).count(), 2, "{rest:?}");
     assert!(matches!(rest.last(), Some(Event::Finished { epochs: 3 })), "{rest:?}");

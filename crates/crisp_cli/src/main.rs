@@ -358,7 +358,7 @@ fn train(
     progress.set_position(start_epoch as u64);
     let mut last_success = None;
     let mut failure = None;
-    while let Some(event) = handle.next_event(std::time::Duration::from_secs(3600)) {
+    while let Some(event) = handle.next_event(std::time::Duration::from_hours(1)) {
         match event {
             crisp::run::Event::Epoch(report) => {
                 let m = &report.metrics;
