@@ -99,20 +99,22 @@ impl Driver {
                 self.checkpoint_at_end(out);
                 out(Event::Stopped { epochs: self.trainer.epoch() });
             }
-            Command::Checkpoint(dir) => match checkpoint::save_in_run(&self.trainer, &dir) {
-                Ok(path) => out(Event::Checkpointed(path)),
-                Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
-            },
+            Command::Checkpoint(dir) => self.save(&dir, out),
             Command::Pause | Command::Resume => {}
+        }
+    }
+
+    /// Writes a checkpoint into run directory `dir` and reports it.
+    fn save(&self, dir: &std::path::Path, out: &mut dyn FnMut(Event)) {
+        match checkpoint::save_in_run(&self.trainer, dir) {
+            Ok(path) => out(Event::Checkpointed(path)),
+            Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
         }
     }
 
     fn checkpoint_at_end(&mut self, out: &mut dyn FnMut(Event)) {
         if let Some(dir) = self.options.out_dir.clone() {
-            match checkpoint::save_in_run(&self.trainer, &dir) {
-                Ok(path) => out(Event::Checkpointed(path)),
-                Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
-            }
+            self.save(&dir, out);
         }
     }
 
@@ -132,10 +134,7 @@ impl Driver {
                     && epoch.is_multiple_of(self.options.checkpoint_every)
                     && let Some(dir) = self.options.out_dir.clone()
                 {
-                    match checkpoint::save_in_run(&self.trainer, &dir) {
-                        Ok(path) => out(Event::Checkpointed(path)),
-                        Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
-                    }
+                    self.save(&dir, out);
                 }
             }
             Ok(Err(e)) => {

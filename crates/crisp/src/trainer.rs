@@ -362,9 +362,7 @@ impl Trainer {
             Method::CrispIrl | Method::CrispBc => self.config.pip.clone(),
             _ => PipConfig { variant: PipVariant::FixedWindow { k: self.config.rpl_window }, ..self.config.pip.clone() },
         };
-        let task = self.config.task;
-        let make = move || task.make();
-        let parsed = pip::parse_all(&self.demos, &make, &PrimitivePolicy { level: &self.low }, &config)?;
+        let parsed = self.parse(&self.demos, &config)?;
         self.d_g.clear();
         self.d_g_layouts.clear();
         self.low_expert.clear();

@@ -324,10 +324,9 @@ fn train(
         if let Some(e) = epochs {
             config.epochs = e;
         }
-        config.validate().map_err(|e| anyhow::anyhow!("invalid config: {e}"))?;
+        // Trainer::new validates the config (both paths build one).
         (crisp::trainer::Trainer::new(config.clone())?, config)
     };
-    config.validate().map_err(|e| anyhow::anyhow!("invalid config: {e}"))?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let resolved = toml::to_string_pretty(&config).context("cannot encode the config")?;
     crisp_expert::write_atomically(&out.join("config.toml"), resolved.as_bytes()).with_context(|| format!("{}", out.display()))?;
