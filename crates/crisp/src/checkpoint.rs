@@ -16,7 +16,7 @@ use crisp_learn::checkpoint::{Archive, Array, CheckpointError};
 
 use crate::config::TrainConfig;
 use crate::pip::SubgoalTransition;
-use crate::trainer::{Level, TrainError, Trainer};
+use crate::trainer::{ExpertRow, Level, TrainError, Trainer};
 
 /// Format version of the checkpoint layout.
 pub const CHECKPOINT_VERSION: u32 = 1;
@@ -148,18 +148,15 @@ impl Trainer {
             })
             .collect();
         t.d_g_layouts = layouts.to_vec();
-        for (name, action) in [("low_expert", ad), ("high_expert", gd)] {
+        let expert_rows = |name: &str, action: usize| -> Result<Vec<ExpertRow>, CheckpointError> {
             let n: usize = a.state(&format!("{name}.len"))?;
             let o = array_rows(&a, &format!("{name}.obs"), n, od)?;
             let g = array_rows(&a, &format!("{name}.goal"), n, gd)?;
             let act = array_rows(&a, &format!("{name}.action"), n, action)?;
-            let rows = o.into_iter().zip(g).zip(act).map(|((o, g), a)| (o, g, a)).collect();
-            if name == "low_expert" {
-                t.low_expert = rows;
-            } else {
-                t.high_expert = rows;
-            }
-        }
+            Ok(o.into_iter().zip(g).zip(act).map(|((o, g), a)| (o, g, a)).collect())
+        };
+        t.low_expert = expert_rows("low_expert", ad)?;
+        t.high_expert = expert_rows("high_expert", gd)?;
         Ok(t)
     }
 }

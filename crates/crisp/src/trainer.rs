@@ -48,7 +48,7 @@ pub enum TrainError {
 }
 
 /// An expert row of a regularizer: observation, goal, action.
-type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
+pub(crate) type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
 
 /// A learner of one level with its normalizers and replay.
 pub(crate) struct Level {
