@@ -115,7 +115,7 @@ pub struct SubgoalTransition {
 }
 
 /// One rollout of the primitive toward a candidate demo state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Attempt {
     /// Demo index the rollout started from (`s_in`).
     pub from: usize,
@@ -132,7 +132,7 @@ pub struct Attempt {
 }
 
 /// A segment of the parsed demo: the subgoal for the states from `start` is state `end`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Segment {
     /// Demo index of the segment's initial state.
     pub start: usize,
@@ -141,7 +141,7 @@ pub struct Segment {
 }
 
 /// Everything PIP did on one demo.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize)]
 pub struct PipTrace {
     /// Index of the demo in its set.
     pub demo: usize,
@@ -302,7 +302,7 @@ pub fn parse_all(
 }
 
 /// Summary statistics of a parse, as logged every PIP rebuild.
-#[derive(Clone, Debug, PartialEq, Default, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct PipStats {
     /// Mean number of segments per demo.
     pub segments_per_demo: f32,

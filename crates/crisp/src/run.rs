@@ -17,6 +17,7 @@ use web_time::{Duration, Instant};
 
 use crate::checkpoint;
 use crate::config::TrainConfig;
+use crate::primitive::TrainedPrimitive;
 use crate::trainer::{EpochReport, TrainError, Trainer};
 
 /// What a caller asks of a run.
@@ -30,6 +31,9 @@ pub enum Command {
     Stop,
     /// Write a checkpoint into this run directory (`checkpoints/epoch-N`, `latest`).
     Checkpoint(PathBuf),
+    /// Send a frozen copy of the current primitive ([`Event::Primitive`]): what the
+    /// workbench's PIP stepper parses with while the run goes on. Works while paused.
+    SharePrimitive,
 }
 
 /// What a run reports.
@@ -39,6 +43,8 @@ pub enum Event {
     Epoch(Box<EpochReport>),
     /// A checkpoint was written to this directory.
     Checkpointed(PathBuf),
+    /// The primitive asked for with [`Command::SharePrimitive`].
+    Primitive(std::sync::Arc<TrainedPrimitive>),
     /// The run paused.
     Paused,
     /// The run resumed.
@@ -100,6 +106,7 @@ impl Driver {
                 out(Event::Stopped { epochs: self.trainer.epoch() });
             }
             Command::Checkpoint(dir) => self.save(&dir, out),
+            Command::SharePrimitive => out(Event::Primitive(std::sync::Arc::new(self.trainer.primitive()))),
             Command::Pause | Command::Resume => {}
         }
     }

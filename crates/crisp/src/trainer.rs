@@ -144,7 +144,7 @@ impl GoalBox {
 }
 
 /// Averages of what one epoch's updates measured, and the run's evaluation when it ran.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpochMetrics {
     /// The epoch just finished (1-based).
     pub epoch: usize,
@@ -218,7 +218,7 @@ impl EpochMetrics {
 pub type ProposedSubgoals = (u64, Vec<Vec<f32>>, Vec<Vec<f32>>);
 
 /// The subgoals of the curriculum at one point of training.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CurriculumSnapshot {
     /// The epoch.
     pub epoch: usize,
@@ -609,6 +609,19 @@ impl Trainer {
             None => (None, None),
         };
         Ok((low_losses, high_losses, disc_low_stats, disc_high_stats))
+    }
+
+    /// A frozen copy of the current primitive (the low-level policy and its normalizers).
+    pub fn primitive(&self) -> crate::primitive::TrainedPrimitive {
+        let c = &self.config;
+        crate::primitive::TrainedPrimitive::new(
+            c.task,
+            format!("{} seed {}, epoch {}", c.method, c.seed, self.epoch),
+            self.epoch,
+            self.low.sac.policy_snapshot(),
+            self.low.obs_norm.clone(),
+            self.low.goal_norm.clone(),
+        )
     }
 
     /// Runs PIP over `demos` with the current primitive (deterministic low-level actions) and

@@ -4,7 +4,7 @@
 use std::time::Duration;
 
 use crisp::config::{Method, TrainConfig};
-use crisp::run::{Event, RunOptions, TrainerHandle};
+use crisp::run::{Command, Event, RunOptions, TrainerHandle};
 use crisp::trainer::Trainer;
 use crisp_learn::sac::SacConfig;
 
@@ -55,6 +55,13 @@ fn a_threaded_run_pauses_resumes_checkpoints_and_stops() {
     let seen = wait_for(&mut h, "checkpointed", |e| matches!(e, Event::Checkpointed(_)));
     let Some(Event::Checkpointed(path)) = seen.last() else { unreachable!() };
     assert!(path.join("weights.safetensors").is_file(), "{}", path.display());
+    // The PIP stepper asks a running (here: paused) training for its primitive.
+    h.send(Command::SharePrimitive);
+    let seen = wait_for(&mut h, "primitive", |e| matches!(e, Event::Primitive(_)));
+    let Some(Event::Primitive(p)) = seen.last() else { unreachable!() };
+    assert!(p.epoch >= 1, "the shared primitive is the trained one, epoch {}", p.epoch);
+    let a = crisp::pip::Primitive::act(p.as_ref(), &[0.0; 124], &[0.1, 0.1, 0.42]);
+    assert_eq!(a.len(), 4);
     h.resume();
     wait_for(&mut h, "resumed", |e| matches!(e, Event::Resumed));
     let before = match wait_for(&mut h, "epoch", |e| matches!(e, Event::Epoch(_))).pop() {

@@ -3,7 +3,8 @@
 //! A thin layer over the library crates: it parses arguments, shows progress, and turns every
 //! error into one line on stderr and a non-zero exit code.
 
-use std::path::PathBuf;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
@@ -121,6 +122,16 @@ enum Command {
         #[arg(long)]
         rrd: Option<PathBuf>,
     },
+    /// Write a checkpoint's primitive (the low-level policy and its normalizers) as one
+    /// .safetensors policy file, which the workbench's PIP stepper opens (also on the web).
+    ExportPrimitive {
+        /// A checkpoint directory, or a run directory (its latest checkpoint).
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// The policy file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes and
     /// write the results to --out (JSON).
     Bench {
@@ -190,6 +201,7 @@ fn run(command: Command) -> Result<()> {
         }
         Command::Eval { checkpoint, layouts, episodes } => eval(&checkpoint, &layouts, episodes),
         Command::Parse { demos, checkpoint, variant, attempts, rrd } => parse(&demos, &checkpoint, variant, attempts, rrd.as_deref()),
+        Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
     }
 }
 
@@ -283,6 +295,24 @@ struct TrainOptions {
 }
 
 #[allow(clippy::too_many_arguments)]
+/// Opens a per-epoch log for appending. Resuming keeps the header (if any) and the first
+/// `epochs` rows, which belong to the checkpoint; a fresh run starts the file anew.
+fn open_log(path: &Path, resume: bool, epochs: usize, header: Option<&str>) -> Result<std::io::BufWriter<std::fs::File>> {
+    let name = || path.display().to_string();
+    if resume && path.is_file() {
+        let text = std::fs::read_to_string(path).with_context(name)?;
+        let kept: Vec<&str> = text.lines().take(epochs + usize::from(header.is_some())).collect();
+        let body = if kept.is_empty() { String::new() } else { format!("{}\n", kept.join("\n")) };
+        crisp_expert::write_atomically(path, body.as_bytes()).with_context(name)?;
+        return Ok(std::io::BufWriter::new(std::fs::OpenOptions::new().append(true).open(path).with_context(name)?));
+    }
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path).with_context(name)?);
+    if let Some(h) = header {
+        writeln!(f, "{h}")?;
+    }
+    Ok(f)
+}
+
 fn train(
     task: TaskKind,
     method: crisp::config::Method,
@@ -333,18 +363,10 @@ fn train(
     tracing::info!("resolved config:\n{resolved}");
 
     let start_epoch = trainer.epoch();
-    let csv_path = out.join("metrics.csv");
-    let mut csv = if options.resume && csv_path.is_file() {
-        // Keep the rows up to the checkpoint; later ones belong to the abandoned tail.
-        let text = std::fs::read_to_string(&csv_path).with_context(|| format!("{}", csv_path.display()))?;
-        let kept: Vec<&str> = text.lines().take(start_epoch + 1).collect();
-        crisp_expert::write_atomically(&csv_path, format!("{}\n", kept.join("\n")).as_bytes()).with_context(|| format!("{}", csv_path.display()))?;
-        std::io::BufWriter::new(std::fs::OpenOptions::new().append(true).open(&csv_path).with_context(|| format!("{}", csv_path.display()))?)
-    } else {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?);
-        writeln!(f, "{}", crisp::trainer::EpochMetrics::CSV_HEADER)?;
-        f
-    };
+    // metrics.csv (a header and a row per epoch) and history.jsonl (a line per epoch, with the
+    // curriculum snapshots the workbench shows). On resume both are cut back to the checkpoint.
+    let mut csv = open_log(&out.join("metrics.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochMetrics::CSV_HEADER))?;
+    let mut history = open_log(&out.join("history.jsonl"), options.resume, start_epoch, None)?;
     let mut recorder = if options.recording {
         let path = out.join(if start_epoch > 0 { format!("recording-from-{start_epoch}.rrd") } else { "recording.rrd".into() });
         Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.demos().to_vec())?)
@@ -362,11 +384,13 @@ fn train(
             crisp::run::Event::Epoch(report) => {
                 let m = &report.metrics;
                 writeln!(csv, "{}", m.csv_row())?;
+                writeln!(history, "{}", crisp::history::HistoryLine::of(&report))?;
                 if let Some(r) = recorder.as_mut() {
                     r.log_epoch(&report)?;
                 }
                 if let Some(s) = m.test_success {
                     csv.flush()?;
+                    history.flush()?;
                     last_success = Some(s);
                 }
                 progress.set_message(format!("test success {}", last_success.map_or("-".into(), |s| format!("{s:.2}"))));
@@ -374,16 +398,22 @@ fn train(
             }
             crisp::run::Event::Checkpointed(dir) => {
                 csv.flush()?;
+                history.flush()?;
                 tracing::info!(dir = %dir.display(), "checkpoint written");
             }
             crisp::run::Event::Failed(why) => failure = Some(why),
-            crisp::run::Event::Finished { .. } | crisp::run::Event::Stopped { .. } | crisp::run::Event::Paused | crisp::run::Event::Resumed => {}
+            crisp::run::Event::Finished { .. }
+            | crisp::run::Event::Stopped { .. }
+            | crisp::run::Event::Paused
+            | crisp::run::Event::Resumed
+            | crisp::run::Event::Primitive(_) => {}
         }
         if handle.ended() {
             break;
         }
     }
     csv.flush()?;
+    history.flush()?;
     if let Some(r) = recorder.take() {
         r.finish()?;
     }
@@ -431,6 +461,15 @@ fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>) ->
     if let Some(d) = nonstat {
         out!("non-stationarity distance  {d:.4} (mean distance from each subgoal to where the primitive got)");
     }
+    Ok(())
+}
+
+fn export_primitive(checkpoint: &Path, out: &Path) -> Result<()> {
+    let dir = crisp::checkpoint::resolve(checkpoint)?;
+    let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
+    let primitive = trainer.primitive();
+    primitive.save(out)?;
+    out!("wrote {} ({} from {})", out.display(), primitive.label, dir.display());
     Ok(())
 }
 

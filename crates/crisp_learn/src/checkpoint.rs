@@ -68,6 +68,8 @@ const BUFFERS: &str = "buffers.safetensors";
 const STATE: &str = "state.json";
 const OPTIM: &str = "optim";
 const PARAM_IDS: &str = "param_ids";
+/// The metadata key of a single-file archive's state.
+const SINGLE_STATE: &str = "crisp.state";
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CheckpointError + '_ {
     move |source| CheckpointError::Io { path: path.to_path_buf(), source }
@@ -78,6 +80,10 @@ fn format_error(path: &Path, problem: impl Into<String>) -> CheckpointError {
 }
 
 fn to_safetensors(arrays: &BTreeMap<String, Array>, path: &Path) -> Result<Vec<u8>, CheckpointError> {
+    to_safetensors_with(arrays, path, None)
+}
+
+fn to_safetensors_with(arrays: &BTreeMap<String, Array>, path: &Path, metadata: Option<std::collections::HashMap<String, String>>) -> Result<Vec<u8>, CheckpointError> {
     let bytes: Vec<(String, safetensors::Dtype, Vec<usize>, Vec<u8>)> = arrays
         .iter()
         .map(|(name, a)| match a {
@@ -90,7 +96,7 @@ fn to_safetensors(arrays: &BTreeMap<String, Array>, path: &Path) -> Result<Vec<u
         let view = safetensors::tensor::TensorView::new(*dtype, shape.clone(), data).map_err(|e| format_error(path, format!("{name}: {e}")))?;
         views.push((name.as_str(), view));
     }
-    safetensors::serialize(views, None).map_err(|e| format_error(path, e.to_string()))
+    safetensors::serialize(views, metadata).map_err(|e| format_error(path, e.to_string()))
 }
 
 fn from_safetensors(bytes: &[u8], path: &Path) -> Result<BTreeMap<String, Array>, CheckpointError> {
@@ -149,6 +155,36 @@ impl Archive {
             std::fs::rename(&tmp, dir).map_err(io(dir))?;
         }
         Ok(())
+    }
+
+    /// The archive's weights and state as **one** safetensors file: the state JSON rides in the
+    /// file's `__metadata__` under `crisp.state`. For small archives (a policy to share or to
+    /// bundle with the web build); buffers and optimizer records are not included.
+    pub fn to_single_file(&self) -> Result<Vec<u8>, CheckpointError> {
+        let mut full = self.state.clone();
+        full.insert(PARAM_IDS.into(), serde_json::to_value(&self.param_ids).unwrap_or_default());
+        let path = Path::new("<single-file archive>");
+        let json = serde_json::to_string(&full).map_err(|e| format_error(path, e.to_string()))?;
+        let bytes = to_safetensors_with(&self.weights, path, Some(std::collections::HashMap::from([(SINGLE_STATE.to_owned(), json)])))?;
+        Ok(bytes)
+    }
+
+    /// Reads what [`Archive::to_single_file`] wrote; `name` (a path or a label) is used in errors.
+    pub fn from_single_file(name: &str, bytes: &[u8]) -> Result<Self, CheckpointError> {
+        let path = PathBuf::from(name);
+        let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| format_error(&path, format!("not a safetensors file: {e}")))?;
+        let json = meta
+            .metadata()
+            .as_ref()
+            .and_then(|m| m.get(SINGLE_STATE))
+            .ok_or_else(|| format_error(&path, format!("no {SINGLE_STATE:?} metadata: not a CRISP policy file")))?;
+        let mut state: serde_json::Map<String, serde_json::Value> = serde_json::from_str(json).map_err(|e| format_error(&path, format!("{SINGLE_STATE}: {e}")))?;
+        let param_ids = match state.remove(PARAM_IDS) {
+            Some(v) => serde_json::from_value(v).map_err(|e| format_error(&path, format!("entry \"param_ids\": {e}")))?,
+            None => BTreeMap::new(),
+        };
+        let weights = from_safetensors(bytes, &path)?;
+        Ok(Self { weights, buffers: BTreeMap::new(), blobs: BTreeMap::new(), state, param_ids, source: path })
     }
 
     /// Reads a directory written by [`Archive::write_dir`].

@@ -55,7 +55,7 @@ pub fn lsgan_generator_loss(d_policy: Tensor<2>) -> Tensor<1> {
 }
 
 /// What one discriminator update measured.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DiscriminatorStats {
     /// `J_D`.
     pub loss: f32,

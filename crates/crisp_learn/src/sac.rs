@@ -184,7 +184,7 @@ impl Actor {
 }
 
 /// What one update measured.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SacLosses {
     /// Twin-critic loss.
     pub critic: f32,
@@ -215,6 +215,58 @@ pub trait ActorRegularizer {
     /// The term, given the actor (so it can evaluate its actions on its own states) and the
     /// critic (for the Q-filter). Returns a scalar tensor on the training device.
     fn loss(&self, actor: &Actor, critic: &TwinCritic, noise: &mut dyn FnMut(usize) -> Tensor<2>) -> Tensor<1>;
+}
+
+/// A frozen SAC policy: the actor alone, on the plain CPU device. Cheap to clone (tensors are
+/// shared), `Send + Sync`, and storable in an [`Archive`] without the critics or optimizers.
+#[derive(Clone, Debug)]
+pub struct Policy {
+    config: SacConfig,
+    obs_dim: usize,
+    action_dim: usize,
+    actor: Actor,
+}
+
+impl Policy {
+    /// Input width (normalized observation and goal).
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action width.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
+    }
+
+    /// The learner configuration the actor was built with.
+    pub fn config(&self) -> &SacConfig {
+        &self.config
+    }
+
+    /// Deterministic actions `tanh(mu)` for a batch of rows.
+    pub fn act_deterministic(&self, obs: &[f32], rows: usize) -> Vec<f32> {
+        let (mean, _) = self.actor.forward(matrix(obs, rows, self.obs_dim, &Device::flex()));
+        values(mean.tanh())
+    }
+
+    /// Stores the actor's weights under `<prefix>.actor` and its shape under `<prefix>.policy`.
+    pub fn save(&self, prefix: &str, archive: &mut Archive) {
+        self.actor.body.save(&format!("{prefix}.actor"), archive);
+        archive.put_state(&format!("{prefix}.policy"), &(self.config.clone(), self.obs_dim, self.action_dim));
+    }
+
+    /// Reads what [`Policy::save`] stored.
+    pub fn load(prefix: &str, archive: &Archive) -> Result<Self, CheckpointError> {
+        let (config, obs_dim, action_dim): (SacConfig, usize, usize) = archive.state(&format!("{prefix}.policy"))?;
+        if config.hidden.is_empty() || obs_dim == 0 || action_dim == 0 {
+            return Err(archive.state_error(format!("{prefix}.policy: empty network shape")));
+        }
+        let device = Device::flex();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut actor = Actor::new(obs_dim, action_dim, &config, &mut rng, &device);
+        actor.body.load(&format!("{prefix}.actor"), archive, false)?;
+        Ok(Self { config, obs_dim, action_dim, actor })
+    }
 }
 
 /// One SAC learner: actor, twin critics, targets and their optimizers.
@@ -318,6 +370,12 @@ impl Sac {
     pub fn act_deterministic(&self, obs: &[f32], rows: usize) -> Vec<f32> {
         let (mean, _) = self.policy.forward(matrix(obs, rows, self.obs_dim, &Device::flex()));
         values(mean.tanh())
+    }
+
+    /// A frozen copy of the current policy (plain device, no autodiff): what PIP, the
+    /// workbench and exports act with while training goes on.
+    pub fn policy_snapshot(&self) -> Policy {
+        Policy { config: self.config.clone(), obs_dim: self.obs_dim, action_dim: self.action_dim, actor: self.policy.clone() }
     }
 
     /// One gradient step of the critics, then of the actor (with an optional regularizer),

@@ -10,12 +10,16 @@
 //!   when it reached its candidate, red when it missed) and `pip/demo_<i>/subgoals`, at each
 //!   PIP rebuild.
 //!
+//! [`mcap_export`] writes the same runs and traces as MCAP (JSON channels).
+//!
 //! A recording is written to `<file>.tmp` and renamed when finished, so a crash never leaves a
 //! truncated file under the final name. Native only: the web build has no file sink.
 
 #![cfg(not(target_arch = "wasm32"))]
 
 use std::path::{Path, PathBuf};
+
+pub mod mcap_export;
 
 use crisp::pip::Parsed;
 use crisp::trainer::EpochReport;

@@ -1,0 +1,189 @@
+//! Low-level primitives that PIP (Algorithm 1) and the workbench's PIP stepper roll out.
+//!
+//! - [`TrainedPrimitive`]: a frozen copy of a run's low-level policy with its observation and
+//!   goal normalizers: what [`crate::trainer::Trainer::primitive`] hands out while training goes
+//!   on, what a checkpoint yields, and what a `.safetensors` policy file stores (one file, any
+//!   safetensors reader opens it; the normalizers and shapes ride in its metadata).
+//! - [`StraightLine`]: the hand-designed maze primitive of the paper's RAPS baseline ("the lower
+//!   level primitive travels in a straight line directly towards the subgoal"): a reference
+//!   primitive that needs no training, useful to see where walls cut a demo into segments.
+
+use std::path::Path;
+
+use crisp_env::TaskKind;
+use crisp_learn::checkpoint::{Archive, CheckpointError};
+use crisp_learn::normalizer::Normalizer;
+use crisp_learn::sac::Policy;
+
+use crate::pip::Primitive;
+
+/// A frozen low-level policy with its normalizers: deterministic actions `tanh(mu)` on
+/// `[norm(observation), norm(subgoal)]`.
+#[derive(Clone, Debug)]
+pub struct TrainedPrimitive {
+    /// The task it was trained on.
+    pub task: TaskKind,
+    /// Where it came from, for display ("crisp-irl seed 0, epoch 150").
+    pub label: String,
+    /// The training epoch it was taken at.
+    pub epoch: usize,
+    policy: Policy,
+    obs_norm: Normalizer,
+    goal_norm: Normalizer,
+}
+
+/// What a policy file stores besides the weights.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Meta {
+    format: u32,
+    task: TaskKind,
+    label: String,
+    epoch: usize,
+    obs_norm: Normalizer,
+    goal_norm: Normalizer,
+}
+
+const FORMAT: u32 = 1;
+const PREFIX: &str = "low";
+
+impl TrainedPrimitive {
+    pub(crate) fn new(task: TaskKind, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer) -> Self {
+        Self { task, label, epoch, policy, obs_norm, goal_norm }
+    }
+
+    /// The file's bytes: a safetensors file of the actor's weights, with the normalizers,
+    /// the network shape and the label in its metadata.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CheckpointError> {
+        let mut archive = Archive::default();
+        self.policy.save(PREFIX, &mut archive);
+        archive.put_state(
+            "primitive",
+            &Meta { format: FORMAT, task: self.task, label: self.label.clone(), epoch: self.epoch, obs_norm: self.obs_norm.clone(), goal_norm: self.goal_norm.clone() },
+        );
+        archive.to_single_file()
+    }
+
+    /// Reads a policy file's bytes; `name` (its path, or a label) appears in errors.
+    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, CheckpointError> {
+        let archive = Archive::from_single_file(name, bytes)?;
+        let meta: Meta = archive.state("primitive")?;
+        if meta.format != FORMAT {
+            return Err(archive.state_error(format!("policy file format {} (this build reads {FORMAT})", meta.format)));
+        }
+        let policy = Policy::load(PREFIX, &archive)?;
+        let (o, g) = (meta.obs_norm.dim(), meta.goal_norm.dim());
+        if o + g != policy.obs_dim() {
+            return Err(archive.state_error(format!("normalizers cover {o} + {g} inputs but the network takes {}", policy.obs_dim())));
+        }
+        let spec = meta.task.make().spec().clone();
+        if (o, g, policy.action_dim()) != (spec.obs_dim, spec.goal_dim, spec.action_dim) {
+            return Err(archive.state_error(format!(
+                "a primitive of {o}-D observations, {g}-D goals and {}-D actions does not fit task {:?} ({}, {}, {})",
+                policy.action_dim(),
+                meta.task,
+                spec.obs_dim,
+                spec.goal_dim,
+                spec.action_dim
+            )));
+        }
+        Ok(Self { task: meta.task, label: meta.label, epoch: meta.epoch, policy, obs_norm: meta.obs_norm, goal_norm: meta.goal_norm })
+    }
+
+    /// Writes the policy file atomically (a temporary file, then a rename).
+    pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
+        let bytes = self.to_bytes()?;
+        crisp_expert::write_atomically(path, &bytes).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })
+    }
+
+    /// Reads a policy file.
+    pub fn load(path: &Path) -> Result<Self, CheckpointError> {
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
+        Self::from_bytes(&path.display().to_string(), &bytes)
+    }
+}
+
+impl Primitive for TrainedPrimitive {
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        let mut o = observation.to_vec();
+        let mut g = subgoal.to_vec();
+        self.obs_norm.normalize(&mut o);
+        self.goal_norm.normalize(&mut g);
+        o.extend_from_slice(&g);
+        self.policy.act_deterministic(&o, 1)
+    }
+}
+
+/// RAPS's maze primitive: move straight toward the subgoal at full speed. Assumes the
+/// observation starts with the gripper position in goal space (true of the maze) and that an
+/// action of 1 moves `step` metres (0.05 in the maze).
+#[derive(Clone, Copy, Debug)]
+pub struct StraightLine {
+    /// Metres per unit action.
+    pub step: f32,
+    /// Action width (the dimensions past the goal's stay 0).
+    pub action_dim: usize,
+}
+
+impl StraightLine {
+    /// The maze's: 0.05 m per unit action, 4-D actions.
+    pub fn maze() -> Self {
+        Self { step: 0.05, action_dim: 4 }
+    }
+}
+
+impl Primitive for StraightLine {
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        let mut a = vec![0.0; self.action_dim];
+        for (i, (g, x)) in subgoal.iter().zip(observation).enumerate().take(self.action_dim) {
+            a[i] = ((g - x) / self.step).clamp(-1.0, 1.0);
+        }
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Method, TrainConfig};
+    use crate::trainer::Trainer;
+
+    fn tiny() -> Trainer {
+        let config = TrainConfig { method: Method::Hier, epochs: 1, eval_episodes: 1, ..TrainConfig::default() };
+        Trainer::new(config).expect("trainer")
+    }
+
+    #[test]
+    fn policy_file_round_trip_acts_identically() {
+        let trainer = tiny();
+        let p = trainer.primitive();
+        let bytes = p.to_bytes().expect("bytes");
+        let q = TrainedPrimitive::from_bytes("mem", &bytes).expect("read back");
+        let obs: Vec<f32> = (0..124).map(|i| (i as f32 * 0.37).sin()).collect();
+        let goal = [0.3, 0.4, 0.42];
+        assert_eq!(p.act(&obs, &goal), q.act(&obs, &goal));
+        assert_eq!(q.epoch, 0);
+        assert_eq!(q.task, TaskKind::Maze);
+        // A change of weights changes actions (the round trip is not trivially equal).
+        let fresh = Trainer::new(TrainConfig { seed: 9, method: Method::Hier, epochs: 1, ..TrainConfig::default() }).expect("trainer").primitive();
+        assert_ne!(fresh.act(&obs, &goal), p.act(&obs, &goal));
+    }
+
+    #[test]
+    fn damaged_policy_files_are_errors_naming_the_file() {
+        let bytes = tiny().primitive().to_bytes().expect("bytes");
+        let e = TrainedPrimitive::from_bytes("x.safetensors", &bytes[..bytes.len() / 2]).expect_err("truncated");
+        assert!(e.to_string().contains("x.safetensors"), "{e}");
+        let e = TrainedPrimitive::from_bytes("y.safetensors", b"not a file").expect_err("garbage");
+        assert!(e.to_string().contains("y.safetensors"), "{e}");
+    }
+
+    #[test]
+    fn straight_line_heads_for_the_subgoal() {
+        let p = StraightLine::maze();
+        let a = p.act(&[0.1, 0.1, 0.4, 0.0], &[0.2, 0.11, 0.4]);
+        assert_eq!(a.len(), 4);
+        assert_eq!(a[0], 1.0, "clamped at full speed");
+        assert!((a[1] - 0.2).abs() < 1e-4, "{a:?}");
+        assert_eq!((a[2], a[3]), (0.0, 0.0));
+    }
+}

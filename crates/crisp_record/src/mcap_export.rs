@@ -1,0 +1,150 @@
+//! MCAP export of runs and PIP traces, for papers and for tools that read MCAP (Foxglove,
+//! the `mcap` CLI and Python package).
+//!
+//! Every channel carries JSON messages (`message_encoding = "json"`) with a JSON schema:
+//! - `/crisp/config`: the run's resolved configuration (once, at time 0);
+//! - `/crisp/metrics`: one [`crisp::trainer::EpochMetrics`] per epoch;
+//! - `/crisp/curriculum`: each [`crisp::trainer::CurriculumSnapshot`];
+//! - `/crisp/pip`: one [`crisp::pip::PipTrace`] per demo (every attempt with its path, and the
+//!   segments), with the demo's layout and achieved-goal path.
+//!
+//! Log times are the epoch number in seconds (`epoch * 1e9` ns), so a run's timeline reads as
+//! epochs in any MCAP viewer. Files are written to `<file>.tmp` and renamed when complete.
+
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use crisp::history::RunHistory;
+use crisp::pip::Parsed;
+use crisp_expert::Episode;
+
+use crate::RecordError;
+
+const NS_PER_EPOCH: u64 = 1_000_000_000;
+
+fn err(path: &Path, problem: impl std::fmt::Display) -> RecordError {
+    RecordError::Rerun { path: path.to_path_buf(), problem: format!("MCAP: {problem}") }
+}
+
+/// An MCAP file with JSON channels.
+struct JsonMcap<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    channels: BTreeMap<&'static str, u16>,
+    sequence: u32,
+}
+
+impl<W: Write + Seek> JsonMcap<W> {
+    fn new(w: W) -> mcap::McapResult<Self> {
+        Ok(Self { writer: mcap::Writer::new(w)?, channels: BTreeMap::new(), sequence: 0 })
+    }
+
+    fn channel(&mut self, topic: &'static str, title: &str) -> mcap::McapResult<u16> {
+        if let Some(&id) = self.channels.get(topic) {
+            return Ok(id);
+        }
+        let schema = serde_json::json!({ "title": title, "type": "object" }).to_string();
+        let schema_id = self.writer.add_schema(title, "jsonschema", schema.as_bytes())?;
+        let id = self.writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+        self.channels.insert(topic, id);
+        Ok(id)
+    }
+
+    fn write(&mut self, topic: &'static str, title: &str, epoch: usize, value: &impl serde::Serialize) -> mcap::McapResult<()> {
+        let channel_id = self.channel(topic, title)?;
+        let data = serde_json::to_vec(value).unwrap_or_default();
+        self.sequence += 1;
+        let t = epoch as u64 * NS_PER_EPOCH;
+        self.writer.write_to_known_channel(&mcap::records::MessageHeader { channel_id, sequence: self.sequence, log_time: t, publish_time: t }, &data)
+    }
+
+    fn finish(mut self) -> mcap::McapResult<()> {
+        self.writer.finish()?;
+        Ok(())
+    }
+}
+
+/// Writes `build`'s messages to `path` through a temporary file.
+fn write_file(path: &Path, build: impl FnOnce(&mut JsonMcap<BufWriter<std::fs::File>>) -> mcap::McapResult<()>) -> Result<(), RecordError> {
+    let name = path.file_name().map_or_else(|| "export.mcap".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    let file = std::fs::File::create(&tmp).map_err(|e| err(&tmp, e))?;
+    let mut m = JsonMcap::new(BufWriter::new(file)).map_err(|e| err(path, e))?;
+    build(&mut m).map_err(|e| err(path, e))?;
+    m.finish().map_err(|e| err(path, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+}
+
+/// A run: its configuration (any serializable value, usually the `TrainConfig`), metrics and
+/// curriculum snapshots.
+pub fn write_run(path: &Path, config: &impl serde::Serialize, history: &RunHistory) -> Result<(), RecordError> {
+    write_file(path, |m| {
+        m.write("/crisp/config", "crisp.TrainConfig", 0, config)?;
+        for metrics in &history.metrics {
+            m.write("/crisp/metrics", "crisp.EpochMetrics", metrics.epoch, metrics)?;
+        }
+        for s in &history.snapshots {
+            m.write("/crisp/curriculum", "crisp.CurriculumSnapshot", s.epoch, s)?;
+        }
+        Ok(())
+    })
+}
+
+/// PIP traces of `parsed` over `demos` (at time `epoch`), with the variant's name.
+pub fn write_pip(path: &Path, variant: &str, epoch: usize, demos: &[Episode], parsed: &[Parsed]) -> Result<(), RecordError> {
+    write_file(path, |m| {
+        for p in parsed {
+            let demo = demos.get(p.trace.demo);
+            let msg = serde_json::json!({
+                "variant": variant,
+                "demo": p.trace.demo,
+                "layout": demo.map(|d| d.layout),
+                "demo_path": demo.map(|d| &d.achieved_goals),
+                "trace": &p.trace,
+            });
+            m.write("/crisp/pip", "crisp.PipTrace", epoch, &msg)?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crisp::trainer::{CurriculumSnapshot, EpochMetrics};
+
+    #[test]
+    fn a_run_export_reads_back_with_the_mcap_reader() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("run.mcap");
+        let history = RunHistory {
+            metrics: (1..=5).map(|epoch| EpochMetrics { epoch, test_success: (epoch == 5).then_some(0.25), ..EpochMetrics::default() }).collect(),
+            snapshots: vec![CurriculumSnapshot { epoch: 5, proposed: vec![], d_g: vec![(7, vec![0.1, 0.2, 0.4])] }],
+        };
+        write_run(&path, &serde_json::json!({"method": "crisp-irl"}), &history).expect("write");
+        assert!(!dir.path().join(".run.mcap.tmp").exists());
+        let bytes = std::fs::read(&path).expect("read");
+        let mut topics = Vec::new();
+        let mut last_metrics = None;
+        for message in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+            let message = message.expect("a message");
+            topics.push(message.channel.topic.clone());
+            let v: serde_json::Value = serde_json::from_slice(&message.data).expect("JSON");
+            if message.channel.topic == "/crisp/metrics" {
+                assert_eq!(message.log_time, v["epoch"].as_u64().expect("epoch") * NS_PER_EPOCH);
+                last_metrics = Some(v);
+            }
+        }
+        assert_eq!(topics.iter().filter(|t| *t == "/crisp/metrics").count(), 5);
+        assert_eq!(topics.iter().filter(|t| *t == "/crisp/config").count(), 1);
+        assert_eq!(topics.iter().filter(|t| *t == "/crisp/curriculum").count(), 1);
+        let last = last_metrics.expect("metrics");
+        assert!((last["test_success"].as_f64().expect("success") - 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_unwritable_path_is_an_error_naming_it() {
+        let e = write_run(Path::new("/nonexistent-dir/run.mcap"), &0, &RunHistory::default()).expect_err("no dir");
+        assert!(e.to_string().contains("nonexistent-dir"), "{e}");
+    }
+}
