@@ -1,50 +1,116 @@
-//! The application: persisted state, runtime state, and the panels.
+//! The application: persisted settings, runtime state, the tab bar and the status bar. Each
+//! panel lives in its own module as `impl WorkbenchApp` blocks.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
-use std::sync::Arc;
 
-use crisp_env::maze::MazeEnv;
-use crisp_env::{Env, Scene, Split};
-use crisp_expert::DemoSet;
+use crisp_env::{Env, TaskKind};
 
-use crate::scene_view::{self, Overlay};
+use crate::curriculum::CurriculumPanel;
+use crate::demos::DemosPanel;
+use crate::pip_view::{PipPanel, PipSettings};
+use crate::scene_view::SceneView;
+use crate::training::{Runs, TrainForm};
+
+/// The panels of the central area.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Tab {
+    /// The task scene with the selected demo.
+    Scene,
+    /// The PIP stepper.
+    Pip,
+    /// The curriculum viewer.
+    Curriculum,
+    /// Training runs and their curves.
+    Training,
+}
+
+impl Tab {
+    /// All tabs, in the bar's order.
+    pub const ALL: [Tab; 4] = [Tab::Scene, Tab::Pip, Tab::Curriculum, Tab::Training];
+
+    /// The tab's label (tests find tabs by it).
+    pub fn label(self) -> &'static str {
+        match self {
+            Tab::Scene => "Scene",
+            Tab::Pip => "PIP stepper",
+            Tab::Curriculum => "Curriculum",
+            Tab::Training => "Training",
+        }
+    }
+}
 
 /// What persists between sessions (eframe storage).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct AppState {
+    /// The open tab.
+    pub tab: Tab,
+    /// The task of the demos and scenes.
+    pub task: TaskKind,
     /// The layout shown when no demo is selected.
     pub layout: u64,
     /// The selected demo, if any.
     pub selected_demo: Option<usize>,
     /// The demo file last opened from disk (native only); `None` means the bundled demos.
     pub demo_path: Option<PathBuf>,
+    /// Files opened recently (demos, policies, run histories).
+    pub recent: Vec<PathBuf>,
+    /// PIP stepper settings.
+    pub pip: PipSettings,
+    /// The training form.
+    pub train: TrainForm,
+    /// Where runs started here write checkpoints, and where exports go (native).
+    pub work_dir: PathBuf,
 }
 
 impl Default for AppState {
     fn default() -> Self {
-        Self { layout: 0, selected_demo: Some(0), demo_path: None }
+        Self {
+            tab: Tab::Scene,
+            task: TaskKind::Maze,
+            layout: 0,
+            selected_demo: Some(0),
+            demo_path: None,
+            recent: Vec::new(),
+            pip: PipSettings::default(),
+            train: TrainForm::default(),
+            work_dir: PathBuf::from("workbench-output"),
+        }
     }
 }
 
-/// Where the loaded demos came from.
-#[derive(Clone, Debug)]
-enum DemoSource {
-    Bundled,
-    File(String),
+impl AppState {
+    /// Remembers a file in the recent list (most recent first, at most 8).
+    pub fn remember(&mut self, path: PathBuf) {
+        self.recent.retain(|p| p != &path);
+        self.recent.insert(0, path);
+        self.recent.truncate(8);
+    }
 }
 
 /// The workbench.
 pub struct WorkbenchApp {
-    state: AppState,
-    demos: Option<Arc<DemoSet>>,
-    source: DemoSource,
-    load_error: Option<String>,
-    env: MazeEnv,
-    /// The step of the selected demo whose state is drawn.
-    frame: usize,
-    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
-    path_input: String,
+    pub(crate) state: AppState,
+    pub(crate) demos: DemosPanel,
+    /// The environment the Scene tab resets to demo states.
+    pub(crate) env: Box<dyn Env>,
+    /// The step of the selected demo drawn in the Scene tab.
+    pub(crate) frame: usize,
+    pub(crate) scene_view: SceneView,
+    pub(crate) pip: PipPanel,
+    pub(crate) curriculum: CurriculumPanel,
+    pub(crate) runs: Runs,
+    /// Messages for the status bar (exports written, errors of actions).
+    pub(crate) notices: VecDeque<(String, bool)>,
+    /// CPU time of the last frames' `ui` + `logic`, in ms.
+    pub(crate) frame_ms: VecDeque<f32>,
+    /// A screenshot requested for a PNG export, delivered by the integration.
+    pub(crate) screenshot: crate::export::ScreenshotSlot,
+    /// `--screenshot PATH`: save the window after some frames, then close (native).
+    pub(crate) autoshot: Option<(std::path::PathBuf, usize)>,
+    /// Show frame times in the status bar (image snapshots turn it off: it changes each run).
+    pub(crate) show_frame_time: bool,
 }
 
 impl WorkbenchApp {
@@ -54,39 +120,44 @@ impl WorkbenchApp {
         Self::with_state(state)
     }
 
-    /// Starts the workbench from a given state (used by tests and the web).
+    /// Starts the workbench from a given state (tests and the web use this).
     pub fn with_state(state: AppState) -> Self {
+        let env = state.task.make();
         let mut app = Self {
-            path_input: state.demo_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-            state,
-            demos: None,
-            source: DemoSource::Bundled,
-            load_error: None,
-            env: MazeEnv::new(),
+            demos: DemosPanel::default(),
+            env,
             frame: 0,
+            scene_view: SceneView::default(),
+            pip: PipPanel::new(state.task),
+            curriculum: CurriculumPanel::default(),
+            runs: Runs::default(),
+            notices: VecDeque::new(),
+            frame_ms: VecDeque::new(),
+            screenshot: crate::export::ScreenshotSlot::default(),
+            autoshot: None,
+            show_frame_time: true,
+            state,
         };
-        if let Some(path) = app.state.demo_path.clone() {
-            app.load_path(path);
-        }
-        if app.demos.is_none() {
-            // Nothing loaded (no saved file, or it failed): start on the bundled demos, and
-            // keep showing why the saved file did not load.
-            let error = app.load_error.take();
-            app.state.demo_path = None;
-            app.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
-            app.load_error = error.or(app.load_error.take());
-        }
+        app.open_initial_demos();
+        app.runs.load_bundled();
+        app.pip_restore_primitive();
         app
     }
 
-    /// The loaded demos, if any.
-    pub fn demos(&self) -> Option<&DemoSet> {
-        self.demos.as_deref()
+    /// Saves the window as PNG at `path` once `frames` frames have been drawn, then closes
+    /// the window (the `--screenshot` flag; the Xvfb test uses it).
+    pub fn screenshot_and_quit(&mut self, path: std::path::PathBuf, frames: usize) {
+        self.autoshot = Some((path, frames));
     }
 
-    /// The last load error, if the last load failed.
-    pub fn load_error(&self) -> Option<&str> {
-        self.load_error.as_deref()
+    /// Shows or hides the frame time in the status bar.
+    pub fn set_show_frame_time(&mut self, show: bool) {
+        self.show_frame_time = show;
+    }
+
+    /// Opens a tab.
+    pub fn open_tab(&mut self, tab: Tab) {
+        self.state.tab = tab;
     }
 
     /// The persisted state.
@@ -94,173 +165,101 @@ impl WorkbenchApp {
         &self.state
     }
 
-    fn load_bytes(&mut self, name: &str, bytes: &[u8], source: DemoSource) {
-        match DemoSet::from_npz_bytes(name, bytes, Some(self.env.spec())) {
-            Ok(demos) => {
-                self.demos = Some(Arc::new(demos));
-                self.source = source;
-                self.load_error = None;
-                self.select_demo(self.state.selected_demo.filter(|&i| i < self.demos.as_ref().map_or(0, |d| d.episodes.len())).or(Some(0)));
-            }
-            // The app lives on with what it had; the error is shown in the panel.
-            Err(e) => self.load_error = Some(e.to_string()),
+    /// Shows a message in the status bar (`error` colours it).
+    pub(crate) fn notify(&mut self, text: impl Into<String>, error: bool) {
+        self.notices.push_back((text.into(), error));
+        while self.notices.len() > 4 {
+            self.notices.pop_front();
         }
     }
 
-    fn load_path(&mut self, path: PathBuf) {
-        match std::fs::read(&path) {
-            Ok(bytes) => {
-                let name = path.display().to_string();
-                self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
-                if self.load_error.is_none() {
-                    self.state.demo_path = Some(path);
-                }
-            }
-            Err(e) => self.load_error = Some(format!("{}: {e}", path.display())),
-        }
+    /// The last status message.
+    pub fn last_notice(&self) -> Option<&str> {
+        self.notices.back().map(|(t, _)| t.as_str())
     }
 
-    fn select_demo(&mut self, index: Option<usize>) {
-        self.state.selected_demo = index;
-        self.frame = 0;
-        if let Some(e) = index.and_then(|i| self.demos.as_ref()?.episodes.get(i)) {
-            self.state.layout = e.layout;
-        }
-    }
-
-    fn selected(&self) -> Option<&crisp_expert::Episode> {
-        self.demos.as_ref()?.episodes.get(self.state.selected_demo?).filter(|e| e.layout == self.state.layout)
-    }
-
-    /// The scene to draw: the selected demo's state at the current frame, else the layout's
-    /// initial state.
-    fn scene(&mut self) -> Scene {
-        let state = self.selected().map(|e| {
-            let t = self.frame.min(e.len());
-            (e.observations[t].clone(), e.desired_goals[t].clone())
-        });
-        match state {
-            Some((obs, goal)) if self.env.reset_to_state(&obs, &goal).is_ok() => {}
-            _ => {
-                self.env.reset(self.state.layout);
-            }
-        }
-        self.env.scene()
-    }
-
-    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
-        for file in dropped {
-            // Native: read the bytes the integration hands us. (The web reads dropped files
-            // asynchronously; that path arrives with the web build.)
-            #[cfg(not(target_arch = "wasm32"))]
-            {
-                let name = file.path().display().to_string();
-                match file.bytes() {
-                    Ok(bytes) => {
-                        self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
-                        if self.load_error.is_none() {
-                            self.state.demo_path = Some(file.path().to_path_buf());
-                        }
-                    }
-                    Err(e) => self.load_error = Some(format!("{name}: {e}")),
-                }
-            }
-            #[cfg(target_arch = "wasm32")]
-            {
-                self.load_error = Some(format!("{}: dropping files is not supported on the web yet", file.path().display()));
-            }
-        }
-    }
-
-    fn demos_ui(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Demos");
-        let source = match &self.source {
-            DemoSource::Bundled => "bundled assets/demos/maze.npz".to_owned(),
-            DemoSource::File(name) => name.clone(),
-        };
-        ui.label(format!("Source: {source}"));
-        if let Some(d) = &self.demos {
-            ui.label(format!("{} demos of `{}` (generator {}, seed {})", d.episodes.len(), d.task, d.generator, d.generator_seed));
-        }
-        #[cfg(not(target_arch = "wasm32"))]
+    fn tab_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            ui.add(egui::TextEdit::singleline(&mut self.path_input).hint_text("path/to/demos.npz").desired_width(170.0));
-            if ui.button("Open").clicked() && !self.path_input.trim().is_empty() {
-                self.load_path(PathBuf::from(self.path_input.trim()));
+            ui.strong("CRISP Workbench");
+            ui.separator();
+            for tab in Tab::ALL {
+                if ui.selectable_label(self.state.tab == tab, tab.label()).clicked() {
+                    self.state.tab = tab;
+                }
             }
+            ui.separator();
+            self.export_menu(ui);
         });
-        if ui.button("Bundled demos").clicked() {
-            self.state.demo_path = None;
-            self.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
-        }
-        ui.small("Or drop an .npz demo file onto the window.");
-        if let Some(err) = &self.load_error {
-            ui.colored_label(ui.visuals().error_fg_color, format!("Could not load: {err}"));
-        }
-        ui.separator();
+    }
 
+    fn status_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            let label = ui.label("Layout");
-            let mut layout = self.state.layout;
-            if ui.add(egui::DragValue::new(&mut layout).range(0..=299)).labelled_by(label.id).changed() {
-                self.state.layout = layout;
-                self.frame = 0;
+            let n = self.frame_ms.len().max(1) as f32;
+            let mean = self.frame_ms.iter().sum::<f32>() / n;
+            let max = self.frame_ms.iter().copied().fold(0.0, f32::max);
+            if self.show_frame_time {
+                ui.monospace(format!("frame {mean:.1} ms (max {max:.1})")).on_hover_text("CPU time of logic + ui per frame, last 120 frames");
+                ui.separator();
             }
-            let split = Split::of(self.state.layout).map_or("-", |s| match s {
-                Split::Train => "train",
-                Split::Test => "test",
-                Split::Validation => "validation",
-            });
-            ui.label(format!("({split})"));
-        });
-        ui.separator();
-
-        let Some(demos) = self.demos.clone() else {
-            return;
-        };
-        let mut clicked = None;
-        egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| {
-            for (i, e) in demos.episodes.iter().enumerate() {
-                let selected = self.state.selected_demo == Some(i) && e.layout == self.state.layout;
-                let text = format!("demo {i:>3}  layout {:>3}  {:>3} steps", e.layout, e.len());
-                if ui.add(egui::Button::selectable(selected, egui::RichText::new(text).monospace())).clicked() {
-                    clicked = Some(i);
+            let running = self.runs.running_count();
+            ui.label(format!("{running} run(s) training"));
+            if let Some((text, error)) = self.notices.back() {
+                ui.separator();
+                if *error {
+                    ui.colored_label(ui.visuals().error_fg_color, text);
+                } else {
+                    ui.label(text);
                 }
             }
         });
-        if let Some(i) = clicked {
-            self.select_demo(Some(i));
-        }
-    }
-
-    fn scene_ui(&mut self, ui: &mut egui::Ui) {
-        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| [g[0], g[1]]).collect::<Vec<_>>()));
-        if let Some((len, _)) = &selected {
-            ui.add(egui::Slider::new(&mut self.frame, 0..=*len).text("Step"));
-        } else {
-            ui.label("No demo on this layout: showing its start and goal.");
-        }
-        let scene = self.scene();
-        let overlay = Overlay {
-            path: selected.map(|(_, p)| p).unwrap_or_default(),
-            start: self.env.config().cell_center(crisp_env::maze::MazeLayout::generate(self.state.layout).start),
-        };
-        scene_view::top_down(ui, &scene, &overlay);
     }
 }
 
 impl eframe::App for WorkbenchApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        let t0 = web_time::Instant::now();
         self.handle_dropped_files(ctx);
+        self.demos_logic(ctx);
+        self.runs_logic(ctx);
+        self.pip_logic(ctx);
+        self.export_logic(ctx);
+        self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, true);
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        egui::Panel::left("demos").resizable(true).default_size(300.0).show(ui, |ui| self.demos_ui(ui));
-        egui::CentralPanel::default_margins().show(ui, |ui| self.scene_ui(ui));
+        let t0 = web_time::Instant::now();
+        egui::Panel::top("tabs").show(ui, |ui| self.tab_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::left("demos").resizable(true).default_size(310.0).show(ui, |ui| self.demos_ui(ui));
+        egui::CentralPanel::default_margins().show(ui, |ui| match self.state.tab {
+            Tab::Scene => self.scene_ui(ui),
+            Tab::Pip => self.pip_ui(ui),
+            Tab::Curriculum => self.curriculum_ui(ui),
+            Tab::Training => self.training_ui(ui),
+        });
+        self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, false);
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, eframe::APP_KEY, &self.state);
+    }
+}
+
+impl WorkbenchApp {
+    /// Adds this part's time to the current frame's (`start` begins a new frame).
+    fn record_frame_time(&mut self, ms: f32, start: bool) {
+        if start || self.frame_ms.is_empty() {
+            self.frame_ms.push_back(ms);
+        } else if let Some(last) = self.frame_ms.back_mut() {
+            *last += ms;
+        }
+        while self.frame_ms.len() > 120 {
+            self.frame_ms.pop_front();
+        }
+    }
+
+    /// Frame CPU times (ms) of the last frames, oldest first.
+    pub fn frame_times(&self) -> impl Iterator<Item = f32> + '_ {
+        self.frame_ms.iter().copied()
     }
 }

@@ -1,15 +1,33 @@
 //! CRISP Workbench: the eframe/egui face over the crisp library crates.
 //!
-//! This first window loads a demo file (the bundled maze demos by default, or one dropped
-//! onto the window), lets the user pick a maze layout and a demo, and draws the maze top-down
-//! from the task's scene description with the demo's path, start and goal. It holds no
-//! algorithm: everything it shows comes from `crisp_env` and `crisp_expert`.
+//! Panels (each its own module, all `impl WorkbenchApp`):
+//! - [`demos`]: open, drop or generate demos; the list; the Scene tab.
+//! - [`pip_view`]: the PIP stepper (one or two variants side by side).
+//! - [`curriculum`]: subgoals per snapshot, phases, distance histograms, non-stationarity.
+//! - [`training`]: the config form, runs on their own threads, live curves.
+//! - [`export`]: `.rrd`, MCAP and PNG exports (native).
+//!
+//! It holds no algorithm: parsing, training and recording come from `crisp`, `crisp_expert` and
+//! `crisp_record`; the app only drives them and draws what they report.
 
 mod app;
-mod scene_view;
+pub mod curriculum;
+pub mod demos;
+pub mod export;
+pub mod pip_view;
+pub mod scene_view;
+pub mod training;
 
-pub use app::{AppState, WorkbenchApp};
+pub use app::{AppState, Tab, WorkbenchApp};
 
 /// The bundled maze demos (`assets/demos/maze.npz`), compiled in so the workbench has data
 /// on every platform, the web included.
 pub const BUNDLED_MAZE_DEMOS: &[u8] = include_bytes!("../../assets/demos/maze.npz");
+
+/// A trained maze primitive (`assets/primitives/maze-crisp-irl.safetensors`, see the README
+/// next to it), so the PIP stepper has a trained primitive from the first start.
+pub const BUNDLED_MAZE_PRIMITIVE: &[u8] = include_bytes!("../../assets/primitives/maze-crisp-irl.safetensors");
+
+/// The history of a finished crisp-irl run (`assets/runs/maze-crisp-irl-seed0.jsonl`), so the
+/// curriculum tab has something to show before any training.
+pub const BUNDLED_MAZE_RUN: &str = include_str!("../../assets/runs/maze-crisp-irl-seed0.jsonl");

@@ -15,7 +15,7 @@ fn opens_on_the_bundled_maze_demos() {
     let harness = harness(AppState::default());
     assert!(harness.state().load_error().is_none());
     assert_eq!(harness.state().demos().map(|d| d.episodes.len()), Some(100));
-    harness.get_by_label("100 demos of `maze` (generator rrt, seed 0)");
+    harness.get_by_label("100 demos of `maze` (generator rrt, seed 0); 100 replay to the goal");
     harness.get_by_label("Layout");
 }
 
@@ -25,7 +25,7 @@ fn clicking_a_demo_selects_its_layout() {
     let label = {
         let demos = harness.state().demos().expect("bundled demos");
         let e = &demos.episodes[7];
-        format!("demo {:>3}  layout {:>3}  {:>3} steps", 7, e.layout, e.len())
+        format!("demo {:>3}  layout {:>3}  {:>3} steps  ok", 7, e.layout, e.len())
     };
     harness.get_by_label(&label).click();
     harness.run();

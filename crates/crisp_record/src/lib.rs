@@ -203,3 +203,22 @@ pub fn record_pip(path: &Path, demos: &[Episode], parsed: &[Parsed], variant: &s
     rec.pip(demos, parsed)?;
     rec.finish()
 }
+
+/// Writes a run's history (metrics and curriculum snapshots, as the workbench holds them) as a
+/// recording at `path`; `last_pip`, when given, is logged at the last epoch.
+pub fn record_history(path: &Path, name: &str, history: &crisp::history::RunHistory, demos: &[Episode], last_pip: Option<&[Parsed]>) -> Result<(), RecordError> {
+    let mut rec = Recording::create(path, name)?;
+    let mut snapshots = history.snapshots.iter().peekable();
+    for m in &history.metrics {
+        let mut report = EpochReport { metrics: m.clone(), ..EpochReport::default() };
+        while let Some(s) = snapshots.next_if(|s| s.epoch <= m.epoch) {
+            report.snapshot = Some(s.clone());
+        }
+        rec.log_epoch(&report, demos)?;
+    }
+    if let (Some(parsed), Some(last)) = (last_pip, history.metrics.last()) {
+        rec.set_epoch(last.epoch);
+        rec.pip(demos, parsed)?;
+    }
+    rec.finish()
+}

@@ -1,0 +1,372 @@
+//! The demos panel (open, drop, generate, list) and the Scene tab.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crisp_env::{Scene, Split, TaskKind};
+use crisp_expert::{DemoSet, Episode};
+
+use crate::WorkbenchApp;
+use crate::scene_view::{Layer, colors, xy};
+
+/// Where the loaded demos came from.
+#[derive(Clone, Debug, Default)]
+pub enum DemoSource {
+    /// `assets/demos/maze.npz`, compiled in.
+    #[default]
+    Bundled,
+    /// A file (its path or dropped name).
+    File(String),
+    /// Generated in the workbench.
+    Generated { seed: u64 },
+}
+
+/// Demo generation in progress: on its own thread natively, attempt by attempt inside the
+/// frame loop on the web. Both follow [`crisp_expert::generate`]'s rule, so the same seed
+/// gives the same demos.
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+pub struct Generation {
+    task: TaskKind,
+    count: usize,
+    seed: u64,
+    progress: Arc<std::sync::atomic::AtomicUsize>,
+    #[cfg(not(target_arch = "wasm32"))]
+    result: std::sync::mpsc::Receiver<crisp_expert::Generated>,
+    #[cfg(target_arch = "wasm32")]
+    inline: (u64, Vec<Episode>),
+}
+
+impl Generation {
+    fn start(task: TaskKind, count: usize, seed: u64) -> Result<Self, String> {
+        let progress = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let (tx, rx) = std::sync::mpsc::sync_channel(1);
+            let p = progress.clone();
+            std::thread::Builder::new()
+                .name("crisp-demos".into())
+                .spawn(move || {
+                    let generated = crisp_expert::generate(task, count, seed, &|attempts, _| p.store(attempts, std::sync::atomic::Ordering::Relaxed));
+                    // The receiver may be gone (the app closed); nothing to do then.
+                    let _ = tx.send(generated);
+                })
+                .map_err(|e| format!("cannot start the demo thread: {e}"))?;
+            Ok(Self { task, count, seed, progress, result: rx })
+        }
+        #[cfg(target_arch = "wasm32")]
+        Ok(Self { task, count, seed, progress, inline: (0, Vec::new()) })
+    }
+
+    /// Attempts made so far.
+    pub fn attempts(&self) -> usize {
+        self.progress.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Polls (natively) or works for `budget` (web); returns the demos when done.
+    fn poll(&mut self, _budget: web_time::Duration) -> Option<DemoSet> {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            self.result.try_recv().ok().map(|g| g.demos)
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let t0 = web_time::Instant::now();
+            let max_attempts = 4 * self.count as u64 + 16;
+            let (next, kept) = &mut self.inline;
+            while kept.len() < self.count && *next < max_attempts && t0.elapsed() < _budget {
+                if let Ok(e) = crisp_expert::attempt(self.task, self.seed, *next) {
+                    kept.push(e);
+                }
+                *next += 1;
+                self.progress.store(*next as usize, std::sync::atomic::Ordering::Relaxed);
+            }
+            if kept.len() < self.count && *next < max_attempts {
+                return None;
+            }
+            let spec = self.task.make().spec().clone();
+            Some(DemoSet {
+                task: self.task.name().to_owned(),
+                generator: crisp_expert::generator_name(self.task).to_owned(),
+                generator_seed: self.seed,
+                obs_dim: spec.obs_dim,
+                goal_dim: spec.goal_dim,
+                action_dim: spec.action_dim,
+                episodes: std::mem::take(kept),
+            })
+        }
+    }
+}
+
+/// State of the demos panel.
+#[derive(Default)]
+pub struct DemosPanel {
+    pub(crate) set: Option<Arc<DemoSet>>,
+    source: DemoSource,
+    error: Option<String>,
+    /// Replay success of each episode (expert actions from the first state).
+    replays: Vec<Option<bool>>,
+    path_input: String,
+    generation: Option<Generation>,
+    gen_count: usize,
+    gen_seed: u64,
+}
+
+impl WorkbenchApp {
+    /// The loaded demos, if any.
+    pub fn demos(&self) -> Option<&DemoSet> {
+        self.demos.set.as_deref()
+    }
+
+    /// The last load error, if the last load failed.
+    pub fn load_error(&self) -> Option<&str> {
+        self.demos.error.as_deref()
+    }
+
+    /// Whether demo generation is running.
+    pub fn generating(&self) -> bool {
+        self.demos.generation.is_some()
+    }
+
+    pub(crate) fn open_initial_demos(&mut self) {
+        self.demos.gen_count = 20;
+        self.demos.path_input = self.state.demo_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        if let Some(path) = self.state.demo_path.clone() {
+            self.load_path(path);
+        }
+        if self.demos.set.is_none() {
+            // Nothing loaded (no saved file, or it failed): start on the bundled demos, and
+            // keep showing why the saved file did not load.
+            let error = self.demos.error.take();
+            self.state.demo_path = None;
+            self.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
+            self.demos.error = error.or(self.demos.error.take());
+        }
+    }
+
+    /// Loads demos from bytes; on failure the old demos stay and the error is shown.
+    pub fn load_bytes(&mut self, name: &str, bytes: &[u8], source: DemoSource) {
+        match DemoSet::from_npz_bytes(name, bytes, Some(self.env.spec())) {
+            Ok(demos) => self.set_demos(demos, source),
+            // The app lives on with what it had; the error is shown in the panel.
+            Err(e) => self.demos.error = Some(e.to_string()),
+        }
+    }
+
+    fn set_demos(&mut self, demos: DemoSet, source: DemoSource) {
+        let mut env = self.state.task.make();
+        self.demos.replays = demos.episodes.iter().map(|e| crisp_expert::replay(env.as_mut(), e).ok().map(|r| r.success)).collect();
+        let n = demos.episodes.len();
+        self.demos.set = Some(Arc::new(demos));
+        self.demos.source = source;
+        self.demos.error = None;
+        self.select_demo(self.state.selected_demo.filter(|&i| i < n).or(Some(0)).filter(|_| n > 0));
+        self.pip_demos_changed();
+    }
+
+    /// Loads a demo file from disk (native).
+    pub fn load_path(&mut self, path: PathBuf) {
+        match std::fs::read(&path) {
+            Ok(bytes) => {
+                let name = path.display().to_string();
+                self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
+                if self.demos.error.is_none() {
+                    self.state.demo_path = Some(path.clone());
+                    self.state.remember(path);
+                }
+            }
+            Err(e) => self.demos.error = Some(format!("{}: {e}", path.display())),
+        }
+    }
+
+    /// Selects a demo (and its layout).
+    pub fn select_demo(&mut self, index: Option<usize>) {
+        self.state.selected_demo = index;
+        self.frame = 0;
+        if let Some(e) = index.and_then(|i| self.demos.set.as_ref()?.episodes.get(i)) {
+            self.state.layout = e.layout;
+        }
+    }
+
+    pub(crate) fn selected(&self) -> Option<&Episode> {
+        self.demos.set.as_ref()?.episodes.get(self.state.selected_demo?).filter(|e| e.layout == self.state.layout)
+    }
+
+    /// The scene to draw: the selected demo's state at the current frame, else the layout's
+    /// initial state.
+    fn scene(&mut self) -> Scene {
+        let state = self.selected().map(|e| {
+            let t = self.frame.min(e.len());
+            (e.observations[t].clone(), e.desired_goals[t].clone())
+        });
+        match state {
+            Some((obs, goal)) if self.env.reset_to_state(&obs, &goal).is_ok() => {}
+            _ => {
+                self.env.reset(self.state.layout);
+            }
+        }
+        self.env.scene()
+    }
+
+    pub(crate) fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        for file in dropped {
+            let path = file.path().to_path_buf();
+            let name = path.display().to_string();
+            // Native: the integration reads the file. (The web reads dropped files
+            // asynchronously; that path arrives with the web build.)
+            #[cfg(not(target_arch = "wasm32"))]
+            let bytes = file.bytes().map_err(|e| format!("{name}: {e}"));
+            #[cfg(target_arch = "wasm32")]
+            let bytes: Result<Vec<u8>, String> = Err(format!("{name}: dropping files is not supported on the web yet"));
+            match bytes {
+                Ok(bytes) if name.ends_with(".safetensors") => self.pip_load_policy_bytes(&name, &bytes),
+                Ok(bytes) if name.ends_with(".jsonl") => self.runs_load_history_bytes(&name, &bytes),
+                Ok(bytes) => {
+                    self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
+                    if self.demos.error.is_none() {
+                        self.state.demo_path = Some(path.clone());
+                        self.state.remember(path);
+                    }
+                }
+                Err(e) => self.demos.error = Some(e),
+            }
+        }
+    }
+
+    pub(crate) fn demos_logic(&mut self, ctx: &egui::Context) {
+        let Some(job) = self.demos.generation.as_mut() else { return };
+        ctx.request_repaint_after(web_time::Duration::from_millis(100));
+        if let Some(set) = job.poll(web_time::Duration::from_millis(12)) {
+            let seed = job.seed;
+            let (n, count) = (set.episodes.len(), job.count);
+            self.demos.generation = None;
+            self.state.demo_path = None;
+            self.set_demos(set, DemoSource::Generated { seed });
+            self.notify(format!("generated {n} of {count} demos (seed {seed})"), n < count);
+        }
+    }
+
+    pub(crate) fn demos_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Demos");
+        let source = match &self.demos.source {
+            DemoSource::Bundled => "bundled assets/demos/maze.npz".to_owned(),
+            DemoSource::File(name) => name.clone(),
+            DemoSource::Generated { seed } => format!("generated here (seed {seed})"),
+        };
+        ui.label(format!("Source: {source}"));
+        if let Some(d) = &self.demos.set {
+            let ok = self.demos.replays.iter().filter(|r| **r == Some(true)).count();
+            ui.label(format!("{} demos of `{}` (generator {}, seed {}); {ok} replay to the goal", d.episodes.len(), d.task, d.generator, d.generator_seed));
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            ui.horizontal(|ui| {
+                let edit = ui.add(egui::TextEdit::singleline(&mut self.demos.path_input).hint_text("path/to/demos.npz").desired_width(170.0));
+                let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+                if (ui.button("Open").clicked() || enter) && !self.demos.path_input.trim().is_empty() {
+                    self.load_path(PathBuf::from(self.demos.path_input.trim()));
+                }
+            });
+            let recent: Vec<PathBuf> = self.state.recent.iter().filter(|p| p.extension().is_some_and(|e| e == "npz")).cloned().collect();
+            if !recent.is_empty() {
+                egui::ComboBox::from_id_salt("recent-demos").selected_text("Recent files").show_ui(ui, |ui| {
+                    for p in recent {
+                        if ui.selectable_label(false, p.display().to_string()).clicked() {
+                            self.demos.path_input = p.display().to_string();
+                            self.load_path(p);
+                        }
+                    }
+                });
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Bundled demos").clicked() {
+                self.state.demo_path = None;
+                self.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
+            }
+            ui.small("or drop an .npz file on the window");
+        });
+        ui.horizontal(|ui| {
+            let busy = self.demos.generation.is_some();
+            ui.add_enabled_ui(!busy, |ui| {
+                let l = ui.label("Generate");
+                ui.add(egui::DragValue::new(&mut self.demos.gen_count).range(1..=500)).labelled_by(l.id);
+                let s = ui.label("seed");
+                ui.add(egui::DragValue::new(&mut self.demos.gen_seed)).labelled_by(s.id);
+                if ui.button("Run expert").on_hover_text("RRT expert demos on the training layouts").clicked() {
+                    match Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed) {
+                        Ok(g) => self.demos.generation = Some(g),
+                        Err(e) => self.notify(e, true),
+                    }
+                }
+            });
+        });
+        if let Some(job) = &self.demos.generation {
+            let max = 4 * job.count + 16;
+            let f = (job.attempts() as f32 / job.count.max(1) as f32).min(1.0);
+            ui.add(egui::ProgressBar::new(f).text(format!("expert attempts {} (of at most {max}) for {} demos", job.attempts(), job.count)));
+        }
+        if let Some(err) = &self.demos.error {
+            ui.colored_label(ui.visuals().error_fg_color, format!("Could not load: {err}"));
+        }
+        ui.separator();
+
+        ui.horizontal(|ui| {
+            let label = ui.label("Layout");
+            let mut layout = self.state.layout;
+            if ui.add(egui::DragValue::new(&mut layout).range(0..=299)).labelled_by(label.id).changed() {
+                self.state.layout = layout;
+                self.frame = 0;
+            }
+            let split = Split::of(self.state.layout).map_or("-", |s| match s {
+                Split::Train => "train",
+                Split::Test => "test",
+                Split::Validation => "validation",
+            });
+            ui.label(format!("({split})"));
+        });
+        ui.separator();
+
+        let Some(demos) = self.demos.set.clone() else {
+            return;
+        };
+        let mut clicked = None;
+        egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| {
+            for (i, e) in demos.episodes.iter().enumerate() {
+                let selected = self.state.selected_demo == Some(i) && e.layout == self.state.layout;
+                let replay = match self.demos.replays.get(i).copied().flatten() {
+                    Some(true) => "ok",
+                    Some(false) => "MISS",
+                    None => "err",
+                };
+                let text = format!("demo {i:>3}  layout {:>3}  {:>3} steps  {replay}", e.layout, e.len());
+                if ui.add(egui::Button::selectable(selected, egui::RichText::new(text).monospace())).clicked() {
+                    clicked = Some(i);
+                }
+            }
+        });
+        if let Some(i) = clicked {
+            self.select_demo(Some(i));
+        }
+    }
+
+    pub(crate) fn scene_ui(&mut self, ui: &mut egui::Ui) {
+        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| xy(g)).collect::<Vec<_>>()));
+        if let Some((len, _)) = &selected {
+            ui.add(egui::Slider::new(&mut self.frame, 0..=*len).text("Step"));
+        } else {
+            ui.label("No demo on this layout: showing its start and goal.");
+        }
+        let scene = self.scene();
+        let mut layers = Vec::new();
+        if let Some((_, path)) = selected {
+            if let Some(&start) = path.first() {
+                layers.push(Layer::Ring { at: start, color: colors::START, radius: 0.02, width: 2.0 });
+            }
+            layers.push(Layer::Path { points: path, color: colors::PATH, width: 2.0 });
+        }
+        let mut view = std::mem::take(&mut self.scene_view);
+        view.show(ui, ui.available_size(), &scene, &layers);
+        self.scene_view = view;
+    }
+}

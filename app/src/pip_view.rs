@@ -1,0 +1,501 @@
+//! The PIP stepper: parse one demo with a primitive and step, play, pause and scrub through
+//! the parse (Algorithm 1, the authors' variant, or fixed windows), one or two variants side by
+//! side. The parse itself is `crisp::pip::parse`; this panel only replays its trace.
+
+use std::sync::Arc;
+
+use crisp::pip::{Attempt, Parsed, PipConfig, PipVariant, Primitive};
+use crisp::primitive::{StraightLine, TrainedPrimitive};
+use crisp_env::{Env, TaskKind};
+
+use crate::WorkbenchApp;
+use crate::scene_view::{Layer, SceneView, colors, xy};
+
+/// Which primitive the stepper parses with.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum PrimitiveChoice {
+    /// RAPS's straight-line maze primitive (no training).
+    StraightLine,
+    /// The bundled trained primitive (`assets/primitives/`).
+    Bundled,
+    /// A policy file (`crisp export-primitive`), native.
+    File(std::path::PathBuf),
+    /// The primitive of a run in the Training tab, at the moment it was asked for.
+    Run(String),
+}
+
+/// The stepper's persisted settings.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct PipSettings {
+    /// The primitive.
+    pub primitive: PrimitiveChoice,
+    /// The variants of the two sides.
+    pub variants: [PipVariant; 2],
+    /// Show the second side.
+    pub compare: bool,
+    /// The reach budget `c` (low-level steps per candidate).
+    pub reach_budget: usize,
+    /// Playback speed, rollout steps per second.
+    pub speed: f32,
+}
+
+impl Default for PipSettings {
+    fn default() -> Self {
+        Self { primitive: PrimitiveChoice::Bundled, variants: [PipVariant::Paper, PipVariant::Authors], compare: false, reach_budget: 15, speed: 30.0 }
+    }
+}
+
+/// One side of the stepper: a variant's parse and where playback is.
+#[derive(Default)]
+pub struct PipSide {
+    /// The parse of the selected demo.
+    pub parsed: Option<Parsed>,
+    /// Playback position in frames (see [`frames`]).
+    pub cursor: usize,
+    view: SceneView,
+}
+
+/// Runtime state of the stepper.
+pub struct PipPanel {
+    primitive: Option<Arc<dyn Primitive + Send + Sync>>,
+    label: String,
+    /// A run asked for its primitive; the answer arrives as an event.
+    pub(crate) awaiting: Option<String>,
+    /// The two sides.
+    pub sides: [PipSide; 2],
+    playing: bool,
+    carry: f32,
+    env: Box<dyn Env>,
+    error: Option<String>,
+    dirty: bool,
+    file_input: String,
+}
+
+impl PipPanel {
+    pub(crate) fn new(task: TaskKind) -> Self {
+        Self {
+            primitive: None,
+            label: String::new(),
+            awaiting: None,
+            sides: [PipSide::default(), PipSide::default()],
+            playing: false,
+            carry: 0.0,
+            env: task.make(),
+            error: None,
+            dirty: true,
+            file_input: String::new(),
+        }
+    }
+
+    /// The primitive's label.
+    pub fn primitive_label(&self) -> &str {
+        &self.label
+    }
+}
+
+/// A trace laid out as frames: attempt `a` shows frames `0..=steps_used` of its rollout.
+/// Returns `(attempt, step)` for each frame.
+pub fn frames(parsed: &Parsed) -> Vec<(usize, usize)> {
+    parsed.trace.attempts.iter().enumerate().flat_map(|(i, a)| (0..=a.path.len().saturating_sub(1)).map(move |s| (i, s))).collect()
+}
+
+fn variant_name(v: PipVariant) -> String {
+    match v {
+        PipVariant::Paper => "paper (last reachable)".into(),
+        PipVariant::Authors => "authors (first unreachable)".into(),
+        PipVariant::FixedWindow { k } => format!("fixed window k = {k}"),
+    }
+}
+
+impl WorkbenchApp {
+    /// The stepper's state (tests read it).
+    pub fn pip(&self) -> &PipPanel {
+        &self.pip
+    }
+
+    pub(crate) fn pip_restore_primitive(&mut self) {
+        let choice = self.state.pip.primitive.clone();
+        self.pip_choose(choice);
+    }
+
+    fn pip_set(&mut self, p: Arc<dyn Primitive + Send + Sync>, label: String) {
+        self.pip.primitive = Some(p);
+        self.pip.label = label;
+        self.pip.error = None;
+        self.pip.dirty = true;
+    }
+
+    /// Switches the primitive.
+    pub fn pip_choose(&mut self, choice: PrimitiveChoice) {
+        self.state.pip.primitive = choice.clone();
+        match choice {
+            PrimitiveChoice::StraightLine => self.pip_set(Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)".into()),
+            PrimitiveChoice::Bundled => self.pip_load_policy_bytes("bundled maze primitive", crate::BUNDLED_MAZE_PRIMITIVE),
+            PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path) {
+                Ok(p) => {
+                    let label = format!("{} ({})", p.label, path.display());
+                    self.state.remember(path);
+                    self.pip_set(Arc::new(p), label);
+                }
+                Err(e) => self.pip.error = Some(e.to_string()),
+            },
+            PrimitiveChoice::Run(name) => {
+                if self.runs_request_primitive(&name) {
+                    self.pip.awaiting = Some(name);
+                } else {
+                    self.pip.error = Some(format!("run {name} is not running; start it in the Training tab"));
+                }
+            }
+        }
+    }
+
+    /// A policy file's bytes (dropped, bundled).
+    pub(crate) fn pip_load_policy_bytes(&mut self, name: &str, bytes: &[u8]) {
+        match TrainedPrimitive::from_bytes(name, bytes) {
+            Ok(p) if p.task == self.state.task => {
+                let label = format!("{} ({name})", p.label);
+                self.pip_set(Arc::new(p), label);
+            }
+            Ok(p) => self.pip.error = Some(format!("{name}: a primitive of task {} cannot parse {} demos", p.task.name(), self.state.task.name())),
+            Err(e) => self.pip.error = Some(e.to_string()),
+        }
+    }
+
+    /// A run's shared primitive arrived.
+    pub(crate) fn pip_primitive_arrived(&mut self, run: &str, p: Arc<TrainedPrimitive>) {
+        if self.pip.awaiting.as_deref() == Some(run) {
+            self.pip.awaiting = None;
+            let label = format!("run {run}: {}", p.label);
+            self.pip_set(p, label);
+        }
+    }
+
+    pub(crate) fn pip_demos_changed(&mut self) {
+        self.pip.dirty = true;
+    }
+
+    /// Re-parses the selected demo on both sides (a demo is parsed in milliseconds).
+    fn pip_reparse(&mut self) {
+        self.pip.dirty = false;
+        for side in &mut self.pip.sides {
+            side.parsed = None;
+            side.cursor = 0;
+        }
+        let (Some(p), Some(index)) = (self.pip.primitive.clone(), self.state.selected_demo) else { return };
+        let Some(demo) = self.demos.set.as_ref().and_then(|d| d.episodes.get(index)).cloned() else { return };
+        for (k, side) in self.pip.sides.iter_mut().enumerate() {
+            let config = PipConfig { variant: self.state.pip.variants[k], reach_budget: self.state.pip.reach_budget.max(1) };
+            match crisp::pip::parse(self.pip.env.as_mut(), p.as_ref(), &demo, index, &config) {
+                Ok(parsed) => side.parsed = Some(parsed),
+                Err(e) => self.pip.error = Some(format!("demo {index}: {e}")),
+            }
+        }
+    }
+
+    pub(crate) fn pip_logic(&mut self, ctx: &egui::Context) {
+        if self.pip.dirty {
+            self.pip_reparse();
+        }
+        if self.pip.playing {
+            let dt = ctx.input(|i| i.stable_dt).min(0.1);
+            self.pip.carry += dt * self.state.pip.speed;
+            let n = self.pip.carry.floor() as usize;
+            self.pip.carry -= n as f32;
+            let mut any = false;
+            for side in &mut self.pip.sides {
+                if let Some(p) = &side.parsed {
+                    let total = frames(p).len();
+                    if side.cursor + 1 < total {
+                        side.cursor = (side.cursor + n).min(total - 1);
+                        any = true;
+                    }
+                }
+            }
+            if any {
+                ctx.request_repaint();
+            } else {
+                self.pip.playing = false;
+            }
+        }
+    }
+
+    /// Moves both sides to the end of their next attempt (the "Step" button).
+    pub fn pip_step(&mut self) {
+        self.pip.playing = false;
+        for side in &mut self.pip.sides {
+            let Some(p) = &side.parsed else { continue };
+            let f = frames(p);
+            let Some(&(attempt, _)) = f.get(side.cursor) else { continue };
+            // At the end of an attempt: go to the end of the next; else to the end of this one.
+            let at_end = f.get(side.cursor + 1).is_none_or(|&(a, _)| a != attempt);
+            let target = if at_end { attempt + 1 } else { attempt };
+            if let Some(last) = f.iter().rposition(|&(a, _)| a == target) {
+                side.cursor = last;
+            }
+        }
+    }
+
+    /// Jumps a side to the last frame of an attempt (its whole rollout and outcome on screen;
+    /// scrub back to watch it again).
+    fn pip_jump(&mut self, side: usize, attempt: usize) {
+        self.pip.playing = false;
+        if let Some(p) = &self.pip.sides[side].parsed
+            && let Some(last) = frames(p).iter().rposition(|&(a, _)| a == attempt)
+        {
+            self.pip.sides[side].cursor = last;
+        }
+    }
+
+    /// The attempt a side is showing, if its parse has any.
+    pub fn pip_current_attempt(&self, side: usize) -> Option<&Attempt> {
+        let p = self.pip.sides[side].parsed.as_ref()?;
+        let &(a, _) = frames(p).get(self.pip.sides[side].cursor)?;
+        p.trace.attempts.get(a)
+    }
+
+    pub(crate) fn pip_ui(&mut self, ui: &mut egui::Ui) {
+        self.pip_controls(ui);
+        if let Some(e) = &self.pip.error {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+        }
+        let Some(index) = self.state.selected_demo else {
+            ui.label("Select a demo in the list on the left.");
+            return;
+        };
+        ui.separator();
+        let sides = if self.state.pip.compare { 2 } else { 1 };
+        let width = ui.available_width() / sides as f32;
+        ui.horizontal_top(|ui| {
+            for k in 0..sides {
+                ui.allocate_ui(egui::vec2(width - 8.0, ui.available_height()), |ui| {
+                    ui.vertical(|ui| self.pip_side_ui(ui, k, index));
+                });
+            }
+        });
+    }
+
+    fn pip_controls(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            let l = ui.label("Primitive");
+            let current = self.state.pip.primitive.clone();
+            let mut choice = None;
+            let text = match &current {
+                PrimitiveChoice::StraightLine => "straight line".to_owned(),
+                PrimitiveChoice::Bundled => "bundled trained".to_owned(),
+                PrimitiveChoice::File(p) => p.display().to_string(),
+                PrimitiveChoice::Run(r) => format!("run {r}"),
+            };
+            egui::ComboBox::from_id_salt("pip-primitive")
+                .selected_text(text)
+                .show_ui(ui, |ui| {
+                    if ui.selectable_label(current == PrimitiveChoice::Bundled, "bundled trained").clicked() {
+                        choice = Some(PrimitiveChoice::Bundled);
+                    }
+                    if ui.selectable_label(current == PrimitiveChoice::StraightLine, "straight line").clicked() {
+                        choice = Some(PrimitiveChoice::StraightLine);
+                    }
+                    for name in self.runs.live_names() {
+                        if ui.selectable_label(current == PrimitiveChoice::Run(name.clone()), format!("run {name}")).clicked() {
+                            choice = Some(PrimitiveChoice::Run(name));
+                        }
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            if let Some(c) = choice {
+                self.pip_choose(c);
+            }
+            if let PrimitiveChoice::Run(name) = &current
+                && ui.button("Refresh").on_hover_text("take the run's current primitive").clicked()
+            {
+                let name = name.clone();
+                self.pip_choose(PrimitiveChoice::Run(name));
+            }
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                ui.add(egui::TextEdit::singleline(&mut self.pip.file_input).hint_text("policy.safetensors or run dir").desired_width(160.0));
+                if ui.button("Open policy").clicked() && !self.pip.file_input.trim().is_empty() {
+                    let path = std::path::PathBuf::from(self.pip.file_input.trim());
+                    self.pip_open_path(path);
+                }
+            }
+            if self.pip.awaiting.is_some() {
+                ui.spinner();
+            }
+            ui.label(egui::RichText::new(&self.pip.label).weak());
+        });
+        ui.horizontal_wrapped(|ui| {
+            let l = ui.label("Reach budget c");
+            if ui.add(egui::DragValue::new(&mut self.state.pip.reach_budget).range(1..=100)).labelled_by(l.id).changed() {
+                self.pip.dirty = true;
+            }
+            if ui.checkbox(&mut self.state.pip.compare, "Compare two variants").changed() {
+                self.pip.dirty = true;
+            }
+            ui.separator();
+            if ui.button("Restart").clicked() {
+                for s in &mut self.pip.sides {
+                    s.cursor = 0;
+                }
+            }
+            if ui.button("Step").on_hover_text("to the end of the next attempt").clicked() {
+                self.pip_step();
+            }
+            let play = if self.pip.playing { "Pause" } else { "Play" };
+            if ui.button(play).clicked() {
+                self.pip.playing = !self.pip.playing;
+            }
+            let l = ui.label("speed");
+            ui.add(egui::Slider::new(&mut self.state.pip.speed, 1.0..=300.0).logarithmic(true).suffix(" steps/s")).labelled_by(l.id);
+        });
+    }
+
+    /// Opens a policy file, or a checkpoint / run directory's primitive (native).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn pip_open_path(&mut self, path: std::path::PathBuf) {
+        if path.is_dir() {
+            let loaded = crisp::checkpoint::resolve(&path).and_then(|dir| crisp::trainer::Trainer::from_checkpoint(&dir).map(|t| (dir, t)));
+            match loaded {
+                Ok((dir, t)) => {
+                    let p = t.primitive();
+                    let label = format!("{} ({})", p.label, dir.display());
+                    self.pip_set(Arc::new(p), label);
+                    self.state.remember(path);
+                }
+                Err(e) => self.pip.error = Some(e.to_string()),
+            }
+        } else {
+            self.pip_choose(PrimitiveChoice::File(path));
+        }
+    }
+
+    fn pip_side_ui(&mut self, ui: &mut egui::Ui, k: usize, index: usize) {
+        ui.horizontal(|ui| {
+            let l = ui.label(if k == 0 { "Variant" } else { "Compare with" });
+            let mut v = self.state.pip.variants[k];
+            egui::ComboBox::from_id_salt(("pip-variant", k))
+                .selected_text(variant_name(v))
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut v, PipVariant::Paper, variant_name(PipVariant::Paper));
+                    ui.selectable_value(&mut v, PipVariant::Authors, variant_name(PipVariant::Authors));
+                    let k = match v {
+                        PipVariant::FixedWindow { k } => k,
+                        _ => 5,
+                    };
+                    ui.selectable_value(&mut v, PipVariant::FixedWindow { k }, variant_name(PipVariant::FixedWindow { k }));
+                })
+                .response
+                .labelled_by(l.id);
+            if let PipVariant::FixedWindow { k: w } = &mut v {
+                ui.add(egui::DragValue::new(w).range(1..=100).prefix("k = "));
+            }
+            if v != self.state.pip.variants[k] {
+                self.state.pip.variants[k] = v;
+                self.pip.dirty = true;
+            }
+        });
+        let Some(demo) = self.demos.set.as_ref().and_then(|d| d.episodes.get(index)).cloned() else { return };
+        let Some(parsed) = self.pip.sides[k].parsed.clone() else {
+            ui.label("No parse yet (choose a primitive).");
+            return;
+        };
+        let f = frames(&parsed);
+        let side = &mut self.pip.sides[k];
+        if !f.is_empty() {
+            let mut c = side.cursor;
+            ui.add(egui::Slider::new(&mut c, 0..=f.len() - 1).text("frame"));
+            side.cursor = c.min(f.len() - 1);
+        }
+        let current = f.get(side.cursor).copied();
+        let attempt = current.and_then(|(a, _)| parsed.trace.attempts.get(a));
+        let failed = parsed.trace.failed_attempts().count();
+        ui.label(format!(
+            "demo {index}: {} states, {} attempts ({failed} missed), {} segments",
+            demo.observations.len(),
+            parsed.trace.attempts.len(),
+            parsed.trace.segments.len()
+        ));
+        // What the cursor shows.
+        let (status, color) = match (attempt, current) {
+            (Some(a), Some((i, step))) => {
+                let done = step + 1 >= a.path.len();
+                let what = if !done {
+                    ("rolling out".to_owned(), colors::RUNNING)
+                } else if a.reached {
+                    (format!("REACHED in {} steps", a.steps_used), colors::REACHED)
+                } else {
+                    (format!("MISSED: closest {:.3} m after {} steps", a.closest_distance, a.steps_used), colors::MISSED)
+                };
+                (format!("attempt {} of {}: s_in = state {}, candidate s_i = state {}, step {step}/{} - {}", i + 1, parsed.trace.attempts.len(), a.from, a.candidate, a.steps_used, what.0), what.1)
+            }
+            _ => ("fixed-window parsing makes no rollouts".to_owned(), ui.visuals().text_color()),
+        };
+        ui.colored_label(color, status);
+
+        // Scene: reset to s_in.
+        let from = attempt.map_or(0, |a| a.from);
+        let scene = match self.pip.env.reset_to_state(&demo.observations[from], &demo.desired_goals[from]) {
+            Ok(_) => self.pip.env.scene(),
+            Err(e) => {
+                ui.colored_label(ui.visuals().error_fg_color, e.to_string());
+                return;
+            }
+        };
+        let path: Vec<[f32; 2]> = demo.achieved_goals.iter().map(|g| xy(g)).collect();
+        let mut layers = vec![
+            Layer::Path { points: path.clone(), color: colors::PATH.gamma_multiply(0.7), width: 2.0 },
+            Layer::Dots { points: path.clone(), color: colors::PATH, radius: 0.004 },
+        ];
+        // Subgoals chosen so far: segments that end at or before the current s_in, all at the end.
+        let at_end = current.is_none() || side.cursor + 1 >= f.len();
+        let chosen: Vec<[f32; 2]> = parsed.trace.segments.iter().filter(|s| at_end || s.end <= from).map(|s| path[s.end.min(path.len() - 1)]).collect();
+        layers.push(Layer::Dots { points: chosen.clone(), color: colors::SUBGOAL, radius: 0.012 });
+        for (n, p) in chosen.iter().enumerate() {
+            layers.push(Layer::Label { at: *p, text: format!("g{}", n + 1), color: colors::SUBGOAL });
+        }
+        if let (Some(a), Some((_, step))) = (attempt, current) {
+            layers.push(Layer::Ring { at: path[a.from], color: colors::START, radius: 0.02, width: 2.5 });
+            layers.push(Layer::Label { at: path[a.from], text: "s_in".into(), color: colors::START });
+            let done = step + 1 >= a.path.len();
+            let c = if !done {
+                colors::RUNNING
+            } else if a.reached {
+                colors::REACHED
+            } else {
+                colors::MISSED
+            };
+            layers.push(Layer::Ring { at: path[a.candidate], color: c, radius: 0.025, width: 2.5 });
+            layers.push(Layer::Label { at: path[a.candidate], text: "s_i".into(), color: c });
+            let rollout: Vec<[f32; 2]> = a.path.iter().take(step + 1).map(|g| xy(g)).collect();
+            layers.push(Layer::Path { points: rollout.clone(), color: c, width: 3.0 });
+            if let Some(&tip) = rollout.last() {
+                layers.push(Layer::Dots { points: vec![tip], color: c, radius: 0.008 });
+            }
+        }
+        let h = (ui.available_height() - 150.0).max(200.0);
+        let mut view = std::mem::take(&mut side.view);
+        view.show(ui, egui::vec2(ui.available_width(), h), &scene, &layers);
+        self.pip.sides[k].view = view;
+
+        // Segments and failed attempts; a click jumps there.
+        let mut jump = None;
+        egui::ScrollArea::vertical().id_salt(("pip-attempts", k)).max_height(140.0).show(ui, |ui| {
+            let segs: Vec<String> = parsed.trace.segments.iter().map(|s| format!("{}->{}", s.start, s.end)).collect();
+            ui.label(format!("Segments: {}", if segs.is_empty() { "none".into() } else { segs.join("  ") }));
+            for (i, a) in parsed.trace.attempts.iter().enumerate() {
+                if a.reached {
+                    continue;
+                }
+                let selected = current.is_some_and(|(c, _)| c == i);
+                let text = format!("attempt {:>3}: {:>3} -> {:>3} missed, closest {:.3} m", i + 1, a.from, a.candidate, a.closest_distance);
+                if ui.add(egui::Button::selectable(selected, egui::RichText::new(text).monospace().color(colors::MISSED))).clicked() {
+                    jump = Some(i);
+                }
+            }
+        });
+        if let Some(i) = jump {
+            self.pip_jump(k, i);
+        }
+    }
+}

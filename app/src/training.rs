@@ -1,0 +1,408 @@
+//! The Training tab: a config form, runs on their own named threads (ticked inside the frame
+//! loop on the web), live curves, and pause / resume / stop / checkpoint per run.
+
+use crisp::config::{Method, TrainConfig};
+use crisp::history::RunHistory;
+use crisp::pip::Parsed;
+use crisp::run::{Command, Event, RunOptions, TrainerHandle};
+use crisp::trainer::Trainer;
+use egui_plot::{Legend, Line, Plot};
+
+use crate::WorkbenchApp;
+
+/// The training form (persisted).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct TrainForm {
+    /// The configuration the next run starts with.
+    pub config: TrainConfig,
+    /// The TOML editor's text (every hyperparameter).
+    pub toml: String,
+}
+
+impl Default for TrainForm {
+    fn default() -> Self {
+        let config = TrainConfig { epochs: 300, eval_every: 25, eval_episodes: 50, ..TrainConfig::default() };
+        Self { toml: toml::to_string_pretty(&config).unwrap_or_default(), config }
+    }
+}
+
+/// Where a run is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunStatus {
+    /// Training.
+    Running,
+    /// Paused by the user.
+    Paused,
+    /// All epochs done.
+    Finished,
+    /// Stopped by the user.
+    Stopped,
+    /// Ended with an error, a NaN or a panic.
+    Failed(String),
+    /// Loaded from a history file; nothing to drive.
+    Loaded,
+}
+
+/// A run in the Training tab.
+pub struct Run {
+    /// Its name (unique in the session; threads are `crisp-train-<name>`).
+    pub name: String,
+    /// Its configuration.
+    pub config: TrainConfig,
+    /// Metrics and curriculum snapshots so far.
+    pub history: RunHistory,
+    /// Status.
+    pub status: RunStatus,
+    /// The latest PIP traces (at the last `D_g` rebuild).
+    pub last_pip: Option<Vec<Parsed>>,
+    /// The run's demos (for exports of its PIP traces).
+    pub demos: Vec<crisp_expert::Episode>,
+    /// Drawn in the plots.
+    pub visible: bool,
+    handle: Option<TrainerHandle>,
+}
+
+impl Run {
+    fn live(&self) -> bool {
+        self.handle.is_some() && matches!(self.status, RunStatus::Running | RunStatus::Paused)
+    }
+}
+
+/// Every run of the session.
+#[derive(Default)]
+pub struct Runs {
+    /// The runs, in start order.
+    pub list: Vec<Run>,
+    error: Option<String>,
+    counter: usize,
+    show_toml: bool,
+}
+
+impl Runs {
+    /// Runs still training or paused.
+    pub fn running_count(&self) -> usize {
+        self.list.iter().filter(|r| r.live()).count()
+    }
+
+    /// Names of the runs that can share a primitive.
+    pub fn live_names(&self) -> Vec<String> {
+        self.list.iter().filter(|r| r.live()).map(|r| r.name.clone()).collect()
+    }
+
+    /// The bundled example run (crisp-irl on the maze, see assets/runs/README.md).
+    pub(crate) fn load_bundled(&mut self) {
+        if let Ok(history) = RunHistory::from_jsonl("bundled run", crate::BUNDLED_MAZE_RUN)
+            && !history.metrics.is_empty()
+        {
+            let config = TrainConfig { epochs: history.metrics.last().map_or(0, |m| m.epoch), ..TrainConfig::default() };
+            self.list.push(Run {
+                name: format!("example crisp-irl seed 0 ({} epochs)", config.epochs),
+                config,
+                history,
+                status: RunStatus::Loaded,
+                last_pip: None,
+                demos: Vec::new(),
+                visible: true,
+                handle: None,
+            });
+        }
+    }
+}
+
+impl WorkbenchApp {
+    /// The runs (tests read them).
+    pub fn runs(&self) -> &[Run] {
+        &self.runs.list
+    }
+
+    /// The Training tab's last error.
+    pub fn training_error(&self) -> Option<&str> {
+        self.runs.error.as_deref()
+    }
+
+    /// Starts a run with `config`; returns its name.
+    pub fn start_run(&mut self, config: TrainConfig) -> Result<String, String> {
+        self.runs.counter += 1;
+        let name = format!("{}-s{}-{}", config.method, config.seed, self.runs.counter);
+        let mut config = config;
+        if config.demos.is_none() {
+            // Runs started here use the demos on screen when they came from a file.
+            config.demos = self.state.demo_path.clone();
+        }
+        let trainer = Trainer::new(config.clone()).map_err(|e| e.to_string())?;
+        let demos = trainer.demos().to_vec();
+        let options = RunOptions { event_capacity: 256, ..RunOptions::default() };
+        #[cfg(not(target_arch = "wasm32"))]
+        let handle = TrainerHandle::spawn(&name, trainer, options).map_err(|e| e.to_string())?;
+        #[cfg(target_arch = "wasm32")]
+        let handle = TrainerHandle::inline(&name, trainer, options);
+        self.runs.list.push(Run { name: name.clone(), config, history: RunHistory::default(), status: RunStatus::Running, last_pip: None, demos, visible: true, handle: Some(handle) });
+        Ok(name)
+    }
+
+    /// Sends a command to a run by name.
+    pub fn command_run(&mut self, name: &str, command: Command) {
+        if let Some(h) = self.runs.list.iter_mut().find(|r| r.name == name).and_then(|r| r.handle.as_mut()) {
+            h.send(command);
+        }
+    }
+
+    /// Asks a live run for its primitive; false when there is no such run.
+    pub(crate) fn runs_request_primitive(&mut self, name: &str) -> bool {
+        let Some(run) = self.runs.list.iter_mut().find(|r| r.name == name && r.live()) else { return false };
+        if let Some(h) = run.handle.as_mut() {
+            h.send(Command::SharePrimitive);
+        }
+        true
+    }
+
+    /// A history file's bytes (dropped or opened).
+    pub(crate) fn runs_load_history_bytes(&mut self, name: &str, bytes: &[u8]) {
+        let text = String::from_utf8_lossy(bytes);
+        match RunHistory::from_jsonl(name, &text) {
+            Ok(history) => {
+                let config = TrainConfig { epochs: history.metrics.last().map_or(0, |m| m.epoch), ..TrainConfig::default() };
+                let short = std::path::Path::new(name).parent().and_then(|p| p.file_name()).map_or_else(|| name.to_owned(), |n| n.to_string_lossy().into_owned());
+                self.runs.list.push(Run { name: format!("loaded {short}"), config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, handle: None });
+                self.notify(format!("opened {name}"), false);
+            }
+            Err(e) => self.notify(e, true),
+        }
+    }
+
+    pub(crate) fn runs_logic(&mut self, ctx: &egui::Context) {
+        let mut primitives = Vec::new();
+        let mut notes = Vec::new();
+        for run in &mut self.runs.list {
+            let Some(h) = run.handle.as_mut() else { continue };
+            // Web: the trainer runs here, within a per-frame budget.
+            #[cfg(target_arch = "wasm32")]
+            if run.status == RunStatus::Running {
+                h.tick(web_time::Duration::from_millis(8));
+            }
+            for event in h.drain() {
+                match event {
+                    Event::Epoch(report) => {
+                        run.history.push(&report);
+                        if let Some(p) = report.pip {
+                            run.last_pip = Some(p);
+                        }
+                    }
+                    Event::Checkpointed(dir) => notes.push((format!("{}: checkpoint written to {}", run.name, dir.display()), false)),
+                    Event::Primitive(p) => primitives.push((run.name.clone(), p)),
+                    Event::Paused => run.status = RunStatus::Paused,
+                    Event::Resumed => run.status = RunStatus::Running,
+                    Event::Finished { .. } => run.status = RunStatus::Finished,
+                    Event::Stopped { .. } => run.status = RunStatus::Stopped,
+                    Event::Failed(why) => {
+                        notes.push((format!("{} failed: {why}", run.name), true));
+                        run.status = RunStatus::Failed(why);
+                    }
+                }
+            }
+            if !matches!(run.status, RunStatus::Running | RunStatus::Paused) && h.ended() {
+                run.handle = None;
+            }
+        }
+        for (text, error) in notes {
+            self.notify(text, error);
+        }
+        for (name, p) in primitives {
+            self.pip_primitive_arrived(&name, p);
+        }
+        if self.runs.running_count() > 0 {
+            ctx.request_repaint_after(web_time::Duration::from_millis(150));
+        }
+    }
+
+    pub(crate) fn training_ui(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::left("train-form").resizable(true).default_size(300.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.train_form_ui(ui));
+        });
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.runs_table_ui(ui);
+            ui.separator();
+            self.curves_ui(ui);
+        });
+    }
+
+    fn train_form_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("New run");
+        let c = &mut self.state.train.config;
+        let mut changed = false;
+        egui::Grid::new("train-form-grid").num_columns(2).show(ui, |ui| {
+            let l = ui.label("Method");
+            egui::ComboBox::from_id_salt("train-method")
+                .selected_text(c.method.name())
+                .show_ui(ui, |ui| {
+                    for m in Method::ALL {
+                        changed |= ui.selectable_value(&mut c.method, m, m.name()).changed();
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            ui.end_row();
+            let mut field = |ui: &mut egui::Ui, name: &str, v: &mut usize, range: std::ops::RangeInclusive<usize>| {
+                let l = ui.label(name);
+                changed |= ui.add(egui::DragValue::new(v).range(range)).labelled_by(l.id).changed();
+                ui.end_row();
+            };
+            field(ui, "Epochs", &mut c.epochs, 1..=100_000);
+            field(ui, "Updates per epoch", &mut c.updates_per_epoch, 1..=1000);
+            field(ui, "Batch size", &mut c.batch_size, 1..=8192);
+            field(ui, "Evaluate every", &mut c.eval_every, 1..=10_000);
+            field(ui, "Eval episodes", &mut c.eval_episodes, 1..=1000);
+            field(ui, "PIP period p", &mut c.pip_period, 1..=10_000);
+            let l = ui.label("Seed");
+            changed |= ui.add(egui::DragValue::new(&mut c.seed)).labelled_by(l.id).changed();
+            ui.end_row();
+            let l = ui.label("psi");
+            changed |= ui.add(egui::DragValue::new(&mut c.psi).speed(0.0001).range(0.0..=10.0)).labelled_by(l.id).changed();
+            ui.end_row();
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.label("Presets:");
+            if ui.button("CPU").on_hover_text("3x256 relu, batch 256 (the default)").clicked() {
+                let keep = (c.method, c.seed, c.epochs);
+                *c = TrainConfig { method: keep.0, seed: keep.1, epochs: keep.2, ..TrainConfig::default() };
+                changed = true;
+            }
+            if ui.button("Paper").on_hover_text("3x512 tanh, batch 1024, 2100 epochs").clicked() {
+                let keep = (c.method, c.seed);
+                *c = TrainConfig { method: keep.0, seed: keep.1, ..TrainConfig::paper() };
+                changed = true;
+            }
+            if ui.button("Smoke").on_hover_text("tiny networks, 20 epochs: checks that everything runs").clicked() {
+                let net = crisp_learn::sac::SacConfig { hidden: vec![32, 32], ..Default::default() };
+                *c = TrainConfig {
+                    method: c.method,
+                    seed: c.seed,
+                    epochs: 20,
+                    updates_per_epoch: 2,
+                    batch_size: 32,
+                    expert_batch: 16,
+                    high: net.clone(),
+                    low: net,
+                    eval_every: 5,
+                    eval_episodes: 5,
+                    pip_period: 10,
+                    demo_count: Some(10),
+                    ..TrainConfig::default()
+                };
+                changed = true;
+            }
+        });
+        if changed {
+            self.state.train.toml = toml::to_string_pretty(&self.state.train.config).unwrap_or_default();
+        }
+        if ui.button("Start run").clicked() {
+            let config = self.state.train.config.clone();
+            match self.start_run(config) {
+                Ok(name) => {
+                    self.runs.error = None;
+                    self.notify(format!("started {name}"), false);
+                }
+                Err(e) => self.runs.error = Some(e),
+            }
+        }
+        if let Some(e) = &self.runs.error {
+            ui.colored_label(ui.visuals().error_fg_color, e);
+        }
+        ui.separator();
+        ui.toggle_value(&mut self.runs.show_toml, "Every hyperparameter (TOML)");
+        if self.runs.show_toml {
+            ui.add(egui::TextEdit::multiline(&mut self.state.train.toml).code_editor().desired_rows(18).desired_width(f32::INFINITY));
+            if ui.button("Apply TOML").clicked() {
+                match toml::from_str::<TrainConfig>(&self.state.train.toml).map_err(|e| e.to_string()).and_then(|c| c.validate().map(|()| c)) {
+                    Ok(c) => {
+                        self.state.train.config = c;
+                        self.runs.error = None;
+                    }
+                    Err(e) => self.runs.error = Some(format!("config: {e}")),
+                }
+            }
+        }
+    }
+
+    fn runs_table_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Runs");
+        if self.runs.list.is_empty() {
+            ui.label("No runs yet: start one on the left.");
+        }
+        let mut commands = Vec::new();
+        #[cfg(not(target_arch = "wasm32"))]
+        let work_dir = self.state.work_dir.clone();
+        egui::Grid::new("runs-grid").striped(true).num_columns(6).show(ui, |ui| {
+            for run in &mut self.runs.list {
+                ui.checkbox(&mut run.visible, "").on_hover_text("draw in the plots");
+                ui.monospace(&run.name);
+                let last = run.history.metrics.last();
+                let epoch = last.map_or(0, |m| m.epoch);
+                let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
+                ui.label(format!("epoch {epoch}/{}  success {success}", run.config.epochs));
+                match &run.status {
+                    RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
+                    s => ui.label(format!("{s:?}").to_lowercase()),
+                };
+                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.epochs.max(1) as f32).desired_width(80.0));
+                ui.horizontal(|ui| {
+                    if run.live() {
+                        if run.status == RunStatus::Paused {
+                            if ui.button("Resume").clicked() {
+                                commands.push((run.name.clone(), Command::Resume));
+                            }
+                        } else if ui.button("Pause").clicked() {
+                            commands.push((run.name.clone(), Command::Pause));
+                        }
+                        if ui.button("Stop").clicked() {
+                            commands.push((run.name.clone(), Command::Stop));
+                        }
+                        #[cfg(not(target_arch = "wasm32"))]
+                        if ui.button("Checkpoint").on_hover_text(format!("write to {}", work_dir.join(&run.name).display())).clicked() {
+                            commands.push((run.name.clone(), Command::Checkpoint(work_dir.join(&run.name))));
+                        }
+                    }
+                });
+                ui.end_row();
+            }
+        });
+        for (name, c) in commands {
+            self.command_run(&name, c);
+        }
+    }
+
+    fn curves_ui(&mut self, ui: &mut egui::Ui) {
+        let visible: Vec<&Run> = self.runs.list.iter().filter(|r| r.visible).collect();
+        let h = ((ui.available_height() - 60.0) / 3.0).max(120.0);
+        ui.label("Test success (deterministic, held-out layouts)");
+        Plot::new("success-plot").height(h).include_y(0.0).include_y(1.0).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
+            for r in &visible {
+                p.line(Line::new(r.name.clone(), r.history.success_curve()));
+            }
+        });
+        ui.columns(2, |cols| {
+            cols[0].label("Low-level critic loss");
+            Plot::new("loss-plot").height(h).legend(Legend::default()).x_axis_label("epoch").show(&mut cols[0], |p| {
+                for r in &visible {
+                    let pts: Vec<[f64; 2]> = r.history.metrics.iter().map(|m| [m.epoch as f64, f64::from(m.low.critic)]).collect();
+                    p.line(Line::new(r.name.clone(), pts));
+                }
+            });
+            cols[1].label("Throughput: env steps/s");
+            Plot::new("throughput-plot").height(h).legend(Legend::default()).x_axis_label("epoch").show(&mut cols[1], |p| {
+                for r in &visible {
+                    let pts: Vec<[f64; 2]> = r.history.metrics.iter().map(|m| [m.epoch as f64, f64::from(m.env_steps_per_s)]).collect();
+                    p.line(Line::new(r.name.clone(), pts));
+                }
+            });
+        });
+        ui.label("Updates/s");
+        Plot::new("updates-plot").height(h).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
+            for r in &visible {
+                let pts: Vec<[f64; 2]> = r.history.metrics.iter().map(|m| [m.epoch as f64, f64::from(m.updates_per_s)]).collect();
+                p.line(Line::new(r.name.clone(), pts));
+            }
+        });
+    }
+}

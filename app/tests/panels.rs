@@ -1,0 +1,200 @@
+//! Every panel driven by its labels (`egui_kittest`): the PIP stepper, training, the curriculum
+//! and the exports. A few image snapshots (wgpu on lavapipe) guard the look.
+
+use std::time::{Duration, Instant};
+
+use crisp_workbench::training::RunStatus;
+use crisp_workbench::{AppState, Tab, WorkbenchApp};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+fn harness_with(state: AppState) -> Harness<'static, WorkbenchApp> {
+    let mut harness = Harness::builder().with_size(egui::vec2(1280.0, 800.0)).build_eframe(move |_cc| WorkbenchApp::with_state(state));
+    harness.run_ok();
+    harness
+}
+
+fn harness() -> Harness<'static, WorkbenchApp> {
+    harness_with(AppState::default())
+}
+
+/// Steps frames until `done` holds (training happens on other threads), at most `limit`.
+fn step_until(h: &mut Harness<'static, WorkbenchApp>, limit: Duration, what: &str, done: impl Fn(&WorkbenchApp) -> bool) {
+    let t0 = Instant::now();
+    while !done(h.state()) {
+        assert!(t0.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+}
+
+#[test]
+fn the_pip_stepper_parses_with_the_bundled_primitive_and_steps_through_attempts() {
+    let mut h = harness();
+    h.get_by_label(Tab::Pip.label()).click();
+    h.run_ok();
+    assert!(h.state().pip().primitive_label().contains("crisp-irl"), "bundled trained primitive: {}", h.state().pip().primitive_label());
+    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    assert!(parsed.trace.attempts.len() >= 3, "demo 0 needs a few attempts: {:?}", parsed.trace.attempts.len());
+    // "Step" completes the rollout on screen, or the next one when it is complete. The
+    // first attempt is on screen from the start; one that needs no step is complete there.
+    let first_done = parsed.trace.attempts[0].path.len() == 1;
+    for k in 1..=3 {
+        h.get_by_label("Step").click();
+        h.run_ok();
+        let expected = if first_done { k } else { k - 1 };
+        let shown = h.state().pip_current_attempt(0).expect("an attempt is shown");
+        assert_eq!(shown, &parsed.trace.attempts[expected], "after {k} steps");
+        h.get_by_label_contains(&format!("attempt {} of", expected + 1));
+    }
+    // A failed attempt in the list jumps there when clicked.
+    if let Some(i) = parsed.trace.attempts.iter().position(|a| !a.reached) {
+        let a = &parsed.trace.attempts[i];
+        let label = format!("attempt {:>3}: {:>3} -> {:>3} missed, closest {:.3} m", i + 1, a.from, a.candidate, a.closest_distance);
+        h.get_by_label(&label).click();
+        h.run_ok();
+        assert_eq!(h.state().pip_current_attempt(0), Some(a));
+        h.get_by_label_contains("MISSED");
+    }
+}
+
+#[test]
+fn two_variants_side_by_side_and_the_straight_line_primitive() {
+    let mut h = harness();
+    h.get_by_label(Tab::Pip.label()).click();
+    h.run_ok();
+    h.get_by_label("Compare two variants").click();
+    h.run_ok();
+    let [paper, authors] = [0, 1].map(|k| h.state().pip().sides[k].parsed.clone().expect("both sides parse"));
+    // The authors' variant labels with the first unreachable state: its segments end later.
+    assert!(!paper.trace.segments.is_empty() && !authors.trace.segments.is_empty());
+    h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::StraightLine);
+    h.run_ok();
+    assert!(h.state().pip().primitive_label().contains("straight line"));
+    let straight = h.state().pip().sides[0].parsed.clone().expect("parsed with the straight-line primitive");
+    assert_ne!(straight.trace, paper.trace, "another primitive gives another parse");
+}
+
+#[test]
+fn a_tiny_training_starts_shows_epochs_shares_its_primitive_and_stops() {
+    let mut h = harness();
+    h.get_by_label(Tab::Training.label()).click();
+    h.run_ok();
+    h.get_by_label("Smoke").click();
+    h.run_ok();
+    let before = h.state().runs().len();
+    h.get_by_label("Start run").click();
+    h.run_ok();
+    assert_eq!(h.state().runs().len(), before + 1, "{:?}", h.state().training_error());
+    let name = h.state().runs()[before].name.clone();
+    step_until(&mut h, Duration::from_secs(120), "two epochs", |app| app.runs()[before].history.metrics.len() >= 2);
+    // The PIP stepper can parse with the running training's primitive.
+    h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::Run(name.clone()));
+    step_until(&mut h, Duration::from_secs(60), "the run's primitive", |app| app.pip().primitive_label().starts_with(&format!("run {name}")));
+    h.get_by_label("Stop").click();
+    step_until(&mut h, Duration::from_secs(60), "the run to stop", |app| app.runs()[before].status != RunStatus::Running);
+    let run = &h.state().runs()[before];
+    assert!(matches!(run.status, RunStatus::Stopped | RunStatus::Finished), "{:?}", run.status);
+    assert!(h.state().runs().iter().all(|r| r.status != RunStatus::Running));
+}
+
+#[test]
+fn a_failing_run_shows_why_and_the_app_lives_on() {
+    let mut h = harness();
+    let mut config = crisp::config::TrainConfig { epochs: 0, ..crisp::config::TrainConfig::default() };
+    let e = h.state_mut().start_run(config.clone()).expect_err("zero epochs is rejected");
+    assert!(e.contains("epochs"), "{e}");
+    // A run whose learning rate blows up ends as failed (NaN), with the reason on screen.
+    config = crisp::config::TrainConfig { epochs: 50, method: crisp::config::Method::Flat, updates_per_epoch: 5, batch_size: 16, eval_every: 1000, ..crisp::config::TrainConfig::default() };
+    config.low.actor_lr = 1e12;
+    config.low.critic_lr = 1e12;
+    let name = h.state_mut().start_run(config).expect("starts");
+    let i = h.state().runs().iter().position(|r| r.name == name).expect("listed");
+    step_until(&mut h, Duration::from_secs(120), "the run to end", |app| app.runs()[i].status != RunStatus::Running);
+    match &h.state().runs()[i].status {
+        RunStatus::Failed(why) => assert!(why.contains("not finite"), "{why}"),
+        other => panic!("expected a failure, got {other:?}"),
+    }
+    h.get_by_label(Tab::Training.label()).click();
+    h.run_ok();
+    // In the runs table and in the status bar.
+    assert_eq!(h.query_all_by_label_contains("failed: training diverged").count(), 2);
+}
+
+#[test]
+fn the_curriculum_tab_scrubs_the_bundled_run_and_jumps_to_phases() {
+    let mut h = harness();
+    h.get_by_label(Tab::Curriculum.label()).click();
+    h.run_ok();
+    let run = &h.state().runs()[0];
+    let n = run.history.snapshots.len();
+    assert!(n >= 3, "the bundled run has snapshots: {n}");
+    let last_epoch = run.history.snapshots[n - 1].epoch;
+    h.get_by_label(&format!("final (epoch {last_epoch})")).click();
+    h.run_ok();
+    assert_eq!(h.curriculum_snapshot(), n - 1);
+    let first_epoch = h.state().runs()[0].history.snapshots[0].epoch;
+    h.get_by_label(&format!("initial (epoch {first_epoch})")).click();
+    h.run_ok();
+    assert_eq!(h.curriculum_snapshot(), 0);
+}
+
+trait CurriculumIndex {
+    fn curriculum_snapshot(&mut self) -> usize;
+}
+
+impl CurriculumIndex for Harness<'static, WorkbenchApp> {
+    fn curriculum_snapshot(&mut self) -> usize {
+        self.state_mut().curriculum_mut().snapshot
+    }
+}
+
+#[test]
+fn exports_write_rrd_and_mcap_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let state = AppState { work_dir: dir.path().to_path_buf(), ..AppState::default() };
+    let mut h = harness_with(state);
+    h.state_mut().export_run(true);
+    h.state_mut().export_run(false);
+    h.state_mut().export_pip(false);
+    h.state_mut().export_pip(true);
+    h.run_ok();
+    let mut names: Vec<String> = std::fs::read_dir(dir.path()).expect("dir").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names.iter().filter(|n| n.ends_with(".mcap")).count(), 2, "{names:?}");
+    assert_eq!(names.iter().filter(|n| n.ends_with(".rrd")).count(), 2, "{names:?}");
+    assert!(names.iter().all(|n| !n.contains(".tmp")), "{names:?}");
+    for n in &names {
+        assert!(std::fs::metadata(dir.path().join(n)).expect("meta").len() > 100, "{n} is not empty");
+    }
+    assert!(h.state().last_notice().is_some_and(|t| t.starts_with("wrote ")));
+}
+
+#[test]
+fn a_bad_policy_or_history_file_shows_an_error_and_keeps_the_old_one() {
+    let mut h = harness();
+    let before = h.state().pip().primitive_label().to_owned();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bad = dir.path().join("broken.safetensors");
+    std::fs::write(&bad, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json").expect("write");
+    h.state_mut().pip_open_path(bad);
+    h.get_by_label(Tab::Pip.label()).click();
+    h.run_ok();
+    h.get_by_label_contains("broken.safetensors");
+    assert_eq!(h.state().pip().primitive_label(), before, "the old primitive stays");
+}
+
+#[test]
+fn snapshots_of_the_scene_and_pip_tabs() {
+    let mut h = harness();
+    h.state_mut().set_show_frame_time(false);
+    h.run_ok();
+    h.snapshot("scene");
+    h.get_by_label(Tab::Pip.label()).click();
+    h.run_ok();
+    for _ in 0..3 {
+        h.get_by_label("Step").click();
+        h.run_ok();
+    }
+    h.snapshot("pip_after_three_steps");
+}
