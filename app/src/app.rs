@@ -108,9 +108,10 @@ pub struct WorkbenchApp {
     /// A screenshot requested for a PNG export, delivered by the integration.
     pub(crate) screenshot: crate::export::ScreenshotSlot,
     /// `--screenshot PATH`: save the window after some frames, then close (native).
-    pub(crate) autoshot: Option<(std::path::PathBuf, usize)>,
+    pub(crate) autoshot: Option<(std::path::PathBuf, web_time::Instant, bool)>,
     /// Show frame times in the status bar (image snapshots turn it off: it changes each run).
     pub(crate) show_frame_time: bool,
+    screenshot_run: bool,
 }
 
 impl WorkbenchApp {
@@ -136,6 +137,7 @@ impl WorkbenchApp {
             screenshot: crate::export::ScreenshotSlot::default(),
             autoshot: None,
             show_frame_time: true,
+            screenshot_run: false,
             state,
         };
         app.open_initial_demos();
@@ -144,15 +146,26 @@ impl WorkbenchApp {
         app
     }
 
-    /// Saves the window as PNG at `path` once `frames` frames have been drawn, then closes
-    /// the window (the `--screenshot` flag; the Xvfb test uses it).
-    pub fn screenshot_and_quit(&mut self, path: std::path::PathBuf, frames: usize) {
-        self.autoshot = Some((path, frames));
+    /// Saves the window as PNG at `path` after `delay`, then closes the window (the
+    /// `--screenshot` flag; the Xvfb test and `scripts/screenshots.sh` use it).
+    pub fn screenshot_and_quit(&mut self, path: std::path::PathBuf, delay: web_time::Duration) {
+        self.autoshot = Some((path, web_time::Instant::now() + delay, false));
+        self.screenshot_run = true;
     }
 
     /// Shows or hides the frame time in the status bar.
     pub fn set_show_frame_time(&mut self, show: bool) {
         self.show_frame_time = show;
+    }
+
+    /// Takes `n` PIP steps once the stepper has parsed its demo (`--pip-steps`).
+    pub fn queue_pip_steps(&mut self, n: usize) {
+        self.pip.pending_steps = n;
+    }
+
+    /// Shows the second PIP variant side by side.
+    pub fn set_pip_compare(&mut self, compare: bool) {
+        self.state.pip.compare = compare;
     }
 
     /// Opens a tab.
@@ -241,6 +254,10 @@ impl eframe::App for WorkbenchApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        // A `--screenshot` run starts from defaults; it must not overwrite the user's settings.
+        if self.autoshot.is_some() || self.screenshot_run {
+            return;
+        }
         eframe::set_value(storage, eframe::APP_KEY, &self.state);
     }
 }

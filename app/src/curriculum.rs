@@ -17,6 +17,11 @@ pub struct CurriculumPanel {
     pub snapshot: usize,
     /// The evaluation episode (of the snapshot) drawn on the scene.
     pub episode: usize,
+    /// Draw the `D_g` subgoals of a demo layout instead of an evaluation episode (demos live
+    /// on the training layouts, evaluation on the test layouts).
+    pub show_d_g: bool,
+    /// The demo layout whose `D_g` subgoals are drawn.
+    pub d_g_layout: u64,
     view: SceneView,
 }
 
@@ -86,8 +91,16 @@ impl WorkbenchApp {
         });
         let snap = history.snapshots[self.curriculum.snapshot].clone();
         let episodes = snap.proposed.len();
+        let mut d_g_layouts: Vec<u64> = snap.d_g.iter().map(|(l, _)| *l).collect();
+        d_g_layouts.dedup();
         ui.horizontal(|ui| {
-            if episodes > 0 {
+            ui.selectable_value(&mut self.curriculum.show_d_g, false, "evaluation episodes");
+            ui.selectable_value(&mut self.curriculum.show_d_g, true, "D_g on demo layouts");
+            if self.curriculum.show_d_g && !d_g_layouts.is_empty() {
+                let mut k = d_g_layouts.iter().position(|&l| l == self.curriculum.d_g_layout).unwrap_or(0);
+                ui.add(egui::Slider::new(&mut k, 0..=d_g_layouts.len() - 1).text("demo layout").custom_formatter(|v, _| format!("layout {}", d_g_layouts[(v as usize).min(d_g_layouts.len() - 1)])));
+                self.curriculum.d_g_layout = d_g_layouts[k];
+            } else if episodes > 0 {
                 let mut e = self.curriculum.episode.min(episodes - 1);
                 ui.add(egui::Slider::new(&mut e, 0..=episodes - 1).text("evaluation episode").custom_formatter(|v, _| format!("layout {}", snap.proposed[(v as usize).min(episodes - 1)].0)));
                 self.curriculum.episode = e;
@@ -101,13 +114,20 @@ impl WorkbenchApp {
             // Left: the scene of the episode's layout with its subgoals.
             ui.vertical(|ui| {
                 ui.set_width(scene_w);
-                let layout = snap.proposed.get(self.curriculum.episode).map_or(crisp_env::Split::Test.range().start, |p| p.0);
+                let layout = if self.curriculum.show_d_g {
+                    self.curriculum.d_g_layout
+                } else {
+                    snap.proposed.get(self.curriculum.episode).map_or(crisp_env::Split::Test.range().start, |p| p.0)
+                };
                 self.env.reset(layout);
                 let scene = self.env.scene();
                 let mut layers = Vec::new();
                 let d_g: Vec<[f32; 2]> = snap.d_g.iter().filter(|(l, _)| *l == layout).map(|(_, g)| xy(g)).collect();
-                layers.push(Layer::Dots { points: d_g, color: colors::DG, radius: 0.008 });
-                if let Some((_, subgoals, reached)) = snap.proposed.get(self.curriculum.episode) {
+                let d_g_path = Layer::Path { points: d_g.clone(), color: colors::DG.gamma_multiply(0.5), width: 1.0 };
+                layers.push(Layer::Dots { points: d_g, color: colors::DG, radius: 0.01 });
+                if self.curriculum.show_d_g {
+                    layers.push(d_g_path);
+                } else if let Some((_, subgoals, reached)) = snap.proposed.get(self.curriculum.episode) {
                     let sg: Vec<[f32; 2]> = subgoals.iter().map(|g| xy(g)).collect();
                     let rs: Vec<[f32; 2]> = reached.iter().map(|g| xy(g)).collect();
                     layers.push(Layer::Path { points: rs.clone(), color: colors::PATH, width: 2.0 });

@@ -71,6 +71,7 @@ impl WorkbenchApp {
     }
 
     /// The run an export refers to: the one on the curriculum tab, else the newest.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     fn export_run_index(&self) -> Option<usize> {
         let n = self.runs.list.len();
         (n > 0).then(|| if self.curriculum.run < n { self.curriculum.run } else { n - 1 })
@@ -128,19 +129,20 @@ impl WorkbenchApp {
 
     /// Saves a delivered screenshot as PNG; drives `--screenshot`.
     pub(crate) fn export_logic(&mut self, ctx: &egui::Context) {
-        if let Some((_, frames)) = &mut self.autoshot {
-            if *frames > 0 {
-                *frames -= 1;
-                ctx.request_repaint();
-                if *frames == 0 {
-                    self.screenshot.request(ctx);
-                }
+        if let Some((_, deadline, requested)) = &mut self.autoshot
+            && !*requested
+        {
+            if web_time::Instant::now() >= *deadline {
+                *requested = true;
+                self.screenshot.request(ctx);
+            } else {
+                ctx.request_repaint_after(web_time::Duration::from_millis(50));
             }
         }
         let image = self.screenshot.0.lock().ok().and_then(|mut s| s.take());
         #[cfg(not(target_arch = "wasm32"))]
         if let Some(image) = &image
-            && let Some((path, _)) = self.autoshot.take()
+            && let Some((path, _, _)) = self.autoshot.take()
         {
             match save_png(&path, image) {
                 Ok(()) => eprintln!("wrote {}", path.display()),

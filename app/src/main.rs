@@ -2,7 +2,9 @@
 //!
 //! Flags (all optional): `--tab scene|pip|curriculum|training` opens a tab;
 //! `--screenshot FILE.png` saves the window once it has drawn, then quits (headless checks
-//! under Xvfb use it); `--reset` starts from default settings instead of the saved ones.
+//! under Xvfb use it); `--demo N` selects a demo; `--pip-steps N` takes N steps of the PIP
+//! stepper; `--compare` shows the paper's and the authors' PIP side by side; `--train METHOD` (repeatable) starts a small run of the method (the Smoke preset,
+//! 200 epochs); `--shot-delay S` waits S seconds before the screenshot (1.5); `--reset` starts from default settings instead of the saved ones.
 
 #[cfg(not(target_arch = "wasm32"))]
 fn main() -> anyhow::Result<()> {
@@ -11,6 +13,11 @@ fn main() -> anyhow::Result<()> {
     let mut tab = None;
     let mut screenshot = None;
     let mut reset = false;
+    let mut pip_steps = 0;
+    let mut demo = None;
+    let mut delay = 1.5f64;
+    let mut train = Vec::new();
+    let mut compare = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -26,8 +33,13 @@ fn main() -> anyhow::Result<()> {
             }
             "--screenshot" => screenshot = Some(std::path::PathBuf::from(args.next().ok_or_else(|| anyhow::anyhow!("--screenshot needs a file"))?)),
             "--reset" => reset = true,
+            "--compare" => compare = true,
+            "--shot-delay" => delay = args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--shot-delay needs seconds"))?,
+            "--train" => train.push(args.next().unwrap_or_default().parse::<crisp::config::Method>().map_err(|e| anyhow::anyhow!("--train: {e}"))?),
+            "--pip-steps" => pip_steps = args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--pip-steps needs a number"))?,
+            "--demo" => demo = Some(args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--demo needs a demo index"))?),
             "-h" | "--help" => {
-                println!("crisp_workbench [--tab scene|pip|curriculum|training] [--screenshot FILE.png] [--reset]");
+                println!("crisp_workbench [--tab scene|pip|curriculum|training] [--demo N] [--pip-steps N] [--compare] [--train METHOD]... [--screenshot FILE.png [--shot-delay SECONDS]] [--reset]");
                 return Ok(());
             }
             other => anyhow::bail!("unknown argument {other:?} (try --help)"),
@@ -46,8 +58,19 @@ fn main() -> anyhow::Result<()> {
             if let Some(t) = tab {
                 app.open_tab(t);
             }
+            if demo.is_some() {
+                app.select_demo(demo);
+            }
+            app.queue_pip_steps(pip_steps);
+            if compare {
+                app.set_pip_compare(true);
+            }
+            for method in train {
+                let config = crisp::config::TrainConfig { method, epochs: 200, ..crisp_workbench::training::smoke_config(0) };
+                app.start_run(config).map_err(|e| anyhow::anyhow!("--train {method}: {e}"))?;
+            }
             if let Some(path) = screenshot {
-                app.screenshot_and_quit(path, 10);
+                app.screenshot_and_quit(path, std::time::Duration::from_secs_f64(delay));
             }
             Ok(Box::new(app))
         }),

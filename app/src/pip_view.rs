@@ -69,7 +69,10 @@ pub struct PipPanel {
     env: Box<dyn Env>,
     error: Option<String>,
     dirty: bool,
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     file_input: String,
+    /// Steps to take once the first parse is there (`--pip-steps`).
+    pub(crate) pending_steps: usize,
 }
 
 impl PipPanel {
@@ -85,6 +88,7 @@ impl PipPanel {
             error: None,
             dirty: true,
             file_input: String::new(),
+            pending_steps: 0,
         }
     }
 
@@ -196,6 +200,11 @@ impl WorkbenchApp {
     pub(crate) fn pip_logic(&mut self, ctx: &egui::Context) {
         if self.pip.dirty {
             self.pip_reparse();
+        }
+        if self.pip.pending_steps > 0 && self.pip.sides[0].parsed.is_some() {
+            for _ in 0..std::mem::take(&mut self.pip.pending_steps) {
+                self.pip_step();
+            }
         }
         if self.pip.playing {
             let dt = ctx.input(|i| i.stable_dt).min(0.1);

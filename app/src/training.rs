@@ -27,6 +27,25 @@ impl Default for TrainForm {
     }
 }
 
+/// The Smoke preset: tiny networks, 20 epochs, frequent small evaluations and PIP rebuilds.
+pub fn smoke_config(seed: u64) -> TrainConfig {
+    let net = crisp_learn::sac::SacConfig { hidden: vec![32, 32], ..Default::default() };
+    TrainConfig {
+        seed,
+        epochs: 20,
+        updates_per_epoch: 2,
+        batch_size: 32,
+        expert_batch: 16,
+        high: net.clone(),
+        low: net,
+        eval_every: 5,
+        eval_episodes: 5,
+        pip_period: 10,
+        demo_count: Some(10),
+        ..TrainConfig::default()
+    }
+}
+
 /// Where a run is.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunStatus {
@@ -274,22 +293,7 @@ impl WorkbenchApp {
                 changed = true;
             }
             if ui.button("Smoke").on_hover_text("tiny networks, 20 epochs: checks that everything runs").clicked() {
-                let net = crisp_learn::sac::SacConfig { hidden: vec![32, 32], ..Default::default() };
-                *c = TrainConfig {
-                    method: c.method,
-                    seed: c.seed,
-                    epochs: 20,
-                    updates_per_epoch: 2,
-                    batch_size: 32,
-                    expert_batch: 16,
-                    high: net.clone(),
-                    low: net,
-                    eval_every: 5,
-                    eval_episodes: 5,
-                    pip_period: 10,
-                    demo_count: Some(10),
-                    ..TrainConfig::default()
-                };
+                *c = TrainConfig { method: c.method, ..smoke_config(c.seed) };
                 changed = true;
             }
         });

@@ -11,6 +11,7 @@
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
+#[cfg(not(target_arch = "wasm32"))]
 use std::sync::mpsc;
 
 use web_time::{Duration, Instant};
@@ -272,6 +273,7 @@ impl TrainerHandle {
     /// For inline runs: apply queued commands, then run epochs until `budget` is spent (at
     /// least one epoch when not paused). Native threaded runs need no ticking.
     pub fn tick(&mut self, budget: Duration) {
+        #[cfg_attr(target_arch = "wasm32", allow(irrefutable_let_patterns))]
         if let Mode::Inline { driver, commands, events } = &mut self.mode {
             let mut push = |e: Event| events.push_back(e);
             while let Some(c) = commands.pop_front() {
@@ -333,6 +335,7 @@ impl TrainerHandle {
     }
 
     /// Waits for the thread to end (native); the remaining events are dropped.
+    #[cfg_attr(target_arch = "wasm32", allow(unused_mut))]
     pub fn join(mut self) {
         #[cfg(not(target_arch = "wasm32"))]
         if let Mode::Thread { thread, events, .. } = &mut self.mode {

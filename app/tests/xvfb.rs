@@ -1,0 +1,78 @@
+//! The real workbench binary in a real (virtual) X window: it starts, draws the PIP stepper
+//! after three steps, saves the window with `--screenshot` and quits; the picture must not be
+//! blank. Needs `Xvfb` (CI installs it, see `.ci/setup`); without it the test says so and, under
+//! CI (`CI` set), fails.
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn have(program: &str) -> bool {
+    Command::new("sh").arg("-c").arg(format!("command -v {program}")).stdout(Stdio::null()).status().is_ok_and(|s| s.success())
+}
+
+#[test]
+fn the_app_opens_a_window_under_xvfb_and_draws_something() {
+    if !have("Xvfb") {
+        assert!(std::env::var_os("CI").is_none(), "CI must install Xvfb (.ci/setup)");
+        eprintln!("skipped: no Xvfb on this machine");
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let display = 90 + std::process::id() % 100;
+    let mut xvfb = Command::new("Xvfb").arg(format!(":{display}")).args(["-screen", "0", "1280x800x24", "-nolisten", "tcp"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("Xvfb starts");
+    let socket = std::path::PathBuf::from(format!("/tmp/.X11-unix/X{display}"));
+    let t0 = Instant::now();
+    while !socket.exists() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let runtime = dir.path().join("xdg");
+    std::fs::create_dir_all(&runtime).expect("runtime dir");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700)).expect("chmod");
+    }
+    let shot = dir.path().join("window.png");
+    let mut app = Command::new(env!("CARGO_BIN_EXE_crisp_workbench"))
+        .args(["--tab", "pip", "--pip-steps", "3", "--screenshot"])
+        .arg(&shot)
+        .env("DISPLAY", format!(":{display}"))
+        .env("XDG_RUNTIME_DIR", &runtime)
+        // Keep the user's saved settings out of it.
+        .env("HOME", dir.path())
+        .env("XDG_DATA_HOME", dir.path().join("data"))
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the workbench starts");
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = app.try_wait().expect("wait") {
+            break Some(s);
+        }
+        if t0.elapsed() > Duration::from_secs(120) {
+            let _ = app.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let output = app.wait_with_output().expect("output");
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    let log = format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    assert!(status.is_some_and(|s| s.success()), "the workbench did not save a screenshot and quit within 120 s: {status:?}\n{log}");
+    let image = image::open(&shot).expect("a PNG").to_rgba8();
+    assert!(image.width() >= 1000 && image.height() >= 600, "window {}x{}", image.width(), image.height());
+    let mut colors = std::collections::HashMap::new();
+    for p in image.pixels() {
+        *colors.entry(p.0).or_insert(0usize) += 1;
+    }
+    let most = colors.values().copied().max().unwrap_or(0);
+    let total = (image.width() * image.height()) as usize;
+    assert!(colors.len() > 50, "only {} colours: blank window?", colors.len());
+    assert!(most < total * 9 / 10, "one colour covers {most} of {total} pixels: blank window?");
+    // The maze's walls (yellow) are on screen: the PIP stepper drew its scene.
+    let wall = colors.keys().filter(|c| c[0] > 200 && (170..=195).contains(&c[1]) && c[2] < 80).map(|c| colors[c]).sum::<usize>();
+    assert!(wall > 10_000, "maze walls not drawn ({wall} wall pixels)");
+}

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Regenerates screenshots/*.png: the real workbench in a virtual X window (Xvfb, wgpu on
+# lavapipe), one start per panel, each saving its window with --screenshot.
+#   bash scripts/screenshots.sh            (CRISP_PROFILE=dev uses the debug build)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+profile="${CRISP_PROFILE:-release}"
+cargo build --profile "$profile" -p crisp_workbench
+dir=$([ "$profile" = dev ] && echo debug || echo "$profile")
+bin="${CARGO_TARGET_DIR:-target}/$dir/crisp_workbench"
+display=":$((90 + RANDOM % 100))"
+Xvfb "$display" -screen 0 1280x800x24 -nolisten tcp >/dev/null 2>&1 &
+xvfb=$!
+trap 'kill $xvfb' EXIT
+sleep 1
+export DISPLAY="$display" XDG_RUNTIME_DIR="$(mktemp -d)"
+chmod 700 "$XDG_RUNTIME_DIR"
+mkdir -p screenshots
+shot() { local name=$1; shift; "$bin" "$@" --screenshot "screenshots/$name.png"; }
+shot scene --tab scene --demo 8
+shot pip --tab pip --demo 0 --pip-steps 13
+shot pip-compare --tab pip --demo 8 --compare --pip-steps 6
+shot curriculum --tab curriculum
+# Two small runs training side by side; their curves after half a minute.
+shot training --tab training --train crisp-irl --train flat --shot-delay 30
+ls -la screenshots
