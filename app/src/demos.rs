@@ -218,9 +218,10 @@ impl WorkbenchApp {
             let bytes = file.bytes().map_err(|e| format!("{name}: {e}"));
             #[cfg(target_arch = "wasm32")]
             let bytes: Result<Vec<u8>, String> = Err(format!("{name}: dropping files is not supported on the web yet"));
+            let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
             match bytes {
-                Ok(bytes) if name.ends_with(".safetensors") => self.pip_load_policy_bytes(&name, &bytes),
-                Ok(bytes) if name.ends_with(".jsonl") => self.runs_load_history_bytes(&name, &bytes),
+                Ok(bytes) if ext == "safetensors" => self.pip_load_policy_bytes(&name, &bytes),
+                Ok(bytes) if ext == "jsonl" => self.runs_load_history_bytes(&name, &bytes),
                 Ok(bytes) => {
                     self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
                     if self.demos.error.is_none() {

@@ -166,7 +166,7 @@ impl WorkbenchApp {
 #[cfg(not(target_arch = "wasm32"))]
 pub fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), String> {
     let [w, h] = image.size;
-    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+    let rgba: Vec<u8> = image.pixels.iter().flat_map(egui::Color32::to_array).collect();
     let mut bytes = Vec::new();
     image::write_buffer_with_format(&mut std::io::Cursor::new(&mut bytes), &rgba, w as u32, h as u32, image::ExtendedColorType::Rgba8, image::ImageFormat::Png)
         .map_err(|e| format!("{}: {e}", path.display()))?;

@@ -147,7 +147,7 @@ impl WorkbenchApp {
         let mut config = config;
         if config.demos.is_none() {
             // Runs started here use the demos on screen when they came from a file.
-            config.demos = self.state.demo_path.clone();
+            config.demos.clone_from(&self.state.demo_path);
         }
         let trainer = Trainer::new(config.clone()).map_err(|e| e.to_string())?;
         let demos = trainer.demos().to_vec();

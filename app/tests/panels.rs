@@ -87,12 +87,12 @@ fn a_tiny_training_starts_shows_epochs_shares_its_primitive_and_stops() {
     h.run_ok();
     assert_eq!(h.state().runs().len(), before + 1, "{:?}", h.state().training_error());
     let name = h.state().runs()[before].name.clone();
-    step_until(&mut h, Duration::from_secs(120), "two epochs", |app| app.runs()[before].history.metrics.len() >= 2);
+    step_until(&mut h, Duration::from_mins(2), "two epochs", |app| app.runs()[before].history.metrics.len() >= 2);
     // The PIP stepper can parse with the running training's primitive.
     h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::Run(name.clone()));
-    step_until(&mut h, Duration::from_secs(60), "the run's primitive", |app| app.pip().primitive_label().starts_with(&format!("run {name}")));
+    step_until(&mut h, Duration::from_mins(1), "the run's primitive", |app| app.pip().primitive_label().starts_with(&format!("run {name}")));
     h.get_by_label("Stop").click();
-    step_until(&mut h, Duration::from_secs(60), "the run to stop", |app| app.runs()[before].status != RunStatus::Running);
+    step_until(&mut h, Duration::from_mins(1), "the run to stop", |app| app.runs()[before].status != RunStatus::Running);
     let run = &h.state().runs()[before];
     assert!(matches!(run.status, RunStatus::Stopped | RunStatus::Finished), "{:?}", run.status);
     assert!(h.state().runs().iter().all(|r| r.status != RunStatus::Running));
@@ -110,7 +110,7 @@ fn a_failing_run_shows_why_and_the_app_lives_on() {
     config.low.critic_lr = 1e12;
     let name = h.state_mut().start_run(config).expect("starts");
     let i = h.state().runs().iter().position(|r| r.name == name).expect("listed");
-    step_until(&mut h, Duration::from_secs(120), "the run to end", |app| app.runs()[i].status != RunStatus::Running);
+    step_until(&mut h, Duration::from_mins(2), "the run to end", |app| app.runs()[i].status != RunStatus::Running);
     match &h.state().runs()[i].status {
         RunStatus::Failed(why) => assert!(why.contains("not finite"), "{why}"),
         other => panic!("expected a failure, got {other:?}"),
@@ -161,8 +161,8 @@ fn exports_write_rrd_and_mcap_files() {
     h.run_ok();
     let mut names: Vec<String> = std::fs::read_dir(dir.path()).expect("dir").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
     names.sort();
-    assert_eq!(names.iter().filter(|n| n.ends_with(".mcap")).count(), 2, "{names:?}");
-    assert_eq!(names.iter().filter(|n| n.ends_with(".rrd")).count(), 2, "{names:?}");
+    assert_eq!(names.iter().filter(|n| std::path::Path::new(n).extension().is_some_and(|e| e == "mcap")).count(), 2, "{names:?}");
+    assert_eq!(names.iter().filter(|n| std::path::Path::new(n).extension().is_some_and(|e| e == "rrd")).count(), 2, "{names:?}");
     assert!(names.iter().all(|n| !n.contains(".tmp")), "{names:?}");
     for n in &names {
         assert!(std::fs::metadata(dir.path().join(n)).expect("meta").len() > 100, "{n} is not empty");

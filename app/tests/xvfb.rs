@@ -51,7 +51,7 @@ fn the_app_opens_a_window_under_xvfb_and_draws_something() {
         if let Some(s) = app.try_wait().expect("wait") {
             break Some(s);
         }
-        if t0.elapsed() > Duration::from_secs(120) {
+        if t0.elapsed() > Duration::from_mins(2) {
             let _ = app.kill();
             break None;
         }

@@ -85,7 +85,8 @@ print("ok", obs.shape, act.shape)
 
 #[test]
 fn numpy_reads_the_bundled_maze_demos() {
-    let bundled = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demos/maze.npz"));
+    // Read at run time: a test binary reused from a build cache may come from another checkout.
+    let bundled = &std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())).join("../assets/demos/maze.npz");
     let script = r#"
 import sys
 import numpy as np

@@ -4,7 +4,11 @@ use crisp::pip::{self, PipConfig, PipVariant};
 use crisp_env::TaskKind;
 use crisp_expert::DemoSet;
 
-const BUNDLED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demos/maze.npz");
+/// The bundled demos. The path is read at run time: cargo sets `CARGO_MANIFEST_DIR` for the
+/// test process, and a binary reused from a build cache may come from another checkout.
+fn bundled() -> std::path::PathBuf {
+    std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())).join("../../assets/demos/maze.npz")
+}
 
 /// Heads straight for the subgoal at full speed: blind to walls, like an untrained but
 /// well-aimed primitive.
@@ -14,7 +18,7 @@ fn straight(obs: &[f32], subgoal: &[f32]) -> Vec<f32> {
 
 #[test]
 fn straight_line_primitive_segments_every_bundled_demo() {
-    let demos = DemoSet::load(BUNDLED, Some(TaskKind::Maze.make().spec())).expect("bundled demos");
+    let demos = DemoSet::load(bundled(), Some(TaskKind::Maze.make().spec())).expect("bundled demos");
     let make = || TaskKind::Maze.make();
     for variant in [PipVariant::Paper, PipVariant::Authors] {
         let config = PipConfig { variant, reach_budget: 15 };
@@ -34,7 +38,7 @@ fn straight_line_primitive_segments_every_bundled_demo() {
 
 #[test]
 fn a_shorter_reach_budget_gives_more_segments() {
-    let demos = DemoSet::load(BUNDLED, Some(TaskKind::Maze.make().spec())).expect("bundled demos");
+    let demos = DemoSet::load(bundled(), Some(TaskKind::Maze.make().spec())).expect("bundled demos");
     let make = || TaskKind::Maze.make();
     let count = |budget| {
         let config = PipConfig { variant: PipVariant::Paper, reach_budget: budget };

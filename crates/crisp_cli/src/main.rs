@@ -294,7 +294,6 @@ struct TrainOptions {
     recording: bool,
 }
 
-#[allow(clippy::too_many_arguments)]
 /// Opens a per-epoch log for appending. Resuming keeps the header (if any) and the first
 /// `epochs` rows, which belong to the checkpoint; a fresh run starts the file anew.
 fn open_log(path: &Path, resume: bool, epochs: usize, header: Option<&str>) -> Result<std::io::BufWriter<std::fs::File>> {
@@ -313,6 +312,7 @@ fn open_log(path: &Path, resume: bool, epochs: usize, header: Option<&str>) -> R
     Ok(f)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn train(
     task: TaskKind,
     method: crisp::config::Method,

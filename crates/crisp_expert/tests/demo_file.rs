@@ -6,7 +6,11 @@ use std::path::Path;
 use crisp_env::TaskKind;
 use crisp_expert::{DemoErrorKind, DemoSet, Episode};
 
-const BUNDLED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demos/maze.npz");
+/// The bundled demos. The path is read at run time: cargo sets `CARGO_MANIFEST_DIR` for the
+/// test process, and a binary reused from a build cache may come from another checkout.
+fn bundled() -> std::path::PathBuf {
+    std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())).join("../../assets/demos/maze.npz")
+}
 
 fn maze_spec() -> crisp_env::EnvSpec {
     TaskKind::Maze.make().spec().clone()
@@ -102,14 +106,14 @@ fn bundled_file_is_what_the_documented_command_makes() {
     let generated = crisp_expert::generate(TaskKind::Maze, 100, 0, &|_, _| {});
     assert!(generated.failures.is_empty(), "{:?}", generated.failures);
     let bytes = generated.demos.to_npz_bytes().expect("encode");
-    let bundled = std::fs::read(BUNDLED).expect("bundled demos");
+    let bundled = std::fs::read(bundled()).expect("bundled demos");
     assert!(bytes == bundled, "assets/demos/maze.npz is stale: regenerate it with the command above");
 }
 
 #[test]
 fn every_bundled_demo_reaches_its_goal_when_replayed() {
     let mut env = TaskKind::Maze.make();
-    let set = DemoSet::load(BUNDLED, Some(env.spec())).expect("bundled demos load");
+    let set = DemoSet::load(bundled(), Some(env.spec())).expect("bundled demos load");
     assert_eq!(set.episodes.len(), 100);
     for (i, e) in set.episodes.iter().enumerate() {
         let r = crisp_expert::replay(env.as_mut(), e).expect("replay");
@@ -121,7 +125,7 @@ fn every_bundled_demo_reaches_its_goal_when_replayed() {
 #[test]
 fn reset_to_any_demo_state_reproduces_the_rest_of_the_demo() {
     let mut env = TaskKind::Maze.make();
-    let set = DemoSet::load(BUNDLED, Some(env.spec())).expect("bundled demos load");
+    let set = DemoSet::load(bundled(), Some(env.spec())).expect("bundled demos load");
     let mut checked = 0;
     for e in set.episodes.iter().take(30) {
         for k in (0..e.len()).step_by(3) {
