@@ -53,8 +53,11 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     let dir = tempfile::tempdir().expect("tempdir");
     let run_path = dir.path().join("run.rrd");
     let mut recorder = crisp_record::RunRecorder::create(&run_path, "test run", trainer.demos().to_vec()).expect("recording");
+    let mut history = crisp::history::RunHistory::default();
     while !trainer.finished() {
-        recorder.log_epoch(&trainer.step_epoch().expect("epoch")).expect("log");
+        let report = trainer.step_epoch().expect("epoch");
+        history.push(&report);
+        recorder.log_epoch(&report).expect("log");
     }
     recorder.finish().expect("finish");
     assert!(!dir.path().join("run.rrd.tmp").exists(), "the temporary file is renamed away");
@@ -69,4 +72,13 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     let pip_path = dir.path().join("pip.rrd");
     crisp_record::record_pip(&pip_path, &demos, &parsed, "paper").expect("pip recording");
     assert!(rerun(&["rrd", "verify"], &pip_path).contains("verified without error"));
+
+    // The workbench's run export: the history it holds, plus the last PIP traces.
+    let export_path = dir.path().join("export.rrd");
+    crisp_record::record_history(&export_path, "exported run", &history, &demos, Some(&parsed)).expect("history recording");
+    assert!(rerun(&["rrd", "verify"], &export_path).contains("verified without error"));
+    let stats = rerun(&["rrd", "stats"], &export_path);
+    for entity in ["/metrics/test_success", "/curriculum/proposed", "/pip/demo_0/attempts"] {
+        assert!(stats.contains(entity), "{entity} missing from the exported recording:\n{stats}");
+    }
 }
