@@ -71,7 +71,7 @@ impl Generation {
         #[cfg(target_arch = "wasm32")]
         {
             let t0 = web_time::Instant::now();
-            let max_attempts = 4 * self.count as u64 + 16;
+            let max_attempts = crisp_expert::max_attempts(self.count);
             let (next, kept) = &mut self.inline;
             while kept.len() < self.count && *next < max_attempts && t0.elapsed() < _budget {
                 if let Ok(e) = crisp_expert::attempt(self.task, self.seed, *next) {
@@ -83,16 +83,7 @@ impl Generation {
             if kept.len() < self.count && *next < max_attempts {
                 return None;
             }
-            let spec = self.task.make().spec().clone();
-            Some(DemoSet {
-                task: self.task.name().to_owned(),
-                generator: crisp_expert::generator_name(self.task).to_owned(),
-                generator_seed: self.seed,
-                obs_dim: spec.obs_dim,
-                goal_dim: spec.goal_dim,
-                action_dim: spec.action_dim,
-                episodes: std::mem::take(kept),
-            })
+            Some(crisp_expert::demo_set(self.task, self.seed, std::mem::take(kept)))
         }
     }
 }
@@ -303,7 +294,7 @@ impl WorkbenchApp {
             });
         });
         if let Some(job) = &self.demos.generation {
-            let max = 4 * job.count + 16;
+            let max = crisp_expert::max_attempts(job.count);
             let f = (job.attempts() as f32 / job.count.max(1) as f32).min(1.0);
             ui.add(egui::ProgressBar::new(f).text(format!("expert attempts {} (of at most {max}) for {} demos", job.attempts(), job.count)));
         }

@@ -4,6 +4,9 @@
 
 use std::sync::{Arc, Mutex};
 
+#[cfg(not(target_arch = "wasm32"))]
+use crisp::pip::Parsed;
+
 use crate::WorkbenchApp;
 
 /// Where the integration delivers a requested screenshot.
@@ -108,7 +111,7 @@ impl WorkbenchApp {
         let variant = self.state.pip.variants[0].to_string();
         let stem = format!("pip-demo{}-{}", parsed.trace.demo, variant.replace(':', "-"));
         let result = self.export_path(&stem, if mcap { "mcap" } else { "rrd" }).and_then(|path| {
-            let parsed = [parsed];
+            let parsed = [Parsed::clone(&parsed)];
             let r = if mcap {
                 crisp_record::mcap_export::write_pip(&path, &variant, 0, &demos.episodes, &parsed)
             } else {

@@ -66,7 +66,7 @@ fn main() -> anyhow::Result<()> {
                 app.set_pip_compare(true);
             }
             for method in train {
-                let config = crisp::config::TrainConfig { method, epochs: 200, ..crisp_workbench::training::smoke_config(0) };
+                let config = crisp::config::TrainConfig { method, epochs: 200, ..crisp::config::TrainConfig::smoke() };
                 app.start_run(config).map_err(|e| anyhow::anyhow!("--train {method}: {e}"))?;
             }
             if let Some(path) = screenshot {

@@ -49,11 +49,22 @@ impl Default for PipSettings {
 /// One side of the stepper: a variant's parse and where playback is.
 #[derive(Default)]
 pub struct PipSide {
-    /// The parse of the selected demo.
-    pub parsed: Option<Parsed>,
-    /// Playback position in frames (see [`frames`]).
+    /// The parse of the selected demo (shared with the frame being drawn, not copied).
+    pub parsed: Option<Arc<Parsed>>,
+    /// [`frames`] of `parsed`, laid out once per parse.
+    frames: Vec<(usize, usize)>,
+    /// Playback position in `frames`.
     pub cursor: usize,
     view: SceneView,
+}
+
+impl PipSide {
+    /// Shows `parsed` (or nothing) from its first frame.
+    fn set(&mut self, parsed: Option<Parsed>) {
+        self.frames = parsed.as_ref().map(frames).unwrap_or_default();
+        self.parsed = parsed.map(Arc::new);
+        self.cursor = 0;
+    }
 }
 
 /// Runtime state of the stepper.
@@ -102,6 +113,18 @@ impl PipPanel {
 /// Returns `(attempt, step)` for each frame.
 pub fn frames(parsed: &Parsed) -> Vec<(usize, usize)> {
     parsed.trace.attempts.iter().enumerate().flat_map(|(i, a)| (0..=a.path.len().saturating_sub(1)).map(move |s| (i, s))).collect()
+}
+
+/// What an attempt shows at rollout step `step`: still rolling out, or its outcome, and the
+/// colour both the status line and the scene use for it.
+fn outcome(a: &Attempt, step: usize) -> (String, egui::Color32) {
+    if step + 1 < a.path.len() {
+        ("rolling out".to_owned(), colors::RUNNING)
+    } else if a.reached {
+        (format!("REACHED in {} steps", a.steps_used), colors::REACHED)
+    } else {
+        (format!("MISSED: closest {:.3} m after {} steps", a.closest_distance, a.steps_used), colors::MISSED)
+    }
 }
 
 fn variant_name(v: PipVariant) -> String {
@@ -183,15 +206,15 @@ impl WorkbenchApp {
     fn pip_reparse(&mut self) {
         self.pip.dirty = false;
         for side in &mut self.pip.sides {
-            side.parsed = None;
-            side.cursor = 0;
+            side.set(None);
         }
         let (Some(p), Some(index)) = (self.pip.primitive.clone(), self.state.selected_demo) else { return };
-        let Some(demo) = self.demos.set.as_ref().and_then(|d| d.episodes.get(index)).cloned() else { return };
+        let Some(demos) = self.demos.set.clone() else { return };
+        let Some(demo) = demos.episodes.get(index) else { return };
         for (k, side) in self.pip.sides.iter_mut().enumerate() {
             let config = PipConfig { variant: self.state.pip.variants[k], reach_budget: self.state.pip.reach_budget.max(1) };
-            match crisp::pip::parse(self.pip.env.as_mut(), p.as_ref(), &demo, index, &config) {
-                Ok(parsed) => side.parsed = Some(parsed),
+            match crisp::pip::parse(self.pip.env.as_mut(), p.as_ref(), demo, index, &config) {
+                Ok(parsed) => side.set(Some(parsed)),
                 Err(e) => self.pip.error = Some(format!("demo {index}: {e}")),
             }
         }
@@ -213,12 +236,10 @@ impl WorkbenchApp {
             self.pip.carry -= n as f32;
             let mut any = false;
             for side in &mut self.pip.sides {
-                if let Some(p) = &side.parsed {
-                    let total = frames(p).len();
-                    if side.cursor + 1 < total {
-                        side.cursor = (side.cursor + n).min(total - 1);
-                        any = true;
-                    }
+                let total = side.frames.len();
+                if side.cursor + 1 < total {
+                    side.cursor = (side.cursor + n).min(total - 1);
+                    any = true;
                 }
             }
             if any {
@@ -233,8 +254,7 @@ impl WorkbenchApp {
     pub fn pip_step(&mut self) {
         self.pip.playing = false;
         for side in &mut self.pip.sides {
-            let Some(p) = &side.parsed else { continue };
-            let f = frames(p);
+            let f = &side.frames;
             let Some(&(attempt, _)) = f.get(side.cursor) else { continue };
             // At the end of an attempt: go to the end of the next; else to the end of this one.
             let at_end = f.get(side.cursor + 1).is_none_or(|&(a, _)| a != attempt);
@@ -249,18 +269,17 @@ impl WorkbenchApp {
     /// scrub back to watch it again).
     fn pip_jump(&mut self, side: usize, attempt: usize) {
         self.pip.playing = false;
-        if let Some(p) = &self.pip.sides[side].parsed
-            && let Some(last) = frames(p).iter().rposition(|&(a, _)| a == attempt)
-        {
-            self.pip.sides[side].cursor = last;
+        let side = &mut self.pip.sides[side];
+        if let Some(last) = side.frames.iter().rposition(|&(a, _)| a == attempt) {
+            side.cursor = last;
         }
     }
 
     /// The attempt a side is showing, if its parse has any.
     pub fn pip_current_attempt(&self, side: usize) -> Option<&Attempt> {
-        let p = self.pip.sides[side].parsed.as_ref()?;
-        let &(a, _) = frames(p).get(self.pip.sides[side].cursor)?;
-        p.trace.attempts.get(a)
+        let side = &self.pip.sides[side];
+        let &(a, _) = side.frames.get(side.cursor)?;
+        side.parsed.as_ref()?.trace.attempts.get(a)
     }
 
     pub(crate) fn pip_ui(&mut self, ui: &mut egui::Ui) {
@@ -364,10 +383,8 @@ impl WorkbenchApp {
     #[cfg(not(target_arch = "wasm32"))]
     pub fn pip_open_path(&mut self, path: std::path::PathBuf) {
         if path.is_dir() {
-            let loaded = crisp::checkpoint::resolve(&path).and_then(|dir| crisp::trainer::Trainer::from_checkpoint(&dir).map(|t| (dir, t)));
-            match loaded {
-                Ok((dir, t)) => {
-                    let p = t.primitive();
+            match TrainedPrimitive::from_checkpoint(&path) {
+                Ok((dir, p)) => {
                     let label = format!("{} ({})", p.label, dir.display());
                     self.pip_set(Arc::new(p), label);
                     self.state.remember(path);
@@ -404,13 +421,14 @@ impl WorkbenchApp {
                 self.pip.dirty = true;
             }
         });
-        let Some(demo) = self.demos.set.as_ref().and_then(|d| d.episodes.get(index)).cloned() else { return };
+        let Some(demos) = self.demos.set.clone() else { return };
+        let Some(demo) = demos.episodes.get(index) else { return };
         let Some(parsed) = self.pip.sides[k].parsed.clone() else {
             ui.label("No parse yet (choose a primitive).");
             return;
         };
-        let f = frames(&parsed);
         let side = &mut self.pip.sides[k];
+        let f = &side.frames;
         if !f.is_empty() {
             let mut c = side.cursor;
             ui.add(egui::Slider::new(&mut c, 0..=f.len() - 1).text("frame"));
@@ -426,17 +444,10 @@ impl WorkbenchApp {
             parsed.trace.segments.len()
         ));
         // What the cursor shows.
-        let (status, color) = match (attempt, current) {
-            (Some(a), Some((i, step))) => {
-                let done = step + 1 >= a.path.len();
-                let what = if !done {
-                    ("rolling out".to_owned(), colors::RUNNING)
-                } else if a.reached {
-                    (format!("REACHED in {} steps", a.steps_used), colors::REACHED)
-                } else {
-                    (format!("MISSED: closest {:.3} m after {} steps", a.closest_distance, a.steps_used), colors::MISSED)
-                };
-                (format!("attempt {} of {}: s_in = state {}, candidate s_i = state {}, step {step}/{} - {}", i + 1, parsed.trace.attempts.len(), a.from, a.candidate, a.steps_used, what.0), what.1)
+        let outcome = attempt.zip(current).map(|(a, (_, step))| outcome(a, step));
+        let (status, color) = match (attempt, current, &outcome) {
+            (Some(a), Some((i, step)), Some((what, color))) => {
+                (format!("attempt {} of {}: s_in = state {}, candidate s_i = state {}, step {step}/{} - {what}", i + 1, parsed.trace.attempts.len(), a.from, a.candidate, a.steps_used), *color)
             }
             _ => ("fixed-window parsing makes no rollouts".to_owned(), ui.visuals().text_color()),
         };
@@ -463,17 +474,9 @@ impl WorkbenchApp {
         for (n, p) in chosen.iter().enumerate() {
             layers.push(Layer::Label { at: *p, text: format!("g{}", n + 1), color: colors::SUBGOAL });
         }
-        if let (Some(a), Some((_, step))) = (attempt, current) {
+        if let (Some(a), Some((_, step)), Some((_, c))) = (attempt, current, outcome) {
             layers.push(Layer::Ring { at: path[a.from], color: colors::START, radius: 0.02, width: 2.5 });
             layers.push(Layer::Label { at: path[a.from], text: "s_in".into(), color: colors::START });
-            let done = step + 1 >= a.path.len();
-            let c = if !done {
-                colors::RUNNING
-            } else if a.reached {
-                colors::REACHED
-            } else {
-                colors::MISSED
-            };
             layers.push(Layer::Ring { at: path[a.candidate], color: c, radius: 0.025, width: 2.5 });
             layers.push(Layer::Label { at: path[a.candidate], text: "s_i".into(), color: c });
             let rollout: Vec<[f32; 2]> = a.path.iter().take(step + 1).map(|g| xy(g)).collect();

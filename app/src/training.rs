@@ -27,25 +27,6 @@ impl Default for TrainForm {
     }
 }
 
-/// The Smoke preset: tiny networks, 20 epochs, frequent small evaluations and PIP rebuilds.
-pub fn smoke_config(seed: u64) -> TrainConfig {
-    let net = crisp_learn::sac::SacConfig { hidden: vec![32, 32], ..Default::default() };
-    TrainConfig {
-        seed,
-        epochs: 20,
-        updates_per_epoch: 2,
-        batch_size: 32,
-        expert_batch: 16,
-        high: net.clone(),
-        low: net,
-        eval_every: 5,
-        eval_episodes: 5,
-        pip_period: 10,
-        demo_count: Some(10),
-        ..TrainConfig::default()
-    }
-}
-
 /// Where a run is.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunStatus {
@@ -83,6 +64,13 @@ pub struct Run {
 }
 
 impl Run {
+    /// A finished run read from a history, with nothing to drive; its configured epochs are
+    /// taken as the last one recorded.
+    fn loaded(name: String, history: RunHistory) -> Self {
+        let config = TrainConfig { epochs: history.metrics.last().map_or(0, |m| m.epoch), ..TrainConfig::default() };
+        Self { name, config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, handle: None }
+    }
+
     fn live(&self) -> bool {
         self.handle.is_some() && matches!(self.status, RunStatus::Running | RunStatus::Paused)
     }
@@ -114,17 +102,8 @@ impl Runs {
         if let Ok(history) = RunHistory::from_jsonl("bundled run", crate::BUNDLED_MAZE_RUN)
             && !history.metrics.is_empty()
         {
-            let config = TrainConfig { epochs: history.metrics.last().map_or(0, |m| m.epoch), ..TrainConfig::default() };
-            self.list.push(Run {
-                name: format!("example crisp-irl seed 0 ({} epochs)", config.epochs),
-                config,
-                history,
-                status: RunStatus::Loaded,
-                last_pip: None,
-                demos: Vec::new(),
-                visible: true,
-                handle: None,
-            });
+            let run = Run::loaded(String::new(), history);
+            self.list.push(Run { name: format!("example crisp-irl seed 0 ({} epochs)", run.config.epochs), ..run });
         }
     }
 }
@@ -181,9 +160,8 @@ impl WorkbenchApp {
         let text = String::from_utf8_lossy(bytes);
         match RunHistory::from_jsonl(name, &text) {
             Ok(history) => {
-                let config = TrainConfig { epochs: history.metrics.last().map_or(0, |m| m.epoch), ..TrainConfig::default() };
                 let short = std::path::Path::new(name).parent().and_then(|p| p.file_name()).map_or_else(|| name.to_owned(), |n| n.to_string_lossy().into_owned());
-                self.runs.list.push(Run { name: format!("loaded {short}"), config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, handle: None });
+                self.runs.list.push(Run::loaded(format!("loaded {short}"), history));
                 self.notify(format!("opened {name}"), false);
             }
             Err(e) => self.notify(e, true),
@@ -293,7 +271,7 @@ impl WorkbenchApp {
                 changed = true;
             }
             if ui.button("Smoke").on_hover_text("tiny networks, 20 epochs: checks that everything runs").clicked() {
-                *c = TrainConfig { method: c.method, ..smoke_config(c.seed) };
+                *c = TrainConfig { method: c.method, seed: c.seed, ..TrainConfig::smoke() };
                 changed = true;
             }
         });
@@ -380,33 +358,24 @@ impl WorkbenchApp {
         let visible: Vec<&Run> = self.runs.list.iter().filter(|r| r.visible).collect();
         let h = ((ui.available_height() - 60.0) / 3.0).max(120.0);
         ui.label("Test success (deterministic, held-out layouts)");
-        Plot::new("success-plot").height(h).include_y(0.0).include_y(1.0).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
-            for r in &visible {
-                p.line(Line::new(r.name.clone(), r.history.success_curve()));
-            }
-        });
+        let success = Plot::new("success-plot").include_y(0.0).include_y(1.0);
+        metric_plot(ui, success, h, &visible, |m| m.test_success);
         ui.columns(2, |cols| {
             cols[0].label("Low-level critic loss");
-            Plot::new("loss-plot").height(h).legend(Legend::default()).x_axis_label("epoch").show(&mut cols[0], |p| {
-                for r in &visible {
-                    let pts: Vec<[f64; 2]> = r.history.metrics.iter().map(|m| [m.epoch as f64, f64::from(m.low.critic)]).collect();
-                    p.line(Line::new(r.name.clone(), pts));
-                }
-            });
+            metric_plot(&mut cols[0], Plot::new("loss-plot"), h, &visible, |m| Some(m.low.critic));
             cols[1].label("Throughput: env steps/s");
-            Plot::new("throughput-plot").height(h).legend(Legend::default()).x_axis_label("epoch").show(&mut cols[1], |p| {
-                for r in &visible {
-                    let pts: Vec<[f64; 2]> = r.history.metrics.iter().map(|m| [m.epoch as f64, f64::from(m.env_steps_per_s)]).collect();
-                    p.line(Line::new(r.name.clone(), pts));
-                }
-            });
+            metric_plot(&mut cols[1], Plot::new("throughput-plot"), h, &visible, |m| Some(m.env_steps_per_s));
         });
         ui.label("Updates/s");
-        Plot::new("updates-plot").height(h).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
-            for r in &visible {
-                let pts: Vec<[f64; 2]> = r.history.metrics.iter().map(|m| [m.epoch as f64, f64::from(m.updates_per_s)]).collect();
-                p.line(Line::new(r.name.clone(), pts));
-            }
-        });
+        metric_plot(ui, Plot::new("updates-plot"), h, &visible, |m| Some(m.updates_per_s));
     }
+}
+
+/// One line per run of a per-epoch metric, with a legend, `height` points tall.
+fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], value: impl Fn(&crisp::trainer::EpochMetrics) -> Option<f32>) {
+    plot.height(height).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
+        for r in runs {
+            p.line(Line::new(r.name.clone(), r.history.curve(&value)));
+        }
+    });
 }

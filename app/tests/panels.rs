@@ -66,7 +66,7 @@ fn two_variants_side_by_side_and_the_straight_line_primitive() {
     h.get_by_label("Compare two variants").click();
     h.run_ok();
     let [paper, authors] = [0, 1].map(|k| h.state().pip().sides[k].parsed.clone().expect("both sides parse"));
-    // The authors' variant labels with the first unreachable state: its segments end later.
+    // Both sides hold a parse of the same demo, each with its segments.
     assert!(!paper.trace.segments.is_empty() && !authors.trace.segments.is_empty());
     h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::StraightLine);
     h.run_ok();

@@ -178,6 +178,26 @@ impl TrainConfig {
         Self { batch_size: 1024, high: SacConfig::paper(), low: SacConfig::paper(), ..Self::default() }
     }
 
+    /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,
+    /// evaluations of 5 episodes every 5 epochs, `D_g` rebuilt every 10 epochs from 10 demos.
+    /// Checks that everything runs; it does not learn the task.
+    pub fn smoke() -> Self {
+        let net = SacConfig { hidden: vec![32, 32], ..SacConfig::default() };
+        Self {
+            epochs: 20,
+            updates_per_epoch: 2,
+            batch_size: 32,
+            expert_batch: 16,
+            high: net.clone(),
+            low: net,
+            eval_every: 5,
+            eval_episodes: 5,
+            pip_period: 10,
+            demo_count: Some(10),
+            ..Self::default()
+        }
+    }
+
     /// Checks the values that would make a run meaningless or panic.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [

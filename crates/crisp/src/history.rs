@@ -105,14 +105,19 @@ impl RunHistory {
         })
     }
 
+    /// `[epoch, value]` for every epoch where `value` gives one (for plots).
+    pub fn curve(&self, value: impl Fn(&EpochMetrics) -> Option<f32>) -> Vec<[f64; 2]> {
+        self.metrics.iter().filter_map(|m| Some([m.epoch as f64, f64::from(value(m)?)])).collect()
+    }
+
     /// The epochs with a test success rate, and the rate.
     pub fn success_curve(&self) -> Vec<[f64; 2]> {
-        self.metrics.iter().filter_map(|m| Some([m.epoch as f64, f64::from(m.test_success?)])).collect()
+        self.curve(|m| m.test_success)
     }
 
     /// The non-stationarity distance over epochs.
     pub fn nonstationarity_curve(&self) -> Vec<[f64; 2]> {
-        self.metrics.iter().filter_map(|m| Some([m.epoch as f64, f64::from(m.nonstationarity?)])).collect()
+        self.curve(|m| m.nonstationarity)
     }
 }
 

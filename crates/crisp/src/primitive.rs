@@ -95,6 +95,14 @@ impl TrainedPrimitive {
         crisp_expert::write_atomically(path, &bytes).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })
     }
 
+    /// The primitive of a checkpoint directory, or of a run directory's latest checkpoint;
+    /// returns the checkpoint it came from too.
+    pub fn from_checkpoint(path: &Path) -> Result<(std::path::PathBuf, Self), crate::trainer::TrainError> {
+        let dir = crate::checkpoint::resolve(path)?;
+        let trainer = crate::trainer::Trainer::from_checkpoint(&dir)?;
+        Ok((dir, trainer.primitive()))
+    }
+
     /// Reads a policy file.
     pub fn load(path: &Path) -> Result<Self, CheckpointError> {
         let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
@@ -126,7 +134,7 @@ pub struct StraightLine {
 
 impl StraightLine {
     /// The maze's: 0.05 m per unit action, 4-D actions.
-    pub fn maze() -> Self {
+    pub const fn maze() -> Self {
         Self { step: 0.05, action_dim: 4 }
     }
 }

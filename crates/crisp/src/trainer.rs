@@ -25,7 +25,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::config::{Method, TrainConfig};
-use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, Primitive, SubgoalTransition};
+use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, SubgoalTransition};
 
 /// Why a run cannot start or go on.
 #[derive(Debug, thiserror::Error)]
@@ -108,18 +108,6 @@ impl Level {
                 (a + config.noise_eps * n).clamp(-1.0, 1.0)
             })
             .collect()
-    }
-}
-
-/// A deterministic low-level policy snapshot that PIP rolls out.
-struct PrimitivePolicy<'a> {
-    level: &'a Level,
-}
-
-impl Primitive for PrimitivePolicy<'_> {
-    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
-        let input = self.level.input(observation, subgoal);
-        self.level.sac.act_deterministic(&input, 1)
     }
 }
 
@@ -629,7 +617,7 @@ impl Trainer {
     pub fn parse(&self, demos: &[Episode], config: &PipConfig) -> Result<Vec<Parsed>, TrainError> {
         let task = self.config.task;
         let make = move || task.make();
-        Ok(pip::parse_all(demos, &make, &PrimitivePolicy { level: &self.low }, config)?)
+        Ok(pip::parse_all(demos, &make, &self.primitive(), config)?)
     }
 
     /// Deterministic evaluation on `episodes` layouts of `range`: success rate, the

@@ -1,6 +1,7 @@
 //! PIP on the bundled maze demos with a scripted straight-line primitive.
 
 use crisp::pip::{self, PipConfig, PipVariant};
+use crisp::primitive::StraightLine;
 use crisp_env::TaskKind;
 use crisp_expert::DemoSet;
 
@@ -11,10 +12,8 @@ fn bundled() -> std::path::PathBuf {
 }
 
 /// Heads straight for the subgoal at full speed: blind to walls, like an untrained but
-/// well-aimed primitive.
-fn straight(obs: &[f32], subgoal: &[f32]) -> Vec<f32> {
-    vec![((subgoal[0] - obs[0]) / 0.05).clamp(-1.0, 1.0), ((subgoal[1] - obs[1]) / 0.05).clamp(-1.0, 1.0), 0.0, 0.0]
-}
+/// well-aimed primitive (the gripper's height never changes in the maze, so only x and y move).
+const STRAIGHT: StraightLine = StraightLine::maze();
 
 #[test]
 fn straight_line_primitive_segments_every_bundled_demo() {
@@ -22,7 +21,7 @@ fn straight_line_primitive_segments_every_bundled_demo() {
     let make = || TaskKind::Maze.make();
     for variant in [PipVariant::Paper, PipVariant::Authors] {
         let config = PipConfig { variant, reach_budget: 15 };
-        let parsed = pip::parse_all(&demos.episodes, &make, &straight, &config).expect("parses");
+        let parsed = pip::parse_all(&demos.episodes, &make, &STRAIGHT, &config).expect("parses");
         for (p, d) in parsed.iter().zip(&demos.episodes) {
             // The RRT path is piecewise straight, so a straight-line primitive reaches the
             // goal segment by segment: the segments chain from the start to the final state.
@@ -42,7 +41,7 @@ fn a_shorter_reach_budget_gives_more_segments() {
     let make = || TaskKind::Maze.make();
     let count = |budget| {
         let config = PipConfig { variant: PipVariant::Paper, reach_budget: budget };
-        pip::stats(&demos.episodes, &pip::parse_all(&demos.episodes, &make, &straight, &config).expect("parses")).segments_per_demo
+        pip::stats(&demos.episodes, &pip::parse_all(&demos.episodes, &make, &STRAIGHT, &config).expect("parses")).segments_per_demo
     };
     let (short, long) = (count(3), count(15));
     assert!(short > long, "budget 3: {short} segments per demo, budget 15: {long}");

@@ -465,9 +465,7 @@ fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>) ->
 }
 
 fn export_primitive(checkpoint: &Path, out: &Path) -> Result<()> {
-    let dir = crisp::checkpoint::resolve(checkpoint)?;
-    let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
-    let primitive = trainer.primitive();
+    let (dir, primitive) = crisp::primitive::TrainedPrimitive::from_checkpoint(checkpoint)?;
     primitive.save(out)?;
     out!("wrote {} ({} from {})", out.display(), primitive.label, dir.display());
     Ok(())

@@ -75,12 +75,31 @@ pub fn attempt(task: TaskKind, seed: u64, k: u64) -> Result<Episode, DemoFailure
     }
 }
 
-/// Generates `count` demos that reach their goal. Attempts run in parallel; failed attempts
-/// are replaced by further ones, up to `4 * count + 16` attempts in all. `progress` is called
-/// after each attempt with (attempts done, demos kept).
-pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usize, usize) + Sync)) -> Generated {
+/// How many attempts [`generate`] makes at most for `count` demos: failed attempts are
+/// replaced by further ones, up to `4 * count + 16` in all.
+pub fn max_attempts(count: usize) -> u64 {
+    4 * count as u64 + 16
+}
+
+/// A demo set of `task` made by its expert with `seed`, holding `episodes`.
+pub fn demo_set(task: TaskKind, seed: u64, episodes: Vec<Episode>) -> DemoSet {
     let spec = task.make().spec().clone();
-    let max_attempts = 4 * count as u64 + 16;
+    DemoSet {
+        task: task.name().to_owned(),
+        generator: generator_name(task).to_owned(),
+        generator_seed: seed,
+        obs_dim: spec.obs_dim,
+        goal_dim: spec.goal_dim,
+        action_dim: spec.action_dim,
+        episodes,
+    }
+}
+
+/// Generates `count` demos that reach their goal. Attempts run in parallel; failed attempts
+/// are replaced by further ones, up to [`max_attempts`] in all. `progress` is called after each
+/// attempt with (attempts done, demos kept).
+pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usize, usize) + Sync)) -> Generated {
+    let max_attempts = max_attempts(count);
     let mut kept: Vec<Episode> = Vec::with_capacity(count);
     let mut failures = Vec::new();
     let mut next = 0u64;
@@ -105,18 +124,7 @@ pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usiz
         }
         next += batch;
     }
-    Generated {
-        demos: DemoSet {
-            task: task.name().to_owned(),
-            generator: generator_name(task).to_owned(),
-            generator_seed: seed,
-            obs_dim: spec.obs_dim,
-            goal_dim: spec.goal_dim,
-            action_dim: spec.action_dim,
-            episodes: kept,
-        },
-        failures,
-    }
+    Generated { demos: demo_set(task, seed, kept), failures }
 }
 
 /// The result of replaying one demo.

@@ -36,6 +36,14 @@ pub enum RecordError {
         /// What went wrong.
         problem: String,
     },
+    /// An MCAP export could not be written.
+    #[error("{path}: MCAP: {problem}")]
+    Mcap {
+        /// The export.
+        path: PathBuf,
+        /// What went wrong.
+        problem: String,
+    },
 }
 
 const GREEN: [u8; 4] = [60, 200, 90, 255];

@@ -24,7 +24,7 @@ use crate::RecordError;
 const NS_PER_EPOCH: u64 = 1_000_000_000;
 
 fn err(path: &Path, problem: impl std::fmt::Display) -> RecordError {
-    RecordError::Rerun { path: path.to_path_buf(), problem: format!("MCAP: {problem}") }
+    RecordError::Mcap { path: path.to_path_buf(), problem: problem.to_string() }
 }
 
 /// An MCAP file with JSON channels.
