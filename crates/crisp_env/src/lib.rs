@@ -14,12 +14,14 @@
 //! - [`Env::scene`] describes every body with its shape and pose, so viewers and recorders
 //!   draw the task without knowing it.
 //!
-//! Tasks: [`maze::MazeEnv`] (four-room maze navigation). The manipulation, rope and kitchen
-//! tasks follow the same trait.
+//! Tasks: [`maze::MazeEnv`] (four-room maze navigation) and [`tabletop::TabletopEnv`] (pick and
+//! place, bin, hollow: a two-finger gripper that grasps by contact and friction). The rope and
+//! kitchen tasks follow the same trait.
 
 mod env;
 pub mod maze;
 mod scene;
+pub mod tabletop;
 mod task;
 
 pub use env::{Env, EnvError, EnvSpec, Observation, Split, Step, goal_distance};

@@ -5,6 +5,7 @@ use std::str::FromStr;
 
 use crate::Env;
 use crate::maze::MazeEnv;
+use crate::tabletop::{TabletopEnv, TabletopTask};
 
 /// The tasks this crate provides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -12,23 +13,43 @@ use crate::maze::MazeEnv;
 pub enum TaskKind {
     /// Four-room maze navigation (appendix "Maze navigation task").
     Maze,
+    /// Pick and place: lift a block to a goal in the air.
+    Pick,
+    /// Bin: put a block into a bin.
+    Bin,
+    /// Hollow: put a square hollow block over a pole.
+    Hollow,
 }
 
 impl TaskKind {
     /// All tasks.
-    pub const ALL: [TaskKind; 1] = [TaskKind::Maze];
+    pub const ALL: [TaskKind; 4] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow];
 
     /// The name used on the command line and in demo files.
     pub fn name(self) -> &'static str {
         match self {
             TaskKind::Maze => "maze",
+            TaskKind::Pick => "pick",
+            TaskKind::Bin => "bin",
+            TaskKind::Hollow => "hollow",
         }
     }
 
     /// A fresh environment of this task with its default configuration.
     pub fn make(self) -> Box<dyn Env> {
+        match self.tabletop() {
+            Some(task) => Box::new(TabletopEnv::new(task)),
+            None => Box::new(MazeEnv::new()),
+        }
+    }
+
+    /// The table-top task this is, if it is one.
+    pub fn tabletop(self) -> Option<TabletopTask> {
         match self {
-            TaskKind::Maze => Box::new(MazeEnv::new()),
+            TaskKind::Maze => None,
+            TaskKind::Pick => Some(TabletopTask::Pick),
+            TaskKind::Bin => Some(TabletopTask::Bin),
+            TaskKind::Hollow => Some(TabletopTask::Hollow),
         }
     }
 }
@@ -41,7 +62,7 @@ impl fmt::Display for TaskKind {
 
 /// A task name that is not one of [`TaskKind::ALL`].
 #[derive(Debug, thiserror::Error)]
-#[error("unknown task {0:?} (known: maze)")]
+#[error("unknown task {0:?} (known: maze, pick, bin, hollow)")]
 pub struct UnknownTask(pub String);
 
 impl FromStr for TaskKind {

@@ -1,0 +1,194 @@
+//! The two-finger gripper of the table-top tasks.
+//!
+//! The palm is a kinematic body moved at the end effector (the authors' Fetch arm is likewise
+//! position-controlled there). Each finger is a **dynamic** body on a prismatic joint to the
+//! palm, closed and opened by the joint's position motor whose force is capped
+//! ([`GripperConfig::finger_force`]). A block is held only by what the physics gives: the two
+//! fingers press on its sides with that force and friction carries its weight. No grasp aid.
+//!
+//! Like a real parallel gripper, the fingers are linked so that they stay symmetric about the
+//! palm: a spring-damper on the fingers' midpoint ([`Gripper::center`], equal forces on both
+//! fingers, so it never changes the squeeze). Without it, two saturated motors leave a held block
+//! free to slide sideways with the fingers.
+
+use rapier3d::prelude::*;
+
+/// Dimensions and strengths of the gripper. Metres, kilograms, newtons.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GripperConfig {
+    /// Half extents of one finger pad (x depth, y thickness, z height).
+    pub finger_half_extents: [f32; 3],
+    /// Half extents of the palm box above the fingers.
+    pub palm_half_extents: [f32; 3],
+    /// Widest opening between the inner faces of the fingers.
+    pub max_opening: f32,
+    /// The most force each finger motor exerts (N): the grip force on a held block.
+    pub finger_force: f32,
+    /// Motor stiffness (N/m) and damping (N s/m) of the finger position servo.
+    pub finger_stiffness: f32,
+    /// See `finger_stiffness`.
+    pub finger_damping: f32,
+    /// Mass of one finger (kg).
+    pub finger_mass: f32,
+    /// Friction coefficient of the finger pads.
+    pub finger_friction: f32,
+    /// Gap kept between the finger bottoms and the table at the lowest gripper position.
+    pub table_clearance: f32,
+    /// Stiffness (N/m) and damping (N s/m) of the linkage that keeps the fingers symmetric.
+    pub linkage_stiffness: f32,
+    /// See `linkage_stiffness`.
+    pub linkage_damping: f32,
+}
+
+impl Default for GripperConfig {
+    fn default() -> Self {
+        Self {
+            finger_half_extents: [0.015, 0.006, 0.025],
+            palm_half_extents: [0.02, 0.08, 0.01],
+            max_opening: 0.12,
+            finger_force: 15.0,
+            finger_stiffness: 2000.0,
+            finger_damping: 40.0,
+            finger_mass: 0.2,
+            finger_friction: 1.5,
+            table_clearance: 0.002,
+            linkage_stiffness: 20_000.0,
+            linkage_damping: 200.0,
+        }
+    }
+}
+
+impl GripperConfig {
+    /// Lowest height of the grip point (the point between the finger centres) above the table.
+    pub fn min_height(&self) -> f32 {
+        self.finger_half_extents[2] + self.table_clearance
+    }
+
+    /// Distance along y from the grip point to a finger's centre at opening `width`.
+    pub fn finger_offset(&self, width: f32) -> f32 {
+        0.5 * width + self.finger_half_extents[1]
+    }
+
+    /// Height of the palm centre above the grip point.
+    pub fn palm_offset(&self) -> f32 {
+        self.finger_half_extents[2] + self.palm_half_extents[2]
+    }
+
+    /// The shape swept against fixed scenery when the gripper moves: palm and both fingers at
+    /// opening `width`, in the grip point's frame.
+    pub fn swept_shape(&self, width: f32) -> SharedShape {
+        let [fx, fy, fz] = self.finger_half_extents;
+        let [px, py, pz] = self.palm_half_extents;
+        let off = self.finger_offset(width);
+        SharedShape::compound(vec![
+            (Pose::from_translation(Vector::new(0.0, 0.0, self.palm_offset())), SharedShape::cuboid(px, py, pz)),
+            (Pose::from_translation(Vector::new(0.0, off, 0.0)), SharedShape::cuboid(fx, fy, fz)),
+            (Pose::from_translation(Vector::new(0.0, -off, 0.0)), SharedShape::cuboid(fx, fy, fz)),
+        ])
+    }
+}
+
+/// The gripper's bodies inside a physics world.
+#[derive(Clone, Copy, Debug)]
+pub struct Gripper {
+    /// The kinematic palm; its body origin is the grip point.
+    pub palm: RigidBodyHandle,
+    /// The finger on the +y side, then the one on the -y side.
+    pub fingers: [RigidBodyHandle; 2],
+    /// The prismatic joints of the two fingers.
+    pub joints: [ImpulseJointHandle; 2],
+    /// The opening the motors drive to now.
+    pub commanded: f32,
+}
+
+impl Gripper {
+    /// Builds the gripper with its grip point at `at`, fingers `width` apart moving at
+    /// `width_rate` (m/s, positive opening) and the whole gripper moving at `velocity`.
+    pub fn insert(
+        world: &mut PhysicsWorld,
+        config: &GripperConfig,
+        at: Vector,
+        width: f32,
+        width_rate: f32,
+        velocity: Vector,
+    ) -> Self {
+        let [px, py, pz] = config.palm_half_extents;
+        let [fx, fy, fz] = config.finger_half_extents;
+        let (palm, _) = world.insert(
+            RigidBodyBuilder::kinematic_position_based().translation(at),
+            ColliderBuilder::cuboid(px, py, pz).translation(Vector::new(0.0, 0.0, config.palm_offset())),
+        );
+        let finger_volume = 8.0 * fx * fy * fz;
+        let mut fingers = [palm; 2];
+        let mut joints = [ImpulseJointHandle::invalid(); 2];
+        for (i, side) in [1.0f32, -1.0].into_iter().enumerate() {
+            let offset = side * config.finger_offset(width);
+            let (finger, _) = world.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(at + Vector::new(0.0, offset, 0.0))
+                    .linvel(velocity + Vector::new(0.0, side * 0.5 * width_rate, 0.0))
+                    .gravity_scale(0.0)
+                    .ccd_enabled(true),
+                ColliderBuilder::cuboid(fx, fy, fz)
+                    .density(config.finger_mass / finger_volume)
+                    .friction(config.finger_friction),
+            );
+            let axis = Vector::new(0.0, side, 0.0);
+            let joint = PrismaticJointBuilder::new(axis)
+                .local_anchor1(Vector::ZERO)
+                .local_anchor2(Vector::ZERO)
+                .limits([config.finger_offset(0.0), config.finger_offset(config.max_opening)])
+                .motor_model(MotorModel::ForceBased)
+                .motor_position(config.finger_offset(width), config.finger_stiffness, config.finger_damping)
+                .motor_max_force(config.finger_force);
+            joints[i] = world.insert_impulse_joint(palm, finger, joint);
+            fingers[i] = finger;
+        }
+        Self { palm, fingers, joints, commanded: width }
+    }
+
+    /// The grip point (world).
+    pub fn position(&self, world: &PhysicsWorld) -> Vector {
+        world.bodies[self.palm].translation()
+    }
+
+    /// Opening between the inner faces of the fingers, and its rate of change (m/s).
+    pub fn opening(&self, world: &PhysicsWorld, config: &GripperConfig) -> (f32, f32) {
+        let [left, right] = self.fingers.map(|f| &world.bodies[f]);
+        let width = left.translation().y - right.translation().y - 2.0 * config.finger_half_extents[1];
+        (width, left.linvel().y - right.linvel().y)
+    }
+
+    /// The linkage: pulls the fingers' midpoint back to the palm's centre line along y. Call
+    /// before every physics substep (it replaces the fingers' user forces).
+    pub fn center(&self, world: &mut PhysicsWorld, config: &GripperConfig) {
+        let palm = &world.bodies[self.palm];
+        let (palm_y, palm_vy) = (palm.translation().y, palm.linvel().y);
+        let [left, right] = self.fingers.map(|f| &world.bodies[f]);
+        let offset = 0.5 * (left.translation().y + right.translation().y) - palm_y;
+        let rate = 0.5 * (left.linvel().y + right.linvel().y) - palm_vy;
+        let force = -config.linkage_stiffness * offset - config.linkage_damping * rate;
+        for finger in self.fingers {
+            let body = &mut world.bodies[finger];
+            body.reset_forces(false);
+            body.add_force(Vector::new(0.0, 0.5 * force, 0.0), true);
+        }
+    }
+
+    /// Sets the opening the finger motors drive to (clamped to `[0, max_opening]`). Touches the
+    /// joints (which makes rapier rebuild its joint graph) only when the target changes.
+    pub fn command_opening(&mut self, world: &mut PhysicsWorld, config: &GripperConfig, width: f32) {
+        let width = width.clamp(0.0, config.max_opening);
+        if width == self.commanded {
+            return;
+        }
+        self.commanded = width;
+        let target = config.finger_offset(width);
+        for joint in self.joints {
+            if let Some(joint) = world.impulse_joints.get_mut(joint, true) {
+                joint.data.set_motor_position(JointAxis::LinX, target, config.finger_stiffness, config.finger_damping);
+            }
+        }
+    }
+}

@@ -1,0 +1,727 @@
+//! The table-top manipulation tasks: pick and place, bin and hollow (appendix "Pick and place,
+//! bin and hollow environments").
+//!
+//! A table (top at `z = 0`, centred on the origin), a two-finger [`gripper`] driven at the end
+//! effector, and one object on rapier3d. Grasping is by contact and friction only: the finger
+//! motors press with a capped force ([`GripperConfig::finger_force`]) and friction carries the
+//! object; there is no grasp aid.
+//!
+//! - **Action** (4-D, each in `[-1, 1]`): xyz offset of the grip point scaled by 0.05 m per step,
+//!   and the finger command: the motors drive the opening to `(a[3] + 1) / 2 * max_opening`
+//!   (`-1` closes fully, `1` opens fully). The gripper stops at fixed scenery (bin walls, the
+//!   pole) as the maze's does at walls, and never goes below [`GripperConfig::min_height`].
+//! - **Observation** (20-D, the appendix's `[dx, o, q, e]` with sizes 3, 3, 3, 11):
+//!   `0..3` grip point, `3..6` object position, `6..9` object minus grip point, and `e` =
+//!   `9..12` gripper linear velocity, `12..15` object linear velocity, `15..18` object angular
+//!   velocity (m/s, rad/s), `18` finger opening (m), `19` its rate (m/s).
+//! - **Goal** (3-D): where the object's centre should be. Success within
+//!   [`TabletopConfig::distance_threshold`] (L2).
+//! - **Instances**: `reset(seed)` draws the object's start (and, for pick and place, the goal)
+//!   from a generator seeded by `seed`; the object starts at rest on the table, axis-aligned, the
+//!   gripper open at its home position.
+//! - **Reset to state**: the world is rebuilt from the 20 values: gripper at `dx` with the given
+//!   opening and velocities, object at `o` with its velocities. The observation holds no object
+//!   orientation, so the object is placed upright and axis-aligned (the scripted experts keep it
+//!   so: they grasp it square and carry it level). A held block (opening equal to the block's
+//!   width, block between the fingers) is held again on the next step when the action keeps the
+//!   fingers closed, as it was in the demo.
+
+pub mod gripper;
+
+use std::f32::consts::FRAC_PI_2;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::control::{CharacterLength, KinematicCharacterController};
+use rapier3d::prelude::*;
+
+pub use gripper::{Gripper, GripperConfig};
+
+use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
+
+/// Observation length: `[dx, o, q, e]` = 3 + 3 + 3 + 11.
+pub const OBS_DIM: usize = 20;
+
+/// Which of the three table-top tasks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TabletopTask {
+    /// Pick the block up and hold it at a goal in the air.
+    Pick,
+    /// Put the block into the bin.
+    Bin,
+    /// Put the square hollow block over the pole.
+    Hollow,
+}
+
+impl TabletopTask {
+    /// The task's name on the command line and in demo files.
+    pub fn name(self) -> &'static str {
+        match self {
+            TabletopTask::Pick => "pick",
+            TabletopTask::Bin => "bin",
+            TabletopTask::Hollow => "hollow",
+        }
+    }
+}
+
+/// The object the gripper moves.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum ObjectShape {
+    /// A solid cube with this half side.
+    Cube {
+        /// Half side (m).
+        half: f32,
+    },
+    /// A square ring: outer and inner half sides, half height.
+    Hollow {
+        /// Outer half side (m).
+        outer_half: f32,
+        /// Half side of the square hole (m).
+        inner_half: f32,
+        /// Half height (m).
+        half_height: f32,
+    },
+}
+
+impl ObjectShape {
+    /// Half the object's height: its centre's height when it rests on the table.
+    pub fn half_height(&self) -> f32 {
+        match *self {
+            ObjectShape::Cube { half } => half,
+            ObjectShape::Hollow { half_height, .. } => half_height,
+        }
+    }
+
+    /// Width across the faces the fingers grasp.
+    pub fn grasp_width(&self) -> f32 {
+        match *self {
+            ObjectShape::Cube { half } => 2.0 * half,
+            ObjectShape::Hollow { outer_half, .. } => 2.0 * outer_half,
+        }
+    }
+
+    /// The object's boxes in its own frame: `(centre, half extents)`.
+    pub fn boxes(&self) -> Vec<([f32; 3], [f32; 3])> {
+        match *self {
+            ObjectShape::Cube { half } => vec![([0.0; 3], [half; 3])],
+            ObjectShape::Hollow { outer_half: o, inner_half: i, half_height: h } => {
+                let t = 0.5 * (o - i);
+                let mid = 0.5 * (o + i);
+                vec![
+                    ([0.0, mid, 0.0], [o, t, h]),
+                    ([0.0, -mid, 0.0], [o, t, h]),
+                    ([mid, 0.0, 0.0], [t, i, h]),
+                    ([-mid, 0.0, 0.0], [t, i, h]),
+                ]
+            }
+        }
+    }
+}
+
+/// Fixed scenery on the table besides the table itself.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Fixture {
+    /// An open box: walls around a square floor (the table).
+    Bin {
+        /// Centre of the floor (xy).
+        center: [f32; 2],
+        /// Half side of the inside.
+        inner_half: f32,
+        /// Half thickness of the walls.
+        wall_half_thickness: f32,
+        /// Height of the walls.
+        height: f32,
+    },
+    /// A vertical cylinder standing on the table.
+    Pole {
+        /// Its axis (xy).
+        center: [f32; 2],
+        /// Radius.
+        radius: f32,
+        /// Height.
+        height: f32,
+    },
+}
+
+impl Fixture {
+    /// The fixture's boxes and cylinders in world coordinates, as scene shapes with their
+    /// centres.
+    pub fn parts(&self) -> Vec<(SceneShape, [f32; 3])> {
+        match *self {
+            Fixture::Bin { center: [cx, cy], inner_half: i, wall_half_thickness: t, height } => {
+                let h = 0.5 * height;
+                let along = i + 2.0 * t;
+                let off = i + t;
+                vec![
+                    (SceneShape::Cuboid { half_extents: [along, t, h] }, [cx, cy + off, h]),
+                    (SceneShape::Cuboid { half_extents: [along, t, h] }, [cx, cy - off, h]),
+                    (SceneShape::Cuboid { half_extents: [t, i, h] }, [cx + off, cy, h]),
+                    (SceneShape::Cuboid { half_extents: [t, i, h] }, [cx - off, cy, h]),
+                ]
+            }
+            Fixture::Pole { center: [cx, cy], radius, height } => {
+                vec![(SceneShape::Cylinder { half_height: 0.5 * height, radius }, [cx, cy, 0.5 * height])]
+            }
+        }
+    }
+}
+
+/// Everything that defines one table-top task. [`TabletopConfig::new`] gives the defaults.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TabletopConfig {
+    /// Which task.
+    pub task: TabletopTask,
+    /// The gripper.
+    pub gripper: GripperConfig,
+    /// The object.
+    pub object: ObjectShape,
+    /// Mass of the object (kg).
+    pub object_mass: f32,
+    /// Friction coefficient of the object (rapier averages the two bodies' coefficients).
+    pub object_friction: f32,
+    /// Friction coefficient of the table and the fixtures.
+    pub table_friction: f32,
+    /// Bin walls or the pole.
+    pub fixtures: Vec<Fixture>,
+    /// The object's start is drawn uniformly from this xy rectangle `[min, max]`.
+    pub object_range: [[f32; 2]; 2],
+    /// The goal: drawn uniformly from this xy rectangle (pick) or fixed (bin, hollow: min = max).
+    pub goal_range: [[f32; 2]; 2],
+    /// Height of the goal (the object's centre) above the table.
+    pub goal_height: f32,
+    /// Where the grip point starts.
+    pub gripper_home: [f32; 3],
+    /// The grip point stays inside this box `[min, max]` (its z minimum is raised to
+    /// [`GripperConfig::min_height`]).
+    pub workspace: [[f32; 3]; 2],
+    /// Metres moved per unit of action per step (0.05, as the Fetch tasks).
+    pub action_scale: f32,
+    /// Physics substeps per action (20, as the authors' `MuJoCo` tasks).
+    pub substeps: usize,
+    /// Duration of one substep in seconds (0.002: 0.04 s per action).
+    pub substep_dt: f32,
+    /// Natural frequency (Hz) of rapier's soft contacts between moving bodies.
+    pub contact_frequency: f32,
+    /// Success threshold `delta` in metres.
+    pub distance_threshold: f32,
+    /// Low-level steps per subgoal `c` (REFERENCE.md: pick 7, bin 8, hollow 10).
+    pub low_level_horizon: usize,
+    /// High-level steps per episode `H` (same values as `c`).
+    pub high_level_horizon: usize,
+}
+
+impl TabletopConfig {
+    /// The default configuration of `task`.
+    ///
+    /// Thresholds: bin 0.04 and hollow 0.06 as REFERENCE.md; pick and place 0.05, tighter than
+    /// the authors' 0.1 (the issue allows it while the task stays solvable; it is the Fetch
+    /// tasks' value and the experts reach it). With the hollow block's sizes, a centre within
+    /// 0.06 of the goal at table height means the pole goes through the hole: with the pole
+    /// outside the hole the ring's centre is at least `outer_half + radius` = 0.065 m away.
+    pub fn new(task: TabletopTask) -> Self {
+        let cube = ObjectShape::Cube { half: 0.025 };
+        let (object, fixtures, object_range, goal_range, goal_height, threshold, horizon) = match task {
+            TabletopTask::Pick => (cube, vec![], [[-0.15, -0.15], [0.15, 0.15]], [[-0.15, -0.15], [0.15, 0.15]], 0.125, 0.05, 7),
+            TabletopTask::Bin => (
+                cube,
+                vec![Fixture::Bin { center: [0.15, 0.0], inner_half: 0.05, wall_half_thickness: 0.004, height: 0.04 }],
+                [[-0.15, -0.15], [0.02, 0.15]],
+                [[0.15, 0.0], [0.15, 0.0]],
+                0.025,
+                0.04,
+                8,
+            ),
+            TabletopTask::Hollow => (
+                ObjectShape::Hollow { outer_half: 0.05, inner_half: 0.025, half_height: 0.015 },
+                vec![Fixture::Pole { center: [0.15, 0.0], radius: 0.015, height: 0.1 }],
+                [[-0.15, -0.15], [-0.02, 0.15]],
+                [[0.15, 0.0], [0.15, 0.0]],
+                0.015,
+                0.06,
+                10,
+            ),
+        };
+        Self {
+            task,
+            gripper: GripperConfig::default(),
+            object,
+            object_mass: 0.1,
+            object_friction: 1.0,
+            table_friction: 0.5,
+            fixtures,
+            object_range,
+            goal_range,
+            goal_height,
+            gripper_home: [0.0, 0.0, 0.15],
+            workspace: [[-0.3, -0.3, 0.0], [0.3, 0.3, 0.35]],
+            action_scale: 0.05,
+            substeps: 20,
+            substep_dt: 0.002,
+            contact_frequency: 120.0,
+            distance_threshold: threshold,
+            low_level_horizon: horizon,
+            high_level_horizon: horizon,
+        }
+    }
+
+    /// Duration of one action (s).
+    pub fn step_duration(&self) -> f32 {
+        self.substeps as f32 * self.substep_dt
+    }
+
+    fn workspace_min(&self) -> Vector {
+        let [x, y, z] = self.workspace[0];
+        Vector::new(x, y, z.max(self.gripper.min_height()))
+    }
+
+    fn workspace_max(&self) -> Vector {
+        Vector::from_array(self.workspace[1])
+    }
+}
+
+/// The colliders of a configuration's fixtures, in world coordinates.
+fn fixture_colliders(config: &TabletopConfig) -> Vec<ColliderBuilder> {
+    let parts = config.fixtures.iter().flat_map(Fixture::parts);
+    parts
+        .map(|(shape, at)| {
+            let builder = match shape {
+                SceneShape::Cuboid { half_extents: [x, y, z] } => ColliderBuilder::cuboid(x, y, z),
+                // parry's cylinders stand along y; turn them to stand along z.
+                SceneShape::Cylinder { half_height, radius } => {
+                    ColliderBuilder::cylinder(half_height, radius).rotation(Vector::new(FRAC_PI_2, 0.0, 0.0))
+                }
+                SceneShape::Ball { radius } => ColliderBuilder::ball(radius),
+                SceneShape::Capsule { half_height, radius } => ColliderBuilder::capsule_z(half_height, radius),
+            };
+            builder.translation(Vector::from_array(at)).friction(config.table_friction)
+        })
+        .collect()
+}
+
+/// The physical state the observation vector describes, unpacked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TabletopState {
+    /// Grip point.
+    pub gripper: [f32; 3],
+    /// Object centre.
+    pub object: [f32; 3],
+    /// Gripper linear velocity.
+    pub gripper_velocity: [f32; 3],
+    /// Object linear velocity.
+    pub object_velocity: [f32; 3],
+    /// Object angular velocity.
+    pub object_angular_velocity: [f32; 3],
+    /// Finger opening.
+    pub opening: f32,
+    /// Rate of change of the opening.
+    pub opening_rate: f32,
+}
+
+impl TabletopState {
+    /// Unpacks an observation vector (which must have [`OBS_DIM`] values).
+    pub fn from_observation(o: &[f32]) -> Self {
+        let v3 = |i: usize| [o[i], o[i + 1], o[i + 2]];
+        Self {
+            gripper: v3(0),
+            object: v3(3),
+            gripper_velocity: v3(9),
+            object_velocity: v3(12),
+            object_angular_velocity: v3(15),
+            opening: o[18],
+            opening_rate: o[19],
+        }
+    }
+
+    /// Packs the observation vector.
+    pub fn to_observation(&self) -> Vec<f32> {
+        let mut o = Vec::with_capacity(OBS_DIM);
+        o.extend_from_slice(&self.gripper);
+        o.extend_from_slice(&self.object);
+        o.extend((0..3).map(|i| self.object[i] - self.gripper[i]));
+        o.extend_from_slice(&self.gripper_velocity);
+        o.extend_from_slice(&self.object_velocity);
+        o.extend_from_slice(&self.object_angular_velocity);
+        o.push(self.opening);
+        o.push(self.opening_rate);
+        o
+    }
+}
+
+/// The pick and place, bin and hollow tasks. See the module docs.
+pub struct TabletopEnv {
+    config: TabletopConfig,
+    spec: EnvSpec,
+    world: PhysicsWorld,
+    table: ColliderHandle,
+    gripper: Gripper,
+    object: RigidBodyHandle,
+    gripper_velocity: Vector,
+    goal: [f32; 3],
+    controller: KinematicCharacterController,
+    /// The fixtures alone, for the gripper's sweeps and overlap checks: a world of fixed
+    /// colliders stepped once, so its query structures are filled and never change.
+    scenery: PhysicsWorld,
+    steps: usize,
+}
+
+impl std::fmt::Debug for TabletopEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TabletopEnv")
+            .field("task", &self.config.task)
+            .field("goal", &self.goal)
+            .field("steps", &self.steps)
+            .finish_non_exhaustive()
+    }
+}
+
+impl TabletopEnv {
+    /// The task with its default configuration, on instance 0.
+    pub fn new(task: TabletopTask) -> Self {
+        Self::with_config(TabletopConfig::new(task))
+    }
+
+    /// The task with a custom configuration, on instance 0.
+    pub fn with_config(config: TabletopConfig) -> Self {
+        let lo = config.workspace_min().to_array();
+        let hi = config.workspace_max().to_array();
+        let vmax = config.action_scale / config.step_duration();
+        let mut obs_low = vec![-vmax; OBS_DIM];
+        let mut obs_high = vec![vmax; OBS_DIM];
+        for i in 0..3 {
+            obs_low[i] = lo[i];
+            obs_high[i] = hi[i];
+            obs_low[3 + i] = config.workspace[0][i];
+            obs_high[3 + i] = config.workspace[1][i];
+            obs_low[6 + i] = config.workspace[0][i] - hi[i];
+            obs_high[6 + i] = config.workspace[1][i] - lo[i];
+        }
+        obs_low[18] = 0.0;
+        obs_high[18] = config.gripper.max_opening;
+        let goal_low = config.workspace[0].to_vec();
+        let goal_high = config.workspace[1].to_vec();
+        let spec = EnvSpec {
+            name: config.task.name(),
+            obs_dim: OBS_DIM,
+            goal_dim: 3,
+            action_dim: 4,
+            action_low: vec![-1.0; 4],
+            action_high: vec![1.0; 4],
+            obs_low,
+            obs_high,
+            goal_low,
+            goal_high,
+            distance_threshold: config.distance_threshold,
+            max_episode_steps: config.low_level_horizon * config.high_level_horizon,
+            low_level_horizon: config.low_level_horizon,
+            high_level_horizon: config.high_level_horizon,
+        };
+        let controller = KinematicCharacterController {
+            up: Vector::Z,
+            offset: CharacterLength::Absolute(0.001),
+            slide: true,
+            autostep: None,
+            snap_to_ground: None,
+            max_slope_climb_angle: FRAC_PI_2,
+            min_slope_slide_angle: FRAC_PI_2,
+            ..KinematicCharacterController::default()
+        };
+        let mut scenery = PhysicsWorld::new();
+        let fixed = scenery.insert_body(RigidBodyBuilder::fixed());
+        for collider in fixture_colliders(&config) {
+            scenery.insert_collider(collider, Some(fixed));
+        }
+        scenery.step();
+        let mut env = Self {
+            scenery,
+            world: PhysicsWorld::new(),
+            table: ColliderHandle::invalid(),
+            gripper: Gripper { palm: RigidBodyHandle::invalid(), fingers: [RigidBodyHandle::invalid(); 2], joints: [ImpulseJointHandle::invalid(); 2], commanded: 0.0 },
+            object: RigidBodyHandle::invalid(),
+            gripper_velocity: Vector::ZERO,
+            goal: [0.0; 3],
+            controller,
+            steps: 0,
+            spec,
+            config,
+        };
+        env.reset(0);
+        env
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TabletopConfig {
+        &self.config
+    }
+
+    /// The current state, unpacked.
+    pub fn state(&self) -> TabletopState {
+        let (opening, opening_rate) = self.gripper.opening(&self.world, &self.config.gripper);
+        let object = &self.world.bodies[self.object];
+        TabletopState {
+            gripper: self.gripper.position(&self.world).to_array(),
+            object: object.translation().to_array(),
+            gripper_velocity: self.gripper_velocity.to_array(),
+            object_velocity: object.linvel().to_array(),
+            object_angular_velocity: object.angvel().to_array(),
+            opening,
+            opening_rate,
+        }
+    }
+
+    /// The object's orientation `[x, y, z, w]`.
+    pub fn object_rotation(&self) -> [f32; 4] {
+        self.world.bodies[self.object].rotation().to_array()
+    }
+
+    /// The starting object position and goal of instance `seed`.
+    pub fn instance(&self, seed: u64) -> ([f32; 3], [f32; 3]) {
+        // One stream per task name, so the tasks do not share their draws.
+        let stream = self.config.task.name().bytes().fold(0u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(stream);
+        let mut draw = |range: [[f32; 2]; 2]| {
+            let pick = |i: usize, rng: &mut ChaCha8Rng| {
+                if range[0][i] < range[1][i] { rng.random_range(range[0][i]..range[1][i]) } else { range[0][i] }
+            };
+            let x = pick(0, &mut rng);
+            [x, pick(1, &mut rng)]
+        };
+        let [ox, oy] = draw(self.config.object_range);
+        let [gx, gy] = draw(self.config.goal_range);
+        ([ox, oy, self.config.object.half_height()], [gx, gy, self.config.goal_height])
+    }
+
+    fn build(&mut self, state: &TabletopState) {
+        let c = &self.config;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = c.substep_dt;
+        world.integration_parameters.num_solver_iterations = 8;
+        // Stiffer contacts than rapier's default 30 Hz: its soft contacts scale with the bodies'
+        // masses, and a 100 g block squeezed by the fingers sank centimetres into them.
+        world.integration_parameters.contact_softness.natural_frequency = c.contact_frequency;
+        let (_, table) = world.insert(
+            RigidBodyBuilder::fixed(),
+            ColliderBuilder::cuboid(0.4, 0.4, 0.02).translation(Vector::new(0.0, 0.0, -0.02)).friction(c.table_friction),
+        );
+        let fixed = world.insert_body(RigidBodyBuilder::fixed());
+        for collider in fixture_colliders(c) {
+            world.insert_collider(collider, Some(fixed));
+        }
+        let boxes = c.object.boxes();
+        let volume: f32 = boxes.iter().map(|(_, h)| 8.0 * h[0] * h[1] * h[2]).sum();
+        let object = world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::from_array(state.object))
+                .linvel(Vector::from_array(state.object_velocity))
+                .angvel(Vector::from_array(state.object_angular_velocity))
+                .ccd_enabled(true),
+        );
+        for (at, [x, y, z]) in boxes {
+            world.insert_collider(
+                ColliderBuilder::cuboid(x, y, z)
+                    .translation(Vector::from_array(at))
+                    .density(c.object_mass / volume)
+                    .friction(c.object_friction),
+                Some(object),
+            );
+        }
+        let gripper = Gripper::insert(
+            &mut world,
+            &c.gripper,
+            Vector::from_array(state.gripper),
+            state.opening.clamp(0.0, c.gripper.max_opening),
+            state.opening_rate,
+            Vector::from_array(state.gripper_velocity),
+        );
+        self.world = world;
+        self.table = table;
+        self.gripper = gripper;
+        self.object = object;
+        self.gripper_velocity = Vector::from_array(state.gripper_velocity);
+        self.steps = 0;
+    }
+
+    /// Moves the grip point by `delta` over one substep: stopped by fixed scenery (the swept
+    /// palm and fingers against bin walls and the pole) and kept inside the workspace.
+    fn move_gripper(&mut self, delta: Vector) {
+        let pose = *self.world.bodies[self.gripper.palm].position();
+        let mut movement = delta;
+        if !self.config.fixtures.is_empty() {
+            let (opening, _) = self.gripper.opening(&self.world, &self.config.gripper);
+            let shape = self.config.gripper.swept_shape(opening);
+            let queries = self.scenery.query_pipeline();
+            movement = self.controller.move_shape(self.config.substep_dt, &queries, &*shape, &pose, delta, |_| {}).translation;
+        }
+        let next = (pose.translation + movement).clamp(self.config.workspace_min(), self.config.workspace_max());
+        self.world.bodies[self.gripper.palm].set_next_kinematic_translation(next);
+    }
+}
+
+impl Env for TabletopEnv {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: u64) -> Observation {
+        let (object, goal) = self.instance(seed);
+        self.goal = goal;
+        let state = TabletopState {
+            gripper: self.config.gripper_home,
+            object,
+            gripper_velocity: [0.0; 3],
+            object_velocity: [0.0; 3],
+            object_angular_velocity: [0.0; 3],
+            opening: self.config.gripper.max_opening,
+            opening_rate: 0.0,
+        };
+        self.build(&state);
+        self.observe()
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        EnvError::check_vector("action", action, self.spec.action_dim)?;
+        let a: Vec<f32> = action.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+        let opening = 0.5 * (a[3] + 1.0) * self.config.gripper.max_opening;
+        self.gripper.command_opening(&mut self.world, &self.config.gripper, opening);
+        // The grip point moves exactly `action_scale * a` this step. Its velocity blends from the
+        // last step's (in the observation) to this step's mean along
+        // `v(s) = v0 + (v1 - v0) (4s - 3s^2)`, `s` in [0, 1]: it integrates to the commanded
+        // offset and ends at `v1`, so a reversal does not jerk a held block out of the fingers
+        // in one substep, and no hidden state is left for `reset_to_state` to miss.
+        let d = Vector::new(a[0], a[1], a[2]) * self.config.action_scale;
+        let v0_t = self.gripper_velocity * self.config.step_duration();
+        let n = self.config.substeps as f32;
+        let profile = |s: f32| 2.0 * s * s - s * s * s;
+        let before = self.gripper.position(&self.world);
+        for k in 0..self.config.substeps {
+            let (s0, s1) = (k as f32 / n, (k + 1) as f32 / n);
+            self.move_gripper(v0_t * (s1 - s0) + (d - v0_t) * (profile(s1) - profile(s0)));
+            self.gripper.center(&mut self.world, &self.config.gripper);
+            self.world.step();
+        }
+        self.gripper_velocity = (self.gripper.position(&self.world) - before) / self.config.step_duration();
+        self.steps += 1;
+        let obs = self.observe();
+        let success = self.is_success(&obs.achieved_goal, &obs.desired_goal);
+        Ok(Step {
+            reward: if success { 0.0 } else { -1.0 },
+            terminated: false,
+            truncated: self.steps >= self.spec.max_episode_steps,
+            success,
+            obs,
+        })
+    }
+
+    fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
+        EnvError::check_vector("observation", observation, OBS_DIM)?;
+        EnvError::check_vector("desired goal", desired_goal, 3)?;
+        let state = TabletopState::from_observation(observation);
+        let c = &self.config;
+        let (lo, hi) = (c.workspace_min().to_array(), c.workspace_max().to_array());
+        let tolerance = 1e-3;
+        for i in 0..3 {
+            if state.gripper[i] < lo[i] - tolerance || state.gripper[i] > hi[i] + tolerance {
+                return Err(EnvError::InfeasibleState(format!(
+                    "gripper {:?} is outside the workspace {lo:?}..{hi:?}",
+                    state.gripper
+                )));
+            }
+            if state.object[i] < c.workspace[0][i] - 0.05 || state.object[i] > c.workspace[1][i] + 0.05 {
+                return Err(EnvError::InfeasibleState(format!("object {:?} is off the table", state.object)));
+            }
+        }
+        if state.object[2] < c.object.half_height() - 0.01 {
+            return Err(EnvError::InfeasibleState(format!(
+                "object centre at z = {:.3} is inside the table (it rests at {:.3})",
+                state.object[2],
+                c.object.half_height()
+            )));
+        }
+        if !(-tolerance..=c.gripper.max_opening + tolerance).contains(&state.opening) {
+            return Err(EnvError::InfeasibleState(format!(
+                "finger opening {:.3} is outside 0..{}",
+                state.opening, c.gripper.max_opening
+            )));
+        }
+        self.goal = [desired_goal[0], desired_goal[1], desired_goal[2]];
+        self.build(&state);
+        // The object must not start inside fixed scenery (a block inside a bin wall).
+        if self.object_overlaps_fixture() {
+            return Err(EnvError::InfeasibleState(format!(
+                "object at {:?} overlaps a fixture (bin wall or pole)",
+                state.object
+            )));
+        }
+        Ok(self.observe())
+    }
+
+    fn observe(&self) -> Observation {
+        let state = self.state();
+        Observation { observation: state.to_observation(), achieved_goal: state.object.to_vec(), desired_goal: self.goal.to_vec() }
+    }
+
+    fn scene(&self) -> Scene {
+        let identity = [0.0, 0.0, 0.0, 1.0];
+        let mut bodies = vec![SceneBody {
+            name: "table".into(),
+            kind: BodyKind::Table,
+            shape: SceneShape::Cuboid { half_extents: [0.4, 0.4, 0.02] },
+            translation: [0.0, 0.0, -0.02],
+            rotation: identity,
+        }];
+        for (i, fixture) in self.config.fixtures.iter().enumerate() {
+            for (j, (shape, at)) in fixture.parts().into_iter().enumerate() {
+                bodies.push(SceneBody { name: format!("fixture/{i}/{j}"), kind: BodyKind::Wall, shape, translation: at, rotation: identity });
+            }
+        }
+        let g = &self.config.gripper;
+        let palm = self.world.bodies[self.gripper.palm].translation();
+        bodies.push(SceneBody {
+            name: "gripper/palm".into(),
+            kind: BodyKind::Gripper,
+            shape: SceneShape::Cuboid { half_extents: g.palm_half_extents },
+            translation: (palm + Vector::new(0.0, 0.0, g.palm_offset())).to_array(),
+            rotation: identity,
+        });
+        for (finger, name) in self.gripper.fingers.iter().zip(["gripper/finger+y", "gripper/finger-y"]) {
+            bodies.push(SceneBody {
+                name: name.into(),
+                kind: BodyKind::Gripper,
+                shape: SceneShape::Cuboid { half_extents: g.finger_half_extents },
+                translation: self.world.bodies[*finger].translation().to_array(),
+                rotation: identity,
+            });
+        }
+        let object = &self.world.bodies[self.object];
+        let (at, rot) = (object.translation(), *object.rotation());
+        for (i, (centre, half)) in self.config.object.boxes().into_iter().enumerate() {
+            bodies.push(SceneBody {
+                name: format!("object/{i}"),
+                kind: BodyKind::Object,
+                shape: SceneShape::Cuboid { half_extents: half },
+                translation: (at + rot * Vector::from_array(centre)).to_array(),
+                rotation: rot.to_array(),
+            });
+        }
+        Scene {
+            bodies,
+            markers: vec![SceneMarker { name: "goal".into(), position: self.goal }],
+            bounds: [[-0.3, -0.3, 0.0], [0.3, 0.3, 0.3]],
+        }
+    }
+}
+
+impl TabletopEnv {
+    /// Whether one of the object's boxes intersects a fixture (the table does not count).
+    fn object_overlaps_fixture(&self) -> bool {
+        let object = &self.world.bodies[self.object];
+        object.colliders().iter().any(|&handle| {
+            let collider = &self.world.colliders[handle];
+            let pose = *object.position() * *collider.position_wrt_parent().unwrap_or(&Pose::IDENTITY);
+            self.scenery.intersect_shape(pose, collider.shape(), QueryFilter::default()).next().is_some()
+        })
+    }
+}
