@@ -5,12 +5,15 @@
 //! first state and stepping its actions; [`DemoSet`] reads and writes demo files (see
 //! [`demo`] for the format).
 //!
-//! Generators: the maze's RRT expert ([`maze`]).
+//! Generators: the maze's RRT expert ([`maze`]); the scripted experts of pick and place, bin and
+//! hollow ([`tabletop`]).
 
 pub mod demo;
 pub mod maze;
 pub mod rrt;
+pub mod tabletop;
 
+use crisp_env::tabletop::TabletopEnv;
 use crisp_env::{Env, EnvError, TaskKind, maze::MazeEnv};
 pub use demo::{DemoError, DemoErrorKind, DemoSet, Episode, FORMAT_VERSION, write_atomically};
 use rand::SeedableRng;
@@ -58,6 +61,7 @@ pub struct Generated {
 pub fn generator_name(task: TaskKind) -> &'static str {
     match task {
         TaskKind::Maze => "rrt",
+        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow => "scripted",
     }
 }
 
@@ -71,6 +75,10 @@ pub fn attempt(task: TaskKind, seed: u64, k: u64) -> Result<Episode, DemoFailure
         TaskKind::Maze => {
             let mut env = MazeEnv::new();
             maze::demo(&mut env, layout, &maze::MazeExpertConfig::default(), &mut rng).map(|(e, _)| e)
+        }
+        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow => {
+            let mut env = TabletopEnv::new(task.tabletop().expect("a table-top task"));
+            tabletop::demo(&mut env, layout, &tabletop::TabletopExpertConfig::default(), &mut rng)
         }
     }
 }

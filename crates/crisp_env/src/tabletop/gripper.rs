@@ -1,8 +1,8 @@
 //! The two-finger gripper of the table-top tasks.
 //!
 //! The palm is a kinematic body moved at the end effector (the authors' Fetch arm is likewise
-//! position-controlled there). Each finger is a **dynamic** body on a prismatic joint to the
-//! palm, closed and opened by the joint's position motor whose force is capped
+//! position-controlled there). Each finger is a **dynamic** body on a joint to the palm that
+//! slides along y, closed and opened by the joint's position motor whose force is capped
 //! ([`GripperConfig::finger_force`]). A block is held only by what the physics gives: the two
 //! fingers press on its sides with that force and friction carries its weight. No grasp aid.
 //!
@@ -35,6 +35,14 @@ pub struct GripperConfig {
     pub finger_friction: f32,
     /// Gap kept between the finger bottoms and the table at the lowest gripper position.
     pub table_clearance: f32,
+    /// Each finger hangs from the palm on a stiff spring along x and z whose force is capped
+    /// (N/m, N s/m, N): the fingers follow the palm closely in free motion, but pressing a block
+    /// into the table or a bin wall never pushes harder than `mount_force`, so nothing tunnels.
+    pub mount_stiffness: f32,
+    /// See `mount_stiffness`.
+    pub mount_damping: f32,
+    /// See `mount_stiffness`; also caps the symmetry linkage.
+    pub mount_force: f32,
     /// Stiffness (N/m) and damping (N s/m) of the linkage that keeps the fingers symmetric.
     pub linkage_stiffness: f32,
     /// See `linkage_stiffness`.
@@ -44,7 +52,7 @@ pub struct GripperConfig {
 impl Default for GripperConfig {
     fn default() -> Self {
         Self {
-            finger_half_extents: [0.015, 0.006, 0.025],
+            finger_half_extents: [0.015, 0.006, 0.035],
             palm_half_extents: [0.02, 0.08, 0.01],
             max_opening: 0.12,
             finger_force: 15.0,
@@ -53,6 +61,9 @@ impl Default for GripperConfig {
             finger_mass: 0.2,
             finger_friction: 1.5,
             table_clearance: 0.002,
+            mount_stiffness: 20_000.0,
+            mount_damping: 250.0,
+            mount_force: 40.0,
             linkage_stiffness: 20_000.0,
             linkage_damping: 200.0,
         }
@@ -128,20 +139,27 @@ impl Gripper {
                 RigidBodyBuilder::dynamic()
                     .translation(at + Vector::new(0.0, offset, 0.0))
                     .linvel(velocity + Vector::new(0.0, side * 0.5 * width_rate, 0.0))
-                    .gravity_scale(0.0)
-                    .ccd_enabled(true),
+                    .gravity_scale(0.0),
                 ColliderBuilder::cuboid(fx, fy, fz)
                     .density(config.finger_mass / finger_volume)
                     .friction(config.finger_friction),
             );
-            let axis = Vector::new(0.0, side, 0.0);
-            let joint = PrismaticJointBuilder::new(axis)
+            let (lo, hi) = (config.finger_offset(0.0), config.finger_offset(config.max_opening));
+            let grip = side * config.finger_offset(width);
+            let (wk, wd, wf) = (config.mount_stiffness, config.mount_damping, config.mount_force);
+            let joint = GenericJointBuilder::new(JointAxesMask::ANG_AXES)
                 .local_anchor1(Vector::ZERO)
                 .local_anchor2(Vector::ZERO)
-                .limits([config.finger_offset(0.0), config.finger_offset(config.max_opening)])
-                .motor_model(MotorModel::ForceBased)
-                .motor_position(config.finger_offset(width), config.finger_stiffness, config.finger_damping)
-                .motor_max_force(config.finger_force);
+                .limits(JointAxis::LinY, if side > 0.0 { [lo, hi] } else { [-hi, -lo] })
+                .motor_model(JointAxis::LinY, MotorModel::ForceBased)
+                .motor_position(JointAxis::LinY, grip, config.finger_stiffness, config.finger_damping)
+                .motor_max_force(JointAxis::LinY, config.finger_force)
+                .motor_model(JointAxis::LinX, MotorModel::ForceBased)
+                .motor_position(JointAxis::LinX, 0.0, wk, wd)
+                .motor_max_force(JointAxis::LinX, wf)
+                .motor_model(JointAxis::LinZ, MotorModel::ForceBased)
+                .motor_position(JointAxis::LinZ, 0.0, wk, wd)
+                .motor_max_force(JointAxis::LinZ, wf);
             joints[i] = world.insert_impulse_joint(palm, finger, joint);
             fingers[i] = finger;
         }
@@ -168,7 +186,7 @@ impl Gripper {
         let [left, right] = self.fingers.map(|f| &world.bodies[f]);
         let offset = 0.5 * (left.translation().y + right.translation().y) - palm_y;
         let rate = 0.5 * (left.linvel().y + right.linvel().y) - palm_vy;
-        let force = -config.linkage_stiffness * offset - config.linkage_damping * rate;
+        let force = (-config.linkage_stiffness * offset - config.linkage_damping * rate).clamp(-config.mount_force, config.mount_force);
         for finger in self.fingers {
             let body = &mut world.bodies[finger];
             body.reset_forces(false);
@@ -185,9 +203,9 @@ impl Gripper {
         }
         self.commanded = width;
         let target = config.finger_offset(width);
-        for joint in self.joints {
+        for (joint, side) in self.joints.into_iter().zip([1.0, -1.0]) {
             if let Some(joint) = world.impulse_joints.get_mut(joint, true) {
-                joint.data.set_motor_position(JointAxis::LinX, target, config.finger_stiffness, config.finger_damping);
+                joint.data.set_motor_position(JointAxis::LinY, side * target, config.finger_stiffness, config.finger_damping);
             }
         }
     }

@@ -226,7 +226,7 @@ impl TabletopConfig {
             TabletopTask::Pick => (cube, vec![], [[-0.15, -0.15], [0.15, 0.15]], [[-0.15, -0.15], [0.15, 0.15]], 0.125, 0.05, 7),
             TabletopTask::Bin => (
                 cube,
-                vec![Fixture::Bin { center: [0.15, 0.0], inner_half: 0.05, wall_half_thickness: 0.004, height: 0.04 }],
+                vec![Fixture::Bin { center: [0.15, 0.0], inner_half: 0.05, wall_half_thickness: 0.01, height: 0.04 }],
                 [[-0.15, -0.15], [0.02, 0.15]],
                 [[0.15, 0.0], [0.15, 0.0]],
                 0.025,
@@ -499,12 +499,16 @@ impl TabletopEnv {
         world.gravity = Vector::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = c.substep_dt;
         world.integration_parameters.num_solver_iterations = 8;
+        // Objects here are centimetres across: rapier's tolerances (prediction distance, contact
+        // recycling distance) scale with `length_unit`, and at its default of 1 m a recycled
+        // contact between a finger and the hollow block 1 cm away kept pushing the block.
+        world.integration_parameters.length_unit = 0.05;
         // Stiffer contacts than rapier's default 30 Hz: its soft contacts scale with the bodies'
         // masses, and a 100 g block squeezed by the fingers sank centimetres into them.
         world.integration_parameters.contact_softness.natural_frequency = c.contact_frequency;
         let (_, table) = world.insert(
             RigidBodyBuilder::fixed(),
-            ColliderBuilder::cuboid(0.4, 0.4, 0.02).translation(Vector::new(0.0, 0.0, -0.02)).friction(c.table_friction),
+            ColliderBuilder::cuboid(0.4, 0.4, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.table_friction),
         );
         let fixed = world.insert_body(RigidBodyBuilder::fixed());
         for collider in fixture_colliders(c) {
@@ -546,7 +550,7 @@ impl TabletopEnv {
 
     /// Moves the grip point by `delta` over one substep: stopped by fixed scenery (the swept
     /// palm and fingers against bin walls and the pole) and kept inside the workspace.
-    fn move_gripper(&mut self, delta: Vector) {
+    fn move_gripper(&mut self, delta: Vector) -> Vector {
         let pose = *self.world.bodies[self.gripper.palm].position();
         let mut movement = delta;
         if !self.config.fixtures.is_empty() {
@@ -557,6 +561,7 @@ impl TabletopEnv {
         }
         let next = (pose.translation + movement).clamp(self.config.workspace_min(), self.config.workspace_max());
         self.world.bodies[self.gripper.palm].set_next_kinematic_translation(next);
+        next - pose.translation
     }
 }
 
@@ -590,15 +595,22 @@ impl Env for TabletopEnv {
         // last step's (in the observation) to this step's mean along
         // `v(s) = v0 + (v1 - v0) (4s - 3s^2)`, `s` in [0, 1]: it integrates to the commanded
         // offset and ends at `v1`, so a reversal does not jerk a held block out of the fingers
-        // in one substep, and no hidden state is left for `reset_to_state` to miss.
+        // in one substep, and no hidden state is left for `reset_to_state` to miss. An axis
+        // stopped by the workspace bounds or a fixture loses its carried-over velocity.
         let d = Vector::new(a[0], a[1], a[2]) * self.config.action_scale;
-        let v0_t = self.gripper_velocity * self.config.step_duration();
+        let mut v0_t = self.gripper_velocity * self.config.step_duration();
         let n = self.config.substeps as f32;
         let profile = |s: f32| 2.0 * s * s - s * s * s;
         let before = self.gripper.position(&self.world);
         for k in 0..self.config.substeps {
             let (s0, s1) = (k as f32 / n, (k + 1) as f32 / n);
-            self.move_gripper(v0_t * (s1 - s0) + (d - v0_t) * (profile(s1) - profile(s0)));
+            let wanted = v0_t * (s1 - s0) + (d - v0_t) * (profile(s1) - profile(s0));
+            let moved = self.move_gripper(wanted);
+            for axis in 0..3 {
+                if (moved[axis] - wanted[axis]).abs() > 1e-7 {
+                    v0_t[axis] = 0.0;
+                }
+            }
             self.gripper.center(&mut self.world, &self.config.gripper);
             self.world.step();
         }
@@ -668,8 +680,8 @@ impl Env for TabletopEnv {
         let mut bodies = vec![SceneBody {
             name: "table".into(),
             kind: BodyKind::Table,
-            shape: SceneShape::Cuboid { half_extents: [0.4, 0.4, 0.02] },
-            translation: [0.0, 0.0, -0.02],
+            shape: SceneShape::Cuboid { half_extents: [0.4, 0.4, 0.1] },
+            translation: [0.0, 0.0, -0.1],
             rotation: identity,
         }];
         for (i, fixture) in self.config.fixtures.iter().enumerate() {
@@ -715,6 +727,47 @@ impl Env for TabletopEnv {
 }
 
 impl TabletopEnv {
+    /// What the object touches now (`"table"`, `"fixture"`, `"palm"`, `"finger+y"`,
+    /// `"finger-y"`), with the total normal impulse of the last substep (N s), for debugging
+    /// grasps.
+    pub fn object_contacts(&self) -> Vec<(&'static str, f32)> {
+        let mut out: Vec<(&'static str, f32)> = Vec::new();
+        for &handle in self.world.bodies[self.object].colliders() {
+            for pair in self.world.narrow_phase.contact_pairs_with(handle) {
+                if !pair.has_any_active_contact() {
+                    continue;
+                }
+                let other = if pair.collider1 == handle { pair.collider2 } else { pair.collider1 };
+                let body = self.world.colliders[other].parent();
+                let name = if other == self.table {
+                    "table"
+                } else if body == Some(self.gripper.palm) {
+                    "palm"
+                } else if body == Some(self.gripper.fingers[0]) {
+                    "finger+y"
+                } else if body == Some(self.gripper.fingers[1]) {
+                    "finger-y"
+                } else {
+                    "fixture"
+                };
+                if std::env::var("AABB").is_ok() {
+                    let a = self.world.colliders[handle].compute_aabb();
+                    let b = self.world.colliders[other].compute_aabb();
+                    eprintln!("{name}: object {:?}..{:?} other {:?}..{:?}", a.mins, a.maxs, b.mins, b.maxs);
+                    for m in pair.manifolds() {
+                        eprintln!("   normal {:?} pts {:?}", m.data.normal, m.points.iter().map(|p| (p.local_p1, p.dist, p.data.impulse)).collect::<Vec<_>>());
+                    }
+                }
+                let impulse: f32 = pair.manifolds().iter().flat_map(|m| m.points.iter()).map(|p| p.data.impulse).sum();
+                match out.iter_mut().find(|(n, _)| *n == name) {
+                    Some(entry) => entry.1 += impulse,
+                    None => out.push((name, impulse)),
+                }
+            }
+        }
+        out
+    }
+
     /// Whether one of the object's boxes intersects a fixture (the table does not count).
     fn object_overlaps_fixture(&self) -> bool {
         let object = &self.world.bodies[self.object];

@@ -1,0 +1,50 @@
+//! Success of the scripted table-top experts over instances 0..N: `expert_rates [N] [task]`.
+use crisp_env::TaskKind;
+
+fn main() {
+    if let Ok(spec) = std::env::var("TRACE") {
+        let (task, k) = spec.split_once(':').expect("TRACE=task:instance");
+        let task: TaskKind = task.parse().expect("task");
+        let mut env = crisp_env::tabletop::TabletopEnv::new(task.tabletop().expect("table-top"));
+        let k: u64 = k.parse().expect("instance");
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        rng.set_stream(k);
+        let expert = crisp_expert::tabletop::TabletopExpert::drawn(env.config().clone(), &Default::default(), &mut rng);
+        use crisp_env::Env;
+        let mut obs = env.reset(k);
+        for t in 0..env.spec().max_episode_steps {
+            let a = expert.act(&obs.observation, &obs.desired_goal);
+            let s = crisp_env::tabletop::TabletopState::from_observation(&obs.observation);
+            println!("{t:3} g={:.3?} o={:.3?} w={:.3} held={} a={:.2?} goal={:.3?}", s.gripper, s.object, s.opening, expert.holds(&s), a, obs.desired_goal);
+            obs = env.step(&a).expect("step").obs;
+            if std::env::var("BODIES").is_ok() {
+                for b in env.scene().bodies.iter().filter(|b| b.name.starts_with("gripper/f")) {
+                    println!("      {} {:.4?}", b.name, b.translation);
+                }
+                println!("      contacts {:?}", env.object_contacts());
+            }
+        }
+        return;
+    }
+    let n: u64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100);
+    let only = std::env::args().nth(2);
+    for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] {
+        if only.as_deref().is_some_and(|t| t != task.name()) {
+            continue;
+        }
+        let t0 = std::time::Instant::now();
+        let mut ok = 0;
+        let mut lens = Vec::new();
+        for k in 0..n {
+            match crisp_expert::attempt(task, 0, k) {
+                Ok(e) => {
+                    ok += 1;
+                    lens.push(e.actions.len());
+                }
+                Err(why) => println!("{task} instance {k}: {why}"),
+            }
+        }
+        let mean = lens.iter().sum::<usize>() as f32 / lens.len().max(1) as f32;
+        println!("{task}: {ok}/{n} succeed, mean length {mean:.1}, max {:?}, {:.1?}", lens.iter().max(), t0.elapsed());
+    }
+}

@@ -1,0 +1,186 @@
+//! The scripted experts of the table-top tasks (appendix "Generating expert demonstrations":
+//! pick and place, bin, hollow): approach the object from above with the fingers open, descend,
+//! close, lift, carry, and then hold it at the goal (pick and place), drop it into the bin, or
+//! lower the hollow block over the pole and let go.
+//!
+//! The expert reads only the observation (it is a state-feedback controller with no memory), so
+//! it recovers by itself when a grasp slips: it simply approaches again.
+
+use crisp_env::tabletop::{Fixture, TabletopConfig, TabletopEnv, TabletopState, TabletopTask};
+use crisp_env::{Env, Observation, goal_distance};
+use rand::Rng;
+
+use crate::{DemoFailure, Episode};
+
+/// Margins of the scripted experts (metres).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TabletopExpertConfig {
+    /// Height above the grasp height at which the gripper travels to the object.
+    pub approach_height: f32,
+    /// The gripper descends once its xy is this close to the object's.
+    pub align: f32,
+    /// It closes once it is this close above the grasp height.
+    pub grasp_tolerance: f32,
+    /// The object is held when the opening is within this of its width and it sits between
+    /// the fingers within `held_offset` in x and y (and within the pads' height in z).
+    pub held_slack: f32,
+    /// See `held_slack`.
+    pub held_offset: f32,
+    /// Clearance kept over the bin walls or the pole top while carrying.
+    pub carry_clearance: f32,
+    /// Fraction of the full action used for travel (demos draw one per episode in
+    /// `[speed_min, 1]`, and an approach height in `[1, 1.5] * approach_height`, so that retried
+    /// instances give different demos, as the maze's RRT does).
+    pub speed: f32,
+    /// See `speed`.
+    pub speed_min: f32,
+}
+
+impl Default for TabletopExpertConfig {
+    fn default() -> Self {
+        Self {
+            approach_height: 0.08,
+            align: 0.006,
+            grasp_tolerance: 0.004,
+            held_slack: 0.004,
+            held_offset: 0.015,
+            carry_clearance: 0.025,
+            speed: 1.0,
+            speed_min: 0.8,
+        }
+    }
+}
+
+/// The scripted expert of one table-top task.
+#[derive(Clone, Debug)]
+pub struct TabletopExpert {
+    task: TabletopConfig,
+    config: TabletopExpertConfig,
+}
+
+impl TabletopExpert {
+    /// The expert for a task configuration.
+    pub fn new(task: TabletopConfig, config: TabletopExpertConfig) -> Self {
+        Self { task, config }
+    }
+
+    /// The expert of one demo: speed and approach height drawn from `rng` (see
+    /// [`TabletopExpertConfig::speed`]).
+    pub fn drawn(task: TabletopConfig, config: &TabletopExpertConfig, rng: &mut impl Rng) -> Self {
+        let mut config = config.clone();
+        if config.speed_min < config.speed {
+            config.speed = rng.random_range(config.speed_min..=config.speed);
+        }
+        config.approach_height *= rng.random_range(1.0..=1.5);
+        Self::new(task, config)
+    }
+
+    /// Whether the object sits in the closed fingers.
+    pub fn holds(&self, s: &TabletopState) -> bool {
+        let q = [s.object[0] - s.gripper[0], s.object[1] - s.gripper[1], s.object[2] - s.gripper[2]];
+        // Between the pads: centred in xy, and its centre within the pads' height.
+        s.opening < self.task.object.grasp_width() + self.config.held_slack
+            && q[0].abs() < self.config.held_offset
+            && q[1].abs() < self.config.held_offset
+            && q[2].abs() < self.task.gripper.finger_half_extents[2]
+    }
+
+    /// The action for an observation with goal `goal`.
+    pub fn act(&self, observation: &[f32], goal: &[f32]) -> [f32; 4] {
+        const OPEN: f32 = 1.0;
+        const CLOSE: f32 = -1.0;
+        let s = TabletopState::from_observation(observation);
+        let c = &self.config;
+        let g = s.gripper;
+        let o = s.object;
+        let grasp_z = o[2].max(self.task.gripper.min_height());
+        let xy = |a: [f32; 3], b: [f32; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let toward = |target: [f32; 3], fingers: f32| {
+            let limit = c.speed;
+            let d = (0..3).map(|i| ((target[i] - g[i]) / self.task.action_scale).clamp(-limit, limit)).collect::<Vec<_>>();
+            [d[0], d[1], d[2], fingers]
+        };
+        let goal = [goal[0], goal[1], goal[2]];
+        if self.holds(&s) {
+            // Where the grip point must be for the object to be at `p`.
+            let grip_for = |p: [f32; 3]| [p[0] + g[0] - o[0], p[1] + g[1] - o[1], p[2] + g[2] - o[2]];
+            return match self.task.task {
+                TabletopTask::Pick => toward(grip_for(goal), CLOSE),
+                TabletopTask::Bin | TabletopTask::Hollow => {
+                    let (top, release_z, tolerance) = self.release_plan();
+                    let carry_z = top + c.carry_clearance + self.task.object.half_height();
+                    if xy(o, goal) > tolerance {
+                        // Rise first, then travel over the fixture at the carrying height.
+                        let z = carry_z.max(o[2]);
+                        let target = if o[2] < carry_z - 0.01 { [o[0], o[1], carry_z] } else { [goal[0], goal[1], z] };
+                        toward(grip_for(target), CLOSE)
+                    } else if o[2] > release_z {
+                        toward(grip_for([goal[0], goal[1], release_z]), CLOSE)
+                    } else {
+                        toward(g, OPEN)
+                    }
+                }
+            };
+        }
+        if matches!(self.task.task, TabletopTask::Bin | TabletopTask::Hollow) && xy(o, goal) < 0.02 {
+            // Released over the goal: open and back off upwards.
+            return toward([g[0], g[1], g[2] + self.task.action_scale], OPEN);
+        }
+        let offset = xy(g, o);
+        if g[2] <= grasp_z + c.grasp_tolerance && offset <= 2.5 * c.align {
+            return toward([o[0], o[1], grasp_z], CLOSE);
+        }
+        if offset > c.align {
+            // Travel above the object (rising first if low, not to sweep it away).
+            let z = if offset > 0.02 { grasp_z + c.approach_height } else { g[2] };
+            return toward([o[0], o[1], z], OPEN);
+        }
+        toward([o[0], o[1], grasp_z], OPEN)
+    }
+
+    /// `(height the carried object's bottom must clear, object centre height at release, xy
+    /// tolerance over the goal)` of the bin or the pole.
+    fn release_plan(&self) -> (f32, f32, f32) {
+        let half = self.task.object.half_height();
+        match self.task.fixtures.first() {
+            Some(Fixture::Bin { height, .. }) => (*height, height + half - 0.01, 0.008),
+            Some(Fixture::Pole { height, .. }) => (*height, height + half - 0.02, 0.003),
+            None => (0.0, half, 0.01),
+        }
+    }
+}
+
+/// Runs the expert on instance `instance` of `env` until success or the task's horizon, with
+/// its speed and approach height drawn from `rng`.
+pub fn demo(env: &mut TabletopEnv, instance: u64, config: &TabletopExpertConfig, rng: &mut impl Rng) -> Result<Episode, DemoFailure> {
+    let expert = TabletopExpert::drawn(env.config().clone(), config, rng);
+    let first = env.reset(instance);
+    let budget = env.spec().max_episode_steps;
+    let mut episode = Episode {
+        layout: instance,
+        observations: Vec::new(),
+        achieved_goals: Vec::new(),
+        desired_goals: Vec::new(),
+        actions: Vec::new(),
+    };
+    let push = |e: &mut Episode, o: &Observation| {
+        e.observations.push(o.observation.clone());
+        e.achieved_goals.push(o.achieved_goal.clone());
+        e.desired_goals.push(o.desired_goal.clone());
+    };
+    push(&mut episode, &first);
+    let mut obs = first;
+    loop {
+        if env.is_success(&obs.achieved_goal, &obs.desired_goal) {
+            return Ok(episode);
+        }
+        if episode.actions.len() >= budget {
+            return Err(DemoFailure::TooLong { steps: budget, distance: goal_distance(&obs.achieved_goal, &obs.desired_goal) });
+        }
+        let action = expert.act(&obs.observation, &obs.desired_goal).to_vec();
+        obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
+        episode.actions.push(action);
+        push(&mut episode, &obs);
+    }
+}
