@@ -184,3 +184,45 @@ pub fn demo(env: &mut TabletopEnv, instance: u64, config: &TabletopExpertConfig,
         push(&mut episode, &obs);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crisp_env::TaskKind;
+
+    #[test]
+    fn each_expert_succeeds_on_at_least_95_of_100_instances() {
+        for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] {
+            let ok = (0..100).filter(|&k| crate::attempt(task, 0, k).is_ok()).count();
+            assert!(ok >= 95, "{task}: {ok}/100");
+        }
+    }
+
+    #[test]
+    fn demos_replay_exactly_from_their_first_state() {
+        for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] {
+            let mut env = task.make();
+            for k in 0..3 {
+                let demo = crate::attempt(task, 0, k).expect("expert succeeds");
+                let replay = crate::replay(env.as_mut(), &demo).expect("valid demo");
+                assert!(replay.success, "{task} demo {k}");
+                assert!(replay.max_state_error < 1e-4, "{task} demo {k}: {}", replay.max_state_error);
+            }
+        }
+    }
+
+    #[test]
+    fn the_expert_holds_only_a_block_between_closed_fingers() {
+        let env = TabletopEnv::new(TabletopTask::Pick);
+        let expert = TabletopExpert::new(env.config().clone(), TabletopExpertConfig::default());
+        let mut s = env.state();
+        s.gripper = s.object;
+        s.opening = 0.05;
+        assert!(expert.holds(&s));
+        s.opening = 0.1;
+        assert!(!expert.holds(&s), "open fingers");
+        s.opening = 0.05;
+        s.gripper[0] += 0.03;
+        assert!(!expert.holds(&s), "block beside the fingers");
+    }
+}

@@ -124,12 +124,11 @@ impl Gripper {
         width_rate: f32,
         velocity: Vector,
     ) -> Self {
-        let [px, py, pz] = config.palm_half_extents;
         let [fx, fy, fz] = config.finger_half_extents;
-        let (palm, _) = world.insert(
-            RigidBodyBuilder::kinematic_position_based().translation(at),
-            ColliderBuilder::cuboid(px, py, pz).translation(Vector::new(0.0, 0.0, config.palm_offset())),
-        );
+        // The palm has no collider in the physics world: a kinematic body pushes with unbounded
+        // force and could crush a tilted block into the table. Only the force-capped fingers
+        // touch objects; the palm still stops at fixtures (it is part of `swept_shape`).
+        let palm = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(at));
         let finger_volume = 8.0 * fx * fy * fz;
         let mut fingers = [palm; 2];
         let mut joints = [ImpulseJointHandle::invalid(); 2];

@@ -39,6 +39,10 @@ pub use gripper::{Gripper, GripperConfig};
 
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
+/// Half side of the table top (m). Wide enough that the gripper, confined to its workspace
+/// (x, y within 0.3 m of the centre), cannot push an object over the edge.
+pub const TABLE_HALF: f32 = 0.6;
+
 /// Observation length: `[dx, o, q, e]` = 3 + 3 + 3 + 11.
 pub const OBS_DIM: usize = 20;
 
@@ -508,7 +512,7 @@ impl TabletopEnv {
         world.integration_parameters.contact_softness.natural_frequency = c.contact_frequency;
         let (_, table) = world.insert(
             RigidBodyBuilder::fixed(),
-            ColliderBuilder::cuboid(0.4, 0.4, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.table_friction),
+            ColliderBuilder::cuboid(TABLE_HALF, TABLE_HALF, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.table_friction),
         );
         let fixed = world.insert_body(RigidBodyBuilder::fixed());
         for collider in fixture_colliders(c) {
@@ -680,7 +684,7 @@ impl Env for TabletopEnv {
         let mut bodies = vec![SceneBody {
             name: "table".into(),
             kind: BodyKind::Table,
-            shape: SceneShape::Cuboid { half_extents: [0.4, 0.4, 0.1] },
+            shape: SceneShape::Cuboid { half_extents: [TABLE_HALF, TABLE_HALF, 0.1] },
             translation: [0.0, 0.0, -0.1],
             rotation: identity,
         }];
@@ -750,14 +754,6 @@ impl TabletopEnv {
                 } else {
                     "fixture"
                 };
-                if std::env::var("AABB").is_ok() {
-                    let a = self.world.colliders[handle].compute_aabb();
-                    let b = self.world.colliders[other].compute_aabb();
-                    eprintln!("{name}: object {:?}..{:?} other {:?}..{:?}", a.mins, a.maxs, b.mins, b.maxs);
-                    for m in pair.manifolds() {
-                        eprintln!("   normal {:?} pts {:?}", m.data.normal, m.points.iter().map(|p| (p.local_p1, p.dist, p.data.impulse)).collect::<Vec<_>>());
-                    }
-                }
                 let impulse: f32 = pair.manifolds().iter().flat_map(|m| m.points.iter()).map(|p| p.data.impulse).sum();
                 match out.iter_mut().find(|(n, _)| *n == name) {
                     Some(entry) => entry.1 += impulse,
@@ -776,5 +772,212 @@ impl TabletopEnv {
             let pose = *object.position() * *collider.position_wrt_parent().unwrap_or(&Pose::IDENTITY);
             self.scenery.intersect_shape(pose, collider.shape(), QueryFilter::default()).next().is_some()
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::goal_distance;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    const TASKS: [TabletopTask; 3] = [TabletopTask::Pick, TabletopTask::Bin, TabletopTask::Hollow];
+
+    fn state(env: &TabletopEnv) -> TabletopState {
+        env.state()
+    }
+
+    /// The pick task with the gripper open around the block at grasp height.
+    fn around_block(seed: u64) -> TabletopEnv {
+        let mut env = TabletopEnv::new(TabletopTask::Pick);
+        let obs = env.reset(seed);
+        let mut s = state(&env);
+        s.gripper = [s.object[0], s.object[1], env.config().gripper.min_height()];
+        env.reset_to_state(&s.to_observation(), &obs.desired_goal).expect("feasible");
+        env
+    }
+
+    fn step(env: &mut TabletopEnv, a: [f32; 4]) -> TabletopState {
+        env.step(&a).expect("valid action");
+        state(env)
+    }
+
+    #[test]
+    fn dimensions_and_horizons_match_the_paper() {
+        for (task, horizon) in TASKS.into_iter().zip([49, 64, 100]) {
+            let mut env = TabletopEnv::new(task);
+            let obs = env.reset(7);
+            assert_eq!(obs.observation.len(), 20);
+            assert_eq!((obs.achieved_goal.len(), obs.desired_goal.len()), (3, 3));
+            assert_eq!(env.spec().action_dim, 4);
+            assert_eq!(env.spec().max_episode_steps, horizon, "{task:?}");
+            assert_eq!(&obs.observation[3..6], &obs.achieved_goal[..], "the achieved goal is the object");
+        }
+    }
+
+    #[test]
+    fn a_dropped_block_comes_to_rest_on_the_table() {
+        let mut env = TabletopEnv::new(TabletopTask::Pick);
+        let obs = env.reset(1);
+        let mut s = state(&env);
+        s.object[2] = 0.1;
+        env.reset_to_state(&s.to_observation(), &obs.desired_goal).expect("feasible");
+        for _ in 0..40 {
+            step(&mut env, [0.0, 0.0, 0.0, 1.0]);
+        }
+        let s = state(&env);
+        assert!((s.object[2] - 0.025).abs() < 0.002, "rests at z = {}", s.object[2]);
+        let speed = s.object_velocity.iter().map(|v| v * v).sum::<f32>().sqrt();
+        assert!(speed < 0.01, "still moving at {speed} m/s");
+    }
+
+    #[test]
+    fn closed_fingers_lift_and_carry_a_block_then_open_fingers_release_it() {
+        let mut env = around_block(4);
+        for _ in 0..3 {
+            step(&mut env, [0.0, 0.0, 0.0, -1.0]);
+        }
+        for _ in 0..3 {
+            step(&mut env, [0.0, 0.0, 1.0, -1.0]);
+        }
+        // 50 steps of carrying: circles, reversals, up and down, fingers closed.
+        for t in 0..50 {
+            let phase = t as f32 * 0.4;
+            let a = [phase.cos(), phase.sin(), if t % 10 < 5 { 0.4 } else { -0.4 }, -1.0];
+            let s = step(&mut env, a);
+            let q = [s.object[0] - s.gripper[0], s.object[1] - s.gripper[1]];
+            assert!(q[0].abs() < 0.01 && q[1].abs() < 0.01, "step {t}: block slid to {q:?} in the fingers");
+            assert!(s.object[2] > 0.05, "step {t}: block dropped to z = {}", s.object[2]);
+        }
+        for _ in 0..20 {
+            step(&mut env, [0.0, 0.0, 0.0, 1.0]);
+        }
+        let s = state(&env);
+        assert!(s.opening > 0.11, "fingers open to {}", s.opening);
+        assert!(s.object[2] < 0.03, "released block at z = {}", s.object[2]);
+    }
+
+    #[test]
+    fn reset_to_a_held_block_state_behaves_like_the_original() {
+        let mut env = around_block(9);
+        let goal = env.observe().desired_goal;
+        let plan: Vec<[f32; 4]> = [[0.0, 0.0, 0.0, -1.0]; 2]
+            .into_iter()
+            .chain([[0.0, 0.0, 1.0, -1.0]; 2])
+            .chain((0..12).map(|t| [0.8 * (t as f32 * 0.5).cos(), 0.6, 0.1, -1.0]))
+            .collect();
+        for a in &plan[..6] {
+            env.step(a).expect("valid");
+        }
+        let held = env.observe();
+        assert!(held.observation[18] < 0.051, "the block is held: opening {}", held.observation[18]);
+        let mut copy = TabletopEnv::new(TabletopTask::Pick);
+        copy.reset(50);
+        let back = copy.reset_to_state(&held.observation, &goal).expect("feasible");
+        for (a, b) in back.observation.iter().zip(&held.observation) {
+            assert!((a - b).abs() < 1e-5, "round trip {:?} vs {:?}", back.observation, held.observation);
+        }
+        for a in &plan[6..] {
+            let x = env.step(a).expect("valid").obs;
+            let y = copy.step(a).expect("valid").obs;
+            let d = goal_distance(&x.achieved_goal, &y.achieved_goal);
+            assert!(d < 0.005, "object paths part by {d} m");
+            assert!(y.observation[18] < 0.051, "the copy still holds the block");
+        }
+    }
+
+    #[test]
+    fn stepping_is_deterministic() {
+        for task in TASKS {
+            let run = || {
+                let mut env = TabletopEnv::new(task);
+                env.reset(3);
+                (0..60)
+                    .map(|i| {
+                        let t = i as f32 * 0.3;
+                        env.step(&[t.sin(), t.cos(), -0.3, (2.0 * t).sin()]).expect("valid").obs.observation
+                    })
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(run(), run(), "{task:?}");
+        }
+    }
+
+    #[test]
+    fn random_actions_keep_the_physics_finite_and_on_the_table() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for task in TASKS {
+            let mut env = TabletopEnv::new(task);
+            for episode in 0..10 {
+                env.reset(episode);
+                for _ in 0..100 {
+                    let a: Vec<f32> = (0..4).map(|_| rng.random_range(-1.0..1.0)).collect();
+                    let obs = env.step(&a).expect("valid").obs;
+                    assert!(obs.observation.iter().all(|v| v.is_finite()), "{task:?}: {:?}", obs.observation);
+                    // No tunnelling into the table, no explosions. (A fast sweep may fling an
+                    // object off the table; that is physics, not a fault.)
+                    let o = &obs.achieved_goal;
+                    if o[0].abs() < TABLE_HALF - 0.05 && o[1].abs() < TABLE_HALF - 0.05 {
+                        assert!(o[2] > -0.005 && o[2] < 0.5, "{task:?}: object at z = {}", o[2]);
+                    }
+                    let speed = obs.observation[12..15].iter().map(|v| v * v).sum::<f32>().sqrt();
+                    assert!(speed < 5.0, "{task:?}: object moving at {speed} m/s");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_gripper_stops_at_the_pole_and_the_bin_walls() {
+        for task in [TabletopTask::Bin, TabletopTask::Hollow] {
+            let mut env = TabletopEnv::new(task);
+            let obs = env.reset(0);
+            let mut s = state(&env);
+            s.gripper = [-0.1, 0.0, env.config().gripper.min_height() + 0.005];
+            env.reset_to_state(&s.to_observation(), &obs.desired_goal).expect("feasible");
+            for _ in 0..15 {
+                step(&mut env, [1.0, 0.0, 0.0, 1.0]);
+            }
+            // The fingers (x half 0.015) end up outside the fixture, not through it.
+            let x = state(&env).gripper[0];
+            let stop = match &env.config().fixtures[0] {
+                Fixture::Bin { center, inner_half, wall_half_thickness, .. } => center[0] - inner_half - 2.0 * wall_half_thickness,
+                Fixture::Pole { center, radius, .. } => center[0] - radius,
+            };
+            assert!(x < stop - 0.01 && x > stop - 0.03, "{task:?}: gripper at x = {x}, fixture face at {stop}");
+        }
+    }
+
+    #[test]
+    fn bad_actions_and_states_are_errors() {
+        let mut env = TabletopEnv::new(TabletopTask::Bin);
+        let obs = env.reset(0);
+        assert!(matches!(env.step(&[0.0; 3]), Err(EnvError::WrongDimension { .. })));
+        assert!(matches!(env.step(&[0.0, f32::NAN, 0.0, 0.0]), Err(EnvError::NotFinite { index: 1, .. })));
+        assert!(matches!(env.reset_to_state(&obs.observation[..19], &obs.desired_goal), Err(EnvError::WrongDimension { .. })));
+        let mut sunk = obs.observation.clone();
+        sunk[5] = -0.02;
+        assert!(matches!(env.reset_to_state(&sunk, &obs.desired_goal), Err(EnvError::InfeasibleState(_))));
+        let mut in_wall = obs.observation.clone();
+        in_wall[3] = 0.15 - 0.05 - 0.01; // the bin's -x wall
+        in_wall[4] = 0.0;
+        let err = env.reset_to_state(&in_wall, &obs.desired_goal).expect_err("inside a wall");
+        assert!(err.to_string().contains("fixture"), "{err}");
+        let mut wide = obs.observation.clone();
+        wide[18] = 0.3;
+        assert!(matches!(env.reset_to_state(&wide, &obs.desired_goal), Err(EnvError::InfeasibleState(_))));
+        let mut away = obs.observation;
+        away[0] = 2.0;
+        assert!(matches!(env.reset_to_state(&away, &obs.desired_goal), Err(EnvError::InfeasibleState(_))));
+    }
+
+    #[test]
+    fn instances_differ_and_repeat() {
+        let env = TabletopEnv::new(TabletopTask::Pick);
+        assert_eq!(env.instance(5), env.instance(5));
+        assert_ne!(env.instance(5), env.instance(6));
+        let bin = TabletopEnv::new(TabletopTask::Bin);
+        assert_eq!(bin.instance(5).1, [0.15, 0.0, 0.025], "the bin goal is fixed");
     }
 }
