@@ -128,7 +128,7 @@ impl WorkbenchApp {
             demos: DemosPanel::default(),
             env,
             frame: 0,
-            scene_view: SceneView::default(),
+            scene_view: SceneView::for_task(state.task),
             pip: PipPanel::new(state.task),
             curriculum: CurriculumPanel::default(),
             runs: Runs::default(),
@@ -151,6 +151,24 @@ impl WorkbenchApp {
     pub fn screenshot_and_quit(&mut self, path: std::path::PathBuf, delay: web_time::Duration) {
         self.autoshot = Some((path, web_time::Instant::now() + delay, false));
         self.screenshot_run = true;
+    }
+
+    /// Switches the workbench to another task: the Scene environment and view, the PIP stepper
+    /// (with a primitive that fits the task) and the training form follow. Loads no demos.
+    pub fn set_task(&mut self, task: TaskKind) {
+        self.state.task = task;
+        self.env = task.make();
+        self.scene_view = SceneView::for_task(task);
+        let pending = self.pip.pending_steps;
+        self.pip = PipPanel::new(task);
+        self.pip.pending_steps = pending;
+        if task != TaskKind::Maze && self.state.pip.primitive == crate::pip_view::PrimitiveChoice::Bundled {
+            self.state.pip.primitive = crate::pip_view::PrimitiveChoice::HandMade;
+        }
+        self.pip_restore_primitive();
+        let form = &mut self.state.train;
+        form.config.task = task;
+        form.toml = toml::to_string_pretty(&form.config).unwrap_or_default();
     }
 
     /// Shows or hides the frame time in the status bar.

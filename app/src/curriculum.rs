@@ -6,7 +6,7 @@ use crisp::history::{Phase, d_g_subgoal_distances, proposed_subgoal_distances};
 use egui_plot::{Bar, BarChart, Legend, Line, Plot, VLine};
 
 use crate::WorkbenchApp;
-use crate::scene_view::{Layer, SceneView, colors, xy};
+use crate::scene_view::{Layer, SceneView, colors, xyz};
 
 /// State of the curriculum tab.
 #[derive(Default)]
@@ -23,6 +23,8 @@ pub struct CurriculumPanel {
     /// The demo layout whose `D_g` subgoals are drawn.
     pub d_g_layout: u64,
     view: SceneView,
+    /// An environment of the shown run's task, for drawing its layouts.
+    env: Option<(crisp_env::TaskKind, Box<dyn crisp_env::Env>)>,
 }
 
 const PHASE_COLORS: [egui::Color32; 3] = [egui::Color32::from_rgb(0x6a, 0xa8, 0xff), egui::Color32::from_rgb(0xf0, 0xa0, 0x28), egui::Color32::from_rgb(0xe0, 0x50, 0x80)];
@@ -119,17 +121,25 @@ impl WorkbenchApp {
                 } else {
                     snap.proposed.get(self.curriculum.episode).map_or(crisp_env::Split::Test.range().start, |p| p.0)
                 };
-                self.env.reset(layout);
-                let scene = self.env.scene();
+                let task = run.config.task;
+                if self.curriculum.env.as_ref().is_none_or(|(t, _)| *t != task) {
+                    self.curriculum.env = Some((task, task.make()));
+                    self.curriculum.view = SceneView::for_task(task);
+                }
+                let scene = self.curriculum.env.as_mut().map(|(_, env)| {
+                    env.reset(layout);
+                    env.scene()
+                });
+                let Some(scene) = scene else { return };
                 let mut layers = Vec::new();
-                let d_g: Vec<[f32; 2]> = snap.d_g.iter().filter(|(l, _)| *l == layout).map(|(_, g)| xy(g)).collect();
+                let d_g: Vec<[f32; 3]> = snap.d_g.iter().filter(|(l, _)| *l == layout).map(|(_, g)| xyz(g)).collect();
                 let d_g_path = Layer::Path { points: d_g.clone(), color: colors::DG.gamma_multiply(0.5), width: 1.0 };
                 layers.push(Layer::Dots { points: d_g, color: colors::DG, radius: 0.01 });
                 if self.curriculum.show_d_g {
                     layers.push(d_g_path);
                 } else if let Some((_, subgoals, reached)) = snap.proposed.get(self.curriculum.episode) {
-                    let sg: Vec<[f32; 2]> = subgoals.iter().map(|g| xy(g)).collect();
-                    let rs: Vec<[f32; 2]> = reached.iter().map(|g| xy(g)).collect();
+                    let sg: Vec<[f32; 3]> = subgoals.iter().map(|g| xyz(g)).collect();
+                    let rs: Vec<[f32; 3]> = reached.iter().map(|g| xyz(g)).collect();
                     layers.push(Layer::Path { points: rs.clone(), color: colors::PATH, width: 2.0 });
                     layers.push(Layer::Links { pairs: sg.iter().copied().zip(rs.iter().copied()).collect(), color: colors::MISSED.gamma_multiply(0.6), width: 1.0 });
                     layers.push(Layer::Dots { points: sg.clone(), color: colors::SUBGOAL, radius: 0.01 });

@@ -7,7 +7,7 @@ use crisp_env::{Scene, Split, TaskKind};
 use crisp_expert::{DemoSet, Episode};
 
 use crate::WorkbenchApp;
-use crate::scene_view::{Layer, colors, xy};
+use crate::scene_view::{Layer, colors, xyz};
 
 /// Where the loaded demos came from.
 #[derive(Clone, Debug, Default)]
@@ -129,13 +129,31 @@ impl WorkbenchApp {
             // keep showing why the saved file did not load.
             let error = self.demos.error.take();
             self.state.demo_path = None;
-            self.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
+            self.load_bundled();
             self.demos.error = error.or(self.demos.error.take());
         }
     }
 
-    /// Loads demos from bytes; on failure the old demos stay and the error is shown.
+    /// Switches to `task` and opens its bundled demos (the task picker, `--task`).
+    pub fn open_task(&mut self, task: TaskKind) {
+        self.set_task(task);
+        self.state.demo_path = None;
+        self.load_bundled();
+    }
+
+    /// Loads the current task's bundled demos.
+    pub fn load_bundled(&mut self) {
+        let (name, bytes) = crisp::bundled_demos(self.state.task);
+        self.load_bytes(name, bytes, DemoSource::Bundled);
+    }
+
+    /// Loads demos from bytes; on failure the old demos stay and the error is shown. A file of
+    /// another known task switches the workbench to that task.
     pub fn load_bytes(&mut self, name: &str, bytes: &[u8], source: DemoSource) {
+        let file_task = DemoSet::from_npz_bytes(name, bytes, None).ok().and_then(|d| d.task.parse::<TaskKind>().ok());
+        if let Some(task) = file_task.filter(|t| *t != self.state.task) {
+            self.set_task(task);
+        }
         match DemoSet::from_npz_bytes(name, bytes, Some(self.env.spec())) {
             Ok(demos) => self.set_demos(demos, source),
             // The app lives on with what it had; the error is shown in the panel.
@@ -240,8 +258,24 @@ impl WorkbenchApp {
 
     pub(crate) fn demos_ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Demos");
+        ui.horizontal(|ui| {
+            let l = ui.label("Task");
+            let mut task = self.state.task;
+            egui::ComboBox::from_id_salt("task")
+                .selected_text(task.name())
+                .show_ui(ui, |ui| {
+                    for t in TaskKind::ALL {
+                        ui.selectable_value(&mut task, t, t.name());
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+            if task != self.state.task {
+                self.open_task(task);
+            }
+        });
         let source = match &self.demos.source {
-            DemoSource::Bundled => "bundled assets/demos/maze.npz".to_owned(),
+            DemoSource::Bundled => format!("bundled assets/demos/{}.npz", self.state.task),
             DemoSource::File(name) => name.clone(),
             DemoSource::Generated { seed } => format!("generated here (seed {seed})"),
         };
@@ -274,7 +308,7 @@ impl WorkbenchApp {
         ui.horizontal(|ui| {
             if ui.button("Bundled demos").clicked() {
                 self.state.demo_path = None;
-                self.load_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, DemoSource::Bundled);
+                self.load_bundled();
             }
             ui.small("or drop an .npz file on the window");
         });
@@ -343,7 +377,7 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn scene_ui(&mut self, ui: &mut egui::Ui) {
-        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| xy(g)).collect::<Vec<_>>()));
+        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| xyz(g)).collect::<Vec<_>>()));
         if let Some((len, _)) = &selected {
             ui.add(egui::Slider::new(&mut self.frame, 0..=*len).text("Step"));
         } else {

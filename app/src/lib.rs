@@ -20,10 +20,6 @@ pub mod training;
 
 pub use app::{AppState, Tab, WorkbenchApp};
 
-/// The bundled maze demos (`assets/demos/maze.npz`), compiled in so the workbench has data
-/// on every platform, the web included.
-pub const BUNDLED_MAZE_DEMOS: &[u8] = include_bytes!("../../assets/demos/maze.npz");
-
 /// A trained maze primitive (`assets/primitives/maze-crisp-irl.safetensors`, see the README
 /// next to it), so the PIP stepper has a trained primitive from the first start.
 pub const BUNDLED_MAZE_PRIMITIVE: &[u8] = include_bytes!("../../assets/primitives/maze-crisp-irl.safetensors");

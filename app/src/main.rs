@@ -1,6 +1,7 @@
 //! The workbench's native entry point: `cargo run -p crisp_workbench --release`.
 //!
-//! Flags (all optional): `--tab scene|pip|curriculum|training` opens a tab;
+//! Flags (all optional): `--task maze|pick|bin|hollow` opens a task with its bundled demos;
+//! `--tab scene|pip|curriculum|training` opens a tab;
 //! `--screenshot FILE.png` saves the window once it has drawn, then quits (headless checks
 //! under Xvfb use it); `--demo N` selects a demo; `--pip-steps N` takes N steps of the PIP
 //! stepper; `--compare` shows the paper's and the authors' PIP side by side; `--train METHOD` (repeatable) starts a small run of the method (the Smoke preset,
@@ -11,6 +12,7 @@ fn main() -> anyhow::Result<()> {
     use crisp_workbench::{Tab, WorkbenchApp};
 
     let mut tab = None;
+    let mut task = None;
     let mut screenshot = None;
     let mut reset = false;
     let mut pip_steps = 0;
@@ -31,6 +33,7 @@ fn main() -> anyhow::Result<()> {
                     other => anyhow::bail!("--tab: unknown tab {other:?} (scene, pip, curriculum, training)"),
                 });
             }
+            "--task" => task = Some(args.next().unwrap_or_default().parse::<crisp_env::TaskKind>().map_err(|e| anyhow::anyhow!("--task: {e}"))?),
             "--screenshot" => screenshot = Some(std::path::PathBuf::from(args.next().ok_or_else(|| anyhow::anyhow!("--screenshot needs a file"))?)),
             "--reset" => reset = true,
             "--compare" => compare = true,
@@ -39,7 +42,7 @@ fn main() -> anyhow::Result<()> {
             "--pip-steps" => pip_steps = args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--pip-steps needs a number"))?,
             "--demo" => demo = Some(args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--demo needs a demo index"))?),
             "-h" | "--help" => {
-                println!("crisp_workbench [--tab scene|pip|curriculum|training] [--demo N] [--pip-steps N] [--compare] [--train METHOD]... [--screenshot FILE.png [--shot-delay SECONDS]] [--reset]");
+                println!("crisp_workbench [--task maze|pick|bin|hollow] [--tab scene|pip|curriculum|training] [--demo N] [--pip-steps N] [--compare] [--train METHOD]... [--screenshot FILE.png [--shot-delay SECONDS]] [--reset]");
                 return Ok(());
             }
             other => anyhow::bail!("unknown argument {other:?} (try --help)"),
@@ -55,6 +58,9 @@ fn main() -> anyhow::Result<()> {
         options,
         Box::new(move |cc| {
             let mut app = if reset || screenshot.is_some() { WorkbenchApp::with_state(crisp_workbench::AppState::default()) } else { WorkbenchApp::new(cc) };
+            if let Some(t) = task {
+                app.open_task(t);
+            }
             if let Some(t) = tab {
                 app.open_tab(t);
             }

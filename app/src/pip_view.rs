@@ -5,18 +5,20 @@
 use std::sync::Arc;
 
 use crisp::pip::{Attempt, Parsed, PipConfig, PipVariant, Primitive};
-use crisp::primitive::{StraightLine, TrainedPrimitive};
+use crisp::primitive::TrainedPrimitive;
 use crisp_env::{Env, TaskKind};
 
 use crate::WorkbenchApp;
-use crate::scene_view::{Layer, SceneView, colors, xy};
+use crate::scene_view::{Layer, SceneView, colors, xyz};
 
 /// Which primitive the stepper parses with.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum PrimitiveChoice {
-    /// RAPS's straight-line maze primitive (no training).
-    StraightLine,
-    /// The bundled trained primitive (`assets/primitives/`).
+    /// The task's hand-made primitive (no training): RAPS's straight line in the maze, the
+    /// scripted expert on the table-top tasks.
+    #[serde(alias = "StraightLine")]
+    HandMade,
+    /// The bundled trained primitive (`assets/primitives/`; the maze's so far).
     Bundled,
     /// A policy file (`crisp export-primitive`), native.
     File(std::path::PathBuf),
@@ -92,7 +94,7 @@ impl PipPanel {
             primitive: None,
             label: String::new(),
             awaiting: None,
-            sides: [PipSide::default(), PipSide::default()],
+            sides: [0, 1].map(|_| PipSide { view: SceneView::for_task(task), ..PipSide::default() }),
             playing: false,
             carry: 0.0,
             env: task.make(),
@@ -157,7 +159,13 @@ impl WorkbenchApp {
     pub fn pip_choose(&mut self, choice: PrimitiveChoice) {
         self.state.pip.primitive = choice.clone();
         match choice {
-            PrimitiveChoice::StraightLine => self.pip_set(Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)".into()),
+            PrimitiveChoice::HandMade => {
+                let (p, label) = crisp::primitive::reference(self.state.task);
+                self.pip_set(p, label.to_owned());
+            }
+            PrimitiveChoice::Bundled if self.state.task != TaskKind::Maze => {
+                self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task));
+            }
             PrimitiveChoice::Bundled => self.pip_load_policy_bytes("bundled maze primitive", crate::BUNDLED_MAZE_PRIMITIVE),
             PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path) {
                 Ok(p) => {
@@ -309,7 +317,7 @@ impl WorkbenchApp {
             let current = self.state.pip.primitive.clone();
             let mut choice = None;
             let text = match &current {
-                PrimitiveChoice::StraightLine => "straight line".to_owned(),
+                PrimitiveChoice::HandMade => "hand-made".to_owned(),
                 PrimitiveChoice::Bundled => "bundled trained".to_owned(),
                 PrimitiveChoice::File(p) => p.display().to_string(),
                 PrimitiveChoice::Run(r) => format!("run {r}"),
@@ -320,8 +328,8 @@ impl WorkbenchApp {
                     if ui.selectable_label(current == PrimitiveChoice::Bundled, "bundled trained").clicked() {
                         choice = Some(PrimitiveChoice::Bundled);
                     }
-                    if ui.selectable_label(current == PrimitiveChoice::StraightLine, "straight line").clicked() {
-                        choice = Some(PrimitiveChoice::StraightLine);
+                    if ui.selectable_label(current == PrimitiveChoice::HandMade, "hand-made").clicked() {
+                        choice = Some(PrimitiveChoice::HandMade);
                     }
                     for name in self.runs.live_names() {
                         if ui.selectable_label(current == PrimitiveChoice::Run(name.clone()), format!("run {name}")).clicked() {
@@ -462,14 +470,14 @@ impl WorkbenchApp {
                 return;
             }
         };
-        let path: Vec<[f32; 2]> = demo.achieved_goals.iter().map(|g| xy(g)).collect();
+        let path: Vec<[f32; 3]> = demo.achieved_goals.iter().map(|g| xyz(g)).collect();
         let mut layers = vec![
             Layer::Path { points: path.clone(), color: colors::PATH.gamma_multiply(0.7), width: 2.0 },
             Layer::Dots { points: path.clone(), color: colors::PATH, radius: 0.004 },
         ];
         // Subgoals chosen so far: segments that end at or before the current s_in, all at the end.
         let at_end = current.is_none() || side.cursor + 1 >= f.len();
-        let chosen: Vec<[f32; 2]> = parsed.trace.segments.iter().filter(|s| at_end || s.end <= from).map(|s| path[s.end.min(path.len() - 1)]).collect();
+        let chosen: Vec<[f32; 3]> = parsed.trace.segments.iter().filter(|s| at_end || s.end <= from).map(|s| path[s.end.min(path.len() - 1)]).collect();
         layers.push(Layer::Dots { points: chosen.clone(), color: colors::SUBGOAL, radius: 0.012 });
         for (n, p) in chosen.iter().enumerate() {
             layers.push(Layer::Label { at: *p, text: format!("g{}", n + 1), color: colors::SUBGOAL });
@@ -479,7 +487,7 @@ impl WorkbenchApp {
             layers.push(Layer::Label { at: path[a.from], text: "s_in".into(), color: colors::START });
             layers.push(Layer::Ring { at: path[a.candidate], color: c, radius: 0.025, width: 2.5 });
             layers.push(Layer::Label { at: path[a.candidate], text: "s_i".into(), color: c });
-            let rollout: Vec<[f32; 2]> = a.path.iter().take(step + 1).map(|g| xy(g)).collect();
+            let rollout: Vec<[f32; 3]> = a.path.iter().take(step + 1).map(|g| xyz(g)).collect();
             layers.push(Layer::Path { points: rollout.clone(), color: c, width: 3.0 });
             if let Some(&tip) = rollout.last() {
                 layers.push(Layer::Dots { points: vec![tip], color: c, radius: 0.008 });

@@ -1,5 +1,6 @@
-//! Draws a task's scene top-down (the xy plane, y up) with overlays; pan by dragging, zoom with
-//! the scroll wheel, double-click to reset, hover for world coordinates.
+//! Draws a task's scene in an orthographic view (top-down for the maze; top, front or side for
+//! the table-top tasks) with overlays; pan by dragging, zoom with the scroll wheel, double-click
+//! to reset, hover for world coordinates.
 
 use crisp_env::{BodyKind, Scene, SceneShape};
 use egui::{Color32, Pos2, Rect, Stroke, Vec2};
@@ -30,53 +31,120 @@ pub mod colors {
     pub const RUNNING: Color32 = Color32::from_rgb(0xf0, 0xa0, 0x28);
     /// `D_g` subgoals.
     pub const DG: Color32 = Color32::from_rgb(0x9a, 0x6c, 0xff);
+    /// Objects the gripper moves.
+    pub const OBJECT: Color32 = Color32::from_rgb(0xe0, 0x8a, 0x3a);
 }
 
-/// Something drawn over the scene, in world coordinates (only x and y are used).
+/// Which orthographic view of the scene.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Projection {
+    /// Looking down: x right, y up.
+    #[default]
+    Top,
+    /// Looking along +y: x right, z up.
+    Front,
+    /// Looking along -x: y right, z up.
+    Side,
+}
+
+impl Projection {
+    /// All views, in the order of the selector.
+    pub const ALL: [Projection; 3] = [Projection::Top, Projection::Front, Projection::Side];
+
+    /// The view's name in the selector.
+    pub fn label(self) -> &'static str {
+        match self {
+            Projection::Top => "Top",
+            Projection::Front => "Front",
+            Projection::Side => "Side",
+        }
+    }
+
+    /// The world axes shown right and up, and the one along the view (depth, nearer is larger).
+    fn axes(self) -> (usize, usize, usize) {
+        match self {
+            Projection::Top => (0, 1, 2),
+            Projection::Front => (0, 2, 1),
+            Projection::Side => (1, 2, 0),
+        }
+    }
+
+    /// Depth of a point: larger is nearer the viewer.
+    fn depth(self, p: [f32; 3]) -> f32 {
+        match self {
+            Projection::Top => p[2],
+            Projection::Front => -p[1],
+            Projection::Side => p[0],
+        }
+    }
+}
+
+/// Something drawn over the scene, in world coordinates (projected like the bodies).
 #[derive(Clone, Debug)]
 pub enum Layer {
     /// A polyline.
-    Path { points: Vec<[f32; 2]>, color: Color32, width: f32 },
+    Path { points: Vec<[f32; 3]>, color: Color32, width: f32 },
     /// Filled dots of `radius` metres.
-    Dots { points: Vec<[f32; 2]>, color: Color32, radius: f32 },
+    Dots { points: Vec<[f32; 3]>, color: Color32, radius: f32 },
     /// A ring of `radius` metres.
-    Ring { at: [f32; 2], color: Color32, radius: f32, width: f32 },
+    Ring { at: [f32; 3], color: Color32, radius: f32, width: f32 },
     /// Line segments between pairs of points.
-    Links { pairs: Vec<([f32; 2], [f32; 2])>, color: Color32, width: f32 },
+    Links { pairs: Vec<([f32; 3], [f32; 3])>, color: Color32, width: f32 },
     /// A text label next to a point.
-    Label { at: [f32; 2], text: String, color: Color32 },
+    Label { at: [f32; 3], text: String, color: Color32 },
 }
 
-/// The xy of a goal-space vector.
-pub fn xy(v: &[f32]) -> [f32; 2] {
-    [v.first().copied().unwrap_or(0.0), v.get(1).copied().unwrap_or(0.0)]
+/// A goal-space vector as a world point (the maze's and the table-top tasks' goals are xyz).
+pub fn xyz(v: &[f32]) -> [f32; 3] {
+    [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(0.0))
 }
 
-/// Pan and zoom of one view (each panel keeps its own).
+/// Pan, zoom and projection of one view (each panel keeps its own).
 #[derive(Clone, Debug)]
 pub struct SceneView {
     /// Zoom factor (1 = the scene fills the view).
     pub zoom: f32,
     /// Pan offset in screen points.
     pub pan: Vec2,
+    /// Which orthographic view.
+    pub projection: Projection,
 }
 
 impl Default for SceneView {
     fn default() -> Self {
-        Self { zoom: 1.0, pan: Vec2::ZERO }
+        Self { zoom: 1.0, pan: Vec2::ZERO, projection: Projection::Top }
     }
 }
 
 impl SceneView {
-    /// Fills `size` with a top-down view of `scene` and `layers`; returns the world xy under
-    /// the pointer.
+    /// The view a task reads best in: top-down for the maze, from the front for the table-top
+    /// tasks (heights matter there).
+    pub fn for_task(task: crisp_env::TaskKind) -> Self {
+        let projection = if task.tabletop().is_some() { Projection::Front } else { Projection::Top };
+        Self { projection, ..Self::default() }
+    }
+}
+
+fn body_color(kind: BodyKind) -> Color32 {
+    match kind {
+        BodyKind::Wall => colors::WALL,
+        BodyKind::Table => colors::TABLE,
+        BodyKind::Gripper => colors::GRIPPER,
+        BodyKind::Object => colors::OBJECT,
+    }
+}
+
+impl SceneView {
+    /// Fills `size` with the chosen view of `scene` and `layers`; returns the world coordinates
+    /// (along the view's right and up axes) under the pointer. 3-D scenes get a Top / Front /
+    /// Side selector in the corner.
     pub fn show(&mut self, ui: &mut egui::Ui, size: Vec2, scene: &Scene, layers: &[Layer]) -> Option<[f32; 2]> {
         let (response, painter) = ui.allocate_painter(size, egui::Sense::click_and_drag());
         if response.dragged() {
             self.pan += response.drag_delta();
         }
         if response.double_clicked() {
-            *self = Self::default();
+            *self = Self { projection: self.projection, ..Self::default() };
         }
         if response.hovered() {
             let scroll = ui.input(|i| i.smooth_scroll_delta.y);
@@ -91,30 +159,53 @@ impl SceneView {
                 self.zoom = (self.zoom * factor).clamp(0.2, 20.0);
             }
         }
+        let (ax, ay, _) = self.projection.axes();
         let [lo, hi] = scene.bounds;
-        let world = Vec2::new(hi[0] - lo[0], hi[1] - lo[1]).max(Vec2::splat(1e-6));
+        let world = Vec2::new(hi[ax] - lo[ax], hi[ay] - lo[ay]).max(Vec2::splat(1e-6));
         let scale = (response.rect.width() / world.x).min(response.rect.height() / world.y) * 0.95 * self.zoom;
         let origin = response.rect.center() + self.pan - 0.5 * scale * world;
-        // World xy -> screen; the y axis points up on screen.
-        let to_screen = |p: [f32; 2]| Pos2::new(origin.x + (p[0] - lo[0]) * scale, origin.y + (hi[1] - p[1]) * scale);
+        // World -> screen; the view's up axis points up on screen.
+        let to_screen = |p: [f32; 3]| Pos2::new(origin.x + (p[ax] - lo[ax]) * scale, origin.y + (hi[ay] - p[ay]) * scale);
         let painter = painter.with_clip_rect(response.rect);
 
-        for body in &scene.bodies {
-            let [x, y, _] = body.translation;
-            match (&body.shape, body.kind) {
-                (SceneShape::Cuboid { half_extents: h }, kind) => {
-                    let rect = Rect::from_two_pos(to_screen([x - h[0], y - h[1]]), to_screen([x + h[0], y + h[1]]));
-                    let color = if kind == BodyKind::Wall { colors::WALL } else { colors::TABLE };
-                    painter.rect_filled(rect, 0.0, color);
+        // Far bodies first, so nearer ones cover them.
+        let mut bodies: Vec<_> = scene.bodies.iter().collect();
+        bodies.sort_by(|a, b| self.projection.depth(a.translation).total_cmp(&self.projection.depth(b.translation)));
+        for body in bodies {
+            let c = body.translation;
+            let color = body_color(body.kind);
+            let boxed = |h: [f32; 3]| {
+                let mut a = c;
+                let mut b = c;
+                for i in 0..3 {
+                    a[i] -= h[i];
+                    b[i] += h[i];
                 }
-                (SceneShape::Ball { radius } | SceneShape::Capsule { radius, .. } | SceneShape::Cylinder { radius, .. }, kind) => {
-                    let color = if kind == BodyKind::Gripper { colors::GRIPPER } else { colors::WALL };
-                    painter.circle_filled(to_screen([x, y]), radius * scale, color);
+                Rect::from_two_pos(to_screen(a), to_screen(b))
+            };
+            match body.shape {
+                SceneShape::Cuboid { half_extents } => {
+                    painter.rect_filled(boxed(half_extents), 0.0, color);
+                    if body.kind != BodyKind::Table {
+                        painter.rect_stroke(boxed(half_extents), 0.0, Stroke::new(1.0, Color32::from_black_alpha(90)), egui::StrokeKind::Inside);
+                    }
+                }
+                SceneShape::Ball { radius } => {
+                    painter.circle_filled(to_screen(c), radius * scale, color);
+                }
+                // Cylinders and capsules stand along z: discs from above, bars from the side.
+                SceneShape::Cylinder { half_height, radius } | SceneShape::Capsule { half_height, radius } => {
+                    if self.projection == Projection::Top {
+                        painter.circle_filled(to_screen(c), radius * scale, color);
+                    } else {
+                        let caps = if matches!(body.shape, SceneShape::Capsule { .. }) { radius } else { 0.0 };
+                        painter.rect_filled(boxed([radius, radius, half_height + caps]), 0.0, color);
+                    }
                 }
             }
         }
         for marker in &scene.markers {
-            let p = to_screen([marker.position[0], marker.position[1]]);
+            let p = to_screen(marker.position);
             painter.circle_filled(p, 0.025 * scale, colors::GOAL.gamma_multiply(0.35));
             painter.circle_stroke(p, 0.025 * scale, Stroke::new(2.0, colors::GOAL));
         }
@@ -142,15 +233,27 @@ impl SceneView {
                 }
             }
         }
-        let hovered = response.hover_pos().map(|pointer| [lo[0] + (pointer.x - origin.x) / scale, hi[1] - (pointer.y - origin.y) / scale]);
+        let names = ["x", "y", "z"];
+        let hovered = response.hover_pos().map(|pointer| [lo[ax] + (pointer.x - origin.x) / scale, hi[ay] - (pointer.y - origin.y) / scale]);
         if let Some([wx, wy]) = hovered {
             painter.text(
                 response.rect.left_bottom() + Vec2::new(8.0, -8.0),
                 egui::Align2::LEFT_BOTTOM,
-                format!("x {wx:.3} m, y {wy:.3} m   (drag: pan, scroll: zoom, double-click: reset)"),
+                format!("{} {wx:.3} m, {} {wy:.3} m   (drag: pan, scroll: zoom, double-click: reset)", names[ax], names[ay]),
                 egui::FontId::monospace(12.0),
                 ui.visuals().text_color(),
             );
+        }
+        if scene.bounds[1][2] - scene.bounds[0][2] > 0.2 {
+            // A 3-D scene: offer the other views.
+            let corner = Rect::from_min_size(response.rect.right_top() + Vec2::new(-190.0, 6.0), Vec2::new(184.0, 24.0));
+            ui.scope_builder(egui::UiBuilder::new().max_rect(corner), |ui| {
+                ui.horizontal(|ui| {
+                    for p in Projection::ALL {
+                        ui.selectable_value(&mut self.projection, p, p.label());
+                    }
+                });
+            });
         }
         hovered
     }

@@ -68,7 +68,7 @@ fn two_variants_side_by_side_and_the_straight_line_primitive() {
     let [paper, authors] = [0, 1].map(|k| h.state().pip().sides[k].parsed.clone().expect("both sides parse"));
     // Both sides hold a parse of the same demo, each with its segments.
     assert!(!paper.trace.segments.is_empty() && !authors.trace.segments.is_empty());
-    h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::StraightLine);
+    h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::HandMade);
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("straight line"));
     let straight = h.state().pip().sides[0].parsed.clone().expect("parsed with the straight-line primitive");

@@ -88,7 +88,7 @@ impl std::str::FromStr for Method {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
-    /// The task (maze).
+    /// The task (maze, pick, bin, hollow).
     pub task: TaskKind,
     /// The algorithm.
     pub method: Method,

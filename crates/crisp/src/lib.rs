@@ -23,5 +23,15 @@ pub mod primitive;
 pub mod run;
 pub mod trainer;
 
-/// The bundled maze demos, so a run has data with no file at hand.
-pub const BUNDLED_MAZE_DEMOS: &[u8] = include_bytes!("../../../assets/demos/maze.npz");
+/// The bundled demos of a task (`assets/demos/<task>.npz`, 100 demos each, made by
+/// `crisp demos`): its file name and bytes, compiled in so a run, a test or the web workbench
+/// has data with no file at hand.
+pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8]) {
+    use crisp_env::TaskKind;
+    match task {
+        TaskKind::Maze => ("bundled maze.npz", include_bytes!("../../../assets/demos/maze.npz")),
+        TaskKind::Pick => ("bundled pick.npz", include_bytes!("../../../assets/demos/pick.npz")),
+        TaskKind::Bin => ("bundled bin.npz", include_bytes!("../../../assets/demos/bin.npz")),
+        TaskKind::Hollow => ("bundled hollow.npz", include_bytes!("../../../assets/demos/hollow.npz")),
+    }
+}

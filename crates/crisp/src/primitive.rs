@@ -7,6 +7,8 @@
 //! - [`StraightLine`]: the hand-designed maze primitive of the paper's RAPS baseline ("the lower
 //!   level primitive travels in a straight line directly towards the subgoal"): a reference
 //!   primitive that needs no training, useful to see where walls cut a demo into segments.
+//! - [`reference`]: the hand-made primitive of each task: [`StraightLine`] in the maze, the
+//!   scripted expert (pursuing the subgoal as its goal) on the table-top tasks.
 
 use std::path::Path;
 
@@ -136,6 +138,26 @@ impl StraightLine {
     /// The maze's: 0.05 m per unit action, 4-D actions.
     pub const fn maze() -> Self {
         Self { step: 0.05, action_dim: 4 }
+    }
+}
+
+/// The scripted table-top expert as a primitive: it moves the object toward the subgoal.
+impl Primitive for crisp_expert::tabletop::TabletopExpert {
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        crisp_expert::tabletop::TabletopExpert::act(self, observation, subgoal).to_vec()
+    }
+}
+
+/// The hand-made primitive of `task`, with a name for display: needs no training and shows
+/// how a demo segments under a primitive that reaches what it can.
+pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>, &'static str) {
+    match task.tabletop() {
+        None => (std::sync::Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)"),
+        Some(t) => {
+            let config = crisp_env::tabletop::TabletopConfig::new(t);
+            let expert = crisp_expert::tabletop::TabletopExpert::new(config, crisp_expert::tabletop::TabletopExpertConfig::default());
+            (std::sync::Arc::new(expert), "scripted expert (pursues the subgoal)")
+        }
     }
 }
 

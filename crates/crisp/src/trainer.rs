@@ -268,9 +268,11 @@ impl Trainer {
         let env = config.task.make();
         let spec = env.spec().clone();
         let demos = if config.method.uses_demos() {
-            let set = match &config.demos {
-                Some(path) => DemoSet::load(path, Some(&spec))?,
-                None => DemoSet::from_npz_bytes("bundled maze.npz", crate::BUNDLED_MAZE_DEMOS, Some(&spec))?,
+            let set = if let Some(path) = &config.demos {
+                DemoSet::load(path, Some(&spec))?
+            } else {
+                let (name, bytes) = crate::bundled_demos(config.task);
+                DemoSet::from_npz_bytes(name, bytes, Some(&spec))?
             };
             let n = config.demo_count.unwrap_or(set.episodes.len()).min(set.episodes.len());
             set.episodes.into_iter().take(n).collect()

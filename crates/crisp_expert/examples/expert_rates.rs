@@ -1,5 +1,8 @@
-//! Success of the scripted table-top experts over instances 0..N: `expert_rates [N] [task]`.
-use crisp_env::TaskKind;
+//! Success of the scripted table-top experts over instances 0..N:
+//! `cargo run --release -p crisp_expert --example expert_rates -- [N] [task]`;
+//! `TRACE=pick:3` prints one episode step by step (`BODIES=1` adds the fingers and contacts).
+use crisp_env::{Env, TaskKind};
+use crisp_expert::tabletop::TabletopExpertConfig;
 
 fn main() {
     if let Ok(spec) = std::env::var("TRACE") {
@@ -9,8 +12,7 @@ fn main() {
         let k: u64 = k.parse().expect("instance");
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
         rng.set_stream(k);
-        let expert = crisp_expert::tabletop::TabletopExpert::drawn(env.config().clone(), &Default::default(), &mut rng);
-        use crisp_env::Env;
+        let expert = crisp_expert::tabletop::TabletopExpert::drawn(env.config().clone(), &TabletopExpertConfig::default(), &mut rng);
         let mut obs = env.reset(k);
         for t in 0..env.spec().max_episode_steps {
             let a = expert.act(&obs.observation, &obs.desired_goal);

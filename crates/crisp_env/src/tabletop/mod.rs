@@ -914,7 +914,7 @@ mod tests {
                 for _ in 0..100 {
                     let a: Vec<f32> = (0..4).map(|_| rng.random_range(-1.0..1.0)).collect();
                     let obs = env.step(&a).expect("valid").obs;
-                    assert!(obs.observation.iter().all(|v| v.is_finite()), "{task:?}: {:?}", obs.observation);
+                    assert!(obs.observation.iter().all(|v: &f32| v.is_finite()), "{task:?}: {:?}", obs.observation);
                     // No tunnelling into the table, no explosions. (A fast sweep may fling an
                     // object off the table; that is physics, not a fault.)
                     let o = &obs.achieved_goal;
