@@ -167,8 +167,15 @@ impl WorkbenchApp {
         }
         self.pip_restore_primitive();
         let form = &mut self.state.train;
-        form.config.task = task;
+        let epochs = form.config.epochs;
+        form.config = form.config.clone().with_task(task);
+        form.config.epochs = epochs;
         form.toml = toml::to_string_pretty(&form.config).unwrap_or_default();
+    }
+
+    /// The task the workbench is on.
+    pub fn task(&self) -> TaskKind {
+        self.state.task
     }
 
     /// Shows or hides the frame time in the status bar.

@@ -262,16 +262,16 @@ impl WorkbenchApp {
             ui.label("Presets:");
             if ui.button("CPU").on_hover_text("3x256 relu, batch 256 (the default)").clicked() {
                 let keep = (c.method, c.seed, c.epochs);
-                *c = TrainConfig { method: keep.0, seed: keep.1, epochs: keep.2, ..TrainConfig::default() };
+                *c = TrainConfig { method: keep.0, seed: keep.1, epochs: keep.2, ..TrainConfig::default().with_task(c.task) };
                 changed = true;
             }
-            if ui.button("Paper").on_hover_text("3x512 tanh, batch 1024, 2100 epochs").clicked() {
+            if ui.button("Paper").on_hover_text("3x512 tanh, batch 1024, the task's epochs and psi from the paper").clicked() {
                 let keep = (c.method, c.seed);
-                *c = TrainConfig { method: keep.0, seed: keep.1, ..TrainConfig::paper() };
+                *c = TrainConfig { method: keep.0, seed: keep.1, ..TrainConfig::paper().with_task(c.task) };
                 changed = true;
             }
             if ui.button("Smoke").on_hover_text("tiny networks, 20 epochs: checks that everything runs").clicked() {
-                *c = TrainConfig { method: c.method, seed: c.seed, ..TrainConfig::smoke() };
+                *c = TrainConfig { method: c.method, seed: c.seed, task: c.task, ..TrainConfig::smoke() };
                 changed = true;
             }
         });

@@ -110,7 +110,8 @@ pub struct TrainConfig {
     pub random_eps: f64,
     /// Gaussian noise added to explored actions (0.05).
     pub noise_eps: f32,
-    /// Regularizer weight `psi` (REFERENCE.md: 0.001 for the maze).
+    /// Regularizer weight `psi` (REFERENCE.md: 0.001 for the maze, 0.005 for pick, bin and
+    /// hollow; see [`TrainConfig::with_task`]).
     pub psi: f32,
     /// Weight of the RL term in the actor loss when a regularizer is on (0.001).
     pub rl_weight: f32,
@@ -134,7 +135,7 @@ pub struct TrainConfig {
     pub eval_every: usize,
     /// Evaluation episodes on the test layouts, deterministic actions (100).
     pub eval_episodes: usize,
-    /// The demo file (the bundled maze demos when empty).
+    /// The demo file (the task's bundled demos when empty).
     pub demos: Option<std::path::PathBuf>,
     /// How many demos to use (all when `None`; the paper uses 100).
     pub demo_count: Option<usize>,
@@ -173,6 +174,21 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
+    /// This config on `task`, with the task's settings from REFERENCE.md: the regularizer
+    /// weight `psi` (maze 0.001; pick, bin, hollow 0.005) and the epochs of the published
+    /// curves (maze and pick 2100, bin 2400, hollow 3500). `p` = 50 and the reach budget 15 are
+    /// the same on these four tasks.
+    #[must_use]
+    pub fn with_task(self, task: TaskKind) -> Self {
+        let (psi, epochs) = match task {
+            TaskKind::Maze => (0.001, 2100),
+            TaskKind::Pick => (0.005, 2100),
+            TaskKind::Bin => (0.005, 2400),
+            TaskKind::Hollow => (0.005, 3500),
+        };
+        Self { task, psi, epochs, pip_period: 50, pip: PipConfig { reach_budget: 15, ..self.pip }, ..self }
+    }
+
     /// The paper's table: 3 x 512 networks, batch 1024.
     pub fn paper() -> Self {
         Self { batch_size: 1024, high: SacConfig::paper(), low: SacConfig::paper(), ..Self::default() }

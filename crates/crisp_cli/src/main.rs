@@ -345,8 +345,8 @@ fn train(
                 let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
                 toml::from_str::<crisp::config::TrainConfig>(&text).with_context(|| format!("{}: invalid config", path.display()))?
             }
-            None if paper => crisp::config::TrainConfig::paper(),
-            None => crisp::config::TrainConfig::default(),
+            None if paper => crisp::config::TrainConfig::paper().with_task(task),
+            None => crisp::config::TrainConfig::default().with_task(task),
         };
         config.task = task;
         config.method = method;

@@ -1,5 +1,6 @@
-"""Aggregates docs/results/maze/<method>-seed<k>/metrics.csv into maze.md, maze_curves.csv and
-maze_success.png (mean over seeds with a min-max band, as the paper's figures)."""
+"""Aggregates docs/results/<task>/<method>-seed<k>/metrics.csv into <task>.md,
+<task>_curves.csv and <task>_success.png (mean over seeds with a min-max band, as the paper's
+figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK"""
 import csv
 import os
 import sys
@@ -11,6 +12,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 results, epochs, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+task = sys.argv[4] if len(sys.argv) > 4 else "maze"
+title = {"maze": "Maze", "pick": "Pick and place", "bin": "Bin", "hollow": "Hollow"}.get(task, task)
 root = os.path.dirname(results.rstrip("/"))
 runs = {}
 for name in sorted(os.listdir(results)):
@@ -22,7 +25,7 @@ for name in sorted(os.listdir(results)):
     wall = open(os.path.join(results, name, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, name, "wall_seconds")) else ""
     runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall})
 order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "flat"] if m in runs]
-with open(os.path.join(root, "maze_curves.csv"), "w") as f:
+with open(os.path.join(root, f"{task}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")
     for m in order:
         n = min(len(r["epoch"]) for r in runs[m])
@@ -37,23 +40,23 @@ for m in order:
     plt.plot(x, v.mean(0), label=f"{m} ({len(runs[m])} seeds)")
     plt.fill_between(x, v.min(0), v.max(0), alpha=0.2)
 plt.xlabel("epoch (one training episode, 10 updates per level)")
-plt.ylabel("success rate, test layouts 100..200")
+plt.ylabel("success rate, test instances 100..200")
 plt.ylim(0, 1)
-plt.title(f"Maze, {epochs} epochs per run: mean over seeds, band = min..max")
+plt.title(f"{title}, {epochs} epochs per run: mean over seeds, band = min..max")
 plt.legend(loc="upper left", fontsize=8)
 plt.grid(alpha=0.3)
 plt.tight_layout()
-plt.savefig(os.path.join(root, "maze_success.png"), dpi=110)
-with open(os.path.join(root, "maze.md"), "w") as f:
-    f.write("# Maze benchmark\n\n")
-    f.write(f"Written by `bash scripts/bench_maze.sh {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
-    f.write(f"Each run: `crisp train --method M --seed S --epochs {epochs}` with the default CPU preset (3x256 relu, batch 256, 10 updates per level per epoch); the success rate is measured every 50 epochs and at the end on the 100 held-out test layouts 100..200, deterministic actions.\n")
-    f.write("Per-run configs and metrics: `maze/<method>-seed<k>/`; curves: `maze_curves.csv`; figure: `maze_success.png`.\n\n")
+plt.savefig(os.path.join(root, f"{task}_success.png"), dpi=110)
+with open(os.path.join(root, f"{task}.md"), "w") as f:
+    f.write(f"# {title} benchmark\n\n")
+    f.write(f"Written by `bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
+    f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}` with the default CPU preset (3x256 relu, batch 256, 10 updates per level per epoch); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
+    f.write(f"Per-run configs and metrics: `{task}/<method>-seed<k>/`; curves: `{task}_curves.csv`; figure: `{task}_success.png`.\n\n")
     f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) |\n|---|---|---|---|---|---|\n")
     for m in order:
         finals = [r["success"][-1] for r in runs[m]]
         best = [max(r["success"]) for r in runs[m]]
         walls = ", ".join(r["wall"] for r in runs[m] if r["wall"])
         f.write(f"| {m} | {len(finals)} | {np.mean(finals):.3f} | {min(finals):.2f}..{max(finals):.2f} | {np.mean(best):.3f} | {walls} |\n")
-    f.write("\n![success curves](maze_success.png)\n")
-print(open(os.path.join(root, "maze.md")).read())
+    f.write(f"\n![success curves]({task}_success.png)\n")
+print(open(os.path.join(root, f"{task}.md")).read())
