@@ -142,6 +142,19 @@ enum Command {
         #[arg(long, default_value = "docs/results/sac_throughput.json")]
         out: PathBuf,
     },
+    /// Measure env steps/s of tasks with uniformly random actions on one thread (episodes reset
+    /// at their horizon), and write the results to --out (JSON).
+    BenchEnv {
+        /// The tasks (all when none is given).
+        #[arg(long = "task")]
+        tasks: Vec<TaskKind>,
+        /// Seconds of stepping per task.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        /// Where to write the results.
+        #[arg(long, default_value = "docs/results/env_steps.json")]
+        out: PathBuf,
+    },
     /// Describe a demo file and replay each demo to check it reaches its goal.
     Inspect {
         /// The demo file.
@@ -195,6 +208,7 @@ fn run(command: Command) -> Result<()> {
         Command::Demos { task, count, seed, out } => demos(task, count, seed, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
         Command::Bench { updates, out } => bench(updates, &out),
+        Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
         Command::Train { task, method, seed, config, paper, epochs, checkpoint_every, resume, no_recording, out } => {
             let options = TrainOptions { checkpoint_every, resume, recording: !no_recording };
             train(task, method, seed, config.as_deref(), paper, epochs, &options, &out)
@@ -511,6 +525,52 @@ fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Op
         crisp_record::record_pip(path, &demos.episodes, &parsed, &pip.variant.to_string())?;
         out!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+/// One task's env throughput.
+#[derive(serde::Serialize)]
+struct EnvThroughput {
+    task: &'static str,
+    steps: u64,
+    seconds: f64,
+    steps_per_s: f64,
+}
+
+fn bench_env(tasks: &[TaskKind], seconds: f64, out: &std::path::Path) -> Result<()> {
+    use rand::{Rng, SeedableRng};
+    let tasks = if tasks.is_empty() { TaskKind::ALL.to_vec() } else { tasks.to_vec() };
+    let mut results = Vec::new();
+    for task in tasks {
+        let mut env = task.make();
+        let dim = env.spec().action_dim;
+        let horizon = env.spec().max_episode_steps;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let mut episode = 0;
+        env.reset(episode);
+        let (mut steps, mut t) = (0u64, 0usize);
+        let start = std::time::Instant::now();
+        while start.elapsed().as_secs_f64() < seconds {
+            let action: Vec<f32> = (0..dim).map(|_| rng.random_range(-1.0..=1.0)).collect();
+            env.step(&action)?;
+            steps += 1;
+            t += 1;
+            if t == horizon {
+                episode += 1;
+                env.reset(episode % 100);
+                t = 0;
+            }
+        }
+        let took = start.elapsed().as_secs_f64();
+        let r = EnvThroughput { task: task.name(), steps, seconds: took, steps_per_s: steps as f64 / took };
+        out!("{:>7}: {:>9.0} env steps/s ({} steps in {:.1} s)", r.task, r.steps_per_s, r.steps, r.seconds);
+        results.push(r);
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    crisp_expert::write_atomically(out, serde_json::to_string_pretty(&results)?.as_bytes()).with_context(|| format!("{}", out.display()))?;
+    out!("wrote {}", out.display());
     Ok(())
 }
 
