@@ -12,7 +12,7 @@ use crate::scene_view::{Layer, colors, xyz};
 /// Where the loaded demos came from.
 #[derive(Clone, Debug, Default)]
 pub enum DemoSource {
-    /// `assets/demos/maze.npz`, compiled in.
+    /// The task's `assets/demos/<task>.npz`, compiled in.
     #[default]
     Bundled,
     /// A file (its path or dropped name).
@@ -100,6 +100,12 @@ pub struct DemosPanel {
     generation: Option<Generation>,
     gen_count: usize,
     gen_seed: u64,
+    /// A file dialog choosing a demo file (native).
+    #[cfg(not(target_arch = "wasm32"))]
+    dialog: Option<crate::file_dialog::PendingDialog>,
+    /// Dropped files read by the browser, waiting to be opened (web).
+    #[cfg(target_arch = "wasm32")]
+    web_drops: std::rc::Rc<std::cell::RefCell<Vec<(PathBuf, Result<Vec<u8>, String>)>>>,
 }
 
 impl WorkbenchApp {
@@ -220,30 +226,63 @@ impl WorkbenchApp {
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
         for file in dropped {
             let path = file.path().to_path_buf();
-            let name = path.display().to_string();
-            // Native: the integration reads the file. (The web reads dropped files
-            // asynchronously; that path arrives with the web build.)
+            // Native: the integration reads the file at once. The web reads dropped files
+            // asynchronously: the read runs as a browser task and lands in `web_drops`, which
+            // the next frames pick up.
             #[cfg(not(target_arch = "wasm32"))]
-            let bytes = file.bytes().map_err(|e| format!("{name}: {e}"));
+            {
+                let bytes = file.bytes().map_err(|e| format!("{}: {e}", path.display()));
+                self.open_dropped(path, bytes);
+            }
             #[cfg(target_arch = "wasm32")]
-            let bytes: Result<Vec<u8>, String> = Err(format!("{name}: dropping files is not supported on the web yet"));
-            let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-            match bytes {
-                Ok(bytes) if ext == "safetensors" => self.pip_load_policy_bytes(&name, &bytes),
-                Ok(bytes) if ext == "jsonl" => self.runs_load_history_bytes(&name, &bytes),
-                Ok(bytes) => {
-                    self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
-                    if self.demos.error.is_none() {
-                        self.state.demo_path = Some(path.clone());
-                        self.state.remember(path);
-                    }
-                }
-                Err(e) => self.demos.error = Some(e),
+            {
+                let inbox = std::rc::Rc::clone(&self.demos.web_drops);
+                let ctx = ctx.clone();
+                wasm_bindgen_futures::spawn_local(async move {
+                    let bytes = file.bytes_async().await.map_err(|e| format!("{}: {e}", path.display()));
+                    inbox.borrow_mut().push((path, bytes));
+                    ctx.request_repaint();
+                });
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let arrived = std::mem::take(&mut *self.demos.web_drops.borrow_mut());
+            for (path, bytes) in arrived {
+                self.open_dropped(path, bytes);
             }
         }
     }
 
+    /// Opens a dropped file by its extension: a policy, a run history, or demos.
+    fn open_dropped(&mut self, path: PathBuf, bytes: Result<Vec<u8>, String>) {
+        let name = path.display().to_string();
+        let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+        match bytes {
+            Ok(bytes) if ext == "safetensors" => self.pip_load_policy_bytes(&name, &bytes),
+            Ok(bytes) if ext == "jsonl" => self.runs_load_history_bytes(&name, &bytes),
+            Ok(bytes) => {
+                self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
+                // A path to reopen next time exists only natively.
+                if self.demos.error.is_none() && cfg!(not(target_arch = "wasm32")) {
+                    self.state.demo_path = Some(path.clone());
+                    self.state.remember(path);
+                }
+            }
+            Err(e) => self.demos.error = Some(e),
+        }
+    }
+
     pub(crate) fn demos_logic(&mut self, ctx: &egui::Context) {
+        #[cfg(not(target_arch = "wasm32"))]
+        match crate::file_dialog::PendingDialog::settle(&mut self.demos.dialog, ctx) {
+            Some(crate::file_dialog::DialogAnswer::Picked(path)) => {
+                self.demos.path_input = path.display().to_string();
+                self.load_path(path);
+            }
+            Some(crate::file_dialog::DialogAnswer::Nothing) => self.notify(crate::file_dialog::NOTHING_CHOSEN, false),
+            _ => {}
+        }
         let Some(job) = self.demos.generation.as_mut() else { return };
         ctx.request_repaint_after(web_time::Duration::from_millis(100));
         if let Some(set) = job.poll(web_time::Duration::from_millis(12)) {
@@ -287,10 +326,17 @@ impl WorkbenchApp {
         #[cfg(not(target_arch = "wasm32"))]
         {
             ui.horizontal(|ui| {
-                let edit = ui.add(egui::TextEdit::singleline(&mut self.demos.path_input).hint_text("path/to/demos.npz").desired_width(170.0));
+                let edit = ui.add(egui::TextEdit::singleline(&mut self.demos.path_input).hint_text("path/to/demos.npz").desired_width(130.0));
                 let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 if (ui.button("Open").clicked() || enter) && !self.demos.path_input.trim().is_empty() {
                     self.load_path(PathBuf::from(self.demos.path_input.trim()));
+                }
+                let browsing = self.demos.dialog.is_some();
+                if ui.add_enabled(!browsing, egui::Button::new("Browse…")).on_hover_text("choose a demo file in a file dialog").clicked() {
+                    match crate::file_dialog::PendingDialog::pick("Open demos", "demo files", &["npz"]) {
+                        Ok(d) => self.demos.dialog = Some(d),
+                        Err(e) => self.demos.error = Some(format!("cannot open a file dialog: {e}")),
+                    }
                 }
             });
             let recent: Vec<PathBuf> = self.state.recent.iter().filter(|p| p.extension().is_some_and(|e| e == "npz")).cloned().collect();

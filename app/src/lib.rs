@@ -14,6 +14,8 @@ mod app;
 pub mod curriculum;
 pub mod demos;
 pub mod export;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod file_dialog;
 pub mod pip_view;
 pub mod scene_view;
 pub mod training;

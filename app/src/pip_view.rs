@@ -84,6 +84,9 @@ pub struct PipPanel {
     dirty: bool,
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     file_input: String,
+    /// A file dialog choosing a policy file (native).
+    #[cfg(not(target_arch = "wasm32"))]
+    dialog: Option<crate::file_dialog::PendingDialog>,
     /// Steps to take once the first parse is there (`--pip-steps`).
     pub(crate) pending_steps: usize,
 }
@@ -101,6 +104,8 @@ impl PipPanel {
             error: None,
             dirty: true,
             file_input: String::new(),
+            #[cfg(not(target_arch = "wasm32"))]
+            dialog: None,
             pending_steps: 0,
         }
     }
@@ -229,6 +234,15 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn pip_logic(&mut self, ctx: &egui::Context) {
+        #[cfg(not(target_arch = "wasm32"))]
+        match crate::file_dialog::PendingDialog::settle(&mut self.pip.dialog, ctx) {
+            Some(crate::file_dialog::DialogAnswer::Picked(path)) => {
+                self.pip.file_input = path.display().to_string();
+                self.pip_open_path(path);
+            }
+            Some(crate::file_dialog::DialogAnswer::Nothing) => self.notify(crate::file_dialog::NOTHING_CHOSEN, false),
+            _ => {}
+        }
         if self.pip.dirty {
             self.pip_reparse();
         }
@@ -354,6 +368,12 @@ impl WorkbenchApp {
                 if ui.button("Open policy").clicked() && !self.pip.file_input.trim().is_empty() {
                     let path = std::path::PathBuf::from(self.pip.file_input.trim());
                     self.pip_open_path(path);
+                }
+                if ui.add_enabled(self.pip.dialog.is_none(), egui::Button::new("Browse…")).on_hover_text("choose a policy file in a file dialog").clicked() {
+                    match crate::file_dialog::PendingDialog::pick("Open a primitive", "policy files", &["safetensors"]) {
+                        Ok(d) => self.pip.dialog = Some(d),
+                        Err(e) => self.pip.error = Some(format!("cannot open a file dialog: {e}")),
+                    }
                 }
             }
             if self.pip.awaiting.is_some() {

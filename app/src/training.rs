@@ -122,7 +122,9 @@ impl WorkbenchApp {
     /// Starts a run with `config`; returns its name.
     pub fn start_run(&mut self, config: TrainConfig) -> Result<String, String> {
         self.runs.counter += 1;
-        let name = format!("{}-s{}-{}", config.method, config.seed, self.runs.counter);
+        // The task leads the name except in the maze, so runs of two tasks read apart.
+        let task = if config.task == crisp_env::TaskKind::Maze { String::new() } else { format!("{}-", config.task) };
+        let name = format!("{task}{}-s{}-{}", config.method, config.seed, self.runs.counter);
         let mut config = config;
         if config.demos.is_none() {
             // Runs started here use the demos on screen when they came from a file.
@@ -218,7 +220,9 @@ impl WorkbenchApp {
             egui::ScrollArea::vertical().show(ui, |ui| self.train_form_ui(ui));
         });
         egui::CentralPanel::default().show(ui, |ui| {
-            self.runs_table_ui(ui);
+            // The table scrolls sideways inside the panel instead of widening it, so the plots
+            // below (and their legends) fit the window.
+            egui::ScrollArea::horizontal().id_salt("runs-table").max_height(ui.available_height() * 0.3).show(ui, |ui| self.runs_table_ui(ui));
             ui.separator();
             self.curves_ui(ui);
         });
@@ -319,15 +323,6 @@ impl WorkbenchApp {
             for run in &mut self.runs.list {
                 ui.checkbox(&mut run.visible, "").on_hover_text("draw in the plots");
                 ui.monospace(&run.name);
-                let last = run.history.metrics.last();
-                let epoch = last.map_or(0, |m| m.epoch);
-                let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
-                ui.label(format!("epoch {epoch}/{}  success {success}", run.config.epochs));
-                match &run.status {
-                    RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
-                    s => ui.label(format!("{s:?}").to_lowercase()),
-                };
-                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.epochs.max(1) as f32).desired_width(80.0));
                 ui.horizontal(|ui| {
                     if run.live() {
                         if run.status == RunStatus::Paused {
@@ -346,6 +341,15 @@ impl WorkbenchApp {
                         }
                     }
                 });
+                let last = run.history.metrics.last();
+                let epoch = last.map_or(0, |m| m.epoch);
+                let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
+                ui.label(format!("epoch {epoch}/{}  success {success}", run.config.epochs));
+                match &run.status {
+                    RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
+                    s => ui.label(format!("{s:?}").to_lowercase()),
+                };
+                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.epochs.max(1) as f32).desired_width(80.0));
                 ui.end_row();
             }
         });
@@ -373,7 +377,7 @@ impl WorkbenchApp {
 
 /// One line per run of a per-epoch metric, with a legend, `height` points tall.
 fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], value: impl Fn(&crisp::trainer::EpochMetrics) -> Option<f32>) {
-    plot.height(height).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
+    plot.height(height).width(ui.available_width()).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
         for r in runs {
             p.line(Line::new(r.name.clone(), r.history.curve(&value)));
         }

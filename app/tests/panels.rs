@@ -198,3 +198,38 @@ fn snapshots_of_the_scene_and_pip_tabs() {
     }
     h.snapshot("pip_after_three_steps");
 }
+
+#[test]
+fn the_task_picker_opens_pick_with_its_demos_views_and_hand_made_primitive() {
+    let mut h = harness();
+    h.get_by_label("Task").click();
+    h.run_ok();
+    h.get_by_label("pick").click();
+    h.run_ok();
+    let demos = h.state().demos().expect("the pick demos are loaded");
+    assert_eq!(demos.task, "pick");
+    assert_eq!(demos.obs_dim, 20);
+    h.get_by_label_contains("bundled assets/demos/pick.npz");
+    // The 3-D scene offers its views, and the PIP stepper parses with the scripted expert
+    // (the bundled trained primitive is the maze's).
+    h.get_by_label("Front");
+    h.get_by_label(Tab::Pip.label()).click();
+    h.run_ok();
+    assert!(h.state().pip().primitive_label().contains("scripted expert"), "{}", h.state().pip().primitive_label());
+    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    assert!(!parsed.trace.segments.is_empty());
+    h.get_by_label("Step").click();
+    h.run_ok();
+    assert!(h.state().pip_current_attempt(0).is_some());
+}
+
+#[test]
+fn a_demo_file_of_another_task_switches_the_workbench_to_it() {
+    let mut h = harness();
+    let (name, bytes) = crisp::bundled_demos(crisp_env::TaskKind::Hollow);
+    h.state_mut().load_bytes(name, bytes, crisp_workbench::demos::DemoSource::File(name.into()));
+    h.run_ok();
+    assert_eq!(h.state().task(), crisp_env::TaskKind::Hollow);
+    assert_eq!(h.state().demos().map(|d| d.task.as_str()), Some("hollow"));
+    assert!(h.state().load_error().is_none(), "{:?}", h.state().load_error());
+}
