@@ -71,3 +71,33 @@ fn invalid_configs_are_refused() {
     let err = Trainer::new(TrainConfig { batch_size: 0, ..TrainConfig::default() }).expect_err("invalid");
     assert!(err.to_string().contains("batch_size must be at least 1"), "{err}");
 }
+
+#[test]
+fn every_method_runs_on_pick_and_the_hierarchy_on_bin_and_hollow() {
+    use crisp_env::TaskKind;
+    let on = |task, method| TrainConfig { epochs: 2, ..tiny(method, 0) }.with_task_keeping_budget(task);
+    for method in Method::ALL {
+        let metrics = run(on(TaskKind::Pick, method));
+        let last = metrics.last().expect("epochs");
+        assert!(last.test_success.is_some() && last.low.critic.is_finite(), "pick {method}: {last:?}");
+        assert_eq!(last.env_steps, 2 * 49, "pick {method}: two episodes of T = 49");
+    }
+    for task in [TaskKind::Bin, TaskKind::Hollow] {
+        let metrics = run(on(task, Method::CrispIrl));
+        let last = metrics.last().expect("epochs");
+        assert!(last.low.critic.is_finite() && last.disc_low.is_some(), "{task}: {last:?}");
+        assert!(metrics[0].pip.is_some(), "{task}: D_g built from the bundled demos");
+    }
+}
+
+/// `with_task` sets the task's psi and its full epoch budget; the smoke runs keep theirs.
+trait KeepBudget {
+    fn with_task_keeping_budget(self, task: crisp_env::TaskKind) -> Self;
+}
+
+impl KeepBudget for TrainConfig {
+    fn with_task_keeping_budget(self, task: crisp_env::TaskKind) -> Self {
+        let (epochs, pip_period) = (self.epochs, self.pip_period);
+        TrainConfig { epochs, pip_period, ..self.with_task(task) }
+    }
+}

@@ -106,7 +106,9 @@ impl TabletopExpert {
             // Where the grip point must be for the object to be at `p`.
             let grip_for = |p: [f32; 3]| [p[0] + g[0] - o[0], p[1] + g[1] - o[1], p[2] + g[2] - o[2]];
             return match self.task.task {
+                // Any goal away from the bin or the pole (a subgoal, in PIP) is pick and place.
                 TabletopTask::Pick => toward(grip_for(goal), CLOSE),
+                TabletopTask::Bin | TabletopTask::Hollow if !self.at_fixture(goal) => toward(grip_for(goal), CLOSE),
                 TabletopTask::Bin | TabletopTask::Hollow => {
                     let (top, release_z, tolerance) = self.release_plan();
                     let carry_z = top + c.carry_clearance + self.task.object.half_height();
@@ -123,7 +125,7 @@ impl TabletopExpert {
                 }
             };
         }
-        if matches!(self.task.task, TabletopTask::Bin | TabletopTask::Hollow) && xy(o, goal) < 0.02 {
+        if self.at_fixture(goal) && xy(o, goal) < 0.02 {
             // Released over the goal: open and back off upwards.
             return toward([g[0], g[1], g[2] + self.task.action_scale], OPEN);
         }
@@ -137,6 +139,16 @@ impl TabletopExpert {
             return toward([o[0], o[1], z], OPEN);
         }
         toward([o[0], o[1], grasp_z], OPEN)
+    }
+
+    /// Whether `goal` is at the bin or the pole (within 3 cm of its axis, below its top plus the
+    /// object's height): the goals the drop and release moves are for.
+    fn at_fixture(&self, goal: [f32; 3]) -> bool {
+        let near = |[cx, cy]: [f32; 2], top: f32| (goal[0] - cx).hypot(goal[1] - cy) < 0.03 && goal[2] < top + 2.0 * self.task.object.half_height();
+        self.task.fixtures.iter().any(|f| match f {
+            Fixture::Bin { center, height, .. } => near(*center, *height),
+            Fixture::Pole { center, height, .. } => near(*center, *height),
+        })
     }
 
     /// `(height the carried object's bottom must clear, object centre height at release, xy
