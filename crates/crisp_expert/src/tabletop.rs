@@ -146,8 +146,7 @@ impl TabletopExpert {
     fn at_fixture(&self, goal: [f32; 3]) -> bool {
         let near = |[cx, cy]: [f32; 2], top: f32| (goal[0] - cx).hypot(goal[1] - cy) < 0.03 && goal[2] < top + 2.0 * self.task.object.half_height();
         self.task.fixtures.iter().any(|f| match f {
-            Fixture::Bin { center, height, .. } => near(*center, *height),
-            Fixture::Pole { center, height, .. } => near(*center, *height),
+            Fixture::Bin { center, height, .. } | Fixture::Pole { center, height, .. } => near(*center, *height),
         })
     }
 
