@@ -21,6 +21,9 @@ shot scene --tab scene --demo 8
 shot pip --tab pip --demo 0 --pip-steps 13
 shot pip-compare --tab pip --demo 8 --compare --pip-steps 6
 shot curriculum --tab curriculum
+# The table-top tasks: a pick demo from the front, PIP on a hollow demo with the scripted expert.
+shot scene-pick --task pick --tab scene --demo 3
+shot pip-hollow --task hollow --tab pip --demo 1 --pip-steps 20
 # Two small runs training side by side; their curves after half a minute.
 shot training --tab training --train crisp-irl --train flat --shot-delay 30
 ls -la screenshots

@@ -216,7 +216,7 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn training_ui(&mut self, ui: &mut egui::Ui) {
-        egui::Panel::left("train-form").resizable(true).default_size(300.0).show(ui, |ui| {
+        egui::Panel::left("train-form").resizable(true).default_size(250.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.train_form_ui(ui));
         });
         egui::CentralPanel::default().show(ui, |ui| {
@@ -322,7 +322,16 @@ impl WorkbenchApp {
         egui::Grid::new("runs-grid").striped(true).num_columns(6).show(ui, |ui| {
             for run in &mut self.runs.list {
                 ui.checkbox(&mut run.visible, "").on_hover_text("draw in the plots");
-                ui.monospace(&run.name);
+                // Long names are cut to keep the row inside the panel; the full name is on hover.
+                let short: String = if run.name.chars().count() > 24 { run.name.chars().take(23).chain(['…']).collect() } else { run.name.clone() };
+                ui.monospace(short).on_hover_text(&run.name);
+                let epoch = run.history.metrics.last().map_or(0, |m| m.epoch);
+                let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
+                match &run.status {
+                    RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
+                    s => ui.label(format!("{epoch}/{} · success {success} · {}", run.config.epochs, format!("{s:?}").to_lowercase())),
+                };
+                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.epochs.max(1) as f32).desired_width(40.0));
                 ui.horizontal(|ui| {
                     if run.live() {
                         if run.status == RunStatus::Paused {
@@ -336,20 +345,11 @@ impl WorkbenchApp {
                             commands.push((run.name.clone(), Command::Stop));
                         }
                         #[cfg(not(target_arch = "wasm32"))]
-                        if ui.button("Checkpoint").on_hover_text(format!("write to {}", work_dir.join(&run.name).display())).clicked() {
+                        if ui.button("Save").on_hover_text(format!("checkpoint: write the whole run to {}", work_dir.join(&run.name).display())).clicked() {
                             commands.push((run.name.clone(), Command::Checkpoint(work_dir.join(&run.name))));
                         }
                     }
                 });
-                let last = run.history.metrics.last();
-                let epoch = last.map_or(0, |m| m.epoch);
-                let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
-                ui.label(format!("epoch {epoch}/{}  success {success}", run.config.epochs));
-                match &run.status {
-                    RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
-                    s => ui.label(format!("{s:?}").to_lowercase()),
-                };
-                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.epochs.max(1) as f32).desired_width(80.0));
                 ui.end_row();
             }
         });
