@@ -175,18 +175,19 @@ impl Default for TrainConfig {
 
 impl TrainConfig {
     /// This config on `task`, with the task's settings from REFERENCE.md: the regularizer
-    /// weight `psi` (maze 0.001; pick, bin, hollow 0.005) and the epochs of the published
-    /// curves (maze and pick 2100, bin 2400, hollow 3500). `p` = 50 and the reach budget 15 are
-    /// the same on these four tasks.
+    /// weight `psi` (maze 0.001; pick, bin, hollow, rope 0.005), the epochs of the published
+    /// curves (maze and pick 2100, bin 2400, hollow 3500, rope 600), the PIP period `p` (50;
+    /// rope 100) and the PIP reach budget (15; rope 5).
     #[must_use]
     pub fn with_task(self, task: TaskKind) -> Self {
-        let (psi, epochs) = match task {
-            TaskKind::Maze => (0.001, 2100),
-            TaskKind::Pick => (0.005, 2100),
-            TaskKind::Bin => (0.005, 2400),
-            TaskKind::Hollow => (0.005, 3500),
+        let (psi, epochs, pip_period, reach_budget) = match task {
+            TaskKind::Maze => (0.001, 2100, 50, 15),
+            TaskKind::Pick => (0.005, 2100, 50, 15),
+            TaskKind::Bin => (0.005, 2400, 50, 15),
+            TaskKind::Hollow => (0.005, 3500, 50, 15),
+            TaskKind::Rope => (0.005, 600, 100, 5),
         };
-        Self { task, psi, epochs, pip_period: 50, pip: PipConfig { reach_budget: 15, ..self.pip }, ..self }
+        Self { task, psi, epochs, pip_period, pip: PipConfig { reach_budget, ..self.pip }, ..self }
     }
 
     /// The paper's table: 3 x 512 networks, batch 1024.

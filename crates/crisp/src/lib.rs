@@ -33,5 +33,6 @@ pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8])
         TaskKind::Pick => ("bundled pick.npz", include_bytes!("../../../assets/demos/pick.npz")),
         TaskKind::Bin => ("bundled bin.npz", include_bytes!("../../../assets/demos/bin.npz")),
         TaskKind::Hollow => ("bundled hollow.npz", include_bytes!("../../../assets/demos/hollow.npz")),
+        TaskKind::Rope => ("bundled rope.npz", include_bytes!("../../../assets/demos/rope.npz")),
     }
 }

@@ -8,7 +8,8 @@
 //!   level primitive travels in a straight line directly towards the subgoal"): a reference
 //!   primitive that needs no training, useful to see where walls cut a demo into segments.
 //! - [`reference`]: the hand-made primitive of each task: [`StraightLine`] in the maze, the
-//!   scripted expert (pursuing the subgoal as its goal) on the table-top tasks.
+//!   scripted expert (pursuing the subgoal as its goal) on the table-top tasks, the poke expert
+//!   on the rope.
 
 use std::path::Path;
 
@@ -151,13 +152,19 @@ impl Primitive for crisp_expert::tabletop::TabletopExpert {
 /// The hand-made primitive of `task`, with a name for display: needs no training and shows
 /// how a demo segments under a primitive that reaches what it can.
 pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>, &'static str) {
-    match task.tabletop() {
-        None => (std::sync::Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)"),
-        Some(t) => {
+    match (task, task.tabletop()) {
+        (_, Some(t)) => {
             let config = crisp_env::tabletop::TabletopConfig::new(t);
             let expert = crisp_expert::tabletop::TabletopExpert::new(config, crisp_expert::tabletop::TabletopExpertConfig::default());
             (std::sync::Arc::new(expert), "scripted expert (pursues the subgoal)")
         }
+        (TaskKind::Rope, None) => {
+            let rope = crisp_env::rope::RopeConfig::default();
+            let expert = crisp_expert::rope::RopeExpertConfig::default();
+            let poke = move |observation: &[f32], subgoal: &[f32]| crisp_expert::rope::poke(&rope, &expert, observation, subgoal).to_action(&rope);
+            (std::sync::Arc::new(poke), "poke expert (farthest cylinder toward the subgoal)")
+        }
+        _ => (std::sync::Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)"),
     }
 }
 

@@ -20,6 +20,7 @@
 
 mod env;
 pub mod maze;
+pub mod rope;
 mod scene;
 pub mod tabletop;
 mod task;

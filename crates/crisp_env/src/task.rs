@@ -5,6 +5,7 @@ use std::str::FromStr;
 
 use crate::Env;
 use crate::maze::MazeEnv;
+use crate::rope::RopeEnv;
 use crate::tabletop::{TabletopEnv, TabletopTask};
 
 /// The tasks this crate provides.
@@ -19,11 +20,13 @@ pub enum TaskKind {
     Bin,
     /// Hollow: put a square hollow block over a pole.
     Hollow,
+    /// Rope: poke a chain of 15 cylinders into a goal shape.
+    Rope,
 }
 
 impl TaskKind {
     /// All tasks.
-    pub const ALL: [TaskKind; 4] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow];
+    pub const ALL: [TaskKind; 5] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope];
 
     /// The name used on the command line and in demo files.
     pub fn name(self) -> &'static str {
@@ -32,21 +35,23 @@ impl TaskKind {
             TaskKind::Pick => "pick",
             TaskKind::Bin => "bin",
             TaskKind::Hollow => "hollow",
+            TaskKind::Rope => "rope",
         }
     }
 
     /// A fresh environment of this task with its default configuration.
     pub fn make(self) -> Box<dyn Env> {
-        match self.tabletop() {
-            Some(task) => Box::new(TabletopEnv::new(task)),
-            None => Box::new(MazeEnv::new()),
+        match (self, self.tabletop()) {
+            (_, Some(task)) => Box::new(TabletopEnv::new(task)),
+            (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
+            _ => Box::new(MazeEnv::new()),
         }
     }
 
     /// The table-top task this is, if it is one.
     pub fn tabletop(self) -> Option<TabletopTask> {
         match self {
-            TaskKind::Maze => None,
+            TaskKind::Maze | TaskKind::Rope => None,
             TaskKind::Pick => Some(TabletopTask::Pick),
             TaskKind::Bin => Some(TabletopTask::Bin),
             TaskKind::Hollow => Some(TabletopTask::Hollow),
@@ -62,7 +67,7 @@ impl fmt::Display for TaskKind {
 
 /// A task name that is not one of [`TaskKind::ALL`].
 #[derive(Debug, thiserror::Error)]
-#[error("unknown task {0:?} (known: maze, pick, bin, hollow)")]
+#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope)")]
 pub struct UnknownTask(pub String);
 
 impl FromStr for TaskKind {

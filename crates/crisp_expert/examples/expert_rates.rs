@@ -8,6 +8,18 @@ fn main() {
     if let Ok(spec) = std::env::var("TRACE") {
         let (task, k) = spec.split_once(':').expect("TRACE=task:instance");
         let task: TaskKind = task.parse().expect("task");
+        if task == TaskKind::Rope {
+            let mut env = crisp_env::rope::RopeEnv::new();
+            let mut obs = env.reset(k.parse().expect("instance"));
+            let expert = crisp_expert::rope::RopeExpertConfig::default();
+            for t in 0..expert.max_pokes {
+                let d = crisp_env::goal_distance(&obs.achieved_goal, &obs.desired_goal);
+                let p = crisp_expert::rope::poke(env.config(), &expert, &obs.observation, &obs.desired_goal);
+                println!("{t:3} distance {d:.3} poke from {:.3?} at {:.2} rad", p.start, p.angle);
+                obs = env.step(&p.to_action(env.config())).expect("step").obs;
+            }
+            return;
+        }
         let mut env = crisp_env::tabletop::TabletopEnv::new(task.tabletop().expect("table-top"));
         let k: u64 = k.parse().expect("instance");
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
@@ -30,7 +42,7 @@ fn main() {
     }
     let n: u64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100);
     let only = std::env::args().nth(2);
-    for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] {
+    for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope] {
         if only.as_deref().is_some_and(|t| t != task.name()) {
             continue;
         }

@@ -6,10 +6,11 @@
 //! [`demo`] for the format).
 //!
 //! Generators: the maze's RRT expert ([`maze`]); the scripted experts of pick and place, bin and
-//! hollow ([`tabletop`]).
+//! hollow ([`tabletop`]); the rope's poke expert ([`rope`]).
 
 pub mod demo;
 pub mod maze;
+pub mod rope;
 pub mod rrt;
 pub mod tabletop;
 
@@ -62,6 +63,7 @@ pub fn generator_name(task: TaskKind) -> &'static str {
     match task {
         TaskKind::Maze => "rrt",
         TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow => "scripted",
+        TaskKind::Rope => "poke",
     }
 }
 
@@ -80,6 +82,7 @@ pub fn attempt(task: TaskKind, seed: u64, k: u64) -> Result<Episode, DemoFailure
             let mut env = TabletopEnv::new(task.tabletop().expect("a table-top task"));
             tabletop::demo(&mut env, layout, &tabletop::TabletopExpertConfig::default(), &mut rng)
         }
+        TaskKind::Rope => rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default()),
     }
 }
 
