@@ -143,6 +143,12 @@ impl WorkbenchApp {
                     layers.push(Layer::Path { points: rs.clone(), color: colors::PATH, width: 2.0 });
                     layers.push(Layer::Links { pairs: sg.iter().copied().zip(rs.iter().copied()).collect(), color: colors::MISSED.gamma_multiply(0.6), width: 1.0 });
                     layers.push(Layer::Dots { points: sg.clone(), color: colors::SUBGOAL, radius: 0.01 });
+                    // Rope subgoals are whole configurations: draw each as its chain.
+                    for g in subgoals {
+                        if let Some(points) = crate::scene_view::chain(g) {
+                            layers.push(Layer::Path { points, color: colors::SUBGOAL.gamma_multiply(0.5), width: 1.5 });
+                        }
+                    }
                     for (i, p) in sg.iter().enumerate() {
                         layers.push(Layer::Label { at: *p, text: format!("{}", i + 1), color: colors::SUBGOAL });
                     }

@@ -94,8 +94,14 @@ pub struct DemosPanel {
     pub(crate) set: Option<Arc<DemoSet>>,
     source: DemoSource,
     error: Option<String>,
-    /// Replay success of each episode (expert actions from the first state).
+    /// Replay success of each episode checked so far (expert actions from the first state;
+    /// `None`: the env refused it); the rest are checked a few per frame.
     replays: Vec<Option<bool>>,
+    /// The env the replay check steps (the current task's).
+    replay_env: Option<Box<dyn crisp_env::Env>>,
+    /// The Scene tab's last scene and what it showed: (task, layout, demo, frame, demo set).
+    #[allow(clippy::type_complexity)]
+    scene_cache: Option<((TaskKind, u64, Option<usize>, usize, Option<usize>), Scene)>,
     path_input: String,
     generation: Option<Generation>,
     gen_count: usize,
@@ -168,14 +174,29 @@ impl WorkbenchApp {
     }
 
     fn set_demos(&mut self, demos: DemoSet, source: DemoSource) {
-        let mut env = self.state.task.make();
-        self.demos.replays = demos.episodes.iter().map(|e| crisp_expert::replay(env.as_mut(), e).ok().map(|r| r.success)).collect();
         let n = demos.episodes.len();
         self.demos.set = Some(Arc::new(demos));
+        self.demos.replays.clear();
+        self.demos.replay_env = Some(self.state.task.make());
+        // Most files check within a second; the rest (a slow task's) goes on frame by frame.
+        self.check_replays(web_time::Duration::from_secs(1));
         self.demos.source = source;
         self.demos.error = None;
         self.select_demo(self.state.selected_demo.filter(|&i| i < n).or(Some(0)).filter(|_| n > 0));
         self.pip_demos_changed();
+    }
+
+    /// Replays unchecked demos until `budget` is spent.
+    fn check_replays(&mut self, budget: web_time::Duration) {
+        let start = web_time::Instant::now();
+        let (Some(set), Some(env)) = (self.demos.set.clone(), self.demos.replay_env.as_mut()) else { return };
+        while let Some(e) = set.episodes.get(self.demos.replays.len()) {
+            self.demos.replays.push(crisp_expert::replay(env.as_mut(), e).ok().map(|r| r.success));
+            if start.elapsed() > budget {
+                return;
+            }
+        }
+        self.demos.replay_env = None;
     }
 
     /// Loads a demo file from disk (native).
@@ -209,6 +230,20 @@ impl WorkbenchApp {
     /// The scene to draw: the selected demo's state at the current frame, else the layout's
     /// initial state.
     fn scene(&mut self) -> Scene {
+        // Rebuilding a task's physics every frame is wasted work (the rope's takes
+        // milliseconds): the scene is kept until what it shows changes.
+        let key = (self.state.task, self.state.layout, self.state.selected_demo, self.frame, self.demos.set.as_ref().map(|s| Arc::as_ptr(s) as usize));
+        if let Some((k, scene)) = &self.demos.scene_cache
+            && *k == key
+        {
+            return scene.clone();
+        }
+        let scene = self.build_scene();
+        self.demos.scene_cache = Some((key, scene.clone()));
+        scene
+    }
+
+    fn build_scene(&mut self) -> Scene {
         let state = self.selected().map(|e| {
             let t = self.frame.min(e.len());
             (e.observations[t].clone(), e.desired_goals[t].clone())
@@ -274,6 +309,10 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn demos_logic(&mut self, ctx: &egui::Context) {
+        if self.demos.replay_env.is_some() {
+            self.check_replays(web_time::Duration::from_millis(10));
+            ctx.request_repaint();
+        }
         #[cfg(not(target_arch = "wasm32"))]
         match crate::file_dialog::PendingDialog::settle(&mut self.demos.dialog, ctx) {
             Some(crate::file_dialog::DialogAnswer::Picked(path)) => {
@@ -321,7 +360,8 @@ impl WorkbenchApp {
         ui.label(format!("Source: {source}"));
         if let Some(d) = &self.demos.set {
             let ok = self.demos.replays.iter().filter(|r| **r == Some(true)).count();
-            ui.label(format!("{} demos of `{}` (generator {}, seed {}); {ok} replay to the goal", d.episodes.len(), d.task, d.generator, d.generator_seed));
+            let checking = if self.demos.replays.len() < d.episodes.len() { format!(" (checked {} so far)", self.demos.replays.len()) } else { String::new() };
+            ui.label(format!("{} demos of `{}` (generator {}, seed {}); {ok} replay to the goal{checking}", d.episodes.len(), d.task, d.generator, d.generator_seed));
         }
         #[cfg(not(target_arch = "wasm32"))]
         {
@@ -406,10 +446,11 @@ impl WorkbenchApp {
         egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| {
             for (i, e) in demos.episodes.iter().enumerate() {
                 let selected = self.state.selected_demo == Some(i) && e.layout == self.state.layout;
-                let replay = match self.demos.replays.get(i).copied().flatten() {
-                    Some(true) => "ok",
-                    Some(false) => "MISS",
-                    None => "err",
+                let replay = match self.demos.replays.get(i).copied() {
+                    Some(Some(true)) => "ok",
+                    Some(Some(false)) => "MISS",
+                    Some(None) => "err",
+                    None => "…",
                 };
                 let text = format!("demo {i:>3}  layout {:>3}  {:>3} steps  {replay}", e.layout, e.len());
                 if ui.add(egui::Button::selectable(selected, egui::RichText::new(text).monospace())).clicked() {

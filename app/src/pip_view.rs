@@ -9,7 +9,7 @@ use crisp::primitive::TrainedPrimitive;
 use crisp_env::{Env, TaskKind};
 
 use crate::WorkbenchApp;
-use crate::scene_view::{Layer, SceneView, colors, xyz};
+use crate::scene_view::{self, Layer, SceneView, colors, xyz};
 
 /// Which primitive the stepper parses with.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -503,6 +503,17 @@ impl WorkbenchApp {
             layers.push(Layer::Label { at: *p, text: format!("g{}", n + 1), color: colors::SUBGOAL });
         }
         if let (Some(a), Some((_, step)), Some((_, c))) = (attempt, current, outcome) {
+            // Rope configurations: s_in, the candidate and where the rollout is, as whole chains.
+            let configs = [(&demo.achieved_goals[a.from], colors::START), (&demo.achieved_goals[a.candidate], c)];
+            for (config, color) in configs {
+                if let Some(points) = scene_view::chain(config) {
+                    layers.push(Layer::Path { points: points.clone(), color, width: 2.0 });
+                    layers.push(Layer::Dots { points, color, radius: 0.006 });
+                }
+            }
+            if let Some(points) = a.path.get(step).and_then(|g| scene_view::chain(g)) {
+                layers.push(Layer::Path { points, color: c.gamma_multiply(0.6), width: 4.0 });
+            }
             layers.push(Layer::Ring { at: path[a.from], color: colors::START, radius: 0.02, width: 2.5 });
             layers.push(Layer::Label { at: path[a.from], text: "s_in".into(), color: colors::START });
             layers.push(Layer::Ring { at: path[a.candidate], color: c, radius: 0.025, width: 2.5 });

@@ -94,9 +94,22 @@ pub enum Layer {
     Label { at: [f32; 3], text: String, color: Color32 },
 }
 
-/// A goal-space vector as a world point (the maze's and the table-top tasks' goals are xyz).
+/// A goal-space vector as one world point: the maze's and the table-top tasks' goals are xyz;
+/// a rope configuration (xy pairs) is drawn at its centroid.
 pub fn xyz(v: &[f32]) -> [f32; 3] {
-    [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(0.0))
+    match chain(v) {
+        Some(points) => {
+            let n = points.len() as f32;
+            [points.iter().map(|p| p[0]).sum::<f32>() / n, points.iter().map(|p| p[1]).sum::<f32>() / n, 0.01]
+        }
+        None => [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(0.0)),
+    }
+}
+
+/// A rope configuration (more than three values, in xy pairs) as its chain of points; `None`
+/// for point goals.
+pub fn chain(v: &[f32]) -> Option<Vec<[f32; 3]>> {
+    (v.len() > 3 && v.len() % 2 == 0).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
 }
 
 /// Pan, zoom and projection of one view (each panel keeps its own).
@@ -204,10 +217,12 @@ impl SceneView {
                 }
             }
         }
+        // One goal marker (a point goal) or many (a rope configuration, drawn smaller).
+        let marker_radius = if scene.markers.len() > 1 { 0.012 } else { 0.025 };
         for marker in &scene.markers {
             let p = to_screen(marker.position);
-            painter.circle_filled(p, 0.025 * scale, colors::GOAL.gamma_multiply(0.35));
-            painter.circle_stroke(p, 0.025 * scale, Stroke::new(2.0, colors::GOAL));
+            painter.circle_filled(p, marker_radius * scale, colors::GOAL.gamma_multiply(0.35));
+            painter.circle_stroke(p, marker_radius * scale, Stroke::new(2.0, colors::GOAL));
         }
         for layer in layers {
             match layer {
