@@ -784,15 +784,11 @@ mod tests {
 
     const TASKS: [TabletopTask; 3] = [TabletopTask::Pick, TabletopTask::Bin, TabletopTask::Hollow];
 
-    fn state(env: &TabletopEnv) -> TabletopState {
-        env.state()
-    }
-
     /// The pick task with the gripper open around the block at grasp height.
     fn around_block(seed: u64) -> TabletopEnv {
         let mut env = TabletopEnv::new(TabletopTask::Pick);
         let obs = env.reset(seed);
-        let mut s = state(&env);
+        let mut s = env.state();
         s.gripper = [s.object[0], s.object[1], env.config().gripper.min_height()];
         env.reset_to_state(&s.to_observation(), &obs.desired_goal).expect("feasible");
         env
@@ -800,7 +796,7 @@ mod tests {
 
     fn step(env: &mut TabletopEnv, a: [f32; 4]) -> TabletopState {
         env.step(&a).expect("valid action");
-        state(env)
+        env.state()
     }
 
     #[test]
@@ -820,13 +816,13 @@ mod tests {
     fn a_dropped_block_comes_to_rest_on_the_table() {
         let mut env = TabletopEnv::new(TabletopTask::Pick);
         let obs = env.reset(1);
-        let mut s = state(&env);
+        let mut s = env.state();
         s.object[2] = 0.1;
         env.reset_to_state(&s.to_observation(), &obs.desired_goal).expect("feasible");
         for _ in 0..40 {
             step(&mut env, [0.0, 0.0, 0.0, 1.0]);
         }
-        let s = state(&env);
+        let s = env.state();
         assert!((s.object[2] - 0.025).abs() < 0.002, "rests at z = {}", s.object[2]);
         let speed = s.object_velocity.iter().map(|v| v * v).sum::<f32>().sqrt();
         assert!(speed < 0.01, "still moving at {speed} m/s");
@@ -853,7 +849,7 @@ mod tests {
         for _ in 0..20 {
             step(&mut env, [0.0, 0.0, 0.0, 1.0]);
         }
-        let s = state(&env);
+        let s = env.state();
         assert!(s.opening > 0.11, "fingers open to {}", s.opening);
         assert!(s.object[2] < 0.03, "released block at z = {}", s.object[2]);
     }
@@ -933,14 +929,14 @@ mod tests {
         for task in [TabletopTask::Bin, TabletopTask::Hollow] {
             let mut env = TabletopEnv::new(task);
             let obs = env.reset(0);
-            let mut s = state(&env);
+            let mut s = env.state();
             s.gripper = [-0.1, 0.0, env.config().gripper.min_height() + 0.005];
             env.reset_to_state(&s.to_observation(), &obs.desired_goal).expect("feasible");
             for _ in 0..15 {
                 step(&mut env, [1.0, 0.0, 0.0, 1.0]);
             }
             // The fingers (x half 0.015) end up outside the fixture, not through it.
-            let x = state(&env).gripper[0];
+            let x = env.state().gripper[0];
             let stop = match &env.config().fixtures[0] {
                 Fixture::Bin { center, inner_half, wall_half_thickness, .. } => center[0] - inner_half - 2.0 * wall_half_thickness,
                 Fixture::Pole { center, radius, .. } => center[0] - radius,
