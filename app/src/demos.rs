@@ -125,6 +125,11 @@ impl WorkbenchApp {
         self.demos.error.as_deref()
     }
 
+    /// Whether the loaded demos' replay check is still going on.
+    pub fn demos_checking(&self) -> bool {
+        self.demos.replay_env.is_some()
+    }
+
     /// Whether demo generation is running.
     pub fn generating(&self) -> bool {
         self.demos.generation.is_some()

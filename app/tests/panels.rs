@@ -233,3 +233,19 @@ fn a_demo_file_of_another_task_switches_the_workbench_to_it() {
     assert_eq!(h.state().demos().map(|d| d.task.as_str()), Some("hollow"));
     assert!(h.state().load_error().is_none(), "{:?}", h.state().load_error());
 }
+
+#[test]
+fn the_rope_checks_its_demos_across_frames_and_parses_with_the_poke_expert() {
+    let mut h = harness();
+    h.state_mut().open_task(crisp_env::TaskKind::Rope);
+    h.step();
+    assert_eq!(h.state().demos().map(|d| d.task.as_str()), Some("rope"));
+    // The replay check goes on frame by frame; the window keeps drawing meanwhile.
+    step_until(&mut h, Duration::from_secs(300), "the rope demos' replay check", |app| !app.demos_checking());
+    h.get_by_label_contains("100 replay to the goal");
+    h.state_mut().open_tab(Tab::Pip);
+    h.run_ok();
+    assert!(h.state().pip().primitive_label().contains("poke expert"), "{}", h.state().pip().primitive_label());
+    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    assert!(!parsed.trace.segments.is_empty());
+}
