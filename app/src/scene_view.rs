@@ -109,7 +109,7 @@ pub fn xyz(v: &[f32]) -> [f32; 3] {
 /// A rope configuration (more than three values, in xy pairs) as its chain of points; `None`
 /// for point goals.
 pub fn chain(v: &[f32]) -> Option<Vec<[f32; 3]>> {
-    (v.len() > 3 && v.len() % 2 == 0).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
+    (v.len() > 3 && v.len().is_multiple_of(2)).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
 }
 
 /// Pan, zoom and projection of one view (each panel keeps its own).

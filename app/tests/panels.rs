@@ -241,7 +241,7 @@ fn the_rope_checks_its_demos_across_frames_and_parses_with_the_poke_expert() {
     h.step();
     assert_eq!(h.state().demos().map(|d| d.task.as_str()), Some("rope"));
     // The replay check goes on frame by frame; the window keeps drawing meanwhile.
-    step_until(&mut h, Duration::from_secs(300), "the rope demos' replay check", |app| !app.demos_checking());
+    step_until(&mut h, Duration::from_mins(5), "the rope demos' replay check", |app| !app.demos_checking());
     h.get_by_label_contains("100 replay to the goal");
     h.state_mut().open_tab(Tab::Pip);
     h.run_ok();
