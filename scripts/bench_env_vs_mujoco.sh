@@ -32,11 +32,24 @@ json.dump({"ours": rows, "mujoco": mj, "seconds": float(seconds), "build": binar
 with open(os.path.join(out, "env_steps.md"), "w") as f:
     f.write("# Env steps/s: our rapier3d tasks against MuJoCo's FetchPickAndPlace\n\n")
     f.write(f"Written by `bash scripts/bench_env_vs_mujoco.sh {seconds}` (our `crisp` from the `{binary}` build). ")
-    f.write("One thread each, uniformly random actions, episodes reset at their time limit, 20 physics substeps per env step on both sides; ")
+    f.write("One thread each, uniformly random actions, episodes reset at their time limit (resets count in the time), 20 physics substeps per env step on both sides for the maze and the table-top tasks (the rope: one poke = 36 substeps of 10 ms, and each reset makes its goal with 8 or more pokes); ")
     f.write(f"MuJoCo {mj['mujoco']} through gymnasium-robotics {mj['gymnasium_robotics']}, measured in the same run on the same machine.\n\n")
     f.write("| task | env steps/s | vs FetchPickAndPlace-v4 |\n|---|---|---|\n")
     for r in rows:
         f.write(f"| {r['task']} | {r['steps_per_s']:.0f} | {r['ratio_vs_mujoco_pick']:.2f}x |\n")
     f.write(f"| FetchPickAndPlace-v4 (MuJoCo) | {mj['steps_per_s']:.0f} | 1.00x |\n")
+    f.write("""
+## What the numbers mean and what limits ours
+
+- The table-top tasks simulate less than FetchPickAndPlace: a floating gripper (kinematic palm,
+  two dynamic fingers on force-capped joints) instead of the 7-DoF arm with its links, and one
+  object. Per substep rapier runs its whole pipeline (broad phase, narrow phase, an island solve
+  with 8 solver iterations, the two finger joints with motors), and our gripper adds a
+  symmetry-linkage force; bin and hollow also sweep the gripper shape against the fixtures with
+  rapier's character controller every substep, which is why they are slower than pick.
+- The maze is a kinematic ball and wall cuboids: nothing to solve but the sweep.
+- The rope is slow per env step because one poke is 36 substeps of a 15-link multibody chain in
+  contact with the table, and its resets replay 8 or more pokes to build the goal.
+""")
 print(open(os.path.join(out, "env_steps.md")).read())
 PY

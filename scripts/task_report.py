@@ -49,7 +49,8 @@ plt.tight_layout()
 plt.savefig(os.path.join(root, f"{task}_success.png"), dpi=110)
 with open(os.path.join(root, f"{task}.md"), "w") as f:
     f.write(f"# {title} benchmark\n\n")
-    f.write(f"Written by `bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
+    methods_env = f'METHODS="{os.environ["METHODS"]}" ' if os.environ.get("METHODS") else ""
+    f.write(f"Written by `{methods_env}bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
     f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}` with the default CPU preset (3x256 relu, batch 256, 10 updates per level per epoch); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
     f.write(f"Per-run configs and metrics: `{task}/<method>-seed<k>/`; curves: `{task}_curves.csv`; figure: `{task}_success.png`.\n\n")
     f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) |\n|---|---|---|---|---|---|\n")
