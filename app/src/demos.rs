@@ -167,7 +167,7 @@ impl WorkbenchApp {
     /// Loads demos from bytes; on failure the old demos stay and the error is shown. A file of
     /// another known task switches the workbench to that task.
     pub fn load_bytes(&mut self, name: &str, bytes: &[u8], source: DemoSource) {
-        let file_task = DemoSet::from_npz_bytes(name, bytes, None).ok().and_then(|d| d.task.parse::<TaskKind>().ok());
+        let file_task = DemoSet::task_of_npz_bytes(name, bytes).ok().and_then(|t| t.parse::<TaskKind>().ok());
         if let Some(task) = file_task.filter(|t| *t != self.state.task) {
             self.set_task(task);
         }

@@ -208,6 +208,18 @@ impl DemoSet {
         Self::from_npz_bytes(path, &bytes, expected)
     }
 
+    /// The task a demo file's bytes declare, read without its arrays (so a viewer can pick the
+    /// task to check the whole file against); `name` is used in errors.
+    pub fn task_of_npz_bytes(name: impl AsRef<Path>, bytes: &[u8]) -> Result<String, DemoError> {
+        let named = Named(name.as_ref());
+        let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| named.err(DemoErrorKind::NotAnArchive(e.to_string())))?;
+        let mut entry = zip.by_name("task.npy").map_err(|_| named.err(DemoErrorKind::MissingArray("task".to_owned())))?;
+        let mut data = Vec::new();
+        entry.read_to_end(&mut data).map_err(|e| named.err(DemoErrorKind::NotAnArchive(format!("`task.npy`: {e}"))))?;
+        let npy = npyz::NpyFile::new(Cursor::new(data)).map_err(|e| bad(&named, "task", format!("not a .npy array: {e}")))?;
+        scalar(&named, "task", npy)
+    }
+
     /// Reads demos from the bytes of an `.npz` file; `name` is used in errors.
     pub fn from_npz_bytes(name: impl AsRef<Path>, bytes: &[u8], expected: Option<&EnvSpec>) -> Result<Self, DemoError> {
         let named = Named(name.as_ref());

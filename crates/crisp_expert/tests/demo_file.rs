@@ -232,3 +232,11 @@ fn a_missing_file_names_itself() {
     let err = DemoSet::load(Path::new("/definitely/not/here.npz"), None).expect_err("missing");
     assert!(err.to_string().contains("/definitely/not/here.npz"), "{err}");
 }
+
+#[test]
+fn the_task_of_a_file_is_read_without_its_arrays() {
+    let bytes = std::fs::read(bundled()).expect("bundled demos");
+    assert_eq!(crisp_expert::DemoSet::task_of_npz_bytes("maze.npz", &bytes).expect("a demo file"), "maze");
+    let err = crisp_expert::DemoSet::task_of_npz_bytes("junk.npz", b"not a zip").expect_err("junk");
+    assert!(err.to_string().contains("junk.npz"), "{err}");
+}
