@@ -273,3 +273,20 @@ impl SceneView {
         hovered
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_goals_are_points_and_rope_configurations_are_chains() {
+        assert_eq!(xyz(&[0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
+        assert!(chain(&[0.1, 0.2, 0.3]).is_none());
+        let rope: Vec<f32> = (0..15).flat_map(|i| [i as f32 * 0.03, 0.1]).collect();
+        let points = chain(&rope).expect("a chain");
+        assert_eq!(points.len(), 15);
+        assert_eq!(points[14], [14.0 * 0.03, 0.1, 0.01]);
+        let c = xyz(&rope);
+        assert!((c[0] - 0.21).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "the centroid: {c:?}");
+    }
+}

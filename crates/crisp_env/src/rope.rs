@@ -486,6 +486,20 @@ mod tests {
     }
 
     #[test]
+    fn a_poke_starting_inside_the_rope_begins_behind_it() {
+        let env = RopeEnv::new();
+        let c = env.config();
+        let rope = env.straight([0.0, 0.0], 0.0);
+        let free = [0.0, 0.1];
+        assert_eq!(c.free_start(&rope, free, 0.0), Some(free), "a free start stays");
+        // On a cylinder, poking along -y: the start moves back along +y until the pusher fits.
+        let start = c.free_start(&rope, [0.0, 0.0], -PI / 2.0).expect("room behind");
+        assert!(start[1] >= c.link_radius + c.pusher_radius && start[1] < 0.03 && start[0].abs() < 1e-6, "{start:?}");
+        // Along the rope there is no room within 5 cm.
+        assert_eq!(c.free_start(&rope, [0.0, 0.0], 0.0), None);
+    }
+
+    #[test]
     fn actions_and_pokes_round_trip() {
         let c = RopeConfig::default();
         let p = Poke::from_action(&c, &[0.5, -0.25, 0.75]);
