@@ -18,7 +18,10 @@ fn the_app_opens_a_window_under_xvfb_and_draws_something() {
         return;
     }
     let dir = tempfile::tempdir().expect("tempdir");
-    let display = 90 + std::process::id() % 100;
+    // A display nobody holds: no lock file and no socket (a killed Xvfb leaves both behind).
+    let free = |n: u32| !std::path::Path::new(&format!("/tmp/.X{n}-lock")).exists() && !std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists();
+    let start = 90 + std::process::id() % 100;
+    let display = (0..400).map(|k| 90 + (start - 90 + k) % 400).find(|&n| free(n)).expect("a free X display number");
     let mut xvfb = Command::new("Xvfb").arg(format!(":{display}")).args(["-screen", "0", "1280x800x24", "-nolisten", "tcp"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("Xvfb starts");
     let socket = std::path::PathBuf::from(format!("/tmp/.X11-unix/X{display}"));
     let t0 = Instant::now();
@@ -58,7 +61,8 @@ fn the_app_opens_a_window_under_xvfb_and_draws_something() {
         std::thread::sleep(Duration::from_millis(100));
     };
     let output = app.wait_with_output().expect("output");
-    let _ = xvfb.kill();
+    // SIGTERM, so Xvfb removes its lock file and socket (Child::kill would SIGKILL it).
+    let _ = Command::new("kill").arg(xvfb.id().to_string()).status();
     let _ = xvfb.wait();
     let log = format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
     assert!(status.is_some_and(|s| s.success()), "the workbench did not save a screenshot and quit within 120 s: {status:?}\n{log}");
