@@ -32,6 +32,15 @@ pub struct Step {
     pub success: bool,
 }
 
+impl Step {
+    /// The step that ends in `obs`, the `steps`-th of its episode: sparse reward and success by
+    /// the env's threshold, truncated at the env's horizon. Every task's `step` ends with it.
+    pub fn scored(env: &(impl Env + ?Sized), obs: Observation, steps: usize) -> Self {
+        let success = env.is_success(&obs.achieved_goal, &obs.desired_goal);
+        Self { reward: if success { 0.0 } else { -1.0 }, terminated: false, truncated: steps >= env.spec().max_episode_steps, success, obs }
+    }
+}
+
 /// Dimensions, bounds and the paper's per-task settings of one task.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvSpec {

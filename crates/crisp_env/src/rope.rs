@@ -346,8 +346,7 @@ impl Env for RopeEnv {
         if let Some((index, &value)) = obs.observation.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(EnvError::NotFinite { what: "rope state after a poke", index, value });
         }
-        let success = self.is_success(&obs.achieved_goal, &obs.desired_goal);
-        Ok(Step { reward: if success { 0.0 } else { -1.0 }, terminated: false, truncated: self.steps >= self.spec.max_episode_steps, success, obs })
+        Ok(Step::scored(self, obs, self.steps))
     }
 
     fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {

@@ -54,6 +54,25 @@ pub struct Episode {
 }
 
 impl Episode {
+    /// An episode on instance `layout` that so far holds only its first observation.
+    pub fn starting_at(layout: u64, first: &crisp_env::Observation) -> Self {
+        let mut e = Self { layout, observations: Vec::new(), achieved_goals: Vec::new(), desired_goals: Vec::new(), actions: Vec::new() };
+        e.push_observation(first);
+        e
+    }
+
+    /// Appends `action` and the observation it led to.
+    pub fn record(&mut self, action: Vec<f32>, obs: &crisp_env::Observation) {
+        self.actions.push(action);
+        self.push_observation(obs);
+    }
+
+    fn push_observation(&mut self, o: &crisp_env::Observation) {
+        self.observations.push(o.observation.clone());
+        self.achieved_goals.push(o.achieved_goal.clone());
+        self.desired_goals.push(o.desired_goal.clone());
+    }
+
     /// The number of actions.
     pub fn len(&self) -> usize {
         self.actions.len()

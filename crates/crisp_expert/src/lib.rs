@@ -138,6 +138,30 @@ pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usiz
     Generated { demos: demo_set(task, seed, kept), failures }
 }
 
+/// Steps `env` from `first` with `act` until the goal is reached (then returns the demo) or
+/// `budget` actions are spent: the loop of the state-feedback experts (table-top, rope).
+pub fn rollout(
+    env: &mut dyn Env,
+    instance: u64,
+    first: crisp_env::Observation,
+    budget: usize,
+    mut act: impl FnMut(&crisp_env::Observation) -> Vec<f32>,
+) -> Result<Episode, DemoFailure> {
+    let mut episode = Episode::starting_at(instance, &first);
+    let mut obs = first;
+    loop {
+        if env.is_success(&obs.achieved_goal, &obs.desired_goal) {
+            return Ok(episode);
+        }
+        if episode.actions.len() >= budget {
+            return Err(DemoFailure::TooLong { steps: budget, distance: crisp_env::goal_distance(&obs.achieved_goal, &obs.desired_goal) });
+        }
+        let action = act(&obs);
+        obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
+        episode.record(action, &obs);
+    }
+}
+
 /// The result of replaying one demo.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Replay {

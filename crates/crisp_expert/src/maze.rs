@@ -2,7 +2,7 @@
 //! task (appendix "Generating expert demonstrations", maze navigation).
 
 use crisp_env::maze::{GRID, MazeEnv, distance_to_goal};
-use crisp_env::{Env, Observation};
+use crisp_env::Env;
 use rand_chacha::ChaCha8Rng;
 
 use crate::rrt::{self, CollisionChecker, RrtConfig, path_length, point_at};
@@ -50,19 +50,7 @@ pub fn demo(env: &mut MazeEnv, layout: u64, config: &MazeExpertConfig, rng: &mut
     let step_len = config.speed * scale;
     let total = path_length(&path);
     let budget = env.spec().max_episode_steps;
-    let mut episode = Episode {
-        layout,
-        observations: Vec::new(),
-        achieved_goals: Vec::new(),
-        desired_goals: Vec::new(),
-        actions: Vec::new(),
-    };
-    let push = |e: &mut Episode, o: &Observation| {
-        e.observations.push(o.observation.clone());
-        e.achieved_goals.push(o.achieved_goal.clone());
-        e.desired_goals.push(o.desired_goal.clone());
-    };
-    push(&mut episode, &first);
+    let mut episode = Episode::starting_at(layout, &first);
     let mut covered = 0.0f32;
     let mut obs = first;
     while covered < total {
@@ -74,9 +62,8 @@ pub fn demo(env: &mut MazeEnv, layout: u64, config: &MazeExpertConfig, rng: &mut
         let p = &obs.achieved_goal;
         let action = vec![(target[0] - p[0]) / scale, (target[1] - p[1]) / scale, 0.0, 0.0];
         let step = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?;
-        episode.actions.push(action);
         obs = step.obs;
-        push(&mut episode, &obs);
+        episode.record(action, &obs);
     }
     let distance = distance_to_goal(&obs);
     if !env.is_success(&obs.achieved_goal, &obs.desired_goal) {

@@ -3,7 +3,7 @@
 //! the rope is within the threshold or the poke budget is spent.
 
 use crisp_env::rope::{Poke, RopeConfig, RopeEnv};
-use crisp_env::{Env, Observation, goal_distance};
+use crisp_env::Env;
 
 use crate::{DemoFailure, Episode};
 
@@ -48,26 +48,7 @@ pub fn poke(rope: &RopeConfig, expert: &RopeExpertConfig, observation: &[f32], g
 pub fn demo(env: &mut RopeEnv, instance: u64, config: &RopeExpertConfig) -> Result<Episode, DemoFailure> {
     let first = env.reset(instance);
     let rope = env.config().clone();
-    let mut episode = Episode { layout: instance, observations: Vec::new(), achieved_goals: Vec::new(), desired_goals: Vec::new(), actions: Vec::new() };
-    let push = |e: &mut Episode, o: &Observation| {
-        e.observations.push(o.observation.clone());
-        e.achieved_goals.push(o.achieved_goal.clone());
-        e.desired_goals.push(o.desired_goal.clone());
-    };
-    push(&mut episode, &first);
-    let mut obs = first;
-    loop {
-        if env.is_success(&obs.achieved_goal, &obs.desired_goal) {
-            return Ok(episode);
-        }
-        if episode.actions.len() >= config.max_pokes {
-            return Err(DemoFailure::TooLong { steps: config.max_pokes, distance: goal_distance(&obs.achieved_goal, &obs.desired_goal) });
-        }
-        let action = poke(&rope, config, &obs.observation, &obs.desired_goal).to_action(&rope);
-        obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
-        episode.actions.push(action);
-        push(&mut episode, &obs);
-    }
+    crate::rollout(env, instance, first, config.max_pokes, |obs| poke(&rope, config, &obs.observation, &obs.desired_goal).to_action(&rope))
 }
 
 #[cfg(test)]

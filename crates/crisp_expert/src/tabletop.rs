@@ -7,7 +7,7 @@
 //! it recovers by itself when a grasp slips: it simply approaches again.
 
 use crisp_env::tabletop::{Fixture, TabletopConfig, TabletopEnv, TabletopState, TabletopTask};
-use crisp_env::{Env, Observation, goal_distance};
+use crisp_env::Env;
 use rand::Rng;
 
 use crate::{DemoFailure, Episode};
@@ -168,32 +168,7 @@ pub fn demo(env: &mut TabletopEnv, instance: u64, config: &TabletopExpertConfig,
     let expert = TabletopExpert::drawn(env.config().clone(), config, rng);
     let first = env.reset(instance);
     let budget = env.spec().max_episode_steps;
-    let mut episode = Episode {
-        layout: instance,
-        observations: Vec::new(),
-        achieved_goals: Vec::new(),
-        desired_goals: Vec::new(),
-        actions: Vec::new(),
-    };
-    let push = |e: &mut Episode, o: &Observation| {
-        e.observations.push(o.observation.clone());
-        e.achieved_goals.push(o.achieved_goal.clone());
-        e.desired_goals.push(o.desired_goal.clone());
-    };
-    push(&mut episode, &first);
-    let mut obs = first;
-    loop {
-        if env.is_success(&obs.achieved_goal, &obs.desired_goal) {
-            return Ok(episode);
-        }
-        if episode.actions.len() >= budget {
-            return Err(DemoFailure::TooLong { steps: budget, distance: goal_distance(&obs.achieved_goal, &obs.desired_goal) });
-        }
-        let action = expert.act(&obs.observation, &obs.desired_goal).to_vec();
-        obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
-        episode.actions.push(action);
-        push(&mut episode, &obs);
-    }
+    crate::rollout(env, instance, first, budget, |obs| expert.act(&obs.observation, &obs.desired_goal).to_vec())
 }
 
 #[cfg(test)]

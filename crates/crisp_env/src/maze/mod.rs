@@ -295,15 +295,7 @@ impl Env for MazeEnv {
             self.world.step();
         }
         self.steps += 1;
-        let obs = self.observe();
-        let success = self.is_success(&obs.achieved_goal, &obs.desired_goal);
-        Ok(Step {
-            reward: if success { 0.0 } else { -1.0 },
-            terminated: false,
-            truncated: self.steps >= self.spec.max_episode_steps,
-            success,
-            obs,
-        })
+        Ok(Step::scored(self, self.observe(), self.steps))
     }
 
     fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
