@@ -19,6 +19,7 @@
 //! kitchen tasks follow the same trait.
 
 mod env;
+pub mod kitchen;
 pub mod maze;
 pub mod rope;
 mod scene;

@@ -4,6 +4,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use crate::Env;
+use crate::kitchen::KitchenEnv;
 use crate::maze::MazeEnv;
 use crate::rope::RopeEnv;
 use crate::tabletop::{TabletopEnv, TabletopTask};
@@ -22,11 +23,13 @@ pub enum TaskKind {
     Hollow,
     /// Rope: poke a chain of 15 cylinders into a goal shape.
     Rope,
+    /// Kitchen: open the microwave and turn the bottom burner knob.
+    Kitchen,
 }
 
 impl TaskKind {
     /// All tasks.
-    pub const ALL: [TaskKind; 5] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope];
+    pub const ALL: [TaskKind; 6] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope, TaskKind::Kitchen];
 
     /// The name used on the command line and in demo files.
     pub fn name(self) -> &'static str {
@@ -36,6 +39,7 @@ impl TaskKind {
             TaskKind::Bin => "bin",
             TaskKind::Hollow => "hollow",
             TaskKind::Rope => "rope",
+            TaskKind::Kitchen => "kitchen",
         }
     }
 
@@ -44,6 +48,7 @@ impl TaskKind {
         match (self, self.tabletop()) {
             (_, Some(task)) => Box::new(TabletopEnv::new(task)),
             (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
+            (TaskKind::Kitchen, None) => Box::new(KitchenEnv::new()),
             _ => Box::new(MazeEnv::new()),
         }
     }
@@ -51,7 +56,7 @@ impl TaskKind {
     /// The table-top task this is, if it is one.
     pub fn tabletop(self) -> Option<TabletopTask> {
         match self {
-            TaskKind::Maze | TaskKind::Rope => None,
+            TaskKind::Maze | TaskKind::Rope | TaskKind::Kitchen => None,
             TaskKind::Pick => Some(TabletopTask::Pick),
             TaskKind::Bin => Some(TabletopTask::Bin),
             TaskKind::Hollow => Some(TabletopTask::Hollow),
@@ -67,7 +72,7 @@ impl fmt::Display for TaskKind {
 
 /// A task name that is not one of [`TaskKind::ALL`].
 #[derive(Debug, thiserror::Error)]
-#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope)")]
+#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen)")]
 pub struct UnknownTask(pub String);
 
 impl FromStr for TaskKind {

@@ -1,4 +1,4 @@
-//! Success of the scripted table-top experts over instances 0..N:
+//! Success of the scripted experts (table-top, rope, kitchen) over instances 0..N:
 //! `cargo run --release -p crisp_expert --example expert_rates -- [N] [task]`;
 //! `TRACE=pick:3` prints one episode step by step (`BODIES=1` adds the fingers and contacts).
 use crisp_env::{Env, TaskKind};
@@ -17,6 +17,29 @@ fn main() {
                 let p = crisp_expert::rope::poke(env.config(), &expert, &obs.observation, &obs.desired_goal);
                 println!("{t:3} distance {d:.3} poke from {:.3?} at {:.2} rad", p.start, p.angle);
                 obs = env.step(&p.to_action(env.config())).expect("step").obs;
+            }
+            return;
+        }
+        if task == TaskKind::Kitchen {
+            use crisp_env::kitchen::layout;
+            let mut env = crisp_env::kitchen::KitchenEnv::new();
+            let k: u64 = k.parse().expect("instance");
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+            rng.set_stream(k);
+            let config = crisp_expert::kitchen::KitchenExpertConfig::default();
+            let expert = crisp_expert::kitchen::KitchenExpert::drawn(env.config().clone(), &config, &mut rng);
+            let mut obs = env.reset(k);
+            for t in 0..env.spec().max_episode_steps {
+                let a = expert.act(&obs.observation, &obs.desired_goal);
+                let o = &obs.observation;
+                let (mw, bb) = (o[layout::MICROWAVE], o[layout::BOTTOM_BURNER]);
+                println!("{t:3} g={:.3?} w={:.3} microwave={mw:.3} burner={bb:.3} kettle={:.3?} a={a:.2?}", &o[..3], o[layout::OPENING], &o[layout::KETTLE..layout::KETTLE + 3]);
+                let step = env.step(&a).expect("step");
+                obs = step.obs;
+                if step.success {
+                    println!("success after {} steps", t + 1);
+                    break;
+                }
             }
             return;
         }
@@ -42,7 +65,7 @@ fn main() {
     }
     let n: u64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100);
     let only = std::env::args().nth(2);
-    for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope] {
+    for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope, TaskKind::Kitchen] {
         if only.as_deref().is_some_and(|t| t != task.name()) {
             continue;
         }

@@ -6,9 +6,10 @@
 //! [`demo`] for the format).
 //!
 //! Generators: the maze's RRT expert ([`maze`]); the scripted experts of pick and place, bin and
-//! hollow ([`tabletop`]); the rope's poke expert ([`rope`]).
+//! hollow ([`tabletop`]); the rope's poke expert ([`rope`]); the kitchen's scripted expert ([`kitchen`]).
 
 pub mod demo;
+pub mod kitchen;
 pub mod maze;
 pub mod rope;
 pub mod rrt;
@@ -62,7 +63,7 @@ pub struct Generated {
 pub fn generator_name(task: TaskKind) -> &'static str {
     match task {
         TaskKind::Maze => "rrt",
-        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow => "scripted",
+        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow | TaskKind::Kitchen => "scripted",
         TaskKind::Rope => "poke",
     }
 }
@@ -83,6 +84,7 @@ pub fn attempt(task: TaskKind, seed: u64, k: u64) -> Result<Episode, DemoFailure
             tabletop::demo(&mut env, layout, &tabletop::TabletopExpertConfig::default(), &mut rng)
         }
         TaskKind::Rope => rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default()),
+        TaskKind::Kitchen => kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), layout, &kitchen::KitchenExpertConfig::default(), &mut rng),
     }
 }
 

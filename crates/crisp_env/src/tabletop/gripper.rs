@@ -209,3 +209,112 @@ impl Gripper {
         }
     }
 }
+
+/// How a gripper task moves its grip point: the end-effector action of every gripper task
+/// (table-top, kitchen), with the sweep against fixed scenery and the workspace bounds.
+///
+/// Each action moves the grip point exactly `d` over `substeps` physics substeps. Its velocity
+/// blends from the last step's (part of the observation) to this step's mean along
+/// `v(s) = v0 + (v1 - v0) (4s - 3s^2)`, `s` in [0, 1]: it integrates to the commanded offset
+/// and ends at `v1`, so a reversal does not jerk a held object out of the fingers in one
+/// substep, and no hidden state is left for `reset_to_state` to miss. An axis stopped by the
+/// workspace bounds or a fixture loses its carried-over velocity.
+pub struct Drive {
+    /// The fixed scenery alone, for the gripper's sweeps and overlap checks: a world of fixed
+    /// colliders stepped once, so its query structures are filled and never change.
+    pub scenery: PhysicsWorld,
+    sweeps: bool,
+    controller: rapier3d::control::KinematicCharacterController,
+    /// The grip point stays inside `[min, max]`.
+    pub min: Vector,
+    /// See `min`.
+    pub max: Vector,
+}
+
+impl Drive {
+    /// A drive that stops at `scenery` (fixed colliders, world coordinates) inside
+    /// `[min, max]`.
+    pub fn new(scenery: Vec<ColliderBuilder>, min: Vector, max: Vector) -> Self {
+        use rapier3d::control::{CharacterLength, KinematicCharacterController};
+        let controller = KinematicCharacterController {
+            up: Vector::Z,
+            offset: CharacterLength::Absolute(0.001),
+            slide: true,
+            autostep: None,
+            snap_to_ground: None,
+            max_slope_climb_angle: std::f32::consts::FRAC_PI_2,
+            min_slope_slide_angle: std::f32::consts::FRAC_PI_2,
+            ..KinematicCharacterController::default()
+        };
+        let sweeps = !scenery.is_empty();
+        let mut world = PhysicsWorld::new();
+        let fixed = world.insert_body(RigidBodyBuilder::fixed());
+        for collider in scenery {
+            world.insert_collider(collider, Some(fixed));
+        }
+        world.step();
+        Self { scenery: world, sweeps, controller, min, max }
+    }
+
+    /// One action: moves the grip point by `d` from velocity `velocity` over `substeps`
+    /// substeps of `dt`, calling `before_substep` before each physics substep (after the
+    /// finger linkage). Returns the grip point's mean velocity over the step.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &self,
+        world: &mut PhysicsWorld,
+        gripper: &Gripper,
+        config: &GripperConfig,
+        velocity: Vector,
+        d: Vector,
+        substeps: usize,
+        dt: f32,
+        mut before_substep: impl FnMut(&mut PhysicsWorld),
+    ) -> Vector {
+        let duration = substeps as f32 * dt;
+        let mut v0_t = velocity * duration;
+        let n = substeps as f32;
+        let profile = |s: f32| 2.0 * s * s - s * s * s;
+        let before = gripper.position(world);
+        for k in 0..substeps {
+            let (s0, s1) = (k as f32 / n, (k + 1) as f32 / n);
+            let wanted = v0_t * (s1 - s0) + (d - v0_t) * (profile(s1) - profile(s0));
+            let moved = self.move_grip(world, gripper, config, wanted, dt);
+            for axis in 0..3 {
+                if (moved[axis] - wanted[axis]).abs() > 1e-7 {
+                    v0_t[axis] = 0.0;
+                }
+            }
+            gripper.center(world, config);
+            before_substep(world);
+            world.step();
+        }
+        (gripper.position(world) - before) / duration
+    }
+
+    /// Moves the grip point by `delta` over one substep: stopped by the scenery (the swept
+    /// palm and fingers) and kept inside the bounds. Returns the displacement made.
+    fn move_grip(&self, world: &mut PhysicsWorld, gripper: &Gripper, config: &GripperConfig, delta: Vector, dt: f32) -> Vector {
+        let pose = *world.bodies[gripper.palm].position();
+        let mut movement = delta;
+        if self.sweeps {
+            let (opening, _) = gripper.opening(world, config);
+            let shape = config.swept_shape(opening);
+            let queries = self.scenery.query_pipeline();
+            movement = self.controller.move_shape(dt, &queries, &*shape, &pose, delta, |_| {}).translation;
+        }
+        let next = (pose.translation + movement).clamp(self.min, self.max);
+        world.bodies[gripper.palm].set_next_kinematic_translation(next);
+        next - pose.translation
+    }
+
+    /// Whether any of `body`'s colliders intersects the scenery.
+    pub fn overlaps_scenery(&self, world: &PhysicsWorld, body: RigidBodyHandle) -> bool {
+        let body = &world.bodies[body];
+        body.colliders().iter().any(|&handle| {
+            let collider = &world.colliders[handle];
+            let pose = *body.position() * *collider.position_wrt_parent().unwrap_or(&Pose::IDENTITY);
+            self.scenery.intersect_shape(pose, collider.shape(), QueryFilter::default()).next().is_some()
+        })
+    }
+}

@@ -32,10 +32,9 @@ use std::f32::consts::FRAC_PI_2;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rapier3d::control::{CharacterLength, KinematicCharacterController};
 use rapier3d::prelude::*;
 
-pub use gripper::{Gripper, GripperConfig};
+pub use gripper::{Drive, Gripper, GripperConfig};
 
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
@@ -363,10 +362,8 @@ pub struct TabletopEnv {
     object: RigidBodyHandle,
     gripper_velocity: Vector,
     goal: [f32; 3],
-    controller: KinematicCharacterController,
-    /// The fixtures alone, for the gripper's sweeps and overlap checks: a world of fixed
-    /// colliders stepped once, so its query structures are filled and never change.
-    scenery: PhysicsWorld,
+    /// Moves the gripper, stopping at the fixtures.
+    drive: Drive,
     steps: usize,
 }
 
@@ -421,31 +418,15 @@ impl TabletopEnv {
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
         };
-        let controller = KinematicCharacterController {
-            up: Vector::Z,
-            offset: CharacterLength::Absolute(0.001),
-            slide: true,
-            autostep: None,
-            snap_to_ground: None,
-            max_slope_climb_angle: FRAC_PI_2,
-            min_slope_slide_angle: FRAC_PI_2,
-            ..KinematicCharacterController::default()
-        };
-        let mut scenery = PhysicsWorld::new();
-        let fixed = scenery.insert_body(RigidBodyBuilder::fixed());
-        for collider in fixture_colliders(&config) {
-            scenery.insert_collider(collider, Some(fixed));
-        }
-        scenery.step();
+        let drive = Drive::new(fixture_colliders(&config), config.workspace_min(), config.workspace_max());
         let mut env = Self {
-            scenery,
+            drive,
             world: PhysicsWorld::new(),
             table: ColliderHandle::invalid(),
             gripper: Gripper { palm: RigidBodyHandle::invalid(), fingers: [RigidBodyHandle::invalid(); 2], joints: [ImpulseJointHandle::invalid(); 2], commanded: 0.0 },
             object: RigidBodyHandle::invalid(),
             gripper_velocity: Vector::ZERO,
             goal: [0.0; 3],
-            controller,
             steps: 0,
             spec,
             config,
@@ -552,21 +533,6 @@ impl TabletopEnv {
         self.steps = 0;
     }
 
-    /// Moves the grip point by `delta` over one substep: stopped by fixed scenery (the swept
-    /// palm and fingers against bin walls and the pole) and kept inside the workspace.
-    fn move_gripper(&mut self, delta: Vector) -> Vector {
-        let pose = *self.world.bodies[self.gripper.palm].position();
-        let mut movement = delta;
-        if !self.config.fixtures.is_empty() {
-            let (opening, _) = self.gripper.opening(&self.world, &self.config.gripper);
-            let shape = self.config.gripper.swept_shape(opening);
-            let queries = self.scenery.query_pipeline();
-            movement = self.controller.move_shape(self.config.substep_dt, &queries, &*shape, &pose, delta, |_| {}).translation;
-        }
-        let next = (pose.translation + movement).clamp(self.config.workspace_min(), self.config.workspace_max());
-        self.world.bodies[self.gripper.palm].set_next_kinematic_translation(next);
-        next - pose.translation
-    }
 }
 
 impl Env for TabletopEnv {
@@ -595,30 +561,10 @@ impl Env for TabletopEnv {
         let a: Vec<f32> = action.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
         let opening = 0.5 * (a[3] + 1.0) * self.config.gripper.max_opening;
         self.gripper.command_opening(&mut self.world, &self.config.gripper, opening);
-        // The grip point moves exactly `action_scale * a` this step. Its velocity blends from the
-        // last step's (in the observation) to this step's mean along
-        // `v(s) = v0 + (v1 - v0) (4s - 3s^2)`, `s` in [0, 1]: it integrates to the commanded
-        // offset and ends at `v1`, so a reversal does not jerk a held block out of the fingers
-        // in one substep, and no hidden state is left for `reset_to_state` to miss. An axis
-        // stopped by the workspace bounds or a fixture loses its carried-over velocity.
+        // The grip point moves exactly `action_scale * a` this step (see [`Drive`]).
         let d = Vector::new(a[0], a[1], a[2]) * self.config.action_scale;
-        let mut v0_t = self.gripper_velocity * self.config.step_duration();
-        let n = self.config.substeps as f32;
-        let profile = |s: f32| 2.0 * s * s - s * s * s;
-        let before = self.gripper.position(&self.world);
-        for k in 0..self.config.substeps {
-            let (s0, s1) = (k as f32 / n, (k + 1) as f32 / n);
-            let wanted = v0_t * (s1 - s0) + (d - v0_t) * (profile(s1) - profile(s0));
-            let moved = self.move_gripper(wanted);
-            for axis in 0..3 {
-                if (moved[axis] - wanted[axis]).abs() > 1e-7 {
-                    v0_t[axis] = 0.0;
-                }
-            }
-            self.gripper.center(&mut self.world, &self.config.gripper);
-            self.world.step();
-        }
-        self.gripper_velocity = (self.gripper.position(&self.world) - before) / self.config.step_duration();
+        let c = &self.config;
+        self.gripper_velocity = self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {});
         self.steps += 1;
         Ok(Step::scored(self, self.observe(), self.steps))
     }
@@ -758,12 +704,7 @@ impl TabletopEnv {
 
     /// Whether one of the object's boxes intersects a fixture (the table does not count).
     fn object_overlaps_fixture(&self) -> bool {
-        let object = &self.world.bodies[self.object];
-        object.colliders().iter().any(|&handle| {
-            let collider = &self.world.colliders[handle];
-            let pose = *object.position() * *collider.position_wrt_parent().unwrap_or(&Pose::IDENTITY);
-            self.scenery.intersect_shape(pose, collider.shape(), QueryFilter::default()).next().is_some()
-        })
+        self.drive.overlaps_scenery(&self.world, self.object)
     }
 }
 
