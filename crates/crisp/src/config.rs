@@ -175,9 +175,9 @@ impl Default for TrainConfig {
 
 impl TrainConfig {
     /// This config on `task`, with the task's settings from REFERENCE.md: the regularizer
-    /// weight `psi` (maze 0.001; pick, bin, hollow, rope 0.005), the epochs of the published
-    /// curves (maze and pick 2100, bin 2400, hollow 3500, rope 600), the PIP period `p` (50;
-    /// rope 100) and the PIP reach budget (15; rope 5).
+    /// weight `psi` (maze and kitchen 0.001; pick, bin, hollow, rope 0.005), the epochs of the
+    /// published curves (maze and pick 2100, bin 2400, hollow 3500, rope 600, kitchen 1900), the
+    /// PIP period `p` (50; rope and kitchen 100) and the PIP reach budget (15; rope 5, kitchen 17).
     #[must_use]
     pub fn with_task(self, task: TaskKind) -> Self {
         let (psi, epochs, pip_period, reach_budget) = match task {
@@ -186,6 +186,7 @@ impl TrainConfig {
             TaskKind::Bin => (0.005, 2400, 50, 15),
             TaskKind::Hollow => (0.005, 3500, 50, 15),
             TaskKind::Rope => (0.005, 600, 100, 5),
+            TaskKind::Kitchen => (0.001, 1900, 100, 17),
         };
         Self { task, psi, epochs, pip_period, pip: PipConfig { reach_budget, ..self.pip }, ..self }
     }

@@ -24,7 +24,7 @@ pub mod run;
 pub mod trainer;
 
 /// The bundled demos of a task (`assets/demos/<task>.npz`, 100 demos each, made by
-/// `crisp demos`): its file name and bytes, compiled in so a run, a test or the web workbench
+/// `crisp demos`; the kitchen's 28, the paper's count): its file name and bytes, compiled in so a run, a test or the web workbench
 /// has data with no file at hand.
 pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8]) {
     use crisp_env::TaskKind;
@@ -34,5 +34,6 @@ pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8])
         TaskKind::Bin => ("bundled bin.npz", include_bytes!("../../../assets/demos/bin.npz")),
         TaskKind::Hollow => ("bundled hollow.npz", include_bytes!("../../../assets/demos/hollow.npz")),
         TaskKind::Rope => ("bundled rope.npz", include_bytes!("../../../assets/demos/rope.npz")),
+        TaskKind::Kitchen => ("bundled kitchen.npz", include_bytes!("../../../assets/demos/kitchen.npz")),
     }
 }

@@ -173,7 +173,7 @@ fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: u
     let mut obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
     let subgoal = &demo.achieved_goals[candidate];
     let mut path = vec![obs.achieved_goal.clone()];
-    let mut closest = goal_distance(&obs.achieved_goal, subgoal);
+    let mut closest = env.distance_to_goal(&obs.achieved_goal, subgoal);
     // A state already within reach counts as reached with zero steps.
     let mut reached = env.compute_reward(&obs.achieved_goal, subgoal) == 0.0;
     let mut steps_used = 0;
@@ -182,7 +182,7 @@ fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: u
         obs = env.step(&action)?.obs;
         steps_used += 1;
         path.push(obs.achieved_goal.clone());
-        closest = closest.min(goal_distance(&obs.achieved_goal, subgoal));
+        closest = closest.min(env.distance_to_goal(&obs.achieved_goal, subgoal));
         reached = env.compute_reward(&obs.achieved_goal, subgoal) == 0.0;
     }
     Ok(Attempt { from, candidate, reached, closest_distance: closest, steps_used, path })
@@ -358,6 +358,7 @@ mod tests {
                 goal_low: vec![-10.0],
                 goal_high: vec![10.0],
                 distance_threshold: 0.05,
+                goal_metric: crisp_env::GoalMetric::L2,
                 max_episode_steps: 100,
                 low_level_horizon: 3,
                 high_level_horizon: 10,

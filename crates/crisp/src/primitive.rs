@@ -149,6 +149,14 @@ impl Primitive for crisp_expert::tabletop::TabletopExpert {
     }
 }
 
+/// The kitchen's scripted expert as a primitive: it drives each task element toward the
+/// subgoal's value.
+impl Primitive for crisp_expert::kitchen::KitchenExpert {
+    fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        crisp_expert::kitchen::KitchenExpert::act(self, observation, subgoal).to_vec()
+    }
+}
+
 /// The hand-made primitive of `task`, with a name for display: needs no training and shows
 /// how a demo segments under a primitive that reaches what it can.
 pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>, &'static str) {
@@ -163,6 +171,11 @@ pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>
             let expert = crisp_expert::rope::RopeExpertConfig::default();
             let poke = move |observation: &[f32], subgoal: &[f32]| crisp_expert::rope::poke(&rope, &expert, observation, subgoal).to_action(&rope);
             (std::sync::Arc::new(poke), "poke expert (farthest cylinder toward the subgoal)")
+        }
+        (TaskKind::Kitchen, None) => {
+            let kitchen = crisp_env::kitchen::KitchenConfig::default();
+            let expert = crisp_expert::kitchen::KitchenExpert::new(kitchen, crisp_expert::kitchen::KitchenExpertConfig::default());
+            (std::sync::Arc::new(expert), "scripted expert (drives the microwave and the knob to the subgoal)")
         }
         _ => (std::sync::Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)"),
     }

@@ -13,7 +13,7 @@
 
 use web_time::Instant;
 
-use crisp_env::{Env, EnvSpec, Observation, Split, goal_distance};
+use crisp_env::{Env, EnvSpec, Observation, Split};
 use crisp_expert::{DemoSet, Episode};
 use crisp_learn::bc::Bc;
 use crisp_learn::discriminator::{Discriminator, DiscriminatorStats};
@@ -256,8 +256,11 @@ impl std::fmt::Debug for Trainer {
     }
 }
 
-fn sparse_reward(threshold: f32) -> impl Fn(&[f32], &[f32]) -> f32 + Sync {
-    move |a: &[f32], g: &[f32]| if goal_distance(a, g) <= threshold { 0.0 } else { -1.0 }
+/// The task's sparse reward on any pair of goals (for relabeled goals): `0` within the
+/// threshold under the task's goal metric, `-1` otherwise.
+fn sparse_reward(spec: &EnvSpec) -> impl Fn(&[f32], &[f32]) -> f32 + Sync + use<> {
+    let (metric, threshold) = (spec.goal_metric.clone(), spec.distance_threshold);
+    move |a: &[f32], g: &[f32]| if metric.distance(a, g) <= threshold { 0.0 } else { -1.0 }
 }
 
 impl Trainer {
@@ -461,7 +464,7 @@ impl Trainer {
                 push_state(&mut r.low, &step.obs);
                 obs = step.obs;
                 r.success |= step.success;
-                reached = goal_distance(&obs.achieved_goal, &subgoal) <= self.spec.distance_threshold;
+                reached = self.env.is_success(&obs.achieved_goal, &subgoal);
                 if reached || step.success || step.truncated {
                     break;
                 }
@@ -505,7 +508,7 @@ impl Trainer {
     #[allow(clippy::type_complexity)]
     fn update(&mut self) -> Result<(SacLosses, Option<SacLosses>, Option<DiscriminatorStats>, Option<DiscriminatorStats>), TrainError> {
         let config = &self.config;
-        let reward = sparse_reward(self.spec.distance_threshold);
+        let reward = sparse_reward(&self.spec);
         let adversarial = config.method.adversarial();
         let regularized = config.method.uses_demos();
         let (low_rows, high_rows) = (&self.low_expert, &self.high_expert);
@@ -634,7 +637,7 @@ impl Trainer {
             let layout = range.start + i as u64 % span;
             let r = self.rollout(layout, false)?;
             for (subgoal, reached) in r.subgoals.iter().zip(&r.reached_states) {
-                dist_sum += goal_distance(reached, subgoal);
+                dist_sum += self.env.distance_to_goal(reached, subgoal);
                 dist_n += 1;
             }
             successes += usize::from(r.success);

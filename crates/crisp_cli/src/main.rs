@@ -43,7 +43,7 @@ struct Cli {
 enum Command {
     /// Generate expert demonstrations and write them to an .npz demo file.
     Demos {
-        /// The task (maze, pick, bin, hollow).
+        /// The task (maze, pick, bin, hollow, rope, kitchen).
         #[arg(long)]
         task: TaskKind,
         /// How many successful demos to keep.
@@ -60,7 +60,7 @@ enum Command {
     /// metrics (metrics.csv), checkpoints (checkpoints/epoch-N, latest) and a rerun recording
     /// (recording.rrd).
     Train {
-        /// The task (maze, pick, bin, hollow).
+        /// The task (maze, pick, bin, hollow, rope, kitchen).
         #[arg(long, default_value = "maze")]
         task: TaskKind,
         /// crisp-irl, crisp-bc, crisp-rpl, rpl, hier, hier-neg or flat.

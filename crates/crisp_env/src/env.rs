@@ -64,14 +64,40 @@ pub struct EnvSpec {
     pub goal_low: Vec<f32>,
     /// Upper bound of each goal dimension.
     pub goal_high: Vec<f32>,
-    /// Success threshold `delta` on the L2 distance between achieved and desired goal.
+    /// Success threshold `delta` on the distance between achieved and desired goal.
     pub distance_threshold: f32,
+    /// How that distance is measured (L2 for every task but the kitchen).
+    pub goal_metric: GoalMetric,
     /// Flat horizon `T = H * c` (REFERENCE.md): the episode is truncated after this many steps.
     pub max_episode_steps: usize,
     /// Low-level steps per subgoal `c` (REFERENCE.md: 15 for the maze).
     pub low_level_horizon: usize,
     /// High-level steps per episode `H` (REFERENCE.md: 15 for the maze).
     pub high_level_horizon: usize,
+}
+
+/// How an achieved goal is compared with a desired one.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GoalMetric {
+    /// The L2 distance over all values (the paper's `||s_t - g||_2`).
+    L2,
+    /// Per task element, as D4RL's kitchen: each group of indices is one element, the distance
+    /// is the largest of the elements' L2 distances (so within the threshold means every element
+    /// is), and values in no group do not count.
+    Elements(Vec<Vec<usize>>),
+}
+
+impl GoalMetric {
+    /// The distance between `a` and `b` under this metric.
+    pub fn distance(&self, a: &[f32], b: &[f32]) -> f32 {
+        match self {
+            GoalMetric::L2 => goal_distance(a, b),
+            GoalMetric::Elements(groups) => groups
+                .iter()
+                .map(|g| g.iter().map(|&i| (a[i] - b[i]) * (a[i] - b[i])).sum::<f32>().sqrt())
+                .fold(0.0, f32::max),
+        }
+    }
 }
 
 /// Errors an environment reports instead of panicking.
@@ -168,7 +194,13 @@ pub trait Env: Send {
 
     /// Whether `achieved_goal` is within the task threshold of `desired_goal`.
     fn is_success(&self, achieved_goal: &[f32], desired_goal: &[f32]) -> bool {
-        goal_distance(achieved_goal, desired_goal) <= self.spec().distance_threshold
+        self.distance_to_goal(achieved_goal, desired_goal) <= self.spec().distance_threshold
+    }
+
+    /// The task's distance between two goals ([`EnvSpec::goal_metric`]), the one the success
+    /// threshold applies to.
+    fn distance_to_goal(&self, achieved_goal: &[f32], desired_goal: &[f32]) -> f32 {
+        self.spec().goal_metric.distance(achieved_goal, desired_goal)
     }
 
     /// Rebuilds the physics so that the task is in the state `observation` describes (for

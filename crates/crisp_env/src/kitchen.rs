@@ -21,9 +21,12 @@
 //!   quaternion `(w, x, y, z)` as D4RL's `qpos`. Angles in radians; opening a door or turning
 //!   a knob makes its angle negative (the hinge cabinet's right door positive), as D4RL's.
 //! - **Goal** (30-D): a whole state. Success (the paper's reward) when every **task element**
-//!   ([`KitchenConfig::task_elements`]: the microwave at -0.75 and the bottom burner at
-//!   (-0.88, -0.01), D4RL's values) is within 0.3 (L2 over that element's values) of the
-//!   goal's; the other values of a goal do not count. Either order of the two subtasks
+//!   ([`KitchenConfig::task_elements`]: the microwave door at -0.75 and the bottom burner knob
+//!   at -0.88, D4RL's values) is within 0.3 of the goal's ([`crate::GoalMetric::Elements`]);
+//!   the other values of a goal do not count. D4RL's bottom burner element is a pair
+//!   (-0.88, -0.01) whose second value is a second joint of its knob model; ours has one joint,
+//!   so the element is its angle (the value after it is the knob's rate, which a subgoal taken
+//!   from the middle of a push could never match at rest). Either order of the two subtasks
 //!   succeeds. Episodes last 280 steps (REFERENCE.md: `H = c = 17`).
 //! - **Instances**: `reset(seed)` draws the gripper's start in front of the kitchen and small
 //!   offsets of every joint from its closed position (D4RL likewise perturbs its start); the
@@ -244,7 +247,7 @@ impl Default for KitchenConfig {
             friction: 0.8,
             task_elements: vec![
                 TaskElement { name: "microwave".into(), indices: vec![mw], goal: vec![-0.75] },
-                TaskElement { name: "bottom burner".into(), indices: vec![layout::BOTTOM_BURNER, layout::BOTTOM_BURNER + 1], goal: vec![-0.88, -0.01] },
+                TaskElement { name: "bottom burner".into(), indices: vec![layout::BOTTOM_BURNER], goal: vec![-0.88] },
             ],
             distance_threshold: 0.3,
             start_range: [[-0.3, -0.25, 0.1], [0.3, -0.1, 0.3]],
@@ -350,6 +353,7 @@ impl KitchenEnv {
             obs_low,
             obs_high,
             distance_threshold: config.distance_threshold,
+            goal_metric: crate::GoalMetric::Elements(config.task_elements.iter().map(|e| e.indices.clone()).collect()),
             max_episode_steps: config.max_episode_steps,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
@@ -559,13 +563,6 @@ impl Env for KitchenEnv {
         Ok(Step::scored(self, self.observe(), self.steps))
     }
 
-    fn is_success(&self, achieved_goal: &[f32], desired_goal: &[f32]) -> bool {
-        self.config.task_elements.iter().all(|e| {
-            let d2: f32 = e.indices.iter().map(|&i| (achieved_goal[i] - desired_goal[i]).powi(2)).sum();
-            d2.sqrt() <= self.config.distance_threshold
-        })
-    }
-
     fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
         EnvError::check_vector("observation", observation, OBS_DIM)?;
         EnvError::check_vector("desired goal", desired_goal, OBS_DIM)?;
@@ -685,7 +682,7 @@ mod tests {
         assert_eq!(env.spec().max_episode_steps, 280);
         assert_eq!((env.spec().low_level_horizon, env.spec().high_level_horizon), (17, 17));
         assert_eq!(obs.desired_goal[layout::MICROWAVE], -0.75);
-        assert_eq!(&obs.desired_goal[layout::BOTTOM_BURNER..layout::BOTTOM_BURNER + 2], &[-0.88, -0.01]);
+        assert_eq!(obs.desired_goal[layout::BOTTOM_BURNER], -0.88);
         assert!(!env.is_success(&obs.achieved_goal, &obs.desired_goal), "the start is not solved");
     }
 

@@ -14,9 +14,10 @@
 //! - [`Env::scene`] describes every body with its shape and pose, so viewers and recorders
 //!   draw the task without knowing it.
 //!
-//! Tasks: [`maze::MazeEnv`] (four-room maze navigation) and [`tabletop::TabletopEnv`] (pick and
-//! place, bin, hollow: a two-finger gripper that grasps by contact and friction). The rope and
-//! kitchen tasks follow the same trait.
+//! Tasks: [`maze::MazeEnv`] (four-room maze navigation), [`tabletop::TabletopEnv`] (pick and
+//! place, bin, hollow: a two-finger gripper that grasps by contact and friction),
+//! [`rope::RopeEnv`] (15 linked cylinders moved by pokes) and [`kitchen::KitchenEnv`] (open the
+//! microwave, turn the bottom burner knob).
 
 mod env;
 pub mod kitchen;
@@ -26,6 +27,6 @@ mod scene;
 pub mod tabletop;
 mod task;
 
-pub use env::{Env, EnvError, EnvSpec, Observation, Split, Step, goal_distance};
+pub use env::{Env, EnvError, EnvSpec, GoalMetric, Observation, Split, Step, goal_distance};
 pub use scene::{BodyKind, Scene, SceneBody, SceneMarker, SceneShape};
 pub use task::{TaskKind, UnknownTask};

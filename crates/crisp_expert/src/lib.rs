@@ -156,7 +156,7 @@ pub fn rollout(
             return Ok(episode);
         }
         if episode.actions.len() >= budget {
-            return Err(DemoFailure::TooLong { steps: budget, distance: crisp_env::goal_distance(&obs.achieved_goal, &obs.desired_goal) });
+            return Err(DemoFailure::TooLong { steps: budget, distance: env.distance_to_goal(&obs.achieved_goal, &obs.desired_goal) });
         }
         let action = act(&obs);
         obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
@@ -186,6 +186,6 @@ pub fn replay(env: &mut dyn Env, episode: &Episode) -> Result<Replay, EnvError> 
         let err = obs.observation.iter().zip(recorded).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
         max_state_error = max_state_error.max(err);
     }
-    let final_distance = crisp_env::goal_distance(&obs.achieved_goal, &obs.desired_goal);
+    let final_distance = env.distance_to_goal(&obs.achieved_goal, &obs.desired_goal);
     Ok(Replay { success: env.is_success(&obs.achieved_goal, &obs.desired_goal), final_distance, max_state_error })
 }

@@ -112,10 +112,11 @@ fn bundled_file_is_what_the_documented_command_makes() {
 
 #[test]
 fn bundled_table_top_files_are_what_the_documented_command_makes() {
-    // `crisp demos --task T --count 100 --seed 0 --out assets/demos/T.npz`, T = pick, bin, hollow
+    // `crisp demos --task T --count 100 --seed 0 --out assets/demos/T.npz`, T = pick, bin, hollow;
+    // the kitchen's with `--count 28`, the paper's number of kitchen demos.
     let root = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into()));
-    for task in [TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] {
-        let generated = crisp_expert::generate(task, 100, 0, &|_, _| {});
+    for (task, count) in [(TaskKind::Pick, 100), (TaskKind::Bin, 100), (TaskKind::Hollow, 100), (TaskKind::Kitchen, 28)] {
+        let generated = crisp_expert::generate(task, count, 0, &|_, _| {});
         assert!(generated.failures.is_empty(), "{task}: {:?}", generated.failures);
         let bytes = generated.demos.to_npz_bytes().expect("encode");
         let bundled = std::fs::read(root.join(format!("../../assets/demos/{task}.npz"))).expect("bundled demos");
