@@ -132,20 +132,20 @@ impl WorkbenchApp {
                 });
                 let Some(scene) = scene else { return };
                 let mut layers = Vec::new();
-                let d_g: Vec<[f32; 3]> = snap.d_g.iter().filter(|(l, _)| *l == layout).map(|(_, g)| xyz(g)).collect();
+                let d_g: Vec<[f32; 3]> = snap.d_g.iter().filter(|(l, _)| *l == layout).map(|(_, g)| xyz(task, g)).collect();
                 let d_g_path = Layer::Path { points: d_g.clone(), color: colors::DG.gamma_multiply(0.5), width: 1.0 };
                 layers.push(Layer::Dots { points: d_g, color: colors::DG, radius: 0.01 });
                 if self.curriculum.show_d_g {
                     layers.push(d_g_path);
                 } else if let Some((_, subgoals, reached)) = snap.proposed.get(self.curriculum.episode) {
-                    let sg: Vec<[f32; 3]> = subgoals.iter().map(|g| xyz(g)).collect();
-                    let rs: Vec<[f32; 3]> = reached.iter().map(|g| xyz(g)).collect();
+                    let sg: Vec<[f32; 3]> = subgoals.iter().map(|g| xyz(task, g)).collect();
+                    let rs: Vec<[f32; 3]> = reached.iter().map(|g| xyz(task, g)).collect();
                     layers.push(Layer::Path { points: rs.clone(), color: colors::PATH, width: 2.0 });
                     layers.push(Layer::Links { pairs: sg.iter().copied().zip(rs.iter().copied()).collect(), color: colors::MISSED.gamma_multiply(0.6), width: 1.0 });
                     layers.push(Layer::Dots { points: sg.clone(), color: colors::SUBGOAL, radius: 0.01 });
                     // Rope subgoals are whole configurations: draw each as its chain.
                     for g in subgoals {
-                        if let Some(points) = crate::scene_view::chain(g) {
+                        if let Some(points) = crate::scene_view::chain(task, g) {
                             layers.push(Layer::Path { points, color: colors::SUBGOAL.gamma_multiply(0.5), width: 1.5 });
                         }
                     }

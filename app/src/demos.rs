@@ -469,7 +469,8 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn scene_ui(&mut self, ui: &mut egui::Ui) {
-        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| xyz(g)).collect::<Vec<_>>()));
+        let task = self.task();
+        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| xyz(task, g)).collect::<Vec<_>>()));
         if let Some((len, _)) = &selected {
             ui.add(egui::Slider::new(&mut self.frame, 0..=*len).text("Step"));
         } else {

@@ -455,6 +455,7 @@ impl WorkbenchApp {
             ui.label("No parse yet (choose a primitive).");
             return;
         };
+        let task = self.task();
         let side = &mut self.pip.sides[k];
         let f = &side.frames;
         if !f.is_empty() {
@@ -490,7 +491,7 @@ impl WorkbenchApp {
                 return;
             }
         };
-        let path: Vec<[f32; 3]> = demo.achieved_goals.iter().map(|g| xyz(g)).collect();
+        let path: Vec<[f32; 3]> = demo.achieved_goals.iter().map(|g| xyz(task, g)).collect();
         let mut layers = vec![
             Layer::Path { points: path.clone(), color: colors::PATH.gamma_multiply(0.7), width: 2.0 },
             Layer::Dots { points: path.clone(), color: colors::PATH, radius: 0.004 },
@@ -506,19 +507,19 @@ impl WorkbenchApp {
             // Rope configurations: s_in, the candidate and where the rollout is, as whole chains.
             let configs = [(&demo.achieved_goals[a.from], colors::START), (&demo.achieved_goals[a.candidate], c)];
             for (config, color) in configs {
-                if let Some(points) = scene_view::chain(config) {
+                if let Some(points) = scene_view::chain(task, config) {
                     layers.push(Layer::Path { points: points.clone(), color, width: 2.0 });
                     layers.push(Layer::Dots { points, color, radius: 0.006 });
                 }
             }
-            if let Some(points) = a.path.get(step).and_then(|g| scene_view::chain(g)) {
+            if let Some(points) = a.path.get(step).and_then(|g| scene_view::chain(task, g)) {
                 layers.push(Layer::Path { points, color: c.gamma_multiply(0.6), width: 4.0 });
             }
             layers.push(Layer::Ring { at: path[a.from], color: colors::START, radius: 0.02, width: 2.5 });
             layers.push(Layer::Label { at: path[a.from], text: "s_in".into(), color: colors::START });
             layers.push(Layer::Ring { at: path[a.candidate], color: c, radius: 0.025, width: 2.5 });
             layers.push(Layer::Label { at: path[a.candidate], text: "s_i".into(), color: c });
-            let rollout: Vec<[f32; 3]> = a.path.iter().take(step + 1).map(|g| xyz(g)).collect();
+            let rollout: Vec<[f32; 3]> = a.path.iter().take(step + 1).map(|g| xyz(task, g)).collect();
             layers.push(Layer::Path { points: rollout.clone(), color: c, width: 3.0 });
             if let Some(&tip) = rollout.last() {
                 layers.push(Layer::Dots { points: vec![tip], color: c, radius: 0.008 });

@@ -94,10 +94,11 @@ pub enum Layer {
     Label { at: [f32; 3], text: String, color: Color32 },
 }
 
-/// A goal-space vector as one world point: the maze's and the table-top tasks' goals are xyz;
-/// a rope configuration (xy pairs) is drawn at its centroid.
-pub fn xyz(v: &[f32]) -> [f32; 3] {
-    match chain(v) {
+/// A goal-space vector of `task` as one world point: the maze's and the table-top tasks' goals
+/// are xyz, a kitchen state starts with the grip point; a rope configuration (xy pairs) is drawn
+/// at its centroid.
+pub fn xyz(task: crisp_env::TaskKind, v: &[f32]) -> [f32; 3] {
+    match chain(task, v) {
         Some(points) => {
             let n = points.len() as f32;
             [points.iter().map(|p| p[0]).sum::<f32>() / n, points.iter().map(|p| p[1]).sum::<f32>() / n, 0.01]
@@ -106,10 +107,9 @@ pub fn xyz(v: &[f32]) -> [f32; 3] {
     }
 }
 
-/// A rope configuration (more than three values, in xy pairs) as its chain of points; `None`
-/// for point goals.
-pub fn chain(v: &[f32]) -> Option<Vec<[f32; 3]>> {
-    (v.len() > 3 && v.len().is_multiple_of(2)).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
+/// A rope configuration (xy pairs) as its chain of points; `None` for the other tasks' goals.
+pub fn chain(task: crisp_env::TaskKind, v: &[f32]) -> Option<Vec<[f32; 3]>> {
+    (task == crisp_env::TaskKind::Rope && v.len().is_multiple_of(2)).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
 }
 
 /// Pan, zoom and projection of one view (each panel keeps its own).
@@ -133,7 +133,8 @@ impl SceneView {
     /// The view a task reads best in: top-down for the maze, from the front for the table-top
     /// tasks (heights matter there).
     pub fn for_task(task: crisp_env::TaskKind) -> Self {
-        let projection = if task.tabletop().is_some() { Projection::Front } else { Projection::Top };
+        let three_d = task.tabletop().is_some() || task == crisp_env::TaskKind::Kitchen;
+        let projection = if three_d { Projection::Front } else { Projection::Top };
         Self { projection, ..Self::default() }
     }
 }
@@ -280,13 +281,17 @@ mod tests {
 
     #[test]
     fn point_goals_are_points_and_rope_configurations_are_chains() {
-        assert_eq!(xyz(&[0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
-        assert!(chain(&[0.1, 0.2, 0.3]).is_none());
+        use crisp_env::TaskKind;
+        assert_eq!(xyz(TaskKind::Pick, &[0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
+        assert!(chain(TaskKind::Pick, &[0.1, 0.2, 0.3]).is_none());
         let rope: Vec<f32> = (0..15).flat_map(|i| [i as f32 * 0.03, 0.1]).collect();
-        let points = chain(&rope).expect("a chain");
+        let points = chain(TaskKind::Rope, &rope).expect("a chain");
         assert_eq!(points.len(), 15);
         assert_eq!(points[14], [14.0 * 0.03, 0.1, 0.01]);
-        let c = xyz(&rope);
+        let c = xyz(TaskKind::Rope, &rope);
         assert!((c[0] - 0.21).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "the centroid: {c:?}");
+        // A kitchen state has as many values as a rope configuration; it is the grip point.
+        assert!(chain(TaskKind::Kitchen, &rope).is_none());
+        assert_eq!(xyz(TaskKind::Kitchen, &rope), [0.0, 0.1, 0.03]);
     }
 }

@@ -249,3 +249,22 @@ fn the_rope_checks_its_demos_across_frames_and_parses_with_the_poke_expert() {
     let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
     assert!(!parsed.trace.segments.is_empty());
 }
+
+#[test]
+fn the_kitchen_opens_in_3d_checks_its_28_demos_and_parses_with_its_expert() {
+    let mut h = harness();
+    h.state_mut().open_task(crisp_env::TaskKind::Kitchen);
+    h.step();
+    assert_eq!(h.state().demos().map(|d| d.task.as_str()), Some("kitchen"));
+    step_until(&mut h, Duration::from_mins(5), "the kitchen demos' replay check", |app| !app.demos_checking());
+    h.get_by_label_contains("28 replay to the goal");
+    // A 3-D scene: the projection selector is there.
+    h.get_by_label("Front");
+    h.state_mut().open_tab(Tab::Pip);
+    h.run_ok();
+    assert!(h.state().pip().primitive_label().contains("scripted expert"), "{}", h.state().pip().primitive_label());
+    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    let segments = &parsed.trace.segments;
+    assert!(segments.len() >= 2, "the microwave and the knob are separate segments: {segments:?}");
+    assert!(segments.windows(2).all(|w| w[0].end == w[1].start), "{segments:?}");
+}

@@ -173,17 +173,17 @@ fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: u
     let mut obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
     let subgoal = &demo.achieved_goals[candidate];
     let mut path = vec![obs.achieved_goal.clone()];
-    let mut closest = env.distance_to_goal(&obs.achieved_goal, subgoal);
+    let mut closest = env.distance_to_subgoal(&obs.achieved_goal, subgoal);
     // A state already within reach counts as reached with zero steps.
-    let mut reached = env.compute_reward(&obs.achieved_goal, subgoal) == 0.0;
+    let mut reached = env.subgoal_reached(&obs.achieved_goal, subgoal);
     let mut steps_used = 0;
     while !reached && steps_used < budget {
         let action = primitive.act(&obs.observation, subgoal);
         obs = env.step(&action)?.obs;
         steps_used += 1;
         path.push(obs.achieved_goal.clone());
-        closest = closest.min(env.distance_to_goal(&obs.achieved_goal, subgoal));
-        reached = env.compute_reward(&obs.achieved_goal, subgoal) == 0.0;
+        closest = closest.min(env.distance_to_subgoal(&obs.achieved_goal, subgoal));
+        reached = env.subgoal_reached(&obs.achieved_goal, subgoal);
     }
     Ok(Attempt { from, candidate, reached, closest_distance: closest, steps_used, path })
 }
@@ -359,6 +359,7 @@ mod tests {
                 goal_high: vec![10.0],
                 distance_threshold: 0.05,
                 goal_metric: crisp_env::GoalMetric::L2,
+                subgoal_metric: crisp_env::GoalMetric::L2,
                 max_episode_steps: 100,
                 low_level_horizon: 3,
                 high_level_horizon: 10,

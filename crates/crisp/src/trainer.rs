@@ -257,9 +257,9 @@ impl std::fmt::Debug for Trainer {
 }
 
 /// The task's sparse reward on any pair of goals (for relabeled goals): `0` within the
-/// threshold under the task's goal metric, `-1` otherwise.
-fn sparse_reward(spec: &EnvSpec) -> impl Fn(&[f32], &[f32]) -> f32 + Sync + use<> {
-    let (metric, threshold) = (spec.goal_metric.clone(), spec.distance_threshold);
+/// threshold under `metric` (the spec's goal or subgoal metric), `-1` otherwise.
+fn sparse_reward(metric: &crisp_env::GoalMetric, threshold: f32) -> impl Fn(&[f32], &[f32]) -> f32 + Sync + use<> {
+    let metric = metric.clone();
     move |a: &[f32], g: &[f32]| if metric.distance(a, g) <= threshold { 0.0 } else { -1.0 }
 }
 
@@ -464,7 +464,7 @@ impl Trainer {
                 push_state(&mut r.low, &step.obs);
                 obs = step.obs;
                 r.success |= step.success;
-                reached = self.env.is_success(&obs.achieved_goal, &subgoal);
+                reached = if hierarchical { self.env.subgoal_reached(&obs.achieved_goal, &subgoal) } else { step.success };
                 if reached || step.success || step.truncated {
                     break;
                 }
@@ -508,12 +508,18 @@ impl Trainer {
     #[allow(clippy::type_complexity)]
     fn update(&mut self) -> Result<(SacLosses, Option<SacLosses>, Option<DiscriminatorStats>, Option<DiscriminatorStats>), TrainError> {
         let config = &self.config;
-        let reward = sparse_reward(&self.spec);
+        // The high level (and the flat policy) is rewarded on the episode's goal, the low level of
+        // a hierarchy on reaching its subgoal.
+        let threshold = self.spec.distance_threshold;
+        let goal_reward = sparse_reward(&self.spec.goal_metric, threshold);
+        let subgoal_reward = sparse_reward(&self.spec.subgoal_metric, threshold);
+        let low_reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync) = if self.high.is_some() { &subgoal_reward } else { &goal_reward };
+        let high_reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync) = &goal_reward;
         let adversarial = config.method.adversarial();
         let regularized = config.method.uses_demos();
         let (low_rows, high_rows) = (&self.low_expert, &self.high_expert);
         let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
-        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[ExpertRow]| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
+        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[ExpertRow], reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync)| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
             let mut sum = SacLosses::default();
             let mut dsum: Option<DiscriminatorStats> = None;
             let p = if config.her_k > 0 { future_p(config.her_k) } else { 0.0 };
@@ -521,7 +527,7 @@ impl Trainer {
                 if level.replay.is_empty() {
                     break;
                 }
-                let s = level.replay.sample(config.batch_size, p, &mut level.rng, &reward);
+                let s = level.replay.sample(config.batch_size, p, &mut level.rng, reward);
                 let batch = Batch {
                     len: s.len,
                     obs: level.input(&s.obs, &s.goals),
@@ -580,15 +586,15 @@ impl Trainer {
         };
         // The web has no threads: the levels update one after the other there.
         #[cfg(target_arch = "wasm32")]
-        let (low_result, high_result) = (run_level(low, disc_low, low_rows), high.as_mut().map(|h| run_level(h, disc_high, high_rows)));
+        let (low_result, high_result) = (run_level(low, disc_low, low_rows, low_reward), high.as_mut().map(|h| run_level(h, disc_high, high_rows, high_reward)));
         #[cfg(not(target_arch = "wasm32"))]
         let (low_result, high_result) = std::thread::scope(|scope| {
             let high_thread = high.as_mut().map(|h| {
                 std::thread::Builder::new()
                     .name("crisp-update-high".into())
-                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows))
+                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows, high_reward))
             });
-            let low_result = run_level(low, disc_low, low_rows);
+            let low_result = run_level(low, disc_low, low_rows, low_reward);
             let high_result = match high_thread {
                 Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| Err(TrainError::Config("the high-level update thread panicked".into())))),
                 Some(Err(e)) => Some(Err(TrainError::Config(format!("cannot start the high-level update thread: {e}")))),
@@ -637,7 +643,7 @@ impl Trainer {
             let layout = range.start + i as u64 % span;
             let r = self.rollout(layout, false)?;
             for (subgoal, reached) in r.subgoals.iter().zip(&r.reached_states) {
-                dist_sum += self.env.distance_to_goal(reached, subgoal);
+                dist_sum += self.env.distance_to_subgoal(reached, subgoal);
                 dist_n += 1;
             }
             successes += usize::from(r.success);

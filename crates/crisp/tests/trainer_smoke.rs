@@ -73,16 +73,18 @@ fn invalid_configs_are_refused() {
 }
 
 #[test]
-fn every_method_runs_on_pick_and_the_hierarchy_on_bin_hollow_rope_and_kitchen() {
+fn every_method_runs_on_pick_and_kitchen_and_the_hierarchy_on_bin_hollow_and_rope() {
     use crisp_env::TaskKind;
     let on = |task, method| TrainConfig { epochs: 2, ..tiny(method, 0) }.with_task_keeping_budget(task);
-    for method in Method::ALL {
-        let metrics = run(on(TaskKind::Pick, method));
-        let last = metrics.last().expect("epochs");
-        assert!(last.test_success.is_some() && last.low.critic.is_finite(), "pick {method}: {last:?}");
-        assert_eq!(last.env_steps, 2 * 49, "pick {method}: two episodes of T = 49");
+    for (task, horizon) in [(TaskKind::Pick, 49), (TaskKind::Kitchen, 280)] {
+        for method in Method::ALL {
+            let metrics = run(on(task, method));
+            let last = metrics.last().expect("epochs");
+            assert!(last.test_success.is_some() && last.low.critic.is_finite(), "{task} {method}: {last:?}");
+            assert_eq!(last.env_steps, 2 * horizon, "{task} {method}: two episodes of T = {horizon}");
+        }
     }
-    for task in [TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope, TaskKind::Kitchen] {
+    for task in [TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope] {
         let metrics = run(on(task, Method::CrispIrl));
         let last = metrics.last().expect("epochs");
         assert!(last.low.critic.is_finite() && last.disc_low.is_some(), "{task}: {last:?}");

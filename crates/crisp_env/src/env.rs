@@ -66,8 +66,12 @@ pub struct EnvSpec {
     pub goal_high: Vec<f32>,
     /// Success threshold `delta` on the distance between achieved and desired goal.
     pub distance_threshold: f32,
-    /// How that distance is measured (L2 for every task but the kitchen).
+    /// How that distance is measured for the episode's goal (L2 for every task but the kitchen).
     pub goal_metric: GoalMetric,
+    /// How it is measured for a high-level subgoal, a state the primitive is to reach (the low
+    /// level's reward, PIP's reachability, the non-stationarity distance); the same threshold
+    /// applies. The goal metric for every task but the kitchen.
+    pub subgoal_metric: GoalMetric,
     /// Flat horizon `T = H * c` (REFERENCE.md): the episode is truncated after this many steps.
     pub max_episode_steps: usize,
     /// Low-level steps per subgoal `c` (REFERENCE.md: 15 for the maze).
@@ -81,10 +85,20 @@ pub struct EnvSpec {
 pub enum GoalMetric {
     /// The L2 distance over all values (the paper's `||s_t - g||_2`).
     L2,
-    /// Per task element, as D4RL's kitchen: each group of indices is one element, the distance
-    /// is the largest of the elements' L2 distances (so within the threshold means every element
-    /// is), and values in no group do not count.
-    Elements(Vec<Vec<usize>>),
+    /// Per element, as D4RL's kitchen: the distance is the largest of the elements' scaled L2
+    /// distances (so within the threshold means every element is), and values in no element do
+    /// not count.
+    Elements(Vec<MetricElement>),
+}
+
+/// One element of [`GoalMetric::Elements`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MetricElement {
+    /// The goal indices of the element.
+    pub indices: Vec<usize>,
+    /// Its L2 distance is multiplied by this before the threshold applies (1 for the task's own
+    /// elements; 6 puts a grip point within 0.05 m under a 0.3 threshold).
+    pub scale: f32,
 }
 
 impl GoalMetric {
@@ -92,9 +106,9 @@ impl GoalMetric {
     pub fn distance(&self, a: &[f32], b: &[f32]) -> f32 {
         match self {
             GoalMetric::L2 => goal_distance(a, b),
-            GoalMetric::Elements(groups) => groups
+            GoalMetric::Elements(elements) => elements
                 .iter()
-                .map(|g| g.iter().map(|&i| (a[i] - b[i]) * (a[i] - b[i])).sum::<f32>().sqrt())
+                .map(|e| e.scale * e.indices.iter().map(|&i| (a[i] - b[i]) * (a[i] - b[i])).sum::<f32>().sqrt())
                 .fold(0.0, f32::max),
         }
     }
@@ -201,6 +215,16 @@ pub trait Env: Send {
     /// threshold applies to.
     fn distance_to_goal(&self, achieved_goal: &[f32], desired_goal: &[f32]) -> f32 {
         self.spec().goal_metric.distance(achieved_goal, desired_goal)
+    }
+
+    /// Whether `achieved_goal` has reached `subgoal` ([`EnvSpec::subgoal_metric`]).
+    fn subgoal_reached(&self, achieved_goal: &[f32], subgoal: &[f32]) -> bool {
+        self.distance_to_subgoal(achieved_goal, subgoal) <= self.spec().distance_threshold
+    }
+
+    /// The task's distance between an achieved goal and a subgoal ([`EnvSpec::subgoal_metric`]).
+    fn distance_to_subgoal(&self, achieved_goal: &[f32], subgoal: &[f32]) -> f32 {
+        self.spec().subgoal_metric.distance(achieved_goal, subgoal)
     }
 
     /// Rebuilds the physics so that the task is in the state `observation` describes (for

@@ -28,6 +28,12 @@
 //!   so the element is its angle (the value after it is the knob's rate, which a subgoal taken
 //!   from the middle of a push could never match at rest). Either order of the two subtasks
 //!   succeeds. Episodes last 280 steps (REFERENCE.md: `H = c = 17`).
+//! - **Subgoals** (what the high level proposes and PIP labels: whole states) are reached when
+//!   the task elements are within 0.3 **and the grip point within 0.05 m**
+//!   ([`KitchenConfig::subgoal_grip_tolerance`], `EnvSpec::subgoal_metric`): with the task
+//!   elements alone, every state before the microwave moves would count as reached from the
+//!   start, the primitive would be rewarded for nothing it did, and PIP's segments would say
+//!   nothing about where the gripper must go. The episode's success stays D4RL's.
 //! - **Instances**: `reset(seed)` draws the gripper's start in front of the kitchen and small
 //!   offsets of every joint from its closed position (D4RL likewise perturbs its start); the
 //!   goal is the start with the task elements set to their goal values.
@@ -41,7 +47,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
 use crate::tabletop::{Drive, Gripper, GripperConfig};
-use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
+use crate::{BodyKind, Env, EnvError, EnvSpec, MetricElement, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
 /// Observation length: 8 robot values and 22 object values.
 pub const OBS_DIM: usize = 30;
@@ -159,6 +165,9 @@ pub struct KitchenConfig {
     pub task_elements: Vec<TaskElement>,
     /// Success threshold per task element (0.3, D4RL's `BONUS_THRESH`).
     pub distance_threshold: f32,
+    /// A subgoal (a whole state the primitive is to reach) is reached when the task elements
+    /// are within `distance_threshold` of it **and** the grip point is within this (m).
+    pub subgoal_grip_tolerance: f32,
     /// The gripper starts uniformly inside this box `[min, max]`.
     pub start_range: [[f32; 3]; 2],
     /// Each joint starts up to this far from closed (rad or m), D4RL's start noise.
@@ -250,6 +259,7 @@ impl Default for KitchenConfig {
                 TaskElement { name: "bottom burner".into(), indices: vec![layout::BOTTOM_BURNER], goal: vec![-0.88] },
             ],
             distance_threshold: 0.3,
+            subgoal_grip_tolerance: 0.05,
             start_range: [[-0.3, -0.25, 0.1], [0.3, -0.1, 0.3]],
             joint_noise: 0.05,
             workspace: [[-0.6, -0.3, 0.0], [0.6, 0.3, 0.45]],
@@ -341,6 +351,9 @@ impl KitchenEnv {
         for i in layout::KETTLE + 3..OBS_DIM {
             (obs_low[i], obs_high[i]) = (-1.0, 1.0);
         }
+        let task: Vec<MetricElement> = config.task_elements.iter().map(|e| MetricElement { indices: e.indices.clone(), scale: 1.0 }).collect();
+        let grip = MetricElement { indices: (layout::GRIP..layout::GRIP + 3).collect(), scale: config.distance_threshold / config.subgoal_grip_tolerance };
+        let subgoal = std::iter::once(grip).chain(task.iter().cloned()).collect();
         let spec = EnvSpec {
             name: "kitchen",
             obs_dim: OBS_DIM,
@@ -353,7 +366,8 @@ impl KitchenEnv {
             obs_low,
             obs_high,
             distance_threshold: config.distance_threshold,
-            goal_metric: crate::GoalMetric::Elements(config.task_elements.iter().map(|e| e.indices.clone()).collect()),
+            goal_metric: crate::GoalMetric::Elements(task.clone()),
+            subgoal_metric: crate::GoalMetric::Elements(subgoal),
             max_episode_steps: config.max_episode_steps,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
@@ -618,8 +632,10 @@ impl Env for KitchenEnv {
             rotation: identity,
         }];
         for (i, &(at, half)) in c.fixtures.iter().enumerate() {
-            let name = if i == 0 { "microwave/body".to_owned() } else { format!("fixture/{i}") };
-            bodies.push(SceneBody { name, kind: BodyKind::Wall, shape: SceneShape::Cuboid { half_extents: half }, translation: at, rotation: identity });
+            // The microwave's body is an obstacle; the back wall is drawn like the counter, so
+            // the front view is not one wall colour.
+            let (name, kind) = if i == 0 { ("microwave/body".to_owned(), BodyKind::Wall) } else { (format!("fixture/{i}"), BodyKind::Table) };
+            bodies.push(SceneBody { name, kind, shape: SceneShape::Cuboid { half_extents: half }, translation: at, rotation: identity });
         }
         for (i, &([x, y], radius)) in c.burners.iter().enumerate() {
             bodies.push(SceneBody {
@@ -700,6 +716,20 @@ mod tests {
         s[layout::BOTTOM_BURNER] = goal[layout::BOTTOM_BURNER];
         s[layout::MICROWAVE] = 0.0;
         assert!(!env.is_success(&s, &goal), "microwave closed");
+    }
+
+    #[test]
+    fn a_subgoal_also_needs_the_grip_point_within_5_cm() {
+        let env = KitchenEnv::new();
+        let goal = env.goal_of(&env.instance(0));
+        let mut s = goal.clone();
+        s[layout::MICROWAVE] += 0.2;
+        assert!(env.subgoal_reached(&s, &goal));
+        s[layout::GRIP] += 0.04;
+        assert!(env.subgoal_reached(&s, &goal), "4 cm off");
+        s[layout::GRIP] += 0.02;
+        assert!(!env.subgoal_reached(&s, &goal), "6 cm off");
+        assert!(env.is_success(&s, &goal), "the episode's goal ignores the gripper");
     }
 
     #[test]

@@ -27,6 +27,6 @@ mod scene;
 pub mod tabletop;
 mod task;
 
-pub use env::{Env, EnvError, EnvSpec, GoalMetric, Observation, Split, Step, goal_distance};
+pub use env::{Env, EnvError, EnvSpec, GoalMetric, MetricElement, Observation, Split, Step, goal_distance};
 pub use scene::{BodyKind, Scene, SceneBody, SceneMarker, SceneShape};
 pub use task::{TaskKind, UnknownTask};

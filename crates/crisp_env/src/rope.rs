@@ -180,6 +180,7 @@ impl RopeEnv {
             goal_high: vec![bound; n],
             distance_threshold: config.distance_threshold,
             goal_metric: crate::GoalMetric::L2,
+            subgoal_metric: crate::GoalMetric::L2,
             max_episode_steps: config.low_level_horizon * config.high_level_horizon,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,

@@ -82,7 +82,8 @@ impl KitchenExpert {
     }
 
     /// The action toward `goal` from `observation`: the first task element not yet within
-    /// [`KitchenExpertConfig::tolerance`] of the goal is driven; when all are, the gripper holds.
+    /// [`KitchenExpertConfig::tolerance`] of the goal is driven; when all are, the gripper goes
+    /// to the goal's grip point (what a subgoal asks for too) with its finger opening.
     pub fn act(&self, observation: &[f32], goal: &[f32]) -> [f32; 4] {
         for element in &self.kitchen.task_elements {
             let i = element.indices[0];
@@ -91,8 +92,9 @@ impl KitchenExpert {
                 return if part.boxes.len() == 2 { self.push_lever(part, observation, goal[i]) } else { self.pull_handle(part, observation, goal[i]) };
             }
         }
-        let opening = observation[layout::OPENING];
-        [0.0, 0.0, 0.0, self.finger_command(opening)]
+        let g = layout::GRIP;
+        let fingers = self.finger_command(goal[layout::OPENING]);
+        self.approach(observation, [goal[g], goal[g + 1], goal[g + 2]], fingers)
     }
 
     fn finger_command(&self, opening: f32) -> f32 {

@@ -415,6 +415,7 @@ impl TabletopEnv {
             goal_high,
             distance_threshold: config.distance_threshold,
             goal_metric: crate::GoalMetric::L2,
+            subgoal_metric: crate::GoalMetric::L2,
             max_episode_steps: config.low_level_horizon * config.high_level_horizon,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
