@@ -13,7 +13,7 @@ import numpy as np
 
 results, epochs, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 task = sys.argv[4] if len(sys.argv) > 4 else "maze"
-title = {"maze": "Maze", "pick": "Pick and place", "bin": "Bin", "hollow": "Hollow", "rope": "Rope"}.get(task, task)
+title = {"maze": "Maze", "pick": "Pick and place", "bin": "Bin", "hollow": "Hollow", "rope": "Rope", "kitchen": "Kitchen"}.get(task, task)
 root = os.path.dirname(results.rstrip("/"))
 runs = {}
 for name in sorted(os.listdir(results)):

@@ -344,10 +344,8 @@ impl KitchenEnv {
                 (obs_low[r], obs_high[r]) = (-5.0, 5.0);
             }
         }
-        for i in 0..3 {
-            obs_low[layout::KETTLE + i] = config.workspace[0][i];
-            obs_high[layout::KETTLE + i] = config.workspace[1][i];
-        }
+        obs_low[layout::KETTLE..layout::KETTLE + 3].copy_from_slice(&config.workspace[0]);
+        obs_high[layout::KETTLE..layout::KETTLE + 3].copy_from_slice(&config.workspace[1]);
         for i in layout::KETTLE + 3..OBS_DIM {
             (obs_low[i], obs_high[i]) = (-1.0, 1.0);
         }
@@ -398,7 +396,7 @@ impl KitchenEnv {
     /// The start state of instance `seed` (its goal is this with the task elements set).
     pub fn instance(&self, seed: u64) -> Vec<f32> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(0x6b69_7463_6865_6e); // "kitchen"
+        rng.set_stream(0x006b_6974_6368_656e); // "kitchen"
         let c = &self.config;
         let mut s = vec![0.0; OBS_DIM];
         for i in 0..3 {
@@ -473,7 +471,7 @@ impl KitchenEnv {
             let handle = world.insert_multibody_joint(base, body, joint).expect("a fixed base and a new body make a valid multibody");
             let rate = part.rate_index.map_or(0.0, |r| s[r]);
             if let Some((multibody, link)) = world.multibody_joints.get_mut(handle) {
-                let dof = multibody.link(link).map_or(0, |l| l.assembly_id());
+                let dof = multibody.link(link).map_or(0, rapier3d::dynamics::MultibodyLink::assembly_id);
                 let mut coords = vec![0.0; multibody.ndofs()];
                 coords[dof] = q;
                 multibody.apply_displacements(&coords);
@@ -787,7 +785,7 @@ mod tests {
             for _ in 0..250 {
                 let a: Vec<f32> = (0..4).map(|_| rng.random_range(-1.0..1.0)).collect();
                 let s = env.step(&a).expect("valid").obs.observation;
-                assert!(s.iter().all(|v| v.is_finite()), "{s:?}");
+                assert!(s.iter().all(|v: &f32| v.is_finite()), "{s:?}");
                 for part in &env.config().parts {
                     let q = s[part.index];
                     assert!(q >= part.limits[0] - 0.03 && q <= part.limits[1] + 0.03, "{} at {q}", part.name);

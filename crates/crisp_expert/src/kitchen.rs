@@ -195,7 +195,6 @@ pub fn demo(env: &mut KitchenEnv, instance: u64, config: &KitchenExpertConfig, r
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crisp_env::TaskKind;
 
     #[test]
