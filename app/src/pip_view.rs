@@ -82,6 +82,8 @@ pub struct PipPanel {
     env: Box<dyn Env>,
     error: Option<String>,
     dirty: bool,
+    /// The parse in flight, if any.
+    job: Option<ParseJob>,
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     file_input: String,
     /// A file dialog choosing a policy file (native).
@@ -103,6 +105,7 @@ impl PipPanel {
             env: task.make(),
             error: None,
             dirty: true,
+            job: None,
             file_input: String::new(),
             #[cfg(not(target_arch = "wasm32"))]
             dialog: None,
@@ -113,6 +116,66 @@ impl PipPanel {
     /// The primitive's label.
     pub fn primitive_label(&self) -> &str {
         &self.label
+    }
+
+    /// Whether a parse is still running (tests wait for it to end).
+    pub fn parsing(&self) -> bool {
+        self.job.is_some()
+    }
+}
+
+/// Each side's parse of one demo, or why it failed.
+type ParseResults = Vec<Result<Parsed, String>>;
+
+/// A parse in flight. Natively it runs on a `crisp-pip-parse` thread, so a task whose rollouts
+/// are slow (a rope demo's candidates are up to five pokes each) never stalls a frame; on the web
+/// (no threads) it has already run when the job is made.
+struct ParseJob {
+    /// The demo being parsed.
+    demo: usize,
+    #[cfg(not(target_arch = "wasm32"))]
+    results: std::sync::mpsc::Receiver<ParseResults>,
+    #[cfg(target_arch = "wasm32")]
+    results: Option<ParseResults>,
+}
+
+impl ParseJob {
+    /// Parses demo `index` with `primitive` once per config, each with a fresh env of `task`.
+    fn start(task: TaskKind, primitive: Arc<dyn Primitive + Send + Sync>, demo: crisp_expert::Episode, index: usize, configs: Vec<PipConfig>) -> Self {
+        let work = move || -> ParseResults {
+            let mut env = task.make();
+            configs.iter().map(|c| crisp::pip::parse(env.as_mut(), primitive.as_ref(), &demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
+        };
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let (tx, rx) = std::sync::mpsc::sync_channel(1);
+            let spawned = std::thread::Builder::new().name("crisp-pip-parse".into()).spawn(move || {
+                // The receiver is gone when a newer parse replaced this one.
+                let _ = tx.send(work());
+            });
+            if let Err(e) = spawned {
+                let (tx, rx2) = std::sync::mpsc::sync_channel(1);
+                let _ = tx.send(vec![Err(format!("cannot start the parse thread: {e}"))]);
+                return Self { demo: index, results: rx2 };
+            }
+            Self { demo: index, results: rx }
+        }
+        #[cfg(target_arch = "wasm32")]
+        Self { demo: index, results: Some(work()) }
+    }
+
+    /// The results once they are there.
+    fn poll(&mut self) -> Option<ParseResults> {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            match self.results.try_recv() {
+                Ok(r) => Some(r),
+                Err(std::sync::mpsc::TryRecvError::Empty) => None,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => Some(vec![Err(format!("demo {}: the parse thread stopped", self.demo))]),
+            }
+        }
+        #[cfg(target_arch = "wasm32")]
+        self.results.take()
     }
 }
 
@@ -215,20 +278,33 @@ impl WorkbenchApp {
         self.pip.dirty = true;
     }
 
-    /// Re-parses the selected demo on both sides (a demo is parsed in milliseconds).
+    /// Starts parsing the selected demo on both sides (a newer parse replaces one in flight).
     fn pip_reparse(&mut self) {
         self.pip.dirty = false;
+        self.pip.job = None;
         for side in &mut self.pip.sides {
             side.set(None);
         }
         let (Some(p), Some(index)) = (self.pip.primitive.clone(), self.state.selected_demo) else { return };
         let Some(demos) = self.demos.set.clone() else { return };
         let Some(demo) = demos.episodes.get(index) else { return };
-        for (k, side) in self.pip.sides.iter_mut().enumerate() {
-            let config = PipConfig { variant: self.state.pip.variants[k], reach_budget: self.state.pip.reach_budget.max(1) };
-            match crisp::pip::parse(self.pip.env.as_mut(), p.as_ref(), demo, index, &config) {
+        let budget = self.state.pip.reach_budget.max(1);
+        let configs = self.state.pip.variants.iter().map(|&variant| PipConfig { variant, reach_budget: budget }).collect();
+        self.pip.job = Some(ParseJob::start(self.state.task, p, demo.clone(), index, configs));
+    }
+
+    /// Shows a finished parse.
+    fn pip_poll(&mut self, ctx: &egui::Context) {
+        let Some(job) = &mut self.pip.job else { return };
+        let Some(results) = job.poll() else {
+            ctx.request_repaint_after(std::time::Duration::from_millis(30));
+            return;
+        };
+        self.pip.job = None;
+        for (side, result) in self.pip.sides.iter_mut().zip(results) {
+            match result {
                 Ok(parsed) => side.set(Some(parsed)),
-                Err(e) => self.pip.error = Some(format!("demo {index}: {e}")),
+                Err(e) => self.pip.error = Some(e),
             }
         }
     }
@@ -246,6 +322,7 @@ impl WorkbenchApp {
         if self.pip.dirty {
             self.pip_reparse();
         }
+        self.pip_poll(ctx);
         if self.pip.pending_steps > 0 && self.pip.sides[0].parsed.is_some() {
             for _ in 0..std::mem::take(&mut self.pip.pending_steps) {
                 self.pip_step();
@@ -452,7 +529,14 @@ impl WorkbenchApp {
         let Some(demos) = self.demos.set.clone() else { return };
         let Some(demo) = demos.episodes.get(index) else { return };
         let Some(parsed) = self.pip.sides[k].parsed.clone() else {
-            ui.label("No parse yet (choose a primitive).");
+            if let Some(job) = &self.pip.job {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label(format!("parsing demo {} (every candidate is a rollout of the primitive)…", job.demo));
+                });
+            } else {
+                ui.label("No parse yet (choose a primitive).");
+            }
             return;
         };
         let task = self.task();

@@ -28,13 +28,19 @@ fn step_until(h: &mut Harness<'static, WorkbenchApp>, limit: Duration, what: &st
     }
 }
 
+/// Waits for the PIP stepper's parse (it runs on a thread) and returns side `k`'s.
+fn parsed(h: &mut Harness<'static, WorkbenchApp>, k: usize) -> std::sync::Arc<crisp::pip::Parsed> {
+    step_until(h, Duration::from_mins(2), "the PIP parse", |app| !app.pip().parsing());
+    h.state().pip().sides[k].parsed.clone().unwrap_or_else(|| panic!("side {k} is parsed"))
+}
+
 #[test]
 fn the_pip_stepper_parses_with_the_bundled_primitive_and_steps_through_attempts() {
     let mut h = harness();
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("crisp-irl"), "bundled trained primitive: {}", h.state().pip().primitive_label());
-    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    let parsed = parsed(&mut h, 0);
     assert!(parsed.trace.attempts.len() >= 3, "demo 0 needs a few attempts: {:?}", parsed.trace.attempts.len());
     // "Step" completes the rollout on screen, or the next one when it is complete. The
     // first attempt is on screen from the start; one that needs no step is complete there.
@@ -65,13 +71,13 @@ fn two_variants_side_by_side_and_the_straight_line_primitive() {
     h.run_ok();
     h.get_by_label("Compare two variants").click();
     h.run_ok();
-    let [paper, authors] = [0, 1].map(|k| h.state().pip().sides[k].parsed.clone().expect("both sides parse"));
+    let [paper, authors] = [0, 1].map(|k| parsed(&mut h, k));
     // Both sides hold a parse of the same demo, each with its segments.
     assert!(!paper.trace.segments.is_empty() && !authors.trace.segments.is_empty());
     h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::HandMade);
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("straight line"));
-    let straight = h.state().pip().sides[0].parsed.clone().expect("parsed with the straight-line primitive");
+    let straight = parsed(&mut h, 0);
     assert_ne!(straight.trace, paper.trace, "another primitive gives another parse");
 }
 
@@ -154,6 +160,7 @@ fn exports_write_rrd_and_mcap_files() {
     let dir = tempfile::tempdir().expect("tempdir");
     let state = AppState { work_dir: dir.path().to_path_buf(), ..AppState::default() };
     let mut h = harness_with(state);
+    parsed(&mut h, 0);
     h.state_mut().export_run(true);
     h.state_mut().export_run(false);
     h.state_mut().export_pip(false);
@@ -192,6 +199,8 @@ fn snapshots_of_the_scene_and_pip_tabs() {
     h.snapshot("scene");
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
+    parsed(&mut h, 0);
+    h.run_ok();
     for _ in 0..3 {
         h.get_by_label("Step").click();
         h.run_ok();
@@ -216,7 +225,7 @@ fn the_task_picker_opens_pick_with_its_demos_views_and_hand_made_primitive() {
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("scripted expert"), "{}", h.state().pip().primitive_label());
-    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    let parsed = parsed(&mut h, 0);
     assert!(!parsed.trace.segments.is_empty());
     h.get_by_label("Step").click();
     h.run_ok();
@@ -246,7 +255,7 @@ fn the_rope_checks_its_demos_across_frames_and_parses_with_the_poke_expert() {
     h.state_mut().open_tab(Tab::Pip);
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("poke expert"), "{}", h.state().pip().primitive_label());
-    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    let parsed = parsed(&mut h, 0);
     assert!(!parsed.trace.segments.is_empty());
 }
 
@@ -263,7 +272,7 @@ fn the_kitchen_opens_in_3d_checks_its_28_demos_and_parses_with_its_expert() {
     h.state_mut().open_tab(Tab::Pip);
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("scripted expert"), "{}", h.state().pip().primitive_label());
-    let parsed = h.state().pip().sides[0].parsed.clone().expect("demo 0 is parsed");
+    let parsed = parsed(&mut h, 0);
     let segments = &parsed.trace.segments;
     assert!(segments.len() >= 2, "the microwave and the knob are separate segments: {segments:?}");
     assert!(segments.windows(2).all(|w| w[0].end == w[1].start), "{segments:?}");
