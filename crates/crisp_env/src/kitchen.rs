@@ -597,6 +597,11 @@ impl Env for KitchenEnv {
                 return Err(EnvError::InfeasibleState(format!("{} at {q:.3} is outside its limits {:?}", part.name, part.limits)));
             }
         }
+        let g = layout::GRIP;
+        let grip = Vector::new(observation[g], observation[g + 1], observation[g + 2]);
+        if self.drive.gripper_overlaps_scenery(&c.gripper, grip, opening.clamp(0.0, c.gripper.max_opening)) {
+            return Err(EnvError::InfeasibleState(format!("gripper at {:?} is inside the microwave or the back wall", &observation[g..g + 3])));
+        }
         let k = layout::KETTLE;
         let norm = observation[k + 3..k + 7].iter().map(|v| v * v).sum::<f32>().sqrt();
         if (norm - 1.0).abs() > 0.05 {
@@ -767,6 +772,9 @@ mod tests {
         let mut bad = obs.observation.clone();
         bad[layout::MICROWAVE] = 0.5;
         assert!(matches!(env.reset_to_state(&bad, &obs.desired_goal), Err(EnvError::InfeasibleState(m)) if m.contains("microwave")));
+        let mut bad = obs.observation.clone();
+        bad[layout::GRIP..layout::GRIP + 3].copy_from_slice(&[-0.4, 0.25, 0.13]);
+        assert!(matches!(env.reset_to_state(&bad, &obs.desired_goal), Err(EnvError::InfeasibleState(m)) if m.contains("inside the microwave")));
         let mut bad = obs.observation.clone();
         bad[layout::KETTLE + 3] = 3.0;
         assert!(matches!(env.reset_to_state(&bad, &obs.desired_goal), Err(EnvError::InfeasibleState(m)) if m.contains("quaternion")));

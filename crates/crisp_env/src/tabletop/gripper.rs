@@ -308,6 +308,13 @@ impl Drive {
         next - pose.translation
     }
 
+    /// Whether the gripper (palm and fingers at opening `width`) with its grip point at `at`
+    /// intersects the scenery.
+    pub fn gripper_overlaps_scenery(&self, config: &GripperConfig, at: Vector, width: f32) -> bool {
+        let shape = config.swept_shape(width);
+        self.scenery.intersect_shape(Pose::from_translation(at), &*shape, QueryFilter::default()).next().is_some()
+    }
+
     /// Whether any of `body`'s colliders intersects the scenery.
     pub fn overlaps_scenery(&self, world: &PhysicsWorld, body: RigidBodyHandle) -> bool {
         let body = &world.bodies[body];
