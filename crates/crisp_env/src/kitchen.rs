@@ -666,24 +666,7 @@ impl Env for KitchenEnv {
             boxes_of(&part.name, body, &part.boxes);
         }
         boxes_of("kettle", self.kettle, &c.kettle_boxes);
-        let g = &c.gripper;
-        let palm = self.world.bodies[self.gripper.palm].translation();
-        bodies.push(SceneBody {
-            name: "gripper/palm".into(),
-            kind: BodyKind::Gripper,
-            shape: SceneShape::Cuboid { half_extents: g.palm_half_extents },
-            translation: (palm + Vector::new(0.0, 0.0, g.palm_offset())).to_array(),
-            rotation: identity,
-        });
-        for (finger, name) in self.gripper.fingers.iter().zip(["gripper/finger+y", "gripper/finger-y"]) {
-            bodies.push(SceneBody {
-                name: name.into(),
-                kind: BodyKind::Gripper,
-                shape: SceneShape::Cuboid { half_extents: g.finger_half_extents },
-                translation: self.world.bodies[*finger].translation().to_array(),
-                rotation: identity,
-            });
-        }
+        bodies.extend(self.gripper.scene_bodies(&self.world, &c.gripper));
         Scene { bodies, markers: self.goal_markers(), bounds: [[-0.6, -0.3, 0.0], [0.6, 0.45, 0.5]] }
     }
 }

@@ -165,6 +165,30 @@ impl Gripper {
         Self { palm, fingers, joints, commanded: width }
     }
 
+    /// The palm and both fingers as scene bodies, for viewers.
+    pub fn scene_bodies(&self, world: &PhysicsWorld, config: &GripperConfig) -> Vec<crate::SceneBody> {
+        use crate::{BodyKind, SceneBody, SceneShape};
+        let identity = [0.0, 0.0, 0.0, 1.0];
+        let palm = world.bodies[self.palm].translation();
+        let mut bodies = vec![SceneBody {
+            name: "gripper/palm".into(),
+            kind: BodyKind::Gripper,
+            shape: SceneShape::Cuboid { half_extents: config.palm_half_extents },
+            translation: (palm + Vector::new(0.0, 0.0, config.palm_offset())).to_array(),
+            rotation: identity,
+        }];
+        for (finger, name) in self.fingers.iter().zip(["gripper/finger+y", "gripper/finger-y"]) {
+            bodies.push(SceneBody {
+                name: name.into(),
+                kind: BodyKind::Gripper,
+                shape: SceneShape::Cuboid { half_extents: config.finger_half_extents },
+                translation: world.bodies[*finger].translation().to_array(),
+                rotation: identity,
+            });
+        }
+        bodies
+    }
+
     /// The grip point (world).
     pub fn position(&self, world: &PhysicsWorld) -> Vector {
         world.bodies[self.palm].translation()

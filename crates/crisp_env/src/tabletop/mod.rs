@@ -633,24 +633,7 @@ impl Env for TabletopEnv {
                 bodies.push(SceneBody { name: format!("fixture/{i}/{j}"), kind: BodyKind::Wall, shape, translation: at, rotation: identity });
             }
         }
-        let g = &self.config.gripper;
-        let palm = self.world.bodies[self.gripper.palm].translation();
-        bodies.push(SceneBody {
-            name: "gripper/palm".into(),
-            kind: BodyKind::Gripper,
-            shape: SceneShape::Cuboid { half_extents: g.palm_half_extents },
-            translation: (palm + Vector::new(0.0, 0.0, g.palm_offset())).to_array(),
-            rotation: identity,
-        });
-        for (finger, name) in self.gripper.fingers.iter().zip(["gripper/finger+y", "gripper/finger-y"]) {
-            bodies.push(SceneBody {
-                name: name.into(),
-                kind: BodyKind::Gripper,
-                shape: SceneShape::Cuboid { half_extents: g.finger_half_extents },
-                translation: self.world.bodies[*finger].translation().to_array(),
-                rotation: identity,
-            });
-        }
+        bodies.extend(self.gripper.scene_bodies(&self.world, &self.config.gripper));
         let object = &self.world.bodies[self.object];
         let (at, rot) = (object.translation(), *object.rotation());
         for (i, (centre, half)) in self.config.object.boxes().into_iter().enumerate() {
