@@ -40,6 +40,7 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
         updates_per_epoch: 1,
         batch_size: 16,
         expert_batch: 8,
+        expert_rl_rows: 4,
         high: net.clone(),
         low: net,
         discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() },

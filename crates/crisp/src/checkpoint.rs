@@ -2,7 +2,7 @@
 //!
 //! A checkpoint is a directory ([`crisp_learn::checkpoint::Archive`]): `weights.safetensors`
 //! (every network of both levels and the discriminators), `optim/*.bpk` (each Adam state),
-//! `buffers.safetensors` (both replays, `D_g`, the expert rows), `state.json` (epoch, step
+//! `buffers.safetensors` (both replays, both expert replays, `D_g`, the expert rows), `state.json` (epoch, step
 //! count, every RNG stream, the normalizers, `alpha`) and `config.toml` (the resolved config).
 //! It is written to a temporary directory and renamed into place.
 //!
@@ -37,6 +37,7 @@ impl Level {
     fn save(&self, prefix: &str, a: &mut Archive) -> Result<(), CheckpointError> {
         self.sac.save(prefix, a)?;
         self.replay.save(&format!("{prefix}.replay"), a);
+        self.expert.save(&format!("{prefix}.expert_replay"), a);
         a.put_state(&format!("{prefix}.obs_norm"), &self.obs_norm);
         a.put_state(&format!("{prefix}.goal_norm"), &self.goal_norm);
         a.put_state(&format!("{prefix}.rng"), &self.rng);
@@ -46,6 +47,11 @@ impl Level {
     fn load(&mut self, prefix: &str, a: &Archive) -> Result<(), CheckpointError> {
         self.sac.load(prefix, a)?;
         self.replay.load(&format!("{prefix}.replay"), a)?;
+        // Checkpoints written before the expert replay existed have none: it is rebuilt with
+        // the next `D_g`.
+        if a.buffers.contains_key(&format!("{prefix}.expert_replay.lens")) {
+            self.expert.load(&format!("{prefix}.expert_replay"), a)?;
+        }
         self.obs_norm = a.state(&format!("{prefix}.obs_norm"))?;
         self.goal_norm = a.state(&format!("{prefix}.goal_norm"))?;
         if self.obs_norm.dim() != self.obs_dim || self.goal_norm.dim() != self.goal_dim {

@@ -102,6 +102,14 @@ pub struct TrainConfig {
     pub batch_size: usize,
     /// Rows of each batch's regularizer drawn from the expert data (128).
     pub expert_batch: usize,
+    /// Rows of each RL batch (critic and actor) drawn from the expert replay, the rest from the
+    /// agent's own: the demos' transitions toward their `D_g` subgoals for the low level, the
+    /// `D_g` chains for the high level, HER-relabeled like the agent's own. The authors' code
+    /// draws 128 of its 1024 rows there (REFERENCE.md; the paper preset does too). The CPU preset
+    /// keeps 0, the RL batch on the agent's own experience (the regularizer still sees the
+    /// expert rows): 32 of 256 measured no gain on the maze (docs/results/diagnostics/), and 0
+    /// keeps the committed runs' configs reproducible.
+    pub expert_rl_rows: usize,
     /// Replay capacity in transitions per level (1e7 in the authors' code; 1e6 here).
     pub replay_capacity: usize,
     /// HER relabeling: `k` future goals per real one (4); 0 turns HER off.
@@ -151,6 +159,7 @@ impl Default for TrainConfig {
             updates_per_epoch: 10,
             batch_size: 256,
             expert_batch: 128,
+            expert_rl_rows: 0,
             replay_capacity: 1_000_000,
             her_k: 4,
             random_eps: 0.2,
@@ -193,7 +202,7 @@ impl TrainConfig {
 
     /// The paper's table: 3 x 512 networks, batch 1024.
     pub fn paper() -> Self {
-        Self { batch_size: 1024, high: SacConfig::paper(), low: SacConfig::paper(), ..Self::default() }
+        Self { batch_size: 1024, expert_rl_rows: 128, high: SacConfig::paper(), low: SacConfig::paper(), ..Self::default() }
     }
 
     /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,
@@ -206,6 +215,7 @@ impl TrainConfig {
             updates_per_epoch: 2,
             batch_size: 32,
             expert_batch: 16,
+            expert_rl_rows: 8,
             high: net.clone(),
             low: net,
             eval_every: 5,
@@ -230,6 +240,9 @@ impl TrainConfig {
             if v == 0 {
                 return Err(format!("{name} must be at least 1"));
             }
+        }
+        if self.expert_rl_rows >= self.batch_size {
+            return Err(format!("expert_rl_rows ({}) must be below batch_size ({})", self.expert_rl_rows, self.batch_size));
         }
         if !(0.0..=1.0).contains(&self.random_eps) {
             return Err(format!("random_eps must be in [0, 1], got {}", self.random_eps));

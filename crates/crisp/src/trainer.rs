@@ -56,6 +56,9 @@ pub(crate) struct Level {
     pub(crate) obs_norm: Normalizer,
     pub(crate) goal_norm: Normalizer,
     pub(crate) replay: Replay,
+    /// The expert transitions of this level, HER-relabeled like `replay` and mixed into every
+    /// RL batch (`expert_rl_rows`); rebuilt with `D_g`.
+    pub(crate) expert: Replay,
     pub(crate) rng: ChaCha8Rng,
     pub(crate) obs_dim: usize,
     pub(crate) goal_dim: usize,
@@ -70,6 +73,7 @@ impl Level {
             obs_norm: Normalizer::new(obs_dim, config.normalizer.clone()),
             goal_norm: Normalizer::new(goal_dim, config.normalizer.clone()),
             replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true),
+            expert: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, usize::MAX, true),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
             obs_dim,
             goal_dim,
@@ -360,7 +364,17 @@ impl Trainer {
         self.d_g_layouts.clear();
         self.low_expert.clear();
         self.high_expert.clear();
+        self.low.expert.clear();
+        if let Some(high) = &mut self.high {
+            high.expert.clear();
+        }
         for (p, demo) in parsed.iter().zip(&self.demos) {
+            for chain in contiguous(&p.trace.segments) {
+                self.low.expert.push(low_expert_episode(demo, chain));
+                if let Some(high) = &mut self.high {
+                    high.expert.push(high_expert_episode(demo, chain, &self.goals));
+                }
+            }
             self.d_g.extend(p.transitions.iter().cloned());
             self.high_expert.extend(p.transitions.iter().map(|t| (t.observation.clone(), t.goal.clone(), self.goals.to_action(&t.subgoal))));
             self.d_g_layouts.extend(p.transitions.iter().map(|_| demo.layout));
@@ -527,7 +541,11 @@ impl Trainer {
                 if level.replay.is_empty() {
                     break;
                 }
-                let s = level.replay.sample(config.batch_size, p, &mut level.rng, reward);
+                let from_expert = if level.expert.is_empty() { 0 } else { config.expert_rl_rows };
+                let mut s = level.replay.sample(config.batch_size - from_expert, p, &mut level.rng, reward);
+                if from_expert > 0 {
+                    s.append(level.expert.sample(from_expert, p, &mut level.rng, reward));
+                }
                 let batch = Batch {
                     len: s.len,
                     obs: level.input(&s.obs, &s.goals),
@@ -672,7 +690,104 @@ struct Rollout {
     success: bool,
 }
 
+/// Splits parsed segments into runs where each segment starts where the previous one ended.
+fn contiguous(segments: &[pip::Segment]) -> Vec<&[pip::Segment]> {
+    let mut chains = Vec::new();
+    let mut start = 0;
+    for i in 1..=segments.len() {
+        if i == segments.len() || segments[i].start != segments[i - 1].end {
+            if i > start {
+                chains.push(&segments[start..i]);
+            }
+            start = i;
+        }
+    }
+    chains
+}
+
+/// The demo's steps through a chain of segments, each step's goal its segment's subgoal: the
+/// low level's expert episode (Eq. 2's `D_g^L` as transitions).
+fn low_expert_episode(demo: &Episode, chain: &[pip::Segment]) -> ReplayEpisode {
+    let (first, last) = (chain[0].start, chain[chain.len() - 1].end);
+    let mut ep = ReplayEpisode { len: last - first, ..ReplayEpisode::default() };
+    for t in first..=last {
+        ep.obs.extend_from_slice(&demo.observations[t]);
+        ep.achieved.extend_from_slice(&demo.achieved_goals[t]);
+    }
+    for s in chain {
+        for t in s.start..s.end {
+            ep.goals.extend_from_slice(&demo.achieved_goals[s.end]);
+            ep.actions.extend_from_slice(&demo.actions[t]);
+        }
+    }
+    ep.penalties = vec![0.0; ep.len];
+    ep
+}
+
+/// A chain of `D_g` transitions as a high-level episode: from each segment's start, the subgoal
+/// (its end state, as a `[-1, 1]` action) leads to that state, toward the demo's goal.
+fn high_expert_episode(demo: &Episode, chain: &[pip::Segment], goals: &GoalBox) -> ReplayEpisode {
+    let mut ep = ReplayEpisode { len: chain.len(), ..ReplayEpisode::default() };
+    ep.obs.extend_from_slice(&demo.observations[chain[0].start]);
+    ep.achieved.extend_from_slice(&demo.achieved_goals[chain[0].start]);
+    for s in chain {
+        ep.obs.extend_from_slice(&demo.observations[s.end]);
+        ep.achieved.extend_from_slice(&demo.achieved_goals[s.end]);
+        ep.goals.extend_from_slice(&demo.desired_goals[s.start]);
+        ep.actions.extend(goals.to_action(&demo.achieved_goals[s.end]));
+    }
+    ep.penalties = vec![0.0; ep.len];
+    ep
+}
+
 fn push_state(ep: &mut ReplayEpisode, obs: &Observation) {
     ep.obs.extend_from_slice(&obs.observation);
     ep.achieved.extend_from_slice(&obs.achieved_goal);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pip::Segment;
+
+    /// A 1-D demo whose state at step `t` is `t`, with action `10 t` and goal 99.
+    fn line_demo(len: usize) -> Episode {
+        let state = |t: usize| vec![t as f32];
+        Episode {
+            layout: 0,
+            observations: (0..=len).map(state).collect(),
+            achieved_goals: (0..=len).map(state).collect(),
+            desired_goals: vec![vec![99.0]; len + 1],
+            actions: (0..len).map(|t| vec![10.0 * t as f32]).collect(),
+        }
+    }
+
+    #[test]
+    fn segments_split_into_contiguous_chains_at_gaps() {
+        let segs = [Segment { start: 0, end: 2 }, Segment { start: 2, end: 3 }, Segment { start: 4, end: 6 }];
+        let chains = contiguous(&segs);
+        assert_eq!(chains, vec![&segs[..2], &segs[2..]]);
+        assert!(contiguous(&[]).is_empty());
+    }
+
+    #[test]
+    fn expert_episodes_follow_the_demo_toward_each_segments_subgoal() {
+        let demo = line_demo(6);
+        let chain = [Segment { start: 1, end: 3 }, Segment { start: 3, end: 4 }];
+        let low = low_expert_episode(&demo, &chain);
+        assert_eq!(low.len, 3);
+        assert_eq!(low.obs, vec![1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(low.actions, vec![10.0, 20.0, 30.0]);
+        // Steps 1 and 2 head for state 3, step 3 for state 4.
+        assert_eq!(low.goals, vec![3.0, 3.0, 4.0]);
+
+        let boxed = GoalBox { low: vec![0.0], high: vec![8.0] };
+        let high = high_expert_episode(&demo, &chain, &boxed);
+        assert_eq!(high.len, 2);
+        assert_eq!(high.obs, vec![1.0, 3.0, 4.0]);
+        assert_eq!(high.achieved, vec![1.0, 3.0, 4.0]);
+        assert_eq!(high.goals, vec![99.0, 99.0]);
+        // Subgoals 3 and 4 in [0, 8] as [-1, 1] actions.
+        assert_eq!(high.actions, vec![-0.25, 0.0]);
+    }
 }

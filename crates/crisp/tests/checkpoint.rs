@@ -14,6 +14,7 @@ fn tiny(method: Method) -> TrainConfig {
         updates_per_epoch: 2,
         batch_size: 32,
         expert_batch: 16,
+        expert_rl_rows: 8,
         high: net.clone(),
         low: net,
         discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![24], ..Default::default() },

@@ -16,6 +16,7 @@ fn tiny(method: Method, epochs: usize) -> TrainConfig {
         updates_per_epoch: 1,
         batch_size: 16,
         expert_batch: 8,
+        expert_rl_rows: 4,
         high: net.clone(),
         low: net,
         discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() },

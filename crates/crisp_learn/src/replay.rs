@@ -44,6 +44,18 @@ pub struct Sample {
     pub next_obs: Vec<f32>,
 }
 
+impl Sample {
+    /// Appends `other`'s rows (a batch drawn from two buffers).
+    pub fn append(&mut self, other: Sample) {
+        self.len += other.len;
+        self.obs.extend(other.obs);
+        self.goals.extend(other.goals);
+        self.actions.extend(other.actions);
+        self.rewards.extend(other.rewards);
+        self.next_obs.extend(other.next_obs);
+    }
+}
+
 /// Dimensions of a buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Dims {
@@ -81,6 +93,12 @@ impl Replay {
     /// Whether nothing is stored.
     pub fn is_empty(&self) -> bool {
         self.transitions == 0
+    }
+
+    /// Drops every episode (the expert replay, rebuilt at each `D_g` rebuild).
+    pub fn clear(&mut self) {
+        self.episodes.clear();
+        self.transitions = 0;
     }
 
     /// Adds an episode, dropping the oldest ones beyond capacity. Empty episodes are ignored.
