@@ -426,13 +426,7 @@ impl KitchenEnv {
 
     fn build(&mut self, s: &[f32]) {
         let c = &self.config;
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, 0.0, -9.81);
-        world.integration_parameters.dt = c.substep_dt;
-        world.integration_parameters.num_solver_iterations = 8;
-        // Centimetre-sized parts: the same tolerances as the table-top tasks.
-        world.integration_parameters.length_unit = 0.05;
-        world.integration_parameters.contact_softness.natural_frequency = 120.0;
+        let mut world = crate::tabletop::centimetre_world(c.substep_dt, 120.0);
         let fixed = world.insert_body(RigidBodyBuilder::fixed());
         world.insert_collider(ColliderBuilder::cuboid(0.7, 0.45, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.friction), Some(fixed));
         for &(at, [x, y, z]) in &c.fixtures {

@@ -482,17 +482,7 @@ impl TabletopEnv {
 
     fn build(&mut self, state: &TabletopState) {
         let c = &self.config;
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, 0.0, -9.81);
-        world.integration_parameters.dt = c.substep_dt;
-        world.integration_parameters.num_solver_iterations = 8;
-        // Objects here are centimetres across: rapier's tolerances (prediction distance, contact
-        // recycling distance) scale with `length_unit`, and at its default of 1 m a recycled
-        // contact between a finger and the hollow block 1 cm away kept pushing the block.
-        world.integration_parameters.length_unit = 0.05;
-        // Stiffer contacts than rapier's default 30 Hz: its soft contacts scale with the bodies'
-        // masses, and a 100 g block squeezed by the fingers sank centimetres into them.
-        world.integration_parameters.contact_softness.natural_frequency = c.contact_frequency;
+        let mut world = centimetre_world(c.substep_dt, c.contact_frequency);
         let (_, table) = world.insert(
             RigidBodyBuilder::fixed(),
             ColliderBuilder::cuboid(TABLE_HALF, TABLE_HALF, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.table_friction),
@@ -691,6 +681,23 @@ impl TabletopEnv {
     fn object_overlaps_fixture(&self) -> bool {
         self.drive.overlaps_scenery(&self.world, self.object)
     }
+}
+
+/// A world for centimetre-sized parts under gravity (the table-top tasks and the kitchen): substeps
+/// of `substep_dt`, 8 solver iterations, contacts of `contact_frequency` Hz.
+pub(crate) fn centimetre_world(substep_dt: f32, contact_frequency: f32) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, 0.0, -9.81);
+    world.integration_parameters.dt = substep_dt;
+    world.integration_parameters.num_solver_iterations = 8;
+    // Objects here are centimetres across: rapier's tolerances (prediction distance, contact
+    // recycling distance) scale with `length_unit`, and at its default of 1 m a recycled
+    // contact between a finger and the hollow block 1 cm away kept pushing the block.
+    world.integration_parameters.length_unit = 0.05;
+    // Stiffer contacts than rapier's default 30 Hz: its soft contacts scale with the bodies'
+    // masses, and a 100 g block squeezed by the fingers sank centimetres into them.
+    world.integration_parameters.contact_softness.natural_frequency = contact_frequency;
+    world
 }
 
 #[cfg(test)]
