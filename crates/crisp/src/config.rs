@@ -123,7 +123,12 @@ pub struct TrainConfig {
     pub psi: f32,
     /// Weight of the RL term in the actor loss when a regularizer is on (0.001).
     pub rl_weight: f32,
-    /// The high-level learner.
+    /// The high-level learner. Its `action_l2` is 0 in both presets: the high level's actions
+    /// are subgoal positions (the goal box mapped to `[-1, 1]`), and the authors' action penalty
+    /// of 1.0 on them pulls every subgoal toward the workspace's centre (on the maze it proposed
+    /// subgoals in a wall cell next to the centre where the goal lay two cells from the start).
+    /// Without it crisp-irl went from 0.21 to 0.27 test success at 300 epochs on seed 0
+    /// (docs/results/diagnostics/README.md). The low level keeps the penalty (1.0).
     pub high: SacConfig,
     /// The low-level learner (the primitive).
     pub low: SacConfig,
@@ -166,7 +171,7 @@ impl Default for TrainConfig {
             noise_eps: 0.05,
             psi: 0.001,
             rl_weight: 0.001,
-            high: SacConfig::default(),
+            high: SacConfig { action_l2: 0.0, ..SacConfig::default() },
             low: SacConfig::default(),
             discriminator: DiscriminatorConfig::default(),
             normalizer: NormalizerConfig::default(),
@@ -202,7 +207,7 @@ impl TrainConfig {
 
     /// The paper's table: 3 x 512 networks, batch 1024.
     pub fn paper() -> Self {
-        Self { batch_size: 1024, expert_rl_rows: 128, high: SacConfig::paper(), low: SacConfig::paper(), ..Self::default() }
+        Self { batch_size: 1024, expert_rl_rows: 128, high: SacConfig { action_l2: 0.0, ..SacConfig::paper() }, low: SacConfig::paper(), ..Self::default() }
     }
 
     /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,
@@ -216,7 +221,7 @@ impl TrainConfig {
             batch_size: 32,
             expert_batch: 16,
             expert_rl_rows: 8,
-            high: net.clone(),
+            high: SacConfig { action_l2: 0.0, ..net.clone() },
             low: net,
             eval_every: 5,
             eval_episodes: 5,
