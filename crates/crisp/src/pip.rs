@@ -23,7 +23,7 @@
 //! candidate, reached or not, the closest distance, the steps used, the rolled-out path) and the
 //! resulting segments. It is the tool for debugging a failed segment.
 
-use crisp_env::{Env, EnvError, goal_distance};
+use crisp_env::{Env, EnvError, GoalMetric};
 use crisp_expert::Episode;
 use rayon::prelude::*;
 
@@ -306,7 +306,8 @@ pub fn parse_all(
 pub struct PipStats {
     /// Mean number of segments per demo.
     pub segments_per_demo: f32,
-    /// Mean distance, in goal space, between a segment's start and its subgoal.
+    /// Mean distance, under the task's subgoal metric, between a segment's start and its
+    /// subgoal.
     pub mean_subgoal_distance: f32,
     /// Fraction of attempts that missed.
     pub failed_fraction: f32,
@@ -314,15 +315,16 @@ pub struct PipStats {
     pub rollout_steps: usize,
 }
 
-/// Statistics over parsed demos.
-pub fn stats(demos: &[Episode], parsed: &[Parsed]) -> PipStats {
+/// Statistics over parsed demos; distances under `metric` (the task's subgoal metric,
+/// `EnvSpec::subgoal_metric`).
+pub fn stats(demos: &[Episode], parsed: &[Parsed], metric: &GoalMetric) -> PipStats {
     let segments: usize = parsed.iter().map(|p| p.trace.segments.len()).sum();
     let attempts: usize = parsed.iter().map(|p| p.trace.attempts.len()).sum();
     let failed: usize = parsed.iter().map(|p| p.trace.failed_attempts().count()).sum();
     let distances: Vec<f32> = parsed
         .iter()
         .zip(demos)
-        .flat_map(|(p, d)| p.trace.segments.iter().map(move |s| goal_distance(&d.achieved_goals[s.start], &d.achieved_goals[s.end])))
+        .flat_map(|(p, d)| p.trace.segments.iter().map(move |s| metric.distance(&d.achieved_goals[s.start], &d.achieved_goals[s.end])))
         .collect();
     PipStats {
         segments_per_demo: segments as f32 / parsed.len().max(1) as f32,
@@ -494,7 +496,7 @@ mod tests {
         let b = parse_all(&demos, &make, &primitive, &config).expect("parses");
         assert_eq!(a, b);
         assert!(a.iter().enumerate().all(|(i, p)| p.trace.demo == i));
-        let s = stats(&demos, &a);
+        let s = stats(&demos, &a, &GoalMetric::L2);
         assert!((s.segments_per_demo - 4.0).abs() < 1e-6);
     }
 }

@@ -396,7 +396,7 @@ impl Trainer {
         let rebuild = self.config.method.uses_demos() && (self.epoch == 0 || (self.config.method.uses_pip() && self.epoch.is_multiple_of(self.config.pip_period)));
         if rebuild {
             let parsed = self.rebuild_d_g()?;
-            report.metrics.pip = Some(pip::stats(&self.demos, &parsed));
+            report.metrics.pip = Some(pip::stats(&self.demos, &parsed, &self.spec.subgoal_metric));
             report.pip = Some(parsed);
         }
 

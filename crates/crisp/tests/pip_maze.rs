@@ -30,7 +30,7 @@ fn straight_line_primitive_segments_every_bundled_demo() {
             assert_eq!(segs.last().map(|s| s.end), Some(d.len()), "{variant:?} demo {}", p.trace.demo);
             assert!(segs.windows(2).all(|w| w[0].end == w[1].start));
         }
-        let stats = pip::stats(&demos.episodes, &parsed);
+        let stats = pip::stats(&demos.episodes, &parsed, &crisp_env::GoalMetric::L2);
         assert!(stats.segments_per_demo >= 1.0 && stats.mean_subgoal_distance > 0.0, "{stats:?}");
     }
 }
@@ -41,7 +41,7 @@ fn a_shorter_reach_budget_gives_more_segments() {
     let make = || TaskKind::Maze.make();
     let count = |budget| {
         let config = PipConfig { variant: PipVariant::Paper, reach_budget: budget };
-        pip::stats(&demos.episodes, &pip::parse_all(&demos.episodes, &make, &STRAIGHT, &config).expect("parses")).segments_per_demo
+        pip::stats(&demos.episodes, &pip::parse_all(&demos.episodes, &make, &STRAIGHT, &config).expect("parses"), &crisp_env::GoalMetric::L2).segments_per_demo
     };
     let (short, long) = (count(3), count(15));
     assert!(short > long, "budget 3: {short} segments per demo, budget 15: {long}");

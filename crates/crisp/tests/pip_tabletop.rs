@@ -25,7 +25,7 @@ fn the_scripted_expert_segments_the_bundled_table_top_demos() {
             })
             .count();
         assert!(chained >= 18, "{task}: {chained} of 20 demos chain from start to end");
-        let stats = pip::stats(episodes, &parsed);
+        let stats = pip::stats(episodes, &parsed, &task.make().spec().subgoal_metric);
         assert!(stats.segments_per_demo >= 1.0, "{task}: {stats:?}");
     }
 }

@@ -497,7 +497,7 @@ fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Op
     let progress = bar(1, "parse");
     let parsed = trainer.parse(&demos.episodes, &pip)?;
     progress.finish_and_clear();
-    let stats = crisp::pip::stats(&demos.episodes, &parsed);
+    let stats = crisp::pip::stats(&demos.episodes, &parsed, &env.spec().subgoal_metric);
     out!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
     out!("demos       {} ({} episodes)", demos_path.display(), demos.episodes.len());
     out!("variant     {} (reach budget {} steps)", pip.variant, pip.reach_budget);
