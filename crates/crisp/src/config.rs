@@ -121,6 +121,9 @@ pub struct TrainConfig {
     /// Regularizer weight `psi` (REFERENCE.md: 0.001 for the maze, 0.005 for pick, bin and
     /// hollow; see [`TrainConfig::with_task`]).
     pub psi: f32,
+    /// The low level's own regularizer weight, when it should differ from the high level's
+    /// `psi` (`None`: both use `psi`, as the paper).
+    pub low_psi: Option<f32>,
     /// Weight of the RL term in the actor loss when a regularizer is on (0.001).
     pub rl_weight: f32,
     /// The high-level learner. Its `action_l2` is 0 in both presets: the high level's actions
@@ -170,6 +173,7 @@ impl Default for TrainConfig {
             random_eps: 0.2,
             noise_eps: 0.05,
             psi: 0.001,
+            low_psi: None,
             rl_weight: 0.001,
             high: SacConfig { action_l2: 0.0, ..SacConfig::default() },
             low: SacConfig::default(),
@@ -252,7 +256,7 @@ impl TrainConfig {
         if !(0.0..=1.0).contains(&self.random_eps) {
             return Err(format!("random_eps must be in [0, 1], got {}", self.random_eps));
         }
-        for (name, v) in [("psi", self.psi), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps)] {
+        for (name, v) in [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps)] {
             if !v.is_finite() || v < 0.0 {
                 return Err(format!("{name} must be finite and non-negative, got {v}"));
             }

@@ -532,8 +532,9 @@ impl Trainer {
         let adversarial = config.method.adversarial();
         let regularized = config.method.uses_demos();
         let (low_rows, high_rows) = (&self.low_expert, &self.high_expert);
+        let low_psi = config.low_psi.unwrap_or(config.psi);
         let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
-        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[ExpertRow], reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync)| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
+        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[ExpertRow], reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync), psi: f32| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
             let mut sum = SacLosses::default();
             let mut dsum: Option<DiscriminatorStats> = None;
             let p = if config.her_k > 0 { future_p(config.her_k) } else { 0.0 };
@@ -574,11 +575,11 @@ impl Trainer {
                         acc.loss += stats.loss;
                         acc.expert_mean += stats.expert_mean;
                         acc.policy_mean += stats.policy_mean;
-                        let reg = d.regularizer(&input, n, config.psi);
+                        let reg = d.regularizer(&input, n, psi);
                         level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                     } else {
                         let device = level.sac.device().clone();
-                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.obs_dim + level.goal_dim, action_dim: level.action_dim, weight: config.psi, q_filter: true, device: &device };
+                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.obs_dim + level.goal_dim, action_dim: level.action_dim, weight: psi, q_filter: true, device: &device };
                         level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                     }
                 } else {
@@ -604,15 +605,15 @@ impl Trainer {
         };
         // The web has no threads: the levels update one after the other there.
         #[cfg(target_arch = "wasm32")]
-        let (low_result, high_result) = (run_level(low, disc_low, low_rows, low_reward), high.as_mut().map(|h| run_level(h, disc_high, high_rows, high_reward)));
+        let (low_result, high_result) = (run_level(low, disc_low, low_rows, low_reward, low_psi), high.as_mut().map(|h| run_level(h, disc_high, high_rows, high_reward, config.psi)));
         #[cfg(not(target_arch = "wasm32"))]
         let (low_result, high_result) = std::thread::scope(|scope| {
             let high_thread = high.as_mut().map(|h| {
                 std::thread::Builder::new()
                     .name("crisp-update-high".into())
-                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows, high_reward))
+                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows, high_reward, config.psi))
             });
-            let low_result = run_level(low, disc_low, low_rows, low_reward);
+            let low_result = run_level(low, disc_low, low_rows, low_reward, low_psi);
             let high_result = match high_thread {
                 Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| Err(TrainError::Config("the high-level update thread panicked".into())))),
                 Some(Err(e)) => Some(Err(TrainError::Config(format!("cannot start the high-level update thread: {e}")))),

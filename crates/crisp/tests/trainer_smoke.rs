@@ -104,3 +104,16 @@ impl KeepBudget for TrainConfig {
         TrainConfig { epochs, pip_period, ..self.with_task(task) }
     }
 }
+
+#[test]
+fn the_low_level_can_have_its_own_regularizer_weight() {
+    let base = tiny(Method::CrispIrl, 5);
+    // The same weight given explicitly changes nothing.
+    assert_eq!(run(TrainConfig { low_psi: Some(base.psi), ..base.clone() }), run(base.clone()));
+    // Weight 0 on the low level changes its actor loss; the high level's first update, on data
+    // collected before any update, is untouched.
+    let first = |c: TrainConfig| Trainer::new(c).expect("valid").step_epoch().expect("epoch").metrics;
+    let (shared, own) = (first(base.clone()), first(TrainConfig { low_psi: Some(0.0), ..base }));
+    assert_eq!(shared.high, own.high);
+    assert_ne!(shared.low.actor, own.low.actor);
+}
