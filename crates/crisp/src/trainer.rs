@@ -368,11 +368,15 @@ impl Trainer {
         if let Some(high) = &mut self.high {
             high.expert.clear();
         }
+        // The expert replays feed only `expert_rl_rows` of each batch: none to build without.
+        let expert_replay = self.config.expert_rl_rows > 0;
         for (p, demo) in parsed.iter().zip(&self.demos) {
-            for chain in contiguous(&p.trace.segments) {
-                self.low.expert.push(low_expert_episode(demo, chain));
-                if let Some(high) = &mut self.high {
-                    high.expert.push(high_expert_episode(demo, chain, &self.goals));
+            if expert_replay {
+                for chain in contiguous(&p.trace.segments) {
+                    self.low.expert.push(low_expert_episode(demo, chain));
+                    if let Some(high) = &mut self.high {
+                        high.expert.push(high_expert_episode(demo, chain, &self.goals));
+                    }
                 }
             }
             self.d_g.extend(p.transitions.iter().cloned());

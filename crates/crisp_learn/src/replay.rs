@@ -174,7 +174,8 @@ impl Replay {
         let Dims { obs: od, goal: gd, action: ad } = self.dims;
         let lens = archive.u64s(&format!("{prefix}.lens"))?;
         let total: usize = lens.iter().map(|&l| l as usize).sum();
-        let goal_rows = |len: usize| if self.per_step_goal { len } else { 1 };
+        let per_step_goal = self.per_step_goal;
+        let goal_rows = |len: usize| if per_step_goal { len } else { 1 };
         let goal_total: usize = lens.iter().map(|&l| goal_rows(l as usize)).sum();
         let n = lens.len();
         let get = |name: &str, len: usize| archive.f32s(false, &format!("{prefix}.{name}"), Some(len)).map(|(_, d)| d);
@@ -183,8 +184,7 @@ impl Replay {
         let goals = get("goals", goal_total * gd)?;
         let actions = get("actions", total * ad)?;
         let penalties = get("penalties", total)?;
-        self.episodes.clear();
-        self.transitions = 0;
+        self.clear();
         let (mut o, mut g, mut t) = (0, 0, 0);
         for &len in lens {
             let len = len as usize;
