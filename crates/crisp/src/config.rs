@@ -114,6 +114,17 @@ pub struct TrainConfig {
     pub replay_capacity: usize,
     /// HER relabeling: `k` future goals per real one (4); 0 turns HER off.
     pub her_k: usize,
+    /// The primitive's relabeled goals come from at most this many steps ahead in its episode
+    /// (0: HER's whole rest of the episode, up to `T = 225` steps on the maze). The primitive
+    /// pursues each subgoal for `c` steps, so goals further ahead teach it a reach it is never
+    /// asked for. Only hierarchies use it; the flat agent relabels over its whole episode.
+    #[serde(default)]
+    pub low_her_window: usize,
+    /// Store each high-level transition with the subgoal the primitive reached as its action
+    /// (HAC's hindsight action transitions) instead of the one proposed, where the primitive
+    /// missed. Off in the paper's method.
+    #[serde(default)]
+    pub high_hindsight_action: bool,
     /// Probability of a uniformly random action while exploring (0.2).
     pub random_eps: f64,
     /// Gaussian noise added to explored actions (0.05).
@@ -170,6 +181,8 @@ impl Default for TrainConfig {
             expert_rl_rows: 0,
             replay_capacity: 1_000_000,
             her_k: 4,
+            low_her_window: 0,
+            high_hindsight_action: false,
             random_eps: 0.2,
             noise_eps: 0.05,
             psi: 0.001,

@@ -66,14 +66,16 @@ pub(crate) struct Level {
 }
 
 impl Level {
-    fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, seed: u64) -> Self {
+    /// `her_window`: relabeled goals from at most this many steps ahead (`None`: HER's rest of
+    /// the episode).
+    fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, her_window: Option<usize>, seed: u64) -> Self {
         let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
         Self {
             sac: Sac::new(obs_dim + goal_dim, action_dim, sac, seed),
             obs_norm: Normalizer::new(obs_dim, config.normalizer.clone()),
             goal_norm: Normalizer::new(goal_dim, config.normalizer.clone()),
-            replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true),
-            expert: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, usize::MAX, true),
+            replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true).with_future_window(her_window),
+            expert: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, usize::MAX, true).with_future_window(her_window),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
             obs_dim,
             goal_dim,
@@ -289,11 +291,13 @@ impl Trainer {
         let regularized = config.method.uses_demos();
         let sac_for = |base: &SacConfig| SacConfig { rl_weight: if regularized { config.rl_weight } else { 1.0 }, ..base.clone() };
         let seed = config.seed;
-        let low = Level::new(&spec, spec.action_dim, sac_for(&config.low), &config, seed.wrapping_mul(2).wrapping_add(1));
+        // The primitive of a hierarchy relabels within its own reach; a flat agent over the episode.
+        let low_window = (config.method.hierarchical() && config.low_her_window > 0).then_some(config.low_her_window);
+        let low = Level::new(&spec, spec.action_dim, sac_for(&config.low), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
         let high = config
             .method
             .hierarchical()
-            .then(|| Level::new(&spec, spec.goal_dim, sac_for(&config.high), &config, seed.wrapping_mul(2).wrapping_add(2)));
+            .then(|| Level::new(&spec, spec.goal_dim, sac_for(&config.high), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
         let adversarial = config.method.adversarial();
         let in_dim = spec.obs_dim + spec.goal_dim;
         let disc_low = adversarial.then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
@@ -490,7 +494,13 @@ impl Trainer {
             if hierarchical {
                 r.reached_count += usize::from(reached);
                 r.high.goals.extend_from_slice(&obs.desired_goal);
-                r.high.actions.extend_from_slice(&high_action);
+                // Hindsight action (HAC): the transition says the high level asked for what the
+                // primitive reached, so it stays true whatever the primitive becomes.
+                if self.config.high_hindsight_action && !reached {
+                    r.high.actions.extend(self.goals.to_action(&obs.achieved_goal));
+                } else {
+                    r.high.actions.extend_from_slice(&high_action);
+                }
                 let miss = if self.config.method == Method::HierNeg && !reached { self.config.miss_penalty } else { 0.0 };
                 r.high.penalties.push(miss);
                 r.high.len += 1;
@@ -765,6 +775,18 @@ mod tests {
             desired_goals: vec![vec![99.0]; len + 1],
             actions: (0..len).map(|t| vec![10.0 * t as f32]).collect(),
         }
+    }
+
+    #[test]
+    fn only_a_hierarchys_primitive_relabels_within_its_window() {
+        let config = |method| TrainConfig { method, low_her_window: 15, ..TrainConfig::smoke() };
+        let hier = Trainer::new(config(Method::Hier)).expect("hier");
+        assert_eq!(hier.low.replay.future_window(), Some(15));
+        assert_eq!(hier.high.as_ref().expect("high level").replay.future_window(), None);
+        let flat = Trainer::new(config(Method::Flat)).expect("flat");
+        assert_eq!(flat.low.replay.future_window(), None, "the flat agent pursues the goal for the whole episode");
+        let off = Trainer::new(TrainConfig { low_her_window: 0, ..config(Method::Hier) }).expect("hier");
+        assert_eq!(off.low.replay.future_window(), None);
     }
 
     #[test]

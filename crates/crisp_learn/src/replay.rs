@@ -2,8 +2,10 @@
 //!
 //! Episodes are stored whole. A sampled transition `(o_t, a_t, o_{t+1})` keeps its episode's
 //! goal with probability `1/(1+k)` and otherwise takes the achieved goal of a uniformly chosen
-//! later step `t' in (t, T]` ("future", `k = 4`: 80% relabeled). The reward is recomputed for
-//! the (possibly relabeled) goal by the task's `compute_reward`.
+//! later step `t' in (t, T]` ("future", `k = 4`: 80% relabeled), or in `(t, t + w]` for a
+//! buffer with a future window `w` ([`Replay::with_future_window`]: a primitive that only ever
+//! pursues a subgoal for `c` steps learns from goals at most `c` steps ahead). The reward is
+//! recomputed for the (possibly relabeled) goal by the task's `compute_reward`.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -76,13 +78,28 @@ pub struct Replay {
     transitions: usize,
     /// Whether each step carries its own goal (`goals` is `[T, goal_dim]`).
     per_step_goal: bool,
+    /// Relabeled goals come from at most this many steps ahead (`None`: to the episode's end).
+    future_window: Option<usize>,
 }
 
 impl Replay {
     /// A buffer holding at most `capacity` transitions. `per_step_goal` for buffers whose
     /// goal changes within an episode (the low level's subgoals).
     pub fn new(dims: Dims, capacity: usize, per_step_goal: bool) -> Self {
-        Self { dims, capacity, episodes: std::collections::VecDeque::new(), transitions: 0, per_step_goal }
+        Self { dims, capacity, episodes: std::collections::VecDeque::new(), transitions: 0, per_step_goal, future_window: None }
+    }
+
+    /// This buffer with relabeled goals drawn from at most `window` steps ahead of the sampled
+    /// step (`None`, or 0, keeps HER's whole rest of the episode).
+    #[must_use]
+    pub fn with_future_window(mut self, window: Option<usize>) -> Self {
+        self.future_window = window.filter(|&w| w > 0);
+        self
+    }
+
+    /// How far ahead relabeled goals may lie (`None`: to the episode's end).
+    pub fn future_window(&self) -> Option<usize> {
+        self.future_window
     }
 
     /// Stored transitions.
@@ -131,7 +148,8 @@ impl Replay {
             let ep = &self.episodes[rng.random_range(0..self.episodes.len())];
             let t = rng.random_range(0..ep.len);
             let goal: &[f32] = if rng.random_bool(future_p) {
-                let future = rng.random_range(t + 1..=ep.len);
+                let last = self.future_window.map_or(ep.len, |w| ep.len.min(t + w));
+                let future = rng.random_range(t + 1..=last);
                 &ep.achieved[future * gd..(future + 1) * gd]
             } else if self.per_step_goal {
                 &ep.goals[t * gd..(t + 1) * gd]
@@ -243,6 +261,31 @@ mod tests {
             assert_eq!(s.rewards[i], reward(&[o + 1.0], &[g]));
         }
         assert!(s.rewards.contains(&0.0), "relabeling creates successes");
+    }
+
+    #[test]
+    fn a_future_window_keeps_relabeled_goals_within_reach() {
+        let r = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false).with_future_window(Some(3));
+        let mut r = r;
+        r.push(line_episode(50));
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let reward = |a: &[f32], g: &[f32]| if (a[0] - g[0]).abs() < 0.5 { 0.0 } else { -1.0 };
+        let s = r.sample(3000, future_p(4), &mut rng, &reward);
+        let mut ahead = [0usize; 4];
+        for i in 0..s.len {
+            let (o, g) = (s.obs[i], s.goals[i]);
+            if g != 100.0 {
+                let k = (g - o) as usize;
+                assert!((1..=3).contains(&k), "goal {g} is {k} steps ahead of {o}");
+                ahead[k] += 1;
+            }
+        }
+        assert!(ahead[1..].iter().all(|&n| n > 500), "every offset in the window is drawn: {ahead:?}");
+        // Without the window, goals reach far past three steps.
+        let mut far = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false);
+        far.push(line_episode(50));
+        let s = far.sample(500, future_p(4), &mut rng, &reward);
+        assert!(s.goals.iter().zip(&s.obs).any(|(&g, &o)| g != 100.0 && g - o > 3.0));
     }
 
     #[test]
