@@ -13,6 +13,7 @@
 use crisp::pip::Primitive;
 use crisp::primitive::StraightLine;
 use crisp_env::Env;
+use rand::{Rng, SeedableRng};
 use crisp_env::maze::{MazeEnv, MazeLayout};
 
 fn relation(l: &MazeLayout) -> usize {
@@ -66,9 +67,8 @@ fn main() {
     }
     // Reach probe: from a random free point, a subgoal that the straight line reaches within
     // c = 15 steps at 0.1..0.35 m; how often does each checkpoint's primitive reach it?
-    use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let prims: Vec<_> = trainers.iter().map(|t| t.primitive()).collect();
+    let prims: Vec<_> = trainers.iter().map(crisp::trainer::Trainer::primitive).collect();
     let mut probes = 0usize;
     let mut hits = vec![0usize; prims.len()];
     while probes < 300 {
@@ -112,6 +112,6 @@ fn main() {
     println!("relation   layouts  straight-line  {}", dirs.join("  "));
     for (rel, row) in table.iter().enumerate() {
         let name = ["same room", "adjacent", "diagonal"][rel];
-        println!("{name:<10} {:>7}  {:>13}  {}", row[0], row[1], row[2..].iter().map(|v| v.to_string()).collect::<Vec<_>>().join("  "));
+        println!("{name:<10} {:>7}  {:>13}  {}", row[0], row[1], row[2..].iter().map(ToString::to_string).collect::<Vec<_>>().join("  "));
     }
 }
