@@ -6,6 +6,7 @@ import csv
 import pathlib
 import shutil
 import sys
+import tomllib
 
 run = pathlib.Path(sys.argv[1])
 rows = list(csv.DictReader(open(run / "metrics.csv")))
@@ -14,6 +15,9 @@ out = pathlib.Path("docs/results/maze_full/crisp-irl-seed0")
 out.mkdir(parents=True, exist_ok=True)
 shutil.copy(run / "metrics.csv", out / "metrics.csv")
 shutil.copy(run / "config.toml", out / "config.toml")
+config = tomllib.load(open(run / "config.toml", "rb"))
+hidden = config.get("low", {}).get("hidden", [256, 256, 256])
+setting = f"{len(hidden)}x{hidden[0]} {config.get('low', {}).get('activation', 'relu').lower()}, batch {config.get('batch_size', 256)}, {config.get('updates_per_epoch', 10)} updates per level per epoch"
 last = evals[-1]
 best = max(evals, key=lambda e: e[1])
 tail = [e[1] for e in evals if e[0] > last[0] - 500]
@@ -25,7 +29,7 @@ lines = [
     f"python3 scripts/full_budget_report.py {run}",
     "```",
     "",
-    f"CPU preset (3x256 relu, batch 256, 10 updates per level per epoch), 100 test-layout episodes per evaluation. Epochs run: {int(rows[-1]['epoch'])}.",
+    f"CPU preset ({setting}, from the run's config.toml), 100 test-layout episodes per evaluation. Epochs run: {int(rows[-1]['epoch'])}.",
     "",
     f"- final test success (epoch {last[0]}): **{last[1]:.2f}**",
     f"- best evaluation: {best[1]:.2f} at epoch {best[0]}",

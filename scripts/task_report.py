@@ -4,6 +4,7 @@ figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK"""
 import csv
 import os
 import sys
+import tomllib
 
 import matplotlib
 
@@ -24,6 +25,21 @@ for name in sorted(os.listdir(results)):
     rows = [r for r in csv.DictReader(open(path)) if r["test_success"] != ""]
     wall = open(os.path.join(results, name, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, name, "wall_seconds")) else ""
     runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall})
+
+
+
+def preset(config_path):
+    """The network, batch and update count a run used, read from its own config.toml."""
+    c = tomllib.load(open(config_path, "rb"))
+    low = c.get("low", {})
+    hidden = low.get("hidden", [256, 256, 256])
+    net = f"{len(hidden)}x{hidden[0]}" if len(set(hidden)) == 1 else "-".join(map(str, hidden))
+    return f"{net} {low.get('activation', 'relu').lower()}, batch {c.get('batch_size', 256)}, {c.get('updates_per_epoch', 10)} updates per level per epoch"
+
+
+configs = sorted({preset(os.path.join(results, n, "config.toml")) for n in os.listdir(results) if os.path.isfile(os.path.join(results, n, "config.toml"))})
+setting = "; ".join(configs) if configs else "the default CPU preset"
+updates_label = ", ".join(sorted({c.split(", ")[-1].split(" updates")[0] for c in configs})) or "10"
 order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "flat"] if m in runs]
 with open(os.path.join(root, f"{task}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")
@@ -39,7 +55,7 @@ for m in order:
     v = np.array([r["success"][:n] for r in runs[m]])
     plt.plot(x, v.mean(0), label=f"{m} ({len(runs[m])} seeds)")
     plt.fill_between(x, v.min(0), v.max(0), alpha=0.2)
-plt.xlabel("epoch (one training episode, 10 updates per level)")
+plt.xlabel(f"epoch (one training episode, {updates_label} updates per level)")
 plt.ylabel("success rate, test instances 100..200")
 plt.ylim(0, 1)
 plt.title(f"{title}, {epochs} epochs per run: mean over seeds, band = min..max")
@@ -51,7 +67,7 @@ with open(os.path.join(root, f"{task}.md"), "w") as f:
     f.write(f"# {title} benchmark\n\n")
     methods_env = f'METHODS="{os.environ["METHODS"]}" ' if os.environ.get("METHODS") else ""
     f.write(f"Written by `{methods_env}bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
-    f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}` with the default CPU preset (3x256 relu, batch 256, 10 updates per level per epoch); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
+    f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}` with the default CPU preset of the time ({setting}, read from the runs' config.toml); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
     f.write(f"Per-run configs and metrics: `{task}/<method>-seed<k>/`; curves: `{task}_curves.csv`; figure: `{task}_success.png`.\n\n")
     f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) |\n|---|---|---|---|---|---|\n")
     for m in order:
