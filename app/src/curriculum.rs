@@ -162,17 +162,23 @@ impl WorkbenchApp {
             // Right: distances per phase and non-stationarity over training.
             ui.vertical(|ui| {
                 let h = ((ui.available_height() - 60.0) / 3.0).max(110.0);
-                let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> =
-                    phases.iter().map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i]), d_g_subgoal_distances(&history.snapshots[i]))).collect();
+                // The task's subgoal metric: metres on most tasks, the scaled per-element
+                // distance on the kitchen (where angles and metres mix).
+                let metric = self.curriculum.env.as_ref().map_or(crisp_env::GoalMetric::L2, |(_, env)| env.spec().subgoal_metric.clone());
+                let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> = phases
+                    .iter()
+                    .map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i], &metric), d_g_subgoal_distances(&history.snapshots[i], &metric)))
+                    .collect();
+                let unit = if metric == crisp_env::GoalMetric::L2 { "metres" } else { "subgoal metric (largest scaled element distance)" };
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);
                 ui.label("Proposed subgoal step (distance from the previous reached state), fraction per bin");
-                Plot::new("proposed-distances").height(h).legend(Legend::default()).x_axis_label("metres").show(ui, |p| {
+                Plot::new("proposed-distances").height(h).legend(Legend::default()).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, d, _)) in per_phase.iter().enumerate() {
                         p.bar_chart(histogram(phase.name(), d, max, 12, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("D_g subgoal step (distance between consecutive D_g subgoals)");
-                Plot::new("dg-distances").height(h).legend(Legend::default()).x_axis_label("metres").show(ui, |p| {
+                Plot::new("dg-distances").height(h).legend(Legend::default()).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, _, d)) in per_phase.iter().enumerate() {
                         p.bar_chart(histogram(phase.name(), d, max, 12, k as f64 * 0.3, PHASE_COLORS[k]));
                     }

@@ -6,6 +6,8 @@
 //! figure): **initial** = the first snapshot, **mid** = the one nearest half the run's
 //! configured epochs, **final** = the last one.
 
+use crisp_env::GoalMetric;
+
 use crate::trainer::{CurriculumSnapshot, EpochMetrics, EpochReport};
 
 /// One line of `history.jsonl`.
@@ -123,21 +125,23 @@ impl RunHistory {
 
 /// How far each proposed subgoal reaches: the distance from the state it was issued in (the
 /// state the primitive reached for the previous subgoal, or the episode's first reached state
-/// for the first one; the first is skipped when unknown) to the subgoal. Per snapshot.
-pub fn proposed_subgoal_distances(snapshot: &CurriculumSnapshot) -> Vec<f32> {
+/// for the first one; the first is skipped when unknown) to the subgoal, under the task's
+/// subgoal metric (`EnvSpec::subgoal_metric`: metres on most tasks, the scaled per-element
+/// distance on the kitchen). Per snapshot.
+pub fn proposed_subgoal_distances(snapshot: &CurriculumSnapshot, metric: &GoalMetric) -> Vec<f32> {
     let mut out = Vec::new();
     for (_, subgoals, reached) in &snapshot.proposed {
         for k in 1..subgoals.len().min(reached.len() + 1) {
-            out.push(crisp_env::goal_distance(&reached[k - 1], &subgoals[k]));
+            out.push(metric.distance(&reached[k - 1], &subgoals[k]));
         }
     }
     out
 }
 
 /// The distances between consecutive `D_g` subgoals of the same layout (the step each
-/// segment of the parsed demos takes).
-pub fn d_g_subgoal_distances(snapshot: &CurriculumSnapshot) -> Vec<f32> {
-    snapshot.d_g.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| crisp_env::goal_distance(&w[0].1, &w[1].1)).collect()
+/// segment of the parsed demos takes), under the task's subgoal metric.
+pub fn d_g_subgoal_distances(snapshot: &CurriculumSnapshot, metric: &GoalMetric) -> Vec<f32> {
+    snapshot.d_g.windows(2).filter(|w| w[0].0 == w[1].0).map(|w| metric.distance(&w[0].1, &w[1].1)).collect()
 }
 
 #[cfg(test)]
@@ -188,8 +192,13 @@ mod tests {
     fn subgoal_distances() {
         let s = report(3, true).snapshot.expect("snapshot");
         // Second subgoal (0.3, 0.4) from the first reached state (0, 0): 0.5.
-        assert_eq!(proposed_subgoal_distances(&s), vec![0.5]);
+        assert_eq!(proposed_subgoal_distances(&s, &GoalMetric::L2), vec![0.5]);
         // D_g: one pair in layout 3 (0.5 apart); the layout-4 subgoal starts a new demo.
-        assert_eq!(d_g_subgoal_distances(&s), vec![0.5]);
+        assert_eq!(d_g_subgoal_distances(&s, &GoalMetric::L2), vec![0.5]);
+        // Under a per-element metric that sees only the first value (scaled by 2): the second
+        // subgoal is 0.3 away in x (0.6 scaled), the D_g pair 0 apart in x.
+        let x_only = GoalMetric::Elements(vec![crisp_env::MetricElement { indices: vec![0], scale: 2.0 }]);
+        assert_eq!(proposed_subgoal_distances(&s, &x_only), vec![0.6]);
+        assert_eq!(d_g_subgoal_distances(&s, &x_only), vec![0.0]);
     }
 }
