@@ -6,7 +6,8 @@ import csv
 import pathlib
 import shutil
 import sys
-import tomllib
+
+import run_preset
 
 run = pathlib.Path(sys.argv[1])
 rows = list(csv.DictReader(open(run / "metrics.csv")))
@@ -15,9 +16,7 @@ out = pathlib.Path("docs/results/maze_full/crisp-irl-seed0")
 out.mkdir(parents=True, exist_ok=True)
 shutil.copy(run / "metrics.csv", out / "metrics.csv")
 shutil.copy(run / "config.toml", out / "config.toml")
-config = tomllib.load(open(run / "config.toml", "rb"))
-hidden = config.get("low", {}).get("hidden", [256, 256, 256])
-setting = f"{len(hidden)}x{hidden[0]} {config.get('low', {}).get('activation', 'relu').lower()}, batch {config.get('batch_size', 256)}, {config.get('updates_per_epoch', 10)} updates per level per epoch"
+setting = run_preset.describe(run_preset.load(run / "config.toml"))
 last = evals[-1]
 best = max(evals, key=lambda e: e[1])
 tail = [e[1] for e in evals if e[0] > last[0] - 500]

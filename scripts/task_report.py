@@ -4,13 +4,14 @@ figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK"""
 import csv
 import os
 import sys
-import tomllib
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
+import run_preset
 
 results, epochs, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 task = sys.argv[4] if len(sys.argv) > 4 else "maze"
@@ -26,20 +27,9 @@ for name in sorted(os.listdir(results)):
     wall = open(os.path.join(results, name, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, name, "wall_seconds")) else ""
     runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall})
 
-
-
-def preset(config_path):
-    """The network, batch and update count a run used, read from its own config.toml."""
-    c = tomllib.load(open(config_path, "rb"))
-    low = c.get("low", {})
-    hidden = low.get("hidden", [256, 256, 256])
-    net = f"{len(hidden)}x{hidden[0]}" if len(set(hidden)) == 1 else "-".join(map(str, hidden))
-    return f"{net} {low.get('activation', 'relu').lower()}, batch {c.get('batch_size', 256)}, {c.get('updates_per_epoch', 10)} updates per level per epoch"
-
-
-configs = sorted({preset(os.path.join(results, n, "config.toml")) for n in os.listdir(results) if os.path.isfile(os.path.join(results, n, "config.toml"))})
-setting = "; ".join(configs) if configs else "the default CPU preset"
-updates_label = ", ".join(sorted({c.split(", ")[-1].split(" updates")[0] for c in configs})) or "10"
+configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]
+setting = "; ".join(sorted({run_preset.describe(c) for c in configs})) or "the default CPU preset"
+updates_label = ", ".join(str(u) for u in sorted({run_preset.updates(c) for c in configs})) or "10"
 order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "flat"] if m in runs]
 with open(os.path.join(root, f"{task}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")

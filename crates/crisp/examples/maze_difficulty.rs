@@ -10,11 +10,13 @@
 //! - A reach probe: 300 pairs of random free points 0.1-0.35 m apart on test layouts where the
 //!   straight line gets from one to the other within `c` = 15 steps; how many of them each
 //!   checkpoint's primitive reaches in 15 steps.
+mod common;
+
 use crisp::pip::Primitive;
 use crisp::primitive::StraightLine;
 use crisp_env::Env;
-use rand::{Rng, SeedableRng};
 use crisp_env::maze::{MazeEnv, MazeLayout};
+use rand::{Rng, SeedableRng};
 
 fn relation(l: &MazeLayout) -> usize {
     let room = |(r, c): (usize, usize)| (r < l.wall_row, c < l.wall_col);
@@ -51,10 +53,9 @@ fn main() {
         table[rel][0] += 1;
         table[rel][1] += usize::from(ok);
         for (k, t) in trainers.iter_mut().enumerate() {
-            let (rate, _, _) = t.evaluate(layout..layout + 1, 1).expect("eval");
+            let (rate, _, proposed) = t.evaluate(layout..layout + 1, 1).expect("eval");
             table[rel][2 + k] += usize::from(rate > 0.5);
             if std::env::var("SHOW").is_ok() && rate < 0.5 && k == 0 {
-                let (_, _, proposed) = t.evaluate(layout..layout + 1, 1).expect("eval");
                 let l = env.layout();
                 println!("layout {layout} rel {rel} wall row {} col {} gates {:?} start {:?} goal {:?} goal xy {:?}", l.wall_row, l.wall_col, l.gates, l.start, l.goal, &obs.desired_goal[..2]);
                 for (_, subs, reached) in &proposed {
@@ -74,38 +75,20 @@ fn main() {
     while probes < 300 {
         let layout = rng.random_range(100..200u64);
         let first = env.reset(layout);
-        let mut pick = |rng: &mut rand_chacha::ChaCha8Rng| loop {
-            let (x, y) = (rng.random_range(0.12..0.98f32), rng.random_range(0.12..0.98f32));
-            let mut o = first.observation.clone();
-            o[0] = x;
-            o[1] = y;
-            if env.reset_to_state(&o, &first.desired_goal).is_ok() && env.wall_clearance() > 0.025 {
-                return o;
-            }
-        };
-        let start = pick(&mut rng);
-        let target = pick(&mut rng);
+        let start = common::free_point(&mut env, &first, &mut rng);
+        let target = common::free_point(&mut env, &first, &mut rng);
         let d = ((start[0] - target[0]).powi(2) + (start[1] - target[1]).powi(2)).sqrt();
         if !(0.1..0.35).contains(&d) {
             continue;
         }
-        let sub = target[..3].to_vec();
-        let reaches = |env: &mut MazeEnv, p: &dyn Primitive| {
-            let mut obs = env.reset_to_state(&start, &first.desired_goal).expect("reset");
-            for _ in 0..15 {
-                obs = env.step(&p.act(&obs.observation, &sub)).expect("step").obs;
-                if crisp_env::goal_distance(&obs.achieved_goal, &sub) <= 0.05 {
-                    return true;
-                }
-            }
-            false
-        };
-        if !reaches(&mut env, &line) {
+        let sub = &target[..3];
+        let mut reaches = |p: &dyn Primitive| common::reaches(&mut env, &start, &first.desired_goal, sub, 15, |o| p.act(o, sub));
+        if !reaches(&line) {
             continue;
         }
         probes += 1;
         for (k, p) in prims.iter().enumerate() {
-            hits[k] += usize::from(reaches(&mut env, p));
+            hits[k] += usize::from(reaches(p));
         }
     }
     println!("reach probe: {probes} straight-line-reachable subgoals 0.1-0.35 m away, primitive hits: {hits:?}");

@@ -8,6 +8,8 @@
 //! runs 15 steps (what the primitive of the hierarchy is asked to do). After each episode,
 //! `updates` updates of `batch` rows (10 x 256, the CPU preset). Every 100 episodes the
 //! deterministic policy is scored on 200 such pairs on the test layouts (100..200).
+mod common;
+
 use crisp::pip::Primitive;
 use crisp::primitive::StraightLine;
 use crisp_env::Env;
@@ -25,26 +27,14 @@ fn pair(env: &mut MazeEnv, layout: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<
     let first = env.reset(layout);
     let line = StraightLine::maze();
     loop {
-        let mut pick = || loop {
-            let mut o = first.observation.clone();
-            o[0] = rng.random_range(0.12..0.98f32);
-            o[1] = rng.random_range(0.12..0.98f32);
-            if env.reset_to_state(&o, &first.desired_goal).is_ok() && env.wall_clearance() > 0.025 {
-                return o;
-            }
-        };
-        let (start, target) = (pick(), pick());
+        let (start, target) = (common::free_point(env, &first, rng), common::free_point(env, &first, rng));
         let d = crisp_env::goal_distance(&start[..3], &target[..3]);
         if !(0.1..0.35).contains(&d) {
             continue;
         }
         let sub = target[..3].to_vec();
-        let mut obs = env.reset_to_state(&start, &first.desired_goal).expect("reset");
-        for _ in 0..C {
-            obs = env.step(&line.act(&obs.observation, &sub)).expect("step").obs;
-            if crisp_env::goal_distance(&obs.achieved_goal, &sub) <= 0.05 {
-                return (start, sub, first.desired_goal.clone());
-            }
+        if common::reaches(env, &start, &first.desired_goal, &sub, C, |o| line.act(o, &sub)) {
+            return (start, sub, first.desired_goal.clone());
         }
     }
 }
@@ -131,15 +121,7 @@ fn main() {
         if episode % 100 == 0 {
             let mut hits = 0;
             for (s, g, d) in &probes {
-                let mut obs = env.reset_to_state(s, d).expect("reset");
-                for _ in 0..C {
-                    let x = input(&on, &gn, &obs.observation, g);
-                    obs = env.step(&sac.act(&x, 1, true, &mut rng)).expect("step").obs;
-                    if reward(&obs.achieved_goal, g) == 0.0 {
-                        hits += 1;
-                        break;
-                    }
-                }
+                hits += usize::from(common::reaches(&mut env, s, d, g, C, |o| sac.act(&input(&on, &gn, o, g), 1, true, &mut rng)));
             }
             let l = last.expect("updated");
             println!(

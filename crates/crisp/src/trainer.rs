@@ -291,8 +291,9 @@ impl Trainer {
         let regularized = config.method.uses_demos();
         let sac_for = |base: &SacConfig| SacConfig { rl_weight: if regularized { config.rl_weight } else { 1.0 }, ..base.clone() };
         let seed = config.seed;
-        // The primitive of a hierarchy relabels within its own reach; a flat agent over the episode.
-        let low_window = (config.method.hierarchical() && config.low_her_window > 0).then_some(config.low_her_window);
+        // The primitive of a hierarchy relabels within its own reach (0: no window, which
+        // `with_future_window` takes care of); a flat agent over the whole episode.
+        let low_window = config.method.hierarchical().then_some(config.low_her_window);
         let low = Level::new(&spec, spec.action_dim, sac_for(&config.low), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
         let high = config
             .method

@@ -265,8 +265,7 @@ mod tests {
 
     #[test]
     fn a_future_window_keeps_relabeled_goals_within_reach() {
-        let r = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false).with_future_window(Some(3));
-        let mut r = r;
+        let mut r = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false).with_future_window(Some(3));
         r.push(line_episode(50));
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let reward = |a: &[f32], g: &[f32]| if (a[0] - g[0]).abs() < 0.5 { 0.0 } else { -1.0 };

@@ -1,0 +1,21 @@
+"""The training preset a run used, read from its own config.toml, for the report scripts."""
+import tomllib
+
+
+def load(config_path):
+    """The run's config as a dict."""
+    with open(config_path, "rb") as f:
+        return tomllib.load(f)
+
+
+def describe(config):
+    """'3x256 relu, batch 256, 10 updates per level per epoch' for a loaded config."""
+    low = config.get("low", {})
+    hidden = low.get("hidden", [256, 256, 256])
+    net = f"{len(hidden)}x{hidden[0]}" if len(set(hidden)) == 1 else "-".join(map(str, hidden))
+    return f"{net} {low.get('activation', 'relu').lower()}, batch {config.get('batch_size', 256)}, {updates(config)} updates per level per epoch"
+
+
+def updates(config):
+    """Gradient updates per level per epoch."""
+    return config.get("updates_per_epoch", 10)
