@@ -25,13 +25,18 @@ pub enum Method {
     Hier,
     /// HIER with a penalty on the high level whenever the primitive misses its subgoal.
     HierNeg,
+    /// RAPS as the paper sets it up for the maze: the high level (SAC) proposes subgoals and the
+    /// hand-designed primitive ([`crate::primitive::StraightLine`]) travels straight toward
+    /// each; nothing learns at the low level, no demos. Maze only: the paper's table-top
+    /// primitives (reach, open, close) change the high level's action space and are not built.
+    Raps,
     /// One-level SAC over the full horizon.
     Flat,
 }
 
 impl Method {
     /// Every method.
-    pub const ALL: [Method; 7] = [Method::CrispIrl, Method::CrispBc, Method::CrispRpl, Method::Rpl, Method::Hier, Method::HierNeg, Method::Flat];
+    pub const ALL: [Method; 8] = [Method::CrispIrl, Method::CrispBc, Method::CrispRpl, Method::Rpl, Method::Hier, Method::HierNeg, Method::Raps, Method::Flat];
 
     /// The name on the command line.
     pub fn name(self) -> &'static str {
@@ -42,6 +47,7 @@ impl Method {
             Method::Rpl => "rpl",
             Method::Hier => "hier",
             Method::HierNeg => "hier-neg",
+            Method::Raps => "raps",
             Method::Flat => "flat",
         }
     }
@@ -64,6 +70,11 @@ impl Method {
     /// Whether the agent is hierarchical.
     pub fn hierarchical(self) -> bool {
         self != Method::Flat
+    }
+
+    /// Whether the low level is the task's hand-designed primitive rather than a learner.
+    pub fn scripted_primitive(self) -> bool {
+        self == Method::Raps
     }
 }
 

@@ -13,7 +13,7 @@
 
 use web_time::Instant;
 
-use crisp_env::{Env, EnvSpec, Observation, Split};
+use crisp_env::{Env, EnvSpec, Observation, Split, TaskKind};
 use crisp_expert::{DemoSet, Episode};
 use crisp_learn::bc::Bc;
 use crisp_learn::discriminator::{Discriminator, DiscriminatorStats};
@@ -25,7 +25,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::config::{Method, TrainConfig};
-use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, SubgoalTransition};
+use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, Primitive, SubgoalTransition};
+use crate::primitive::StraightLine;
 
 /// Why a run cannot start or go on.
 #[derive(Debug, thiserror::Error)]
@@ -246,6 +247,8 @@ pub struct Trainer {
     pub(crate) disc_high: Option<Discriminator>,
     pub(crate) disc_low: Option<Discriminator>,
     goals: GoalBox,
+    /// RAPS's hand-designed primitive, acting in place of the low-level learner.
+    scripted: Option<StraightLine>,
     pub(crate) d_g: Vec<SubgoalTransition>,
     pub(crate) d_g_layouts: Vec<u64>,
     /// Low-level expert rows: observation, subgoal, action (Eq. 2's `D_g^L`).
@@ -275,6 +278,16 @@ impl Trainer {
     pub fn new(config: TrainConfig) -> Result<Self, TrainError> {
         config.validate().map_err(TrainError::Config)?;
         let env = config.task.make();
+        let scripted = match (config.method.scripted_primitive(), config.task) {
+            (false, _) => None,
+            (true, TaskKind::Maze) => Some(StraightLine::maze()),
+            (true, task) => {
+                return Err(TrainError::Config(format!(
+                    "{} needs a hand-designed primitive, and the {task} task has none (only the maze has one)",
+                    config.method
+                )));
+            }
+        };
         let spec = env.spec().clone();
         let demos = if config.method.uses_demos() {
             let set = if let Some(path) = &config.demos {
@@ -314,6 +327,7 @@ impl Trainer {
             disc_high,
             disc_low,
             goals,
+            scripted,
             d_g: Vec::new(),
             d_g_layouts: Vec::new(),
             low_expert: Vec::new(),
@@ -473,7 +487,9 @@ impl Trainer {
             };
             let mut reached = false;
             for _ in 0..low_budget {
-                let a = if explore {
+                let a = if let Some(primitive) = &self.scripted {
+                    primitive.act(&obs.observation, &subgoal)
+                } else if explore {
                     self.low.explore(&obs.observation, &subgoal, &self.config, rng)
                 } else {
                     self.low.act(&obs.observation, &subgoal, true, rng)
@@ -527,9 +543,12 @@ impl Trainer {
             high.goal_norm.update(&r.high.goals);
             high.replay.push(r.high);
         }
-        self.low.obs_norm.update(&r.low.obs);
-        self.low.goal_norm.update(&r.low.goals);
-        self.low.replay.push(r.low);
+        // A hand-designed primitive learns nothing: its level keeps an empty replay.
+        if self.scripted.is_none() {
+            self.low.obs_norm.update(&r.low.obs);
+            self.low.goal_norm.update(&r.low.goals);
+            self.low.replay.push(r.low);
+        }
         Ok((r.steps, r.success, reach))
     }
 

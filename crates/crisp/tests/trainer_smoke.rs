@@ -51,6 +51,8 @@ fn every_method_runs_a_few_epochs() {
         assert_eq!(last.subgoal_reach.is_some(), method != Method::Flat, "{method}");
         assert!(last.subgoal_reach.is_none_or(|r| (0.0..=1.0).contains(&r)));
         assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl), "{method}");
+        // RAPS's primitive is scripted: its level never updates.
+        assert_eq!(metrics.iter().all(|m| m.low == Default::default()), method == Method::Raps, "{method}");
         let rebuilt = metrics.iter().filter(|m| m.pip.is_some()).count();
         let want = match method {
             Method::CrispIrl | Method::CrispBc => 2, // epochs 0 and 2
@@ -79,6 +81,11 @@ fn every_method_runs_on_pick_and_kitchen_and_the_hierarchy_on_bin_hollow_and_rop
     let on = |task, method| TrainConfig { epochs: 2, ..tiny(method, 0) }.with_task_keeping_budget(task);
     for (task, horizon) in [(TaskKind::Pick, 49), (TaskKind::Kitchen, 280)] {
         for method in Method::ALL {
+            if method.scripted_primitive() {
+                let err = Trainer::new(on(task, method)).expect_err("no hand-designed primitive");
+                assert!(err.to_string().contains("needs a hand-designed primitive"), "{task}: {err}");
+                continue;
+            }
             let metrics = run(on(task, method));
             let last = metrics.last().expect("epochs");
             assert!(last.test_success.is_some() && last.low.critic.is_finite(), "{task} {method}: {last:?}");
