@@ -1,7 +1,8 @@
 //! Diagnostic: how fast does SAC + HER learn the maze *primitive* alone, with and without the
-//! wall grid in its input? `cargo run -p crisp --example maze_reach -- [grid|nogrid|rawgrid] [updates] [batch] [relu|tanh] [width]`
+//! wall grid in its input? `cargo run -p crisp --example maze_reach -- [grid|nogrid|rawgrid|scaledgrid:F|normgrid:F] [updates] [batch] [relu|tanh] [width]`
 //! (`grid`: normalized as the trainer does; `nogrid`: the 121 cells zeroed; `rawgrid`: the cells
-//! as 0/1, only the gripper position normalized).
+//! as 0/1, only the gripper position normalized; `scaledgrid:F`: the cells as 0/F;
+//! `normgrid:F`: normalized, then times F, as the trainer's `grid_scale`).
 //!
 //! Each episode starts at a random free point of a training layout (0..100) with a subgoal at a
 //! random free point 0.1-0.35 m away that the straight line reaches within `c` = 15 steps, and
@@ -42,7 +43,9 @@ fn pair(env: &mut MazeEnv, layout: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mode = args.get(1).map_or("grid", String::as_str).to_owned();
-    assert!(["grid", "nogrid", "rawgrid"].contains(&mode.as_str()), "mode: grid, nogrid or rawgrid");
+    let grid_scale: Option<f32> = mode.strip_prefix("scaledgrid:").map(|f| f.parse().expect("scaledgrid:F takes a number"));
+    let norm_scale: f32 = mode.strip_prefix("normgrid:").map_or(1.0, |f| f.parse().expect("normgrid:F takes a number"));
+    assert!(["grid", "nogrid", "rawgrid"].contains(&mode.as_str()) || grid_scale.is_some() || mode.starts_with("normgrid:"), "mode: grid, nogrid, rawgrid, scaledgrid:F or normgrid:F");
     let updates: usize = args.get(2).and_then(|v| v.parse().ok()).unwrap_or(10);
     let batch: usize = args.get(3).and_then(|v| v.parse().ok()).unwrap_or(256);
     let net = SacConfig {
@@ -54,7 +57,7 @@ fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut env = MazeEnv::new();
     let mut sac = Sac::new(od + 3, 4, net, 1);
-    let mut on = Normalizer::new(od, NormalizerConfig::default());
+    let mut on = Normalizer::new(od, NormalizerConfig::default()).with_scale(3..od, norm_scale);
     let mut gn = Normalizer::new(3, NormalizerConfig::default());
     let mut replay = Replay::new(Dims { obs: od, goal: 3, action: 4 }, 1_000_000, true);
     let reward = |a: &[f32], g: &[f32]| if crisp_env::goal_distance(a, g) <= 0.05 { 0.0 } else { -1.0 };
@@ -70,7 +73,13 @@ fn main() {
             match mode.as_str() {
                 "nogrid" => row[3..].fill(0.0),
                 "rawgrid" => row[3..].copy_from_slice(&raw[r * od + 3..(r + 1) * od]),
-                _ => {}
+                _ => {
+                    if let Some(f) = grid_scale {
+                        for (v, &w) in row[3..].iter_mut().zip(&raw[r * od + 3..(r + 1) * od]) {
+                            *v = w * f;
+                        }
+                    }
+                }
             }
             out.extend_from_slice(row);
             out.extend_from_slice(&g[3 * r..3 * r + 3]);

@@ -161,6 +161,15 @@ pub struct TrainConfig {
     pub discriminator: DiscriminatorConfig,
     /// Observation normalization (eps 0.01, clip 5, raw clip 200).
     pub normalizer: NormalizerConfig,
+    /// A factor on the normalized wall-grid inputs ([`crisp_env::EnvSpec::grid_dims`], the
+    /// maze's 121 cells) of every network, both levels and the discriminators (1: the paper's,
+    /// every input normalized alike). Normalized, the grid holds nearly all of the input's
+    /// energy, and the gripper position and goal (6 values) are drowned in the first layer:
+    /// a primitive trained alone on easy reaches gets 0.21 of them after 1000 updates with the
+    /// grid as it is, 1.00 with it at a tenth (docs/results/diagnostics/). A config without
+    /// the field means 1.
+    #[serde(default = "unscaled")]
+    pub grid_scale: f32,
     /// PIP settings (variant, reach budget `c`).
     pub pip: PipConfig,
     /// `D_g` is rebuilt every `pip_period` epochs (`p`: 50 for the maze).
@@ -177,6 +186,11 @@ pub struct TrainConfig {
     pub demos: Option<std::path::PathBuf>,
     /// How many demos to use (all when `None`; the paper uses 100).
     pub demo_count: Option<usize>,
+}
+
+/// What a config that predates `grid_scale` means: the grid as it is.
+fn unscaled() -> f32 {
+    1.0
 }
 
 impl Default for TrainConfig {
@@ -203,6 +217,7 @@ impl Default for TrainConfig {
             low: SacConfig::default(),
             discriminator: DiscriminatorConfig::default(),
             normalizer: NormalizerConfig::default(),
+            grid_scale: 1.0,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
             pip_period: 50,
             rpl_window: 15,
@@ -280,7 +295,7 @@ impl TrainConfig {
         if !(0.0..=1.0).contains(&self.random_eps) {
             return Err(format!("random_eps must be in [0, 1], got {}", self.random_eps));
         }
-        for (name, v) in [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps)] {
+        for (name, v) in [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps), ("grid_scale", self.grid_scale)] {
             if !v.is_finite() || v < 0.0 {
                 return Err(format!("{name} must be finite and non-negative, got {v}"));
             }

@@ -365,6 +365,7 @@ mod tests {
                 max_episode_steps: 100,
                 low_level_horizon: 3,
                 high_level_horizon: 10,
+                grid_dims: 0..0,
             };
             Self { spec, x: 0.0, goal: 1.0 }
         }

@@ -73,7 +73,7 @@ impl Level {
         let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
         Self {
             sac: Sac::new(obs_dim + goal_dim, action_dim, sac, seed),
-            obs_norm: Normalizer::new(obs_dim, config.normalizer.clone()),
+            obs_norm: Normalizer::new(obs_dim, config.normalizer.clone()).with_scale(spec.grid_dims.clone(), config.grid_scale),
             goal_norm: Normalizer::new(goal_dim, config.normalizer.clone()),
             replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true).with_future_window(her_window),
             expert: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, usize::MAX, true).with_future_window(her_window),
@@ -807,6 +807,25 @@ mod tests {
         assert_eq!(flat.low.replay.future_window(), None, "the flat agent pursues the goal for the whole episode");
         let off = Trainer::new(TrainConfig { low_her_window: 0, ..config(Method::Hier) }).expect("hier");
         assert_eq!(off.low.replay.future_window(), None);
+    }
+
+    #[test]
+    fn grid_scale_multiplies_the_maze_grid_inputs_of_both_levels_only() {
+        let trainer = Trainer::new(TrainConfig { method: Method::Hier, grid_scale: 0.1, ..TrainConfig::smoke() }).expect("hier");
+        let obs = trainer.env.observe();
+        let unscaled = Trainer::new(TrainConfig { method: Method::Hier, ..TrainConfig::smoke() }).expect("hier");
+        for (level, plain) in [(&trainer.low, &unscaled.low), (trainer.high.as_ref().expect("high"), unscaled.high.as_ref().expect("high"))] {
+            let (a, b) = (level.input(&obs.observation, &obs.desired_goal), plain.input(&obs.observation, &obs.desired_goal));
+            assert_eq!(a[..3], b[..3], "the gripper position is untouched");
+            assert_eq!(a[124..], b[124..], "the goal is untouched");
+            for (x, y) in a[3..124].iter().zip(&b[3..124]) {
+                assert!((x - 0.1 * y).abs() < 1e-6, "{x} vs {y}");
+            }
+            assert!(b[3..124].iter().any(|v| v.abs() > 0.1), "the grid inputs are not all zero");
+        }
+        let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 1.0\n", "");
+        assert!(!toml.contains("grid_scale"));
+        assert_eq!(toml::from_str::<TrainConfig>(&toml).expect("parses").grid_scale, 1.0, "a config from before the field keeps the grid as it was");
     }
 
     #[test]

@@ -78,6 +78,9 @@ pub struct EnvSpec {
     pub low_level_horizon: usize,
     /// High-level steps per episode `H` (REFERENCE.md: 15 for the maze).
     pub high_level_horizon: usize,
+    /// The observation dimensions that hold a wall grid (the maze's 121 cells, `3..124`);
+    /// empty for every other task.
+    pub grid_dims: std::ops::Range<usize>,
 }
 
 /// How an achieved goal is compared with a desired one.

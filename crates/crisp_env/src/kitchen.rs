@@ -369,6 +369,7 @@ impl KitchenEnv {
             max_episode_steps: config.max_episode_steps,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
+            grid_dims: 0..0,
         };
         let scenery = config.fixtures.iter().map(|&(at, [x, y, z])| ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at))).collect();
         let drive = Drive::new(scenery, config.workspace_min(), config.workspace_max());

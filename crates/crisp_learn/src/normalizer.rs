@@ -28,12 +28,31 @@ pub struct Normalizer {
     count: f64,
     mean: Vec<f32>,
     std: Vec<f32>,
+    /// A factor on each normalized value, after the clip (empty: 1 everywhere). Files written
+    /// before it existed load with none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    scale: Vec<f32>,
 }
 
 impl Normalizer {
     /// A normalizer for `dim` values (identity until it sees data).
     pub fn new(dim: usize, config: NormalizerConfig) -> Self {
-        Self { config, sum: vec![0.0; dim], sum_sq: vec![0.0; dim], count: 0.0, mean: vec![0.0; dim], std: vec![1.0; dim] }
+        Self { config, sum: vec![0.0; dim], sum_sq: vec![0.0; dim], count: 0.0, mean: vec![0.0; dim], std: vec![1.0; dim], scale: Vec::new() }
+    }
+
+    /// The same normalizer with the normalized values of `dims` multiplied by `factor`: a block
+    /// of many inputs (the maze's 121 wall cells) can be kept from drowning out a few (the
+    /// gripper position) in the first layer.
+    pub fn with_scale(mut self, dims: std::ops::Range<usize>, factor: f32) -> Self {
+        if factor != 1.0 && !dims.is_empty() {
+            if self.scale.is_empty() {
+                self.scale = vec![1.0; self.dim()];
+            }
+            for s in &mut self.scale[dims] {
+                *s = factor;
+            }
+        }
+        self
     }
 
     /// The dimension.
@@ -62,7 +81,8 @@ impl Normalizer {
         }
     }
 
-    /// Normalizes rows in place: `clip((clip_raw(x) - mean) / std, -clip, clip)`.
+    /// Normalizes rows in place: `clip((clip_raw(x) - mean) / std, -clip, clip)`, times the
+    /// dimension's scale where [`Normalizer::with_scale`] set one.
     pub fn normalize(&self, values: &mut [f32]) {
         let dim = self.dim();
         let (raw, clip) = (self.config.raw_clip, self.config.clip);
@@ -70,7 +90,15 @@ impl Normalizer {
             for (i, v) in row.iter_mut().enumerate() {
                 *v = ((v.clamp(-raw, raw) - self.mean[i]) / self.std[i]).clamp(-clip, clip);
             }
+            for (v, s) in row.iter_mut().zip(&self.scale) {
+                *v *= s;
+            }
         }
+    }
+
+    /// The factor on each normalized value (empty: 1 everywhere).
+    pub fn scale(&self) -> &[f32] {
+        &self.scale
     }
 
     /// Current mean.
@@ -97,5 +125,21 @@ mod tests {
         let mut x = [4.0, 5.5];
         n.normalize(&mut x);
         assert_eq!(x, [2.0, 5.0], "(4-2)/1 = 2; (5.5-5)/0.01 = 50 clipped to 5");
+        let scaled = n.clone().with_scale(1..2, 0.1);
+        let mut y = [4.0, 5.5, 4.0, 4.0];
+        scaled.normalize(&mut y);
+        assert_eq!(y, [2.0, 0.5, 2.0, -0.5], "the second dimension of each row, clipped, then times 0.1");
+        assert_eq!(n.clone().with_scale(0..2, 1.0), n, "a factor of 1 changes nothing");
+    }
+
+    #[test]
+    fn a_normalizer_saved_without_scales_loads_with_none() {
+        let mut n = Normalizer::new(2, NormalizerConfig::default());
+        n.update(&[1.0, 5.0, 3.0, 5.0]);
+        let json = serde_json::to_string(&n).expect("serializes");
+        assert!(!json.contains("scale"), "no scale, no field: {json}");
+        assert_eq!(serde_json::from_str::<Normalizer>(&json).expect("loads"), n);
+        let scaled = n.with_scale(0..1, 0.5);
+        assert_eq!(serde_json::from_str::<Normalizer>(&serde_json::to_string(&scaled).expect("serializes")).expect("loads"), scaled);
     }
 }

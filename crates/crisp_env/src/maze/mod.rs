@@ -176,6 +176,7 @@ impl MazeEnv {
             max_episode_steps: config.low_level_horizon * config.high_level_horizon,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
+            grid_dims: 3..OBS_DIM,
         };
         let layout = MazeLayout::generate(0);
         let start = config.cell_center(layout.start);

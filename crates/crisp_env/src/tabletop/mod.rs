@@ -419,6 +419,7 @@ impl TabletopEnv {
             max_episode_steps: config.low_level_horizon * config.high_level_horizon,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
+            grid_dims: 0..0,
         };
         let drive = Drive::new(fixture_colliders(&config), config.workspace_min(), config.workspace_max());
         let mut env = Self {
