@@ -162,12 +162,14 @@ pub struct TrainConfig {
     /// Observation normalization (eps 0.01, clip 5, raw clip 200).
     pub normalizer: NormalizerConfig,
     /// A factor on the normalized wall-grid inputs ([`crisp_env::EnvSpec::grid_dims`], the
-    /// maze's 121 cells) of every network, both levels and the discriminators (1: the paper's,
-    /// every input normalized alike). Normalized, the grid holds nearly all of the input's
-    /// energy, and the gripper position and goal (6 values) are drowned in the first layer:
-    /// a primitive trained alone on easy reaches gets 0.21 of them after 1000 updates with the
-    /// grid as it is, 1.00 with it at a tenth (docs/results/diagnostics/). A config without
-    /// the field means 1.
+    /// maze's 121 cells) of every network, both levels and the discriminators. The paper (and
+    /// the paper preset) has 1, every input normalized alike; the CPU preset 0.1. Normalized,
+    /// the grid holds nearly all of the input's energy and drowns the gripper position and
+    /// goal (6 values) in the first layer: a primitive trained alone on easy reaches gets 0.21
+    /// of them after 1000 updates with the grid as it is, 1.00 with it at a tenth, and
+    /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs (3 seeds;
+    /// docs/results/diagnostics/README.md, session 8). A config without the field means 1,
+    /// so configs written before it rerun as they ran.
     #[serde(default = "unscaled")]
     pub grid_scale: f32,
     /// PIP settings (variant, reach budget `c`).
@@ -217,7 +219,7 @@ impl Default for TrainConfig {
             low: SacConfig::default(),
             discriminator: DiscriminatorConfig::default(),
             normalizer: NormalizerConfig::default(),
-            grid_scale: 1.0,
+            grid_scale: 0.1,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
             pip_period: 50,
             rpl_window: 15,
@@ -250,7 +252,14 @@ impl TrainConfig {
 
     /// The paper's table: 3 x 512 networks, batch 1024.
     pub fn paper() -> Self {
-        Self { batch_size: 1024, expert_rl_rows: 128, high: SacConfig { action_l2: 0.0, ..SacConfig::paper() }, low: SacConfig::paper(), ..Self::default() }
+        Self {
+            batch_size: 1024,
+            expert_rl_rows: 128,
+            grid_scale: 1.0,
+            high: SacConfig { action_l2: 0.0, ..SacConfig::paper() },
+            low: SacConfig::paper(),
+            ..Self::default()
+        }
     }
 
     /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,

@@ -813,7 +813,7 @@ mod tests {
     fn grid_scale_multiplies_the_maze_grid_inputs_of_both_levels_only() {
         let trainer = Trainer::new(TrainConfig { method: Method::Hier, grid_scale: 0.1, ..TrainConfig::smoke() }).expect("hier");
         let obs = trainer.env.observe();
-        let unscaled = Trainer::new(TrainConfig { method: Method::Hier, ..TrainConfig::smoke() }).expect("hier");
+        let unscaled = Trainer::new(TrainConfig { method: Method::Hier, grid_scale: 1.0, ..TrainConfig::smoke() }).expect("hier");
         for (level, plain) in [(&trainer.low, &unscaled.low), (trainer.high.as_ref().expect("high"), unscaled.high.as_ref().expect("high"))] {
             let (a, b) = (level.input(&obs.observation, &obs.desired_goal), plain.input(&obs.observation, &obs.desired_goal));
             assert_eq!(a[..3], b[..3], "the gripper position is untouched");
@@ -823,7 +823,8 @@ mod tests {
             }
             assert!(b[3..124].iter().any(|v| v.abs() > 0.1), "the grid inputs are not all zero");
         }
-        let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 1.0\n", "");
+        assert_eq!((TrainConfig::default().grid_scale, TrainConfig::paper().grid_scale), (0.1, 1.0), "the CPU preset scales, the paper's does not");
+        let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 0.1\n", "");
         assert!(!toml.contains("grid_scale"));
         assert_eq!(toml::from_str::<TrainConfig>(&toml).expect("parses").grid_scale, 1.0, "a config from before the field keeps the grid as it was");
     }
