@@ -13,7 +13,9 @@ def describe(config):
     low = config.get("low", {})
     hidden = low.get("hidden", [256, 256, 256])
     net = f"{len(hidden)}x{hidden[0]}" if len(set(hidden)) == 1 else "-".join(map(str, hidden))
-    return f"{net} {low.get('activation', 'relu').lower()}, batch {config.get('batch_size', 256)}, {updates(config)} updates per level per epoch"
+    grid = config.get("grid_scale", 1.0)
+    scaled = f", grid inputs x {grid:g}" if grid != 1.0 else ""
+    return f"{net} {low.get('activation', 'relu').lower()}, batch {config.get('batch_size', 256)}, {updates(config)} updates per level per epoch{scaled}"
 
 
 def updates(config):

@@ -2,7 +2,7 @@
 
 use crisp::config::{Method, TrainConfig};
 use crisp::trainer::{EpochMetrics, Trainer};
-use crisp_learn::sac::SacConfig;
+use crisp_learn::sac::{SacConfig, SacLosses};
 
 fn tiny(method: Method, seed: u64) -> TrainConfig {
     let net = SacConfig { hidden: vec![32, 32], ..SacConfig::default() };
@@ -52,7 +52,7 @@ fn every_method_runs_a_few_epochs() {
         assert!(last.subgoal_reach.is_none_or(|r| (0.0..=1.0).contains(&r)));
         assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl), "{method}");
         // RAPS's primitive is scripted: its level never updates.
-        assert_eq!(metrics.iter().all(|m| m.low == Default::default()), method == Method::Raps, "{method}");
+        assert_eq!(metrics.iter().all(|m| m.low == SacLosses::default()), method == Method::Raps, "{method}");
         let rebuilt = metrics.iter().filter(|m| m.pip.is_some()).count();
         let want = match method {
             Method::CrispIrl | Method::CrispBc => 2, // epochs 0 and 2

@@ -43,6 +43,7 @@ impl Normalizer {
     /// The same normalizer with the normalized values of `dims` multiplied by `factor`: a block
     /// of many inputs (the maze's 121 wall cells) can be kept from drowning out a few (the
     /// gripper position) in the first layer.
+    #[must_use]
     pub fn with_scale(mut self, dims: std::ops::Range<usize>, factor: f32) -> Self {
         if factor != 1.0 && !dims.is_empty() {
             if self.scale.is_empty() {
