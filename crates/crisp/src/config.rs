@@ -163,12 +163,13 @@ pub struct TrainConfig {
     pub normalizer: NormalizerConfig,
     /// A factor on the normalized wall-grid inputs ([`crisp_env::EnvSpec::grid_dims`], the
     /// maze's 121 cells) of every network, both levels and the discriminators. The paper (and
-    /// the paper preset) has 1, every input normalized alike; the CPU preset 0.1. Normalized,
+    /// the paper preset) has 1, every input normalized alike; the CPU preset 0.03. Normalized,
     /// the grid holds nearly all of the input's energy and drowns the gripper position and
     /// goal (6 values) in the first layer: a primitive trained alone on easy reaches gets 0.21
     /// of them after 1000 updates with the grid as it is, 1.00 with it at a tenth, and
-    /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs (3 seeds;
-    /// docs/results/diagnostics/README.md, session 8). A config without the field means 1,
+    /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs with 0.1 and
+    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, session 8). A config
+    /// without the field means 1,
     /// so configs written before it rerun as they ran.
     #[serde(default = "unscaled")]
     pub grid_scale: f32,
@@ -219,7 +220,7 @@ impl Default for TrainConfig {
             low: SacConfig::default(),
             discriminator: DiscriminatorConfig::default(),
             normalizer: NormalizerConfig::default(),
-            grid_scale: 0.1,
+            grid_scale: 0.03,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
             pip_period: 50,
             rpl_window: 15,

@@ -823,8 +823,8 @@ mod tests {
             }
             assert!(b[3..124].iter().any(|v| v.abs() > 0.1), "the grid inputs are not all zero");
         }
-        assert_eq!((TrainConfig::default().grid_scale, TrainConfig::paper().grid_scale), (0.1, 1.0), "the CPU preset scales, the paper's does not");
-        let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 0.1\n", "");
+        assert_eq!((TrainConfig::default().grid_scale, TrainConfig::paper().grid_scale), (0.03, 1.0), "the CPU preset scales, the paper's does not");
+        let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 0.03\n", "");
         assert!(!toml.contains("grid_scale"));
         assert_eq!(toml::from_str::<TrainConfig>(&toml).expect("parses").grid_scale, 1.0, "a config from before the field keeps the grid as it was");
     }
