@@ -43,9 +43,19 @@ fn pair(env: &mut MazeEnv, layout: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mode = args.get(1).map_or("grid", String::as_str).to_owned();
-    let grid_scale: Option<f32> = mode.strip_prefix("scaledgrid:").map(|f| f.parse().expect("scaledgrid:F takes a number"));
-    let norm_scale: f32 = mode.strip_prefix("normgrid:").map_or(1.0, |f| f.parse().expect("normgrid:F takes a number"));
-    assert!(["grid", "nogrid", "rawgrid"].contains(&mode.as_str()) || grid_scale.is_some() || mode.starts_with("normgrid:"), "mode: grid, nogrid, rawgrid, scaledgrid:F or normgrid:F");
+    // `nogrid`, `rawgrid` and `scaledgrid:F` all feed the cells as 0/F (F = 0, 1, F) in place of
+    // their normalized values; `normgrid:F` scales the normalized values as the trainer does.
+    let parse = |f: &str| f.parse::<f32>().unwrap_or_else(|_| panic!("{mode}: F must be a number"));
+    let (raw_scale, norm_scale) = match mode.as_str() {
+        "grid" => (None, 1.0),
+        "nogrid" => (Some(0.0), 1.0),
+        "rawgrid" => (Some(1.0), 1.0),
+        m => match (m.strip_prefix("scaledgrid:"), m.strip_prefix("normgrid:")) {
+            (Some(f), _) => (Some(parse(f)), 1.0),
+            (_, Some(f)) => (None, parse(f)),
+            _ => panic!("mode: grid, nogrid, rawgrid, scaledgrid:F or normgrid:F"),
+        },
+    };
     let updates: usize = args.get(2).and_then(|v| v.parse().ok()).unwrap_or(10);
     let batch: usize = args.get(3).and_then(|v| v.parse().ok()).unwrap_or(256);
     let net = SacConfig {
@@ -70,15 +80,9 @@ fn main() {
         let mut out = Vec::with_capacity(rows * (od + 3));
         for r in 0..rows {
             let row = &mut o[r * od..(r + 1) * od];
-            match mode.as_str() {
-                "nogrid" => row[3..].fill(0.0),
-                "rawgrid" => row[3..].copy_from_slice(&raw[r * od + 3..(r + 1) * od]),
-                _ => {
-                    if let Some(f) = grid_scale {
-                        for (v, &w) in row[3..].iter_mut().zip(&raw[r * od + 3..(r + 1) * od]) {
-                            *v = w * f;
-                        }
-                    }
+            if let Some(f) = raw_scale {
+                for (v, &w) in row[3..].iter_mut().zip(&raw[r * od + 3..(r + 1) * od]) {
+                    *v = w * f;
                 }
             }
             out.extend_from_slice(row);
