@@ -173,6 +173,13 @@ pub struct TrainConfig {
     /// so configs written before it rerun as they ran.
     #[serde(default = "unscaled")]
     pub grid_scale: f32,
+    /// Training episodes redraw the goal of their training instance
+    /// ([`crisp_env::Env::reset_with_redrawn_goal`]: the maze keeps the layout's walls, gates
+    /// and start and takes another random room cell), so the agent trains on the 100 training
+    /// mazes toward any goal instead of on 100 fixed (maze, goal) pairs. Evaluation keeps the
+    /// held-out instances as they are. Off (`false`) is the instances as generated, what a
+    /// config without the field means; tasks that cannot redraw a goal refuse `true`.
+    pub redraw_train_goals: bool,
     /// PIP settings (variant, reach budget `c`).
     pub pip: PipConfig,
     /// `D_g` is rebuilt every `pip_period` epochs (`p`: 50 for the maze).
@@ -221,6 +228,7 @@ impl Default for TrainConfig {
             discriminator: DiscriminatorConfig::default(),
             normalizer: NormalizerConfig::default(),
             grid_scale: 0.03,
+            redraw_train_goals: false,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
             pip_period: 50,
             rpl_window: 15,

@@ -277,7 +277,10 @@ impl Trainer {
     /// learners.
     pub fn new(config: TrainConfig) -> Result<Self, TrainError> {
         config.validate().map_err(TrainError::Config)?;
-        let env = config.task.make();
+        let mut env = config.task.make();
+        if config.redraw_train_goals && env.reset_with_redrawn_goal(Split::Train.range().start, 0).is_none() {
+            return Err(cannot_redraw(config.task));
+        }
         let scripted = match (config.method.scripted_primitive(), config.task) {
             (false, _) => None,
             (true, TaskKind::Maze) => Some(StraightLine::maze()),
@@ -446,7 +449,7 @@ impl Trainer {
         let updates = self.config.updates_per_epoch * (1 + usize::from(self.high.is_some()));
         m.updates_per_s = updates as f32 / update_s.max(1e-9);
         if self.epoch.is_multiple_of(self.config.eval_every) || self.finished() || rebuild {
-            let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.eval_episodes)?;
+            let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.eval_episodes, None)?;
             if self.epoch.is_multiple_of(self.config.eval_every) || self.finished() {
                 report.metrics.test_success = Some(success);
                 report.metrics.nonstationarity = nonstat;
@@ -463,8 +466,12 @@ impl Trainer {
     /// Runs one episode of the hierarchy on `layout`: exploring (training) or with
     /// deterministic actions (evaluation). Both share this loop so that training and evaluation
     /// run exactly the same hierarchy.
-    fn rollout(&mut self, layout: u64, explore: bool) -> Result<Rollout, TrainError> {
-        let mut obs = self.env.reset(layout);
+    /// One episode on instance `layout`, its goal redrawn by `goal_seed` if one is given.
+    fn rollout(&mut self, layout: u64, goal_seed: Option<u64>, explore: bool) -> Result<Rollout, TrainError> {
+        let mut obs = match goal_seed {
+            Some(g) => self.env.reset_with_redrawn_goal(layout, g).ok_or_else(|| cannot_redraw(self.config.task))?,
+            None => self.env.reset(layout),
+        };
         let hierarchical = self.high.is_some();
         let (h_steps, low_budget) =
             if hierarchical { (self.spec.high_level_horizon, self.spec.low_level_horizon) } else { (1, self.spec.max_episode_steps) };
@@ -536,7 +543,8 @@ impl Trainer {
     /// fraction of subgoals reached).
     fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
         let layout = self.rng.random_range(Split::Train.range());
-        let r = self.rollout(layout, true)?;
+        let goal_seed = self.config.redraw_train_goals.then(|| self.rng.random::<u64>());
+        let r = self.rollout(layout, goal_seed, true)?;
         let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);
         if let Some(high) = &mut self.high {
             high.obs_norm.update(&r.high.obs);
@@ -685,8 +693,10 @@ impl Trainer {
     }
 
     /// Deterministic evaluation on `episodes` layouts of `range`: success rate, the
-    /// non-stationarity distance, and the proposed subgoals of the first episodes.
-    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize) -> Result<(f32, Option<f32>, Vec<ProposedSubgoals>), TrainError> {
+    /// non-stationarity distance, and the proposed subgoals of the first episodes. With
+    /// `redraw_goals`, episode `i` runs its instance toward the goal redrawn by seed
+    /// `redraw_goals + i` (a diagnostic: the training mazes toward goals never trained on).
+    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize, redraw_goals: Option<u64>) -> Result<(f32, Option<f32>, Vec<ProposedSubgoals>), TrainError> {
         let mut successes = 0;
         let mut dist_sum = 0.0f32;
         let mut dist_n = 0usize;
@@ -694,7 +704,7 @@ impl Trainer {
         let span = (range.end - range.start).max(1);
         for i in 0..episodes {
             let layout = range.start + i as u64 % span;
-            let r = self.rollout(layout, false)?;
+            let r = self.rollout(layout, redraw_goals.map(|g| g.wrapping_add(i as u64)), false)?;
             for (subgoal, reached) in r.subgoals.iter().zip(&r.reached_states) {
                 dist_sum += self.env.distance_to_subgoal(reached, subgoal);
                 dist_n += 1;
@@ -723,6 +733,12 @@ struct Rollout {
     reached_count: usize,
     steps: usize,
     success: bool,
+}
+
+/// The error for `redraw_train_goals` (or a redrawn evaluation) on a task whose goal is part of
+/// its instance.
+fn cannot_redraw(task: TaskKind) -> TrainError {
+    TrainError::Config(format!("redraw_train_goals: the {task} task cannot redraw a goal apart from its instance (only the maze can)"))
 }
 
 /// Splits parsed segments into runs where each segment starts where the previous one ended.
@@ -827,6 +843,27 @@ mod tests {
         let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 0.03\n", "");
         assert!(!toml.contains("grid_scale"));
         assert_eq!(toml::from_str::<TrainConfig>(&toml).expect("parses").grid_scale, 1.0, "a config from before the field keeps the grid as it was");
+    }
+
+    #[test]
+    fn redrawn_training_goals_keep_the_maze_and_need_a_task_that_can_redraw() {
+        let pick = TrainConfig { task: TaskKind::Pick, method: Method::Hier, redraw_train_goals: true, ..TrainConfig::smoke() };
+        assert!(matches!(Trainer::new(pick), Err(TrainError::Config(m)) if m.contains("redraw_train_goals") && m.contains("pick")));
+        let mut trainer = Trainer::new(TrainConfig { method: Method::Hier, redraw_train_goals: true, ..TrainConfig::smoke() }).expect("maze");
+        let mut env = crisp_env::maze::MazeEnv::new();
+        let own = env.reset(3);
+        let (mut redrawn_goals, mut same_grid) = (std::collections::HashSet::new(), true);
+        for goal_seed in 0..8 {
+            let r = trainer.rollout(3, Some(goal_seed), false).expect("rollout");
+            let expected = env.reset_with_redrawn_goal(3, goal_seed).expect("the maze redraws goals");
+            assert_eq!(r.high.goals[..3], expected.desired_goal[..], "the episode pursues the redrawn goal");
+            same_grid &= r.high.obs[3..124] == own.observation[3..124];
+            redrawn_goals.insert(expected.desired_goal.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        }
+        assert!(same_grid, "a redrawn goal keeps the layout's walls");
+        assert!(redrawn_goals.len() > 1, "the goal seeds draw different goals");
+        let own_only = trainer.rollout(3, None, false).expect("rollout");
+        assert_eq!(own_only.high.goals[..3], own.desired_goal[..]);
     }
 
     #[test]

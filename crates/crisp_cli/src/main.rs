@@ -103,6 +103,11 @@ enum Command {
         /// Episodes (default: one per layout).
         #[arg(long)]
         episodes: Option<usize>,
+        /// Redraw each episode's goal (episode i: goal seed SEED + i), keeping the instance's
+        /// maze: e.g. `--layouts 0..100 --redraw-goals 0` asks whether an agent generalizes to
+        /// new goals in the training mazes or learned their fixed goals (maze only).
+        #[arg(long, value_name = "SEED")]
+        redraw_goals: Option<u64>,
     },
     /// Run PIP alone with a checkpoint's primitive over a demo file and summarize its trace.
     Parse {
@@ -213,7 +218,7 @@ fn run(command: Command) -> Result<()> {
             let options = TrainOptions { checkpoint_every, resume, recording: !no_recording };
             train(task, method, seed, config.as_deref(), paper, epochs, &options, &out)
         }
-        Command::Eval { checkpoint, layouts, episodes } => eval(&checkpoint, &layouts, episodes),
+        Command::Eval { checkpoint, layouts, episodes, redraw_goals } => eval(&checkpoint, &layouts, episodes, redraw_goals),
         Command::Parse { demos, checkpoint, variant, attempts, rrd } => parse(&demos, &checkpoint, variant, attempts, rrd.as_deref()),
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
     }
@@ -461,16 +466,19 @@ fn layout_range(text: &str) -> Result<std::ops::Range<u64>> {
     Ok(a..b)
 }
 
-fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>) -> Result<()> {
+fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>, redraw_goals: Option<u64>) -> Result<()> {
     let range = layout_range(layouts)?;
     let dir = crisp::checkpoint::resolve(checkpoint)?;
     let mut trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
     let n = episodes.unwrap_or((range.end - range.start) as usize);
-    let (success, nonstat, _) = trainer.evaluate(range.clone(), n)?;
+    let (success, nonstat, _) = trainer.evaluate(range.clone(), n, redraw_goals)?;
     let splits = [crisp_env::Split::Train, crisp_env::Split::Test, crisp_env::Split::Validation];
     let split = splits.iter().find(|s| s.range().start <= range.start && range.end <= s.range().end).map_or("mixed splits".to_owned(), |s| format!("{s:?} split").to_lowercase());
     out!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
     out!("layouts     {}..{} ({split}), {n} episodes, deterministic actions", range.start, range.end);
+    if let Some(g) = redraw_goals {
+        out!("goals       redrawn (goal seeds {g}..{}), the instances' own goals replaced", g.wrapping_add(n as u64));
+    }
     out!("success     {success:.3}");
     if let Some(d) = nonstat {
         out!("non-stationarity distance  {d:.4} (mean distance from each subgoal to where the primitive got)");

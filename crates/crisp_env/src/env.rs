@@ -200,6 +200,15 @@ pub trait Env: Send {
     /// start and goal). The same seed always gives the same initial observation.
     fn reset(&mut self, seed: u64) -> Observation;
 
+    /// Starts an episode on task instance `seed` with its goal redrawn by `goal_seed`: the same
+    /// instance (for the maze: walls, gates and start) toward another goal of the task's goal
+    /// distribution, never one of another split's instances. Deterministic in both seeds.
+    /// `None` where the task's goal is not separable from its instance (the default).
+    fn reset_with_redrawn_goal(&mut self, seed: u64, goal_seed: u64) -> Option<Observation> {
+        let _ = (seed, goal_seed);
+        None
+    }
+
     /// Applies one action (values outside the bounds are clipped).
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError>;
 

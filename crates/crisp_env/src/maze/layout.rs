@@ -79,12 +79,31 @@ impl MazeLayout {
             walls[r][c] = false;
         }
         let start = START_CELL;
-        let rooms: Vec<(usize, usize)> = (1..GRID - 1)
-            .flat_map(|r| (1..GRID - 1).map(move |c| (r, c)))
-            .filter(|&(r, c)| r != wall_row && c != wall_col && (r, c) != start)
-            .collect();
+        let rooms = room_cells(wall_row, wall_col, start);
         let goal = rooms[rng.random_range(0..rooms.len())];
         Self { walls, wall_row, wall_col, gates, start, goal }
+    }
+
+    /// Layout `index` with its goal redrawn by `goal_seed`: the same walls, gates and start,
+    /// the goal another random room cell (the paper's "final goals are randomly generated" on
+    /// its 100 training mazes). As in [`MazeLayout::generate`], only a goal that keeps the
+    /// instance's fingerprint in its split's class is taken, so a redrawn training instance is
+    /// never a test or validation one. Deterministic in `(index, goal_seed)`.
+    pub fn with_redrawn_goal(index: u64, goal_seed: u64) -> Self {
+        let mut layout = Self::generate(index);
+        let class = (index / 100) % 3;
+        let salt = 0x676f_616c_5f72_6564 ^ index.rotate_left(32);
+        let mut rng = ChaCha8Rng::seed_from_u64(goal_seed ^ salt);
+        let rooms = room_cells(layout.wall_row, layout.wall_col, layout.start);
+        let own = layout.goal;
+        for _ in 0..256 {
+            layout.goal = rooms[rng.random_range(0..rooms.len())];
+            if layout.fingerprint() % 3 == class {
+                return layout;
+            }
+        }
+        layout.goal = own;
+        layout
     }
 
     /// A stable hash (FNV-1a) of the walls, start and goal: equal layouts have equal
@@ -229,6 +248,15 @@ impl MazeLayout {
     }
 }
 
+/// The room cells (neither border nor inner wall nor gate) other than `start`: where a goal
+/// may lie.
+fn room_cells(wall_row: usize, wall_col: usize, start: (usize, usize)) -> Vec<(usize, usize)> {
+    (1..GRID - 1)
+        .flat_map(|r| (1..GRID - 1).map(move |c| (r, c)))
+        .filter(|&(r, c)| r != wall_row && c != wall_col && (r, c) != start)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,6 +317,30 @@ mod tests {
                     assert_eq!(other, split, "layout {index} repeats a {other:?} instance");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn redrawn_goals_keep_the_walls_vary_the_goal_and_stay_in_their_split() {
+        let mut owner: HashMap<MazeLayout, Split> = HashMap::new();
+        for split in [Split::Test, Split::Validation] {
+            for index in split.range() {
+                owner.insert(MazeLayout::generate(index), split);
+            }
+        }
+        for index in Split::Train.range() {
+            let own = MazeLayout::generate(index);
+            let mut goals = HashSet::new();
+            for goal_seed in 0..20 {
+                let l = MazeLayout::with_redrawn_goal(index, goal_seed);
+                assert_eq!(l, MazeLayout::with_redrawn_goal(index, goal_seed), "deterministic");
+                assert_eq!((l.walls, l.gates, l.start), (own.walls, own.gates, own.start));
+                assert!(!l.is_wall(l.goal.0, l.goal.1) && l.goal != l.start);
+                assert_eq!(l.fingerprint() % 3, 0, "layout {index} left the training class");
+                assert!(!owner.contains_key(&l), "layout {index} goal seed {goal_seed} is a held-out instance");
+                goals.insert(l.goal);
+            }
+            assert!(goals.len() >= 5, "layout {index}: only {} distinct goals in 20 draws", goals.len());
         }
     }
 

@@ -12,7 +12,9 @@
 //! - **Observation** (124-D): gripper position (xyz, metres) then the wall grid, row-major,
 //!   1 for a wall cell (121 values).
 //! - **Goal** (3-D): the xyz position of the goal cell's centre. Success within 0.05 m.
-//! - **Instances**: `reset(seed)` builds layout `seed` ([`MazeLayout::generate`]).
+//! - **Instances**: `reset(seed)` builds layout `seed` ([`MazeLayout::generate`]);
+//!   `reset_with_redrawn_goal(seed, g)` the same maze toward another goal
+//!   ([`MazeLayout::with_redrawn_goal`]).
 //! - **Reset to state**: the grid inside the observation vector rebuilds the walls, the first
 //!   three values place the gripper. The gripper is position-controlled, so its position is its
 //!   whole dynamic state: stepping after a reset reproduces the original trajectory exactly.
@@ -207,6 +209,14 @@ impl MazeEnv {
         clearance(&self.config, &self.layout, p)
     }
 
+    /// A new episode on `layout`, the gripper at its start cell.
+    fn start(&mut self, layout: MazeLayout) -> Observation {
+        let start = self.config.cell_center(layout.start);
+        self.goal = self.config.cell_center(layout.goal);
+        self.set_layout(layout, start);
+        self.observe()
+    }
+
     fn set_layout(&mut self, layout: MazeLayout, gripper_at: [f32; 3]) {
         let (world, gripper) = build_world(&self.config, &layout, gripper_at);
         self.world = world;
@@ -271,11 +281,11 @@ impl Env for MazeEnv {
     }
 
     fn reset(&mut self, seed: u64) -> Observation {
-        let layout = MazeLayout::generate(seed);
-        let start = self.config.cell_center(layout.start);
-        self.goal = self.config.cell_center(layout.goal);
-        self.set_layout(layout, start);
-        self.observe()
+        self.start(MazeLayout::generate(seed))
+    }
+
+    fn reset_with_redrawn_goal(&mut self, seed: u64, goal_seed: u64) -> Option<Observation> {
+        Some(self.start(MazeLayout::with_redrawn_goal(seed, goal_seed)))
     }
 
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
@@ -390,6 +400,20 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn a_redrawn_goal_keeps_walls_and_start_and_only_the_maze_redraws() {
+        let mut env = MazeEnv::new();
+        let own = env.reset(7);
+        let again = env.reset_with_redrawn_goal(7, 11).expect("the maze redraws goals");
+        assert_eq!(own.observation, again.observation, "same walls, gripper at the same start");
+        assert_eq!(env.layout().goal, MazeLayout::with_redrawn_goal(7, 11).goal);
+        assert_eq!(again.desired_goal, env.config().cell_center(env.layout().goal).to_vec());
+        let others: Vec<Box<dyn Env>> = vec![crate::TaskKind::Pick.make(), crate::TaskKind::Rope.make(), crate::TaskKind::Kitchen.make()];
+        for mut other in others {
+            assert!(other.reset_with_redrawn_goal(0, 1).is_none());
+        }
+    }
 
     #[test]
     fn dimensions_match_the_paper() {
