@@ -300,7 +300,7 @@ impl WorkbenchApp {
         if self.runs.show_toml {
             ui.add(egui::TextEdit::multiline(&mut self.state.train.toml).code_editor().desired_rows(18).desired_width(f32::INFINITY));
             if ui.button("Apply TOML").clicked() {
-                match toml::from_str::<TrainConfig>(&self.state.train.toml).map_err(|e| e.to_string()).and_then(|c| c.validate().map(|()| c)) {
+                match TrainConfig::from_toml(&self.state.train.toml, &self.state.train.config).and_then(|c| c.validate().map(|()| c)) {
                     Ok(c) => {
                         self.state.train.config = c;
                         self.runs.error = None;

@@ -169,8 +169,8 @@ pub struct TrainConfig {
     /// of them after 1000 updates with the grid as it is, 1.00 with it at a tenth, and
     /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs with 0.1 and
     /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, session 8). A config
-    /// without the field means 1,
-    /// so configs written before it rerun as they ran.
+    /// written before the field (a resolved config without it) means 1, so those rerun as they
+    /// ran; a partial config without it takes its base's value ([`TrainConfig::from_toml`]).
     #[serde(default = "unscaled")]
     pub grid_scale: f32,
     /// Training episodes redraw the goal of their training instance
@@ -180,6 +180,13 @@ pub struct TrainConfig {
     /// held-out instances as they are. Off (`false`) is the instances as generated, what a
     /// config without the field means; tasks that cannot redraw a goal refuse `true`.
     pub redraw_train_goals: bool,
+    /// Hindsight goals for the high level's expert rows (the discriminator's `D_g` of Eq. 1, or
+    /// BC's targets): besides its row toward the demo's final goal, every `D_g` transition
+    /// `(s, s_g)` is also an expert row toward each later state of its demo, from the subgoal
+    /// itself on (a subgoal on a demo's path is as good a subgoal toward any later point of
+    /// that path). Multiplies the high level's expert goals about tenfold on the maze's
+    /// demos. Off (`false`) is the paper's `D_g`, and what a config without the field means.
+    pub relabel_expert_goals: bool,
     /// PIP settings (variant, reach budget `c`).
     pub pip: PipConfig,
     /// `D_g` is rebuilt every `pip_period` epochs (`p`: 50 for the maze).
@@ -196,6 +203,26 @@ pub struct TrainConfig {
     pub demos: Option<std::path::PathBuf>,
     /// How many demos to use (all when `None`; the paper uses 100).
     pub demo_count: Option<usize>,
+}
+
+/// The top-level fields of every `config.toml` that `crisp train` has written since the first
+/// version; a file with all of them is a resolved config ([`TrainConfig::from_toml`]).
+pub const RESOLVED_KEYS: [&str; 23] = [
+    "task", "method", "seed", "epochs", "updates_per_epoch", "batch_size", "expert_batch", "replay_capacity", "her_k", "random_eps", "noise_eps", "psi", "rl_weight", "pip_period", "rpl_window", "miss_penalty", "eval_every", "eval_episodes", "high", "low", "discriminator", "normalizer", "pip",
+];
+
+/// Lays `over` onto `base`: nested tables merge key by key where `over`'s keys are all known to
+/// `base`'s table (a partial `[high]`), anything else replaces (values, and tables that name
+/// an enum variant `base` does not hold).
+fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) if o.keys().all(|k| b.contains_key(k)) => overlay(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
 }
 
 /// What a config that predates `grid_scale` means: the grid as it is.
@@ -229,6 +256,7 @@ impl Default for TrainConfig {
             normalizer: NormalizerConfig::default(),
             grid_scale: 0.03,
             redraw_train_goals: false,
+            relabel_expert_goals: false,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
             pip_period: 50,
             rpl_window: 15,
@@ -292,6 +320,26 @@ impl TrainConfig {
         }
     }
 
+    /// Reads a TOML config. A file that holds every field a resolved `config.toml` has always
+    /// held ([`RESOLVED_KEYS`]: one written by `crisp train`, from any version) is read as
+    /// written, a field it lacks meaning what it meant before that field existed (so every
+    /// committed run reruns as it ran: `grid_scale` 1). Any other file is a **partial** config
+    /// laid over `base` (the task's preset, or the config being edited), table by table: a file
+    /// with only `psi = 0.01` or only `[high] hidden = [64, 64]` changes just that and keeps
+    /// the rest of `base`, including its `grid_scale` and per-task values. Unknown fields are
+    /// errors either way.
+    pub fn from_toml(text: &str, base: &TrainConfig) -> Result<Self, String> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        if RESOLVED_KEYS.iter().all(|k| table.contains_key(*k)) {
+            return toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| e.to_string());
+        }
+        let toml::Value::Table(mut merged) = toml::Value::try_from(base).map_err(|e| e.to_string())? else {
+            return Err("a config encodes as a TOML table".into());
+        };
+        overlay(&mut merged, table);
+        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
     /// Checks the values that would make a run meaningless or panic.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
@@ -322,5 +370,40 @@ impl TrainConfig {
             return Err("networks need at least one hidden layer".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_config_changes_only_what_it_names_and_keeps_its_base() {
+        let pick = TrainConfig::default().with_task(TaskKind::Pick);
+        let c = TrainConfig::from_toml("psi = 0.01\n[high]\nhidden = [64, 64]\n[pip]\nvariant = \"authors\"\n", &pick).expect("parses");
+        assert_eq!(c.psi, 0.01);
+        assert_eq!(c.high.hidden, vec![64, 64]);
+        assert_eq!(c.high.action_l2, 0.0, "the rest of [high] is the preset's, not SacConfig::default()'s");
+        assert_eq!(c.pip.variant, PipVariant::Authors);
+        assert_eq!(c.pip.reach_budget, pick.pip.reach_budget);
+        assert_eq!(c.grid_scale, 0.03, "a partial file keeps the preset's grid scale");
+        assert_eq!(TrainConfig { psi: pick.psi, high: pick.high.clone(), pip: pick.pip.clone(), ..c }, pick);
+        let rope = TrainConfig::default().with_task(TaskKind::Rope);
+        assert_eq!(TrainConfig::from_toml("seed = 3\n", &rope).expect("parses"), TrainConfig { seed: 3, ..rope }, "rope keeps its own psi, epochs and PIP budget");
+    }
+
+    #[test]
+    fn a_resolved_config_is_read_as_written_and_bad_fields_are_named() {
+        let base = TrainConfig::default();
+        let full = toml::to_string(&TrainConfig { seed: 9, ..TrainConfig::paper() }).expect("encodes");
+        assert_eq!(TrainConfig::from_toml(&full, &base).expect("parses"), TrainConfig { seed: 9, ..TrainConfig::paper() });
+        let old = full.replace("grid_scale = 1.0\n", "");
+        assert!(!old.contains("grid_scale"));
+        let from_before = TrainConfig { grid_scale: 0.5, ..TrainConfig::default() };
+        assert_eq!(TrainConfig::from_toml(&old, &from_before).expect("parses").grid_scale, 1.0, "a resolved config from before grid_scale keeps the grid unscaled");
+        for (text, named) in [("psy = 0.01\n", "psy"), ("[high]\nhiden = [8]\n", "hiden"), ("psi = \"much\"\n", "psi"), ("psi = 0.01\nepochs = \n", "epochs")] {
+            let e = TrainConfig::from_toml(text, &base).expect_err(text);
+            assert!(e.contains(named), "{text:?}: {e}");
+        }
     }
 }

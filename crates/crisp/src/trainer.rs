@@ -403,6 +403,9 @@ impl Trainer {
             }
             self.d_g.extend(p.transitions.iter().cloned());
             self.high_expert.extend(p.transitions.iter().map(|t| (t.observation.clone(), t.goal.clone(), self.goals.to_action(&t.subgoal))));
+            if self.config.relabel_expert_goals {
+                self.high_expert.extend(hindsight_expert_rows(demo, &p.transitions, &self.goals));
+            }
             self.d_g_layouts.extend(p.transitions.iter().map(|_| demo.layout));
             // Every demo state inside a segment is an expert low-level row toward the
             // segment's subgoal (Eq. 2's D_g^L).
@@ -735,6 +738,17 @@ struct Rollout {
     success: bool,
 }
 
+/// The high level's expert rows of `relabel_expert_goals`: each `D_g` transition `(s, s_g)` of
+/// `demo` toward every demo state from its subgoal on but the last (whose row toward the final
+/// goal is already there), as `(observation, goal, subgoal action)`.
+fn hindsight_expert_rows<'a>(demo: &'a Episode, transitions: &'a [pip::SubgoalTransition], goals: &'a GoalBox) -> impl Iterator<Item = ExpertRow> + 'a {
+    let last = demo.achieved_goals.len().saturating_sub(1);
+    transitions.iter().flat_map(move |t| {
+        let action = goals.to_action(&t.subgoal);
+        (t.to..last).map(move |k| (t.observation.clone(), demo.achieved_goals[k].clone(), action.clone()))
+    })
+}
+
 /// The error for `redraw_train_goals` (or a redrawn evaluation) on a task whose goal is part of
 /// its instance.
 fn cannot_redraw(task: TaskKind) -> TrainError {
@@ -864,6 +878,28 @@ mod tests {
         assert!(redrawn_goals.len() > 1, "the goal seeds draw different goals");
         let own_only = trainer.rollout(3, None, false).expect("rollout");
         assert_eq!(own_only.high.goals[..3], own.desired_goal[..]);
+    }
+
+    #[test]
+    fn hindsight_expert_rows_aim_each_subgoal_at_every_later_demo_state() {
+        let demo = line_demo(6);
+        let goals = GoalBox { low: vec![0.0], high: vec![10.0] };
+        let t = |from: usize, to: usize| pip::SubgoalTransition {
+            observation: demo.observations[from].clone(),
+            subgoal: demo.achieved_goals[to].clone(),
+            goal: demo.desired_goals[from].clone(),
+            next_observation: demo.observations[to].clone(),
+            from,
+            to,
+        };
+        let rows: Vec<ExpertRow> = hindsight_expert_rows(&demo, &[t(0, 2), t(2, 6)], &goals).collect();
+        // (0 -> 2) toward states 2, 3, 4, 5 (6 is the final state); (2 -> 6) toward none.
+        let expected: Vec<ExpertRow> = (2..6).map(|k| (vec![0.0], vec![k as f32], vec![-0.6])).collect();
+        assert_eq!(rows.len(), expected.len());
+        for (r, e) in rows.iter().zip(&expected) {
+            assert_eq!((&r.0, &r.1), (&e.0, &e.1));
+            assert!((r.2[0] - e.2[0]).abs() < 1e-6, "subgoal 2 in [0, 10] is action -0.6, got {}", r.2[0]);
+        }
     }
 
     #[test]

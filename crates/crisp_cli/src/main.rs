@@ -69,7 +69,8 @@ enum Command {
         /// Seed of the run.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// A TOML file with any `TrainConfig` fields (task, method and seed flags override it).
+        /// A TOML file with any `TrainConfig` fields, laid over the task's preset (a resolved
+        /// config.toml of a run is read as written); task, method and seed flags override it.
         #[arg(long)]
         config: Option<PathBuf>,
         /// Start from the paper's table (3x512 networks, batch 1024) instead of the CPU preset.
@@ -359,13 +360,13 @@ fn train(
         out!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
         (trainer, config)
     } else {
+        let preset = if paper { crisp::config::TrainConfig::paper() } else { crisp::config::TrainConfig::default() }.with_task(task);
         let mut config = match config_file {
             Some(path) => {
                 let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-                toml::from_str::<crisp::config::TrainConfig>(&text).with_context(|| format!("{}: invalid config", path.display()))?
+                crisp::config::TrainConfig::from_toml(&text, &preset).map_err(|e| anyhow::anyhow!("{}: invalid config: {e}", path.display()))?
             }
-            None if paper => crisp::config::TrainConfig::paper().with_task(task),
-            None => crisp::config::TrainConfig::default().with_task(task),
+            None => preset,
         };
         config.task = task;
         config.method = method;

@@ -59,3 +59,27 @@ fn wrong_arguments_and_bad_files_exit_non_zero_with_one_line() {
     let p = junk.display().to_string();
     assert_one_line_error(&["inspect", &p], 1, "not a valid .npz archive");
 }
+
+#[test]
+fn a_partial_config_changes_its_fields_of_the_task_preset_and_a_bad_one_is_named() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let partial = dir.path().join("partial.toml");
+    std::fs::write(&partial, "eval_episodes = 2\n[high]\nhidden = [16]\n[low]\nhidden = [16]\n").expect("write");
+    let out = dir.path().join("run");
+    let run = crisp()
+        .args(["train", "--task", "rope", "--method", "flat", "--epochs", "1", "--no-recording", "--checkpoint-every", "0", "--config"])
+        .arg(&partial)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let resolved = std::fs::read_to_string(out.join("config.toml")).expect("resolved config");
+    for line in ["task = \"rope\"", "eval_episodes = 2", "psi = 0.005", "reach_budget = 5", "pip_period = 100", "grid_scale = 0.03", "hidden = [16]"] {
+        assert!(resolved.contains(line), "{line:?} missing from\n{resolved}");
+    }
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "psy = 0.01\n").expect("write");
+    let p = bad.display().to_string();
+    assert_one_line_error(&["train", "--config", &p, "--out", &dir.path().join("x").display().to_string()], 1, "bad.toml: invalid config: unknown field `psy`");
+}
