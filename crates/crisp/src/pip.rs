@@ -188,7 +188,8 @@ fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: u
     Ok(Attempt { from, candidate, reached, closest_distance: closest, steps_used, path })
 }
 
-fn transition(demo: &Episode, from: usize, to: usize) -> SubgoalTransition {
+/// The `D_g` transition from demo state `from` with subgoal `to`.
+pub(crate) fn transition(demo: &Episode, from: usize, to: usize) -> SubgoalTransition {
     SubgoalTransition {
         observation: demo.observations[from].clone(),
         subgoal: demo.achieved_goals[to].clone(),

@@ -884,15 +884,7 @@ mod tests {
     fn hindsight_expert_rows_aim_each_subgoal_at_every_later_demo_state() {
         let demo = line_demo(6);
         let goals = GoalBox { low: vec![0.0], high: vec![10.0] };
-        let t = |from: usize, to: usize| pip::SubgoalTransition {
-            observation: demo.observations[from].clone(),
-            subgoal: demo.achieved_goals[to].clone(),
-            goal: demo.desired_goals[from].clone(),
-            next_observation: demo.observations[to].clone(),
-            from,
-            to,
-        };
-        let rows: Vec<ExpertRow> = hindsight_expert_rows(&demo, &[t(0, 2), t(2, 6)], &goals).collect();
+        let rows: Vec<ExpertRow> = hindsight_expert_rows(&demo, &[pip::transition(&demo, 0, 2), pip::transition(&demo, 2, 6)], &goals).collect();
         // (0 -> 2) toward states 2, 3, 4, 5 (6 is the final state); (2 -> 6) toward none.
         let expected: Vec<ExpertRow> = (2..6).map(|k| (vec![0.0], vec![k as f32], vec![-0.6])).collect();
         assert_eq!(rows.len(), expected.len());
