@@ -752,7 +752,7 @@ fn hindsight_expert_rows<'a>(demo: &'a Episode, transitions: &'a [pip::SubgoalTr
 /// The error for `redraw_train_goals` (or a redrawn evaluation) on a task whose goal is part of
 /// its instance.
 fn cannot_redraw(task: TaskKind) -> TrainError {
-    TrainError::Config(format!("redraw_train_goals: the {task} task cannot redraw a goal apart from its instance (only the maze can)"))
+    TrainError::Config(format!("the {task} task cannot redraw a goal apart from its instance (redraw_train_goals and `crisp eval --redraw-goals` need the maze)"))
 }
 
 /// Splits parsed segments into runs where each segment starts where the previous one ended.
