@@ -180,6 +180,13 @@ pub struct TrainConfig {
     /// held-out instances as they are. Off (`false`) is the instances as generated, what a
     /// config without the field means; tasks that cannot redraw a goal refuse `true`.
     pub redraw_train_goals: bool,
+    /// How many training instances the training episodes draw from: the paper's 100 (layouts
+    /// `0..100`, what a config without the field means), or more, taken from the further blocks
+    /// that belong to the training split's class (`300..400`, `600..700`, ...; for the maze the
+    /// fingerprint class that keeps them apart from every test and validation layout). A
+    /// diagnostic of how far the agents generalize from 100 mazes; the demos stay on `0..100`.
+    #[serde(default = "paper_train_instances")]
+    pub train_instances: usize,
     /// Hindsight goals for the high level's expert rows (the discriminator's `D_g` of Eq. 1, or
     /// BC's targets): besides its row toward the demo's final goal, every `D_g` transition
     /// `(s, s_g)` is also an expert row toward each later state of its demo, from the subgoal
@@ -225,6 +232,17 @@ fn overlay(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
+/// The paper's 100 training instances.
+fn paper_train_instances() -> usize {
+    100
+}
+
+/// The instance index of training instance `k` (`0..train_instances`): `0..100` first, then
+/// the blocks `300..400`, `600..700`, ... of the training split's class.
+pub fn train_instance(k: u64) -> u64 {
+    (k / 100) * 300 + k % 100
+}
+
 /// What a config that predates `grid_scale` means: the grid as it is.
 fn unscaled() -> f32 {
     1.0
@@ -256,6 +274,7 @@ impl Default for TrainConfig {
             normalizer: NormalizerConfig::default(),
             grid_scale: 0.03,
             redraw_train_goals: false,
+            train_instances: 100,
             relabel_expert_goals: false,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
             pip_period: 50,
@@ -349,6 +368,7 @@ impl TrainConfig {
             ("rpl_window", self.rpl_window),
             ("eval_every", self.eval_every),
             ("pip.reach_budget", self.pip.reach_budget),
+            ("train_instances", self.train_instances),
         ];
         for (name, v) in positive {
             if v == 0 {
@@ -390,6 +410,22 @@ mod tests {
         assert_eq!(TrainConfig { psi: pick.psi, high: pick.high.clone(), pip: pick.pip.clone(), ..c }, pick);
         let rope = TrainConfig::default().with_task(TaskKind::Rope);
         assert_eq!(TrainConfig::from_toml("seed = 3\n", &rope).expect("parses"), TrainConfig { seed: 3, ..rope }, "rope keeps its own psi, epochs and PIP budget");
+    }
+
+    #[test]
+    fn training_instances_beyond_the_first_100_stay_in_the_training_class() {
+        let idx: Vec<u64> = (0..1000u64).map(train_instance).collect();
+        assert_eq!(idx[..100], (0..100).collect::<Vec<_>>()[..], "the paper's 100 first");
+        assert_eq!((idx[100], idx[199], idx[200]), (300, 399, 600));
+        let distinct: std::collections::HashSet<_> = idx.iter().collect();
+        assert_eq!(distinct.len(), 1000);
+        for i in &idx {
+            assert_eq!((i / 100) % 3, 0, "index {i} is outside the training class");
+            assert!(!crisp_env::Split::Test.range().contains(i) && !crisp_env::Split::Validation.range().contains(i));
+        }
+        let old = toml::to_string(&TrainConfig::default()).expect("encodes").replace("train_instances = 100\n", "");
+        assert!(!old.contains("train_instances"));
+        assert_eq!(toml::from_str::<TrainConfig>(&old).expect("parses").train_instances, 100);
     }
 
     #[test]
