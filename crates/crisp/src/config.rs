@@ -182,7 +182,7 @@ pub struct TrainConfig {
     pub redraw_train_goals: bool,
     /// How many training instances the training episodes draw from: the paper's 100 (layouts
     /// `0..100`, what a config without the field means), or more, taken from the further blocks
-    /// that belong to the training split's class (`300..400`, `600..700`, ...; for the maze the
+    /// that belong to the training split's class (`300..400`, `600..700`, ...: [`crisp_env::Split::instance`]; for the maze the
     /// fingerprint class that keeps them apart from every test and validation layout). A
     /// diagnostic of how far the agents generalize from 100 mazes; the demos stay on `0..100`.
     #[serde(default = "paper_train_instances")]
@@ -235,12 +235,6 @@ fn overlay(base: &mut toml::Table, over: toml::Table) {
 /// The paper's 100 training instances.
 fn paper_train_instances() -> usize {
     100
-}
-
-/// The instance index of training instance `k` (`0..train_instances`): `0..100` first, then
-/// the blocks `300..400`, `600..700`, ... of the training split's class.
-pub fn train_instance(k: u64) -> u64 {
-    (k / 100) * 300 + k % 100
 }
 
 /// What a config that predates `grid_scale` means: the grid as it is.
@@ -413,16 +407,7 @@ mod tests {
     }
 
     #[test]
-    fn training_instances_beyond_the_first_100_stay_in_the_training_class() {
-        let idx: Vec<u64> = (0..1000u64).map(train_instance).collect();
-        assert_eq!(idx[..100], (0..100).collect::<Vec<_>>()[..], "the paper's 100 first");
-        assert_eq!((idx[100], idx[199], idx[200]), (300, 399, 600));
-        let distinct: std::collections::HashSet<_> = idx.iter().collect();
-        assert_eq!(distinct.len(), 1000);
-        for i in &idx {
-            assert_eq!((i / 100) % 3, 0, "index {i} is outside the training class");
-            assert!(!crisp_env::Split::Test.range().contains(i) && !crisp_env::Split::Validation.range().contains(i));
-        }
+    fn a_config_without_train_instances_keeps_the_papers_100() {
         let old = toml::to_string(&TrainConfig::default()).expect("encodes").replace("train_instances = 100\n", "");
         assert!(!old.contains("train_instances"));
         assert_eq!(toml::from_str::<TrainConfig>(&old).expect("parses").train_instances, 100);

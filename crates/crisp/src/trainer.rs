@@ -546,7 +546,7 @@ impl Trainer {
     /// fraction of subgoals reached).
     fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
         // The same draw as `random_range(Split::Train.range())` for the paper's 100.
-        let layout = crate::config::train_instance(self.rng.random_range(0..self.config.train_instances as u64));
+        let layout = Split::Train.instance(self.rng.random_range(0..self.config.train_instances as u64));
         let goal_seed = self.config.redraw_train_goals.then(|| self.rng.random::<u64>());
         let r = self.rollout(layout, goal_seed, true)?;
         let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);

@@ -189,6 +189,20 @@ impl Split {
     pub fn of(index: u64) -> Option<Split> {
         Split::ALL.into_iter().find(|s| s.range().contains(&index))
     }
+
+    /// The index of this split's instance `k`: its 100 (`range()`) first, then the further
+    /// blocks of 100 that belong to it, every third block from 300 on (train `300..400`,
+    /// `600..700`, ...; test `400..500`, ...). Generators that keep splits apart do so by this
+    /// block class (`(index / 100) % 3`, see [`Split::class_of`]), so any `k` stays in the split.
+    pub fn instance(self, k: u64) -> u64 {
+        (k / 100) * 300 + self.range().start + k % 100
+    }
+
+    /// The block class of an instance index (`0` train, `1` test, `2` validation), for any
+    /// index, also those past 300.
+    pub fn class_of(index: u64) -> u64 {
+        (index / 100) % 3
+    }
 }
 
 /// A goal-conditioned task. See the crate docs for the invariants every implementation keeps.

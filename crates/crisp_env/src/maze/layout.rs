@@ -11,6 +11,8 @@ use std::collections::VecDeque;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::Split;
+
 /// Cells per side of the grid.
 pub const GRID: usize = 11;
 /// Rows the horizontal wall may take (inclusive range of REFERENCE.md).
@@ -46,7 +48,7 @@ impl MazeLayout {
         // Each split only accepts layouts whose fingerprint falls in its own class, so no
         // (layout, start, goal) can ever be shared between train, test and validation.
         // About three candidates are drawn on average.
-        let class = (index / 100) % 3;
+        let class = Split::class_of(index);
         let mut layout = Self::sample(&mut rng);
         for _ in 0..256 {
             if layout.fingerprint() % 3 == class {
@@ -91,7 +93,7 @@ impl MazeLayout {
     /// never a test or validation one. Deterministic in `(index, goal_seed)`.
     pub fn with_redrawn_goal(index: u64, goal_seed: u64) -> Self {
         let mut layout = Self::generate(index);
-        let class = (index / 100) % 3;
+        let class = Split::class_of(index);
         let salt = 0x676f_616c_5f72_6564 ^ index.rotate_left(32);
         let mut rng = ChaCha8Rng::seed_from_u64(goal_seed ^ salt);
         let rooms = room_cells(layout.wall_row, layout.wall_col, layout.start);
@@ -260,7 +262,6 @@ fn room_cells(wall_row: usize, wall_col: usize, start: (usize, usize)) -> Vec<(u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Split;
     use std::collections::{HashMap, HashSet};
 
     #[test]
@@ -341,6 +342,23 @@ mod tests {
                 goals.insert(l.goal);
             }
             assert!(goals.len() >= 5, "layout {index}: only {} distinct goals in 20 draws", goals.len());
+        }
+    }
+
+    #[test]
+    fn training_instances_beyond_the_first_100_stay_in_the_training_split() {
+        let idx: Vec<u64> = (0..1000).map(|k| Split::Train.instance(k)).collect();
+        assert_eq!(idx[..100], (0..100).collect::<Vec<_>>()[..], "the paper's 100 first");
+        assert_eq!((idx[100], idx[199], idx[200]), (300, 399, 600));
+        assert_eq!((Split::Test.instance(0), Split::Test.instance(100), Split::Validation.instance(150)), (100, 400, 550));
+        let distinct: HashSet<_> = idx.iter().collect();
+        assert_eq!(distinct.len(), 1000);
+        let held_out: HashSet<MazeLayout> = Split::Test.range().chain(Split::Validation.range()).map(MazeLayout::generate).collect();
+        for &i in &idx {
+            assert_eq!(Split::class_of(i), 0, "index {i} is outside the training class");
+            let l = MazeLayout::generate(i);
+            assert_eq!(l.fingerprint() % 3, 0, "layout {i}");
+            assert!(!held_out.contains(&l), "training instance {i} is a held-out layout");
         }
     }
 
