@@ -52,6 +52,11 @@ enum Command {
         /// The generator's seed: the same seed gives the same file, byte for byte.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// How many training instances the demos cycle over (demo k is on training instance
+        /// k mod N: 0..100, then 300..400, ...; never a test or validation layout). The paper's
+        /// 100 by default; train with the same `train_instances` to use more.
+        #[arg(long, default_value_t = crisp_expert::DEFAULT_INSTANCES)]
+        instances: usize,
         /// Where to write the demo file.
         #[arg(long)]
         out: PathBuf,
@@ -211,7 +216,7 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<()> {
     match command {
-        Command::Demos { task, count, seed, out } => demos(task, count, seed, &out),
+        Command::Demos { task, count, seed, instances, out } => demos(task, count, seed, instances, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
         Command::Bench { updates, out } => bench(updates, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
@@ -236,13 +241,16 @@ fn bar(len: u64, what: &str) -> ProgressBar {
     bar
 }
 
-fn demos(task: TaskKind, count: usize, seed: u64, out: &std::path::Path) -> Result<()> {
+fn demos(task: TaskKind, count: usize, seed: u64, instances: usize, out: &std::path::Path) -> Result<()> {
     if count == 0 {
         bail!("--count must be at least 1");
     }
-    tracing::info!(%task, count, seed, out = %out.display(), "generating demos");
+    if instances == 0 {
+        bail!("--instances must be at least 1");
+    }
+    tracing::info!(%task, count, seed, instances, out = %out.display(), "generating demos");
     let progress = bar(count as u64, "demos");
-    let generated = crisp_expert::generate(task, count, seed, &|_attempts, kept| {
+    let generated = crisp_expert::generate_over(task, count, seed, instances, &|_attempts, kept| {
         progress.set_position(kept as u64);
     });
     progress.finish_and_clear();

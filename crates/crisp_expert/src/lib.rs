@@ -68,12 +68,29 @@ pub fn generator_name(task: TaskKind) -> &'static str {
     }
 }
 
+/// How many training instances the demos cycle over by default: the paper's 100 layouts.
+pub const DEFAULT_INSTANCES: usize = 100;
+
 /// One demo attempt: attempt `k` uses training instance `k % 100` and a random stream
 /// derived from `(seed, k)`, so results do not depend on threads or order.
 pub fn attempt(task: TaskKind, seed: u64, k: u64) -> Result<Episode, DemoFailure> {
+    attempt_over(task, seed, k, DEFAULT_INSTANCES)
+}
+
+/// The training instance that attempt `k` uses when demos cycle over `instances` of them:
+/// `Split::Train.instance(k % instances)`, never a test or validation layout. With the default
+/// 100 that is layout `k % 100`.
+pub fn instance_of(k: u64, instances: usize) -> u64 {
+    crisp_env::Split::Train.instance(k % instances.max(1) as u64)
+}
+
+/// [`attempt`] over `instances` training instances (see [`instance_of`]): more than 100 gives
+/// demos on more training-class mazes (`0..100`, `300..400`, ...), for the trainer's
+/// `train_instances` of the same number.
+pub fn attempt_over(task: TaskKind, seed: u64, k: u64, instances: usize) -> Result<Episode, DemoFailure> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(k);
-    let layout = crisp_env::Split::Train.range().start + k % 100;
+    let layout = instance_of(k, instances);
     match task {
         TaskKind::Maze => {
             let mut env = MazeEnv::new();
@@ -112,6 +129,11 @@ pub fn demo_set(task: TaskKind, seed: u64, episodes: Vec<Episode>) -> DemoSet {
 /// are replaced by further ones, up to [`max_attempts`] in all. `progress` is called after each
 /// attempt with (attempts done, demos kept).
 pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usize, usize) + Sync)) -> Generated {
+    generate_over(task, count, seed, DEFAULT_INSTANCES, progress)
+}
+
+/// [`generate`] with attempts cycling over `instances` training instances ([`attempt_over`]).
+pub fn generate_over(task: TaskKind, count: usize, seed: u64, instances: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Generated {
     let max_attempts = max_attempts(count);
     let mut kept: Vec<Episode> = Vec::with_capacity(count);
     let mut failures = Vec::new();
@@ -122,7 +144,7 @@ pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usiz
         let results: Vec<_> = (next..next + batch)
             .into_par_iter()
             .map(|k| {
-                let r = attempt(task, seed, k);
+                let r = attempt_over(task, seed, k, instances);
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 progress(n, kept.len());
                 (k, r)
@@ -132,7 +154,7 @@ pub fn generate(task: TaskKind, count: usize, seed: u64, progress: &(dyn Fn(usiz
             match r {
                 Ok(e) if kept.len() < count => kept.push(e),
                 Ok(_) => {}
-                Err(why) => failures.push((k, k % 100, why)),
+                Err(why) => failures.push((k, instance_of(k, instances), why)),
             }
         }
         next += batch;

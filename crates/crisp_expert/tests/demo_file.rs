@@ -101,6 +101,30 @@ fn same_seed_gives_identical_bytes() {
 }
 
 #[test]
+fn demos_over_more_instances_stay_on_training_layouts_and_keep_the_first_hundred() {
+    use crisp_env::Split;
+    // The default cycle is the paper's 100 layouts; `instances` only changes attempts past it.
+    for k in [0, 7, 99, 100, 250] {
+        assert_eq!(crisp_expert::instance_of(k, crisp_expert::DEFAULT_INSTANCES), k % 100);
+    }
+    let layouts: Vec<u64> = (0..1000).map(|k| crisp_expert::instance_of(k, 1000)).collect();
+    assert_eq!(layouts[99], 99);
+    assert_eq!(layouts[100], 300, "the next training block");
+    assert_eq!(layouts.iter().collect::<std::collections::HashSet<_>>().len(), 1000, "1000 distinct instances");
+    for &l in &layouts {
+        assert_eq!(Split::class_of(l), 0, "instance {l} is not a training layout");
+        assert!(!Split::Test.range().contains(&l) && !Split::Validation.range().contains(&l));
+    }
+    let wide = crisp_expert::generate_over(TaskKind::Maze, 102, 0, 1000, &|_, _| {});
+    let base = crisp_expert::generate(TaskKind::Maze, 100, 0, &|_, _| {});
+    assert!(wide.failures.is_empty(), "{:?}", wide.failures);
+    assert_eq!(wide.demos.episodes[..100], base.demos.episodes[..], "the first 100 demos are the default file's");
+    assert_eq!(wide.demos.episodes[100].layout, 300);
+    assert_eq!(wide.demos.episodes[101].layout, 301);
+    assert_ne!(wide.demos.episodes[100].observations[0], base.demos.episodes[0].observations[0], "a new maze, not layout 0 again");
+}
+
+#[test]
 fn bundled_file_is_what_the_documented_command_makes() {
     // `crisp demos --task maze --count 100 --seed 0 --out assets/demos/maze.npz`
     let generated = crisp_expert::generate(TaskKind::Maze, 100, 0, &|_, _| {});
