@@ -1,6 +1,7 @@
 """Aggregates docs/results/<task>/<method>-seed<k>/metrics.csv into <task>.md,
 <task>_curves.csv and <task>_success.png (mean over seeds with a min-max band, as the paper's
-figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK"""
+figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK [NAME]
+NAME (default TASK) names the outputs: <NAME>.md, <NAME>_curves.csv, <NAME>_success.png."""
 import csv
 import os
 import sys
@@ -15,23 +16,26 @@ import run_preset
 
 results, epochs, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 task = sys.argv[4] if len(sys.argv) > 4 else "maze"
+name = sys.argv[5] if len(sys.argv) > 5 else task
 title = {"maze": "Maze", "pick": "Pick and place", "bin": "Bin", "hollow": "Hollow", "rope": "Rope", "kitchen": "Kitchen"}.get(task, task)
 root = os.path.dirname(results.rstrip("/"))
 runs = {}
-for name in sorted(os.listdir(results)):
-    path = os.path.join(results, name, "metrics.csv")
+for run_dir in sorted(os.listdir(results)):
+    path = os.path.join(results, run_dir, "metrics.csv")
     if not os.path.isfile(path):
         continue
-    method, seed = name.rsplit("-seed", 1)
+    method, seed = run_dir.rsplit("-seed", 1)
     rows = [r for r in csv.DictReader(open(path)) if r["test_success"] != ""]
-    wall = open(os.path.join(results, name, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, name, "wall_seconds")) else ""
-    runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall})
+    wall = open(os.path.join(results, run_dir, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, run_dir, "wall_seconds")) else ""
+    train_path = os.path.join(results, run_dir, "train_success")
+    train = float(open(train_path).read().strip()) if os.path.isfile(train_path) and open(train_path).read().strip() else None
+    runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall, "train": train})
 
 configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]
 setting = "; ".join(sorted({run_preset.describe(c) for c in configs})) or "the default CPU preset"
 updates_label = ", ".join(str(u) for u in sorted({run_preset.updates(c) for c in configs})) or "10"
 order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "raps", "flat"] if m in runs]
-with open(os.path.join(root, f"{task}_curves.csv"), "w") as f:
+with open(os.path.join(root, f"{name}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")
     for m in order:
         n = min(len(r["epoch"]) for r in runs[m])
@@ -52,18 +56,23 @@ plt.title(f"{title}, {epochs} epochs per run: mean over seeds, band = min..max")
 plt.legend(loc="upper left", fontsize=8)
 plt.grid(alpha=0.3)
 plt.tight_layout()
-plt.savefig(os.path.join(root, f"{task}_success.png"), dpi=110)
-with open(os.path.join(root, f"{task}.md"), "w") as f:
+plt.savefig(os.path.join(root, f"{name}_success.png"), dpi=110)
+with open(os.path.join(root, f"{name}.md"), "w") as f:
     f.write(f"# {title} benchmark\n\n")
-    methods_env = f'METHODS="{os.environ["METHODS"]}" ' if os.environ.get("METHODS") else ""
-    f.write(f"Written by `{methods_env}bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
-    f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}` with the default CPU preset of the time ({setting}, read from the runs' config.toml); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
-    f.write(f"Per-run configs and metrics: `{task}/<method>-seed<k>/`; curves: `{task}_curves.csv`; figure: `{task}_success.png`.\n\n")
-    f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) |\n|---|---|---|---|---|---|\n")
+    env = "".join(f'{k}="{os.environ[k]}" ' for k in ["METHODS", "CONFIG", "NAME"] if os.environ.get(k))
+    f.write(f"Written by `{env}bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
+    config = f" --config {os.environ['CONFIG']}" if os.environ.get("CONFIG") else ""
+    preset = "the task's CPU preset with that file laid over it" if config else "the default CPU preset of the time"
+    f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}{config}` with {preset} ({setting}, read from the runs' config.toml); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
+    f.write(f"Per-run configs and metrics: `{name}/<method>-seed<k>/`; curves: `{name}_curves.csv`; figure: `{name}_success.png`.\n")
+    f.write("The last column is the final checkpoint's success on the 100 training instances 0..100 (`crisp eval --checkpoint DIR --layouts 0..100`, `train_success` in each run's folder), the instances the agent trained on (and, for the methods with demos, the demos' own instances).\n\n")
+    f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) | training instances, final (mean; per seed) |\n|---|---|---|---|---|---|---|\n")
     for m in order:
         finals = [r["success"][-1] for r in runs[m]]
         best = [max(r["success"]) for r in runs[m]]
         walls = ", ".join(r["wall"] for r in runs[m] if r["wall"])
-        f.write(f"| {m} | {len(finals)} | {np.mean(finals):.3f} | {min(finals):.2f}..{max(finals):.2f} | {np.mean(best):.3f} | {walls} |\n")
+        trains = [r["train"] for r in runs[m] if r["train"] is not None]
+        train = f"{np.mean(trains):.3f}; " + " / ".join(f"{t:.2f}" for t in trains) if trains else ""
+        f.write(f"| {m} | {len(finals)} | {np.mean(finals):.3f} | {min(finals):.2f}..{max(finals):.2f} | {np.mean(best):.3f} | {walls} | {train} |\n")
     f.write(f"\n![success curves]({task}_success.png)\n")
-print(open(os.path.join(root, f"{task}.md")).read())
+print(open(os.path.join(root, f"{name}.md")).read())
