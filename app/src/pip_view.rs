@@ -243,6 +243,12 @@ impl WorkbenchApp {
                 }
                 Err(e) => self.pip.error = Some(e.to_string()),
             },
+            PrimitiveChoice::Run(name) if self.runs_method(&name) == Some(crisp::config::Method::Raps) => {
+                // RAPS acts with the hand-made primitive; its low-level learner never trains,
+                // so the primitive the run uses is the reference one, not a snapshot.
+                let (p, label) = crisp::primitive::reference(self.state.task);
+                self.pip_set(p, format!("run {name}: RAPS acts with the hand-made {label}"));
+            }
             PrimitiveChoice::Run(name) => {
                 if self.runs_request_primitive(&name) {
                     self.pip.awaiting = Some(name);

@@ -148,6 +148,11 @@ impl WorkbenchApp {
         }
     }
 
+    /// The method of the run called `name`, if there is one.
+    pub(crate) fn runs_method(&self, name: &str) -> Option<Method> {
+        self.runs.list.iter().find(|r| r.name == name).map(|r| r.config.method)
+    }
+
     /// Asks a live run for its primitive; false when there is no such run.
     pub(crate) fn runs_request_primitive(&mut self, name: &str) -> bool {
         let Some(run) = self.runs.list.iter_mut().find(|r| r.name == name && r.live()) else { return false };

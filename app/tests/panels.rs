@@ -105,6 +105,19 @@ fn a_tiny_training_starts_shows_epochs_shares_its_primitive_and_stops() {
 }
 
 #[test]
+fn a_raps_run_shares_the_straight_line_it_acts_with_not_its_idle_learner() {
+    let mut h = harness();
+    let config = crisp::config::TrainConfig { method: crisp::config::Method::Raps, epochs: 1000, ..crisp::config::TrainConfig::smoke() };
+    let name = h.state_mut().start_run(config).expect("starts");
+    h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::Run(name.clone()));
+    let label = h.state().pip().primitive_label().to_owned();
+    assert!(label.starts_with(&format!("run {name}")) && label.contains("RAPS acts with the hand-made straight line"), "{label}");
+    h.state_mut().command_run(&name, crisp::run::Command::Stop);
+    let i = h.state().runs().iter().position(|r| r.name == name).expect("listed");
+    step_until(&mut h, Duration::from_mins(1), "the run to stop", |app| app.runs()[i].status != RunStatus::Running);
+}
+
+#[test]
 fn a_failing_run_shows_why_and_the_app_lives_on() {
     let mut h = harness();
     let mut config = crisp::config::TrainConfig { epochs: 0, ..crisp::config::TrainConfig::default() };

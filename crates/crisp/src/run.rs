@@ -33,7 +33,9 @@ pub enum Command {
     /// Write a checkpoint into this run directory (`checkpoints/epoch-N`, `latest`).
     Checkpoint(PathBuf),
     /// Send a frozen copy of the current primitive ([`Event::Primitive`]): what the
-    /// workbench's PIP stepper parses with while the run goes on. Works while paused.
+    /// workbench's PIP stepper parses with while the run goes on. Works while paused. A RAPS
+    /// run acts with the hand-made primitive and its low-level learner stays untrained, so the
+    /// workbench takes `primitive::reference` for it instead of asking.
     SharePrimitive,
 }
 
