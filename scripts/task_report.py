@@ -27,9 +27,14 @@ for run_dir in sorted(os.listdir(results)):
     method, seed = run_dir.rsplit("-seed", 1)
     rows = [r for r in csv.DictReader(open(path)) if r["test_success"] != ""]
     wall = open(os.path.join(results, run_dir, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, run_dir, "wall_seconds")) else ""
-    train_path = os.path.join(results, run_dir, "train_success")
-    train = float(open(train_path).read().strip()) if os.path.isfile(train_path) and open(train_path).read().strip() else None
-    runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall, "train": train})
+    def final_eval(file):
+        # One number written by bench_task.sh's `crisp eval` of the final checkpoint, if any.
+        p = os.path.join(results, run_dir, file)
+        text = open(p).read().strip() if os.path.isfile(p) else ""
+        return float(text) if text else None
+
+    train, val = final_eval("train_success"), final_eval("val_success")
+    runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall, "train": train, "val": val})
 
 configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]
 setting = "; ".join(sorted({run_preset.describe(c) for c in configs})) or "the default CPU preset"
@@ -65,14 +70,16 @@ with open(os.path.join(root, f"{name}.md"), "w") as f:
     preset = "the task's CPU preset with that file laid over it" if config else "the default CPU preset of the time"
     f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}{config}` with {preset} ({setting}, read from the runs' config.toml); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")
     f.write(f"Per-run configs and metrics: `{name}/<method>-seed<k>/`; curves: `{name}_curves.csv`; figure: `{name}_success.png`.\n")
-    f.write("The last column is the final checkpoint's success on the 100 training instances 0..100 (`crisp eval --checkpoint DIR --layouts 0..100`, `train_success` in each run's folder), the instances the agent trained on (and, for the methods with demos, the demos' own instances).\n\n")
-    f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) | training instances, final (mean; per seed) |\n|---|---|---|---|---|---|---|\n")
+    f.write("The last two columns are the final checkpoint's success on the 100 held-out validation instances 200..300 (`crisp eval --checkpoint DIR --layouts 200..300`, `val_success` in each run's folder: a second held-out sample, as noisy as the first) and on the 100 training instances 0..100 (`--layouts 0..100`, `train_success`), the instances the agent trained on (and, for the methods with demos, the demos' own instances).\n\n")
+    f.write("| method | seeds | final success (mean) | spread (min..max) | best during training (mean) | wall time per run (s) | validation instances, final (mean; per seed) | training instances, final (mean; per seed) |\n|---|---|---|---|---|---|---|---|\n")
     for m in order:
         finals = [r["success"][-1] for r in runs[m]]
         best = [max(r["success"]) for r in runs[m]]
         walls = ", ".join(r["wall"] for r in runs[m] if r["wall"])
-        trains = [r["train"] for r in runs[m] if r["train"] is not None]
-        train = f"{np.mean(trains):.3f}; " + " / ".join(f"{t:.2f}" for t in trains) if trains else ""
-        f.write(f"| {m} | {len(finals)} | {np.mean(finals):.3f} | {min(finals):.2f}..{max(finals):.2f} | {np.mean(best):.3f} | {walls} | {train} |\n")
+        def column(key):
+            v = [r[key] for r in runs[m] if r[key] is not None]
+            return f"{np.mean(v):.3f}; " + " / ".join(f"{t:.2f}" for t in v) if v else ""
+
+        f.write(f"| {m} | {len(finals)} | {np.mean(finals):.3f} | {min(finals):.2f}..{max(finals):.2f} | {np.mean(best):.3f} | {walls} | {column('val')} | {column('train')} |\n")
     f.write(f"\n![success curves]({task}_success.png)\n")
 print(open(os.path.join(root, f"{name}.md")).read())
