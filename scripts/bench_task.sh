@@ -6,9 +6,9 @@
 # METHODS and SEEDS override the lists; CRISP_BIN uses an already built `crisp` binary instead
 # of building the release one. Every run is a plain `crisp train` with a fixed seed; its
 # config.toml and metrics.csv land in docs/results/<task>/<method>-seed<k>/ (checkpoints and
-# recordings stay in target/bench-<task>/), with `train_success`: the final checkpoint's
-# success on the training instances 0..100 (`crisp eval --layouts 0..100`), next to the test
-# instances' in metrics.csv.
+# recordings stay in target/bench-<task>/), with `train_success` and `val_success`: the final
+# checkpoint's success on the training instances 0..100 and the validation instances 200..300
+# (`crisp eval --layouts ...`), next to the test instances' in metrics.csv.
 # CONFIG=FILE passes `--config FILE` to every run (a partial file is laid over the task's
 # preset) and NAME=TAG names the benchmark docs/results/<task>-<TAG> (its own table, CSV and
 # PNG), so a variant does not overwrite the default benchmark.
@@ -39,6 +39,7 @@ run() {
   mkdir -p "$results/$method-seed$seed"
   cp "$dir/config.toml" "$dir/metrics.csv" "$results/$method-seed$seed/"
   "$CRISP_BIN" eval --checkpoint "$dir" --layouts 0..100 | awk '/^success/{print $2}' > "$results/$method-seed$seed/train_success"
+  "$CRISP_BIN" eval --checkpoint "$dir" --layouts 200..300 | awk '/^success/{print $2}' > "$results/$method-seed$seed/val_success"
   echo "$method seed $seed: ${took}s; $(tail -1 "$dir.log")"
   echo "$took" > "$results/$method-seed$seed/wall_seconds"
 }

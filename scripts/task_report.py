@@ -63,7 +63,7 @@ plt.grid(alpha=0.3)
 plt.tight_layout()
 plt.savefig(os.path.join(root, f"{name}_success.png"), dpi=110)
 with open(os.path.join(root, f"{name}.md"), "w") as f:
-    f.write(f"# {title} benchmark\n\n")
+    f.write(f"# {title} benchmark" + (f" ({name})" if name != task else "") + "\n\n")
     env = "".join(f'{k}="{os.environ[k]}" ' for k in ["METHODS", "CONFIG", "NAME"] if os.environ.get(k))
     f.write(f"Written by `{env}bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
     config = f" --config {os.environ['CONFIG']}" if os.environ.get("CONFIG") else ""
