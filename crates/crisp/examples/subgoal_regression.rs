@@ -85,16 +85,21 @@ struct Report {
     label_wall_free: f32,
 }
 
-fn evaluate(net: &Mlp, norm: &Normalizer, rows: &Rows, checkers: &mut std::collections::HashMap<u64, crisp_expert::rrt::CollisionChecker>) -> Report {
-    let device = train_device();
-    let d_in = rows.x[0].len();
-    let mut flat = Vec::with_capacity(rows.x.len() * d_in);
+/// The rows' inputs normalized as the trainer does, row-major.
+fn normalized(norm: &Normalizer, rows: &Rows) -> Vec<f32> {
+    let mut flat = Vec::with_capacity(rows.x.len() * norm.dim());
     for x in &rows.x {
         let mut v = x.clone();
         norm.normalize(&mut v);
         flat.extend(v);
     }
-    let out = values(net.forward(matrix(&flat, rows.x.len(), d_in, &device)).detach());
+    flat
+}
+
+/// Scores `net` on `rows`, whose normalized inputs are `inputs`.
+fn evaluate(net: &Mlp, inputs: &[f32], rows: &Rows, checkers: &mut std::collections::HashMap<u64, crisp_expert::rrt::CollisionChecker>) -> Report {
+    let device = train_device();
+    let out = values(net.forward(matrix(inputs, rows.x.len(), inputs.len() / rows.x.len(), &device)).detach());
     let (mut error, mut within, mut free, mut label_free) = (0.0, 0.0, 0.0, 0.0);
     let mut env = MazeEnv::new();
     for (i, label) in rows.label.iter().enumerate() {
@@ -144,15 +149,7 @@ fn main() {
         for x in &train.x {
             norm.update(x);
         }
-        let inputs: Vec<Vec<f32>> = train
-            .x
-            .iter()
-            .map(|x| {
-                let mut v = x.clone();
-                norm.normalize(&mut v);
-                v
-            })
-            .collect();
+        let inputs = normalized(&norm, &train);
         let targets: Vec<[f32; 3]> = train.label.iter().zip(&train.pos).map(|(l, p)| [l[0] - p[0], l[1] - p[1], 0.0]).collect();
         let device = train_device();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
@@ -162,8 +159,8 @@ fn main() {
         for _ in 0..updates {
             let (mut xb, mut yb) = (Vec::with_capacity(batch * d_in), Vec::with_capacity(batch * 3));
             for _ in 0..batch {
-                let i = rng.random_range(0..inputs.len());
-                xb.extend_from_slice(&inputs[i]);
+                let i = rng.random_range(0..train.x.len());
+                xb.extend_from_slice(&inputs[i * d_in..(i + 1) * d_in]);
                 yb.extend_from_slice(&targets[i]);
             }
             let pred = net.forward(matrix(&xb, batch, d_in, &device));
@@ -171,8 +168,8 @@ fn main() {
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = opt.step(1e-3, net, grads);
         }
-        let t = evaluate(&net, &norm, &train, &mut checkers);
-        let h = evaluate(&net, &norm, &held_out, &mut checkers);
+        let t = evaluate(&net, &inputs, &train, &mut checkers);
+        let h = evaluate(&net, &normalized(&norm, &held_out), &held_out, &mut checkers);
         println!(
             "| {count} | {} | {:.3} | {:.2} | {:.2} ({:.2}) | {:.3} | {:.2} | {:.2} ({:.2}) |",
             train.x.len(),

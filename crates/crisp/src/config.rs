@@ -184,7 +184,8 @@ pub struct TrainConfig {
     /// `0..100`, what a config without the field means), or more, taken from the further blocks
     /// that belong to the training split's class (`300..400`, `600..700`, ...: [`crisp_env::Split::instance`]; for the maze the
     /// fingerprint class that keeps them apart from every test and validation layout). A
-    /// diagnostic of how far the agents generalize from 100 mazes; the demos stay on `0..100`.
+    /// diagnostic of how far the agents generalize from 100 mazes. The bundled demos stay on
+    /// `0..100`; `crisp demos --instances N` makes demos on the same N instances.
     #[serde(default = "paper_train_instances")]
     pub train_instances: usize,
     /// Hindsight goals for the high level's expert rows (the discriminator's `D_g` of Eq. 1, or
