@@ -23,8 +23,14 @@
 //!
 //! `--no-grid` zeroes the 121 cells: what the position and goal alone give, the floor of how
 //! much the grid helps.
+//!
+//! `--ego R` replaces the 121 cells by an egocentric map: the `(2R + 1)^2` cells around the
+//! gripper's cell (the grid shifted so that the gripper's cell is the centre, cells off the grid
+//! counted as wall; R = 10 sees the whole grid from any cell), so that "a wall just east of me"
+//! is the same input unit in every maze. It asks whether a gripper-centred view of the same
+//! walls lets the network generalize from few mazes.
 use burn::optim::{AdamConfig, GradientsParams};
-use crisp_env::maze::MazeEnv;
+use crisp_env::maze::{GRID, MazeEnv};
 use crisp_env::{Env, TaskKind};
 use crisp_expert::Episode;
 use crisp_learn::nn::{Activation, Mlp};
@@ -44,12 +50,35 @@ struct Rows {
     layout: Vec<u64>,
 }
 
-fn rows(demos: &[Episode], window: usize, no_grid: bool) -> Rows {
+/// The egocentric wall map of an observation (gripper xyz then the 11x11 grid, row-major) of
+/// radius `half`: cell `(i, j)` of the `(2 half + 1)^2` map is grid cell
+/// `(row + i - half, col + j - half)` around the gripper's cell `(row, col)`, 1 off the grid.
+/// Radius 10 (the default) sees the whole grid from any cell.
+fn egocentric(obs: &[f32], half: usize) -> Vec<f32> {
+    let cell = 0.1;
+    let (row, col) = ((obs[1] / cell) as i64, (obs[0] / cell) as i64);
+    let side = 2 * half as i64 + 1;
+    let half = half as i64;
+    let mut x = obs[..3].to_vec();
+    for i in 0..side {
+        for j in 0..side {
+            let (r, c) = (row + i - half, col + j - half);
+            let inside = (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c);
+            x.push(if inside { obs[3 + (r as usize) * GRID + c as usize] } else { 1.0 });
+        }
+    }
+    x
+}
+
+fn rows(demos: &[Episode], window: usize, no_grid: bool, ego: Option<usize>) -> Rows {
     let mut r = Rows::default();
     for e in demos {
         let t_end = e.actions.len();
         for t in 0..t_end {
-            let mut x = e.observations[t].clone();
+            let mut x = match ego {
+                Some(half) => egocentric(&e.observations[t], half),
+                None => e.observations[t].clone(),
+            };
             if no_grid {
                 for v in &mut x[3..] {
                     *v = 0.0;
@@ -121,31 +150,36 @@ fn evaluate(net: &Mlp, inputs: &[f32], rows: &Rows, checkers: &mut std::collecti
 
 fn main() {
     let mut counts = Vec::new();
-    let (mut updates, mut window, mut no_grid) = (20_000usize, 5usize, false);
+    let (mut updates, mut window, mut no_grid, mut ego) = (20_000usize, 5usize, false, None);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--updates" => updates = args.next().and_then(|v| v.parse().ok()).expect("--updates N"),
             "--window" => window = args.next().and_then(|v| v.parse().ok()).expect("--window K"),
             "--no-grid" => no_grid = true,
+            "--ego" => ego = Some(args.next().and_then(|v| v.parse().ok()).expect("--ego RADIUS")),
             n => counts.push(n.parse::<usize>().unwrap_or_else(|_| panic!("not a demo count: {n}"))),
         }
     }
     if counts.is_empty() {
         counts = vec![100, 1000, 4000];
     }
-    let held_out = rows(&held_out_demos(), window, no_grid);
+    let held_out = rows(&held_out_demos(), window, no_grid, ego);
     let spec = TaskKind::Maze.make().spec().clone();
-    println!("window {window} steps, {updates} updates of 256, 3x256 relu, grid x {GRID_SCALE}{}", if no_grid { ", grid zeroed" } else { "" });
+    println!(
+        "window {window} steps, {updates} updates of 256, 3x256 relu, grid x {GRID_SCALE}{}{}",
+        ego.map(|h| format!(", egocentric map of radius {h}")).unwrap_or_default(),
+        if no_grid { ", grid zeroed" } else { "" }
+    );
     println!("held-out: {} rows from demos on test instances 100..200", held_out.x.len());
     println!("| training demos (instances) | rows | train error (m) | train within 0.05 | train wall-free (labels) | held-out error (m) | held-out within 0.05 | held-out wall-free (labels) |");
     println!("|---|---|---|---|---|---|---|---|");
     let mut checkers = std::collections::HashMap::new();
     for count in counts {
         let demos = crisp_expert::generate_over(TaskKind::Maze, count, 0, count, &|_, _| {}).demos.episodes;
-        let train = rows(&demos, window, no_grid);
+        let train = rows(&demos, window, no_grid, ego);
         let d_in = train.x[0].len();
-        let mut norm = Normalizer::new(d_in, NormalizerConfig::default()).with_scale(spec.grid_dims.clone(), GRID_SCALE);
+        let mut norm = Normalizer::new(d_in, NormalizerConfig::default()).with_scale(if ego.is_some() { 3..d_in - 3 } else { spec.grid_dims.clone() }, GRID_SCALE);
         for x in &train.x {
             norm.update(x);
         }

@@ -54,7 +54,7 @@ impl Level {
         }
         self.obs_norm = a.state(&format!("{prefix}.obs_norm"))?;
         self.goal_norm = a.state(&format!("{prefix}.goal_norm"))?;
-        if self.obs_norm.dim() != self.obs_dim || self.goal_norm.dim() != self.goal_dim {
+        if self.obs_norm.dim() != self.view_dim || self.goal_norm.dim() != self.goal_dim {
             return Err(a.state_error(format!("{prefix}: normalizer dimensions do not match the task")));
         }
         self.rng = a.state(&format!("{prefix}.rng"))?;

@@ -8,6 +8,7 @@ use crisp_learn::normalizer::NormalizerConfig;
 use crisp_learn::sac::SacConfig;
 
 use crate::pip::{PipConfig, PipVariant};
+pub use crate::view::GridView;
 
 /// Which algorithm the trainer runs. All share one trainer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -173,6 +174,14 @@ pub struct TrainConfig {
     /// ran; a partial config without it takes its base's value ([`TrainConfig::from_toml`]).
     #[serde(default = "unscaled")]
     pub grid_scale: f32,
+    /// How every network sees the maze's wall grid: `absolute` (the paper's 11x11 grid as the
+    /// observation holds it, and what a config without the field means) or `egocentric` (the
+    /// same walls on a 21x21 map centred on the gripper's cell,
+    /// [`crisp_env::maze::egocentric_observation`]; maze only). The observation, the demos and
+    /// the replay stay as they are; the view is taken where an observation enters a network or
+    /// a normalizer. Not the paper's.
+    #[serde(default)]
+    pub grid_view: GridView,
     /// Training episodes redraw the goal of their training instance
     /// ([`crisp_env::Env::reset_with_redrawn_goal`]: the maze keeps the layout's walls, gates
     /// and start and takes another random room cell), so the agent trains on the 100 training
@@ -269,6 +278,7 @@ impl Default for TrainConfig {
             normalizer: NormalizerConfig::default(),
             grid_scale: 0.03,
             redraw_train_goals: false,
+            grid_view: GridView::Absolute,
             train_instances: 100,
             relabel_expert_goals: false,
             pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },

@@ -22,6 +22,7 @@ pub mod pip;
 pub mod primitive;
 pub mod run;
 pub mod trainer;
+pub mod view;
 
 /// The bundled demos of a task (`assets/demos/<task>.npz`, 100 demos each, made by
 /// `crisp demos`; the kitchen's 28, the paper's count): its file name and bytes, compiled in so a run, a test or the web workbench

@@ -19,6 +19,7 @@ use crisp_learn::normalizer::Normalizer;
 use crisp_learn::sac::Policy;
 
 use crate::pip::Primitive;
+use crate::view::GridView;
 
 /// A frozen low-level policy with its normalizers: deterministic actions `tanh(mu)` on
 /// `[norm(observation), norm(subgoal)]`.
@@ -33,6 +34,8 @@ pub struct TrainedPrimitive {
     policy: Policy,
     obs_norm: Normalizer,
     goal_norm: Normalizer,
+    /// What the policy sees of an observation (the run's `grid_view`).
+    view: GridView,
 }
 
 /// What a policy file stores besides the weights.
@@ -44,14 +47,17 @@ struct Meta {
     epoch: usize,
     obs_norm: Normalizer,
     goal_norm: Normalizer,
+    /// Absent from files written before views: the absolute grid.
+    #[serde(default)]
+    view: GridView,
 }
 
 const FORMAT: u32 = 1;
 const PREFIX: &str = "low";
 
 impl TrainedPrimitive {
-    pub(crate) fn new(task: TaskKind, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer) -> Self {
-        Self { task, label, epoch, policy, obs_norm, goal_norm }
+    pub(crate) fn new(task: TaskKind, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer, view: GridView) -> Self {
+        Self { task, label, epoch, policy, obs_norm, goal_norm, view }
     }
 
     /// The file's bytes: a safetensors file of the actor's weights, with the normalizers,
@@ -61,7 +67,15 @@ impl TrainedPrimitive {
         self.policy.save(PREFIX, &mut archive);
         archive.put_state(
             "primitive",
-            &Meta { format: FORMAT, task: self.task, label: self.label.clone(), epoch: self.epoch, obs_norm: self.obs_norm.clone(), goal_norm: self.goal_norm.clone() },
+            &Meta {
+                format: FORMAT,
+                task: self.task,
+                label: self.label.clone(),
+                epoch: self.epoch,
+                obs_norm: self.obs_norm.clone(),
+                goal_norm: self.goal_norm.clone(),
+                view: self.view,
+            },
         );
         archive.to_single_file()
     }
@@ -79,17 +93,18 @@ impl TrainedPrimitive {
             return Err(archive.state_error(format!("normalizers cover {o} + {g} inputs but the network takes {}", policy.obs_dim())));
         }
         let spec = meta.task.make().spec().clone();
-        if (o, g, policy.action_dim()) != (spec.obs_dim, spec.goal_dim, spec.action_dim) {
+        meta.view.check(&spec).map_err(|e| archive.state_error(e))?;
+        let viewed = meta.view.dim(&spec);
+        if (o, g, policy.action_dim()) != (viewed, spec.goal_dim, spec.action_dim) {
             return Err(archive.state_error(format!(
-                "a primitive of {o}-D observations, {g}-D goals and {}-D actions does not fit task {:?} ({}, {}, {})",
+                "a primitive of {o}-D observations, {g}-D goals and {}-D actions does not fit task {:?} ({viewed}, {}, {})",
                 policy.action_dim(),
                 meta.task,
-                spec.obs_dim,
                 spec.goal_dim,
                 spec.action_dim
             )));
         }
-        Ok(Self { task: meta.task, label: meta.label, epoch: meta.epoch, policy, obs_norm: meta.obs_norm, goal_norm: meta.goal_norm })
+        Ok(Self { task: meta.task, label: meta.label, epoch: meta.epoch, policy, obs_norm: meta.obs_norm, goal_norm: meta.goal_norm, view: meta.view })
     }
 
     /// Writes the policy file atomically (a temporary file, then a rename).
@@ -115,7 +130,7 @@ impl TrainedPrimitive {
 
 impl Primitive for TrainedPrimitive {
     fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
-        let mut o = observation.to_vec();
+        let mut o = self.view.rows(observation, observation.len()).into_owned();
         let mut g = subgoal.to_vec();
         self.obs_norm.normalize(&mut o);
         self.goal_norm.normalize(&mut g);

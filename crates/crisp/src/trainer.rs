@@ -24,7 +24,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::config::{Method, TrainConfig};
+use crate::config::{GridView, Method, TrainConfig};
 use crate::pip::{self, Parsed, PipConfig, PipStats, PipVariant, Primitive, SubgoalTransition};
 use crate::primitive::StraightLine;
 
@@ -61,9 +61,14 @@ pub(crate) struct Level {
     /// RL batch (`expert_rl_rows`); rebuilt with `D_g`.
     pub(crate) expert: Replay,
     pub(crate) rng: ChaCha8Rng,
+    /// Length of an observation as the task gives it (the replay's rows).
     pub(crate) obs_dim: usize,
     pub(crate) goal_dim: usize,
     action_dim: usize,
+    /// What the networks and `obs_norm` see of an observation ([`TrainConfig::grid_view`]).
+    pub(crate) view: GridView,
+    /// Length of the viewed observation (`obs_norm`'s).
+    pub(crate) view_dim: usize,
 }
 
 impl Level {
@@ -71,9 +76,11 @@ impl Level {
     /// the episode).
     fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, her_window: Option<usize>, seed: u64) -> Self {
         let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
+        let view = config.grid_view;
+        let view_dim = view.dim(spec);
         Self {
-            sac: Sac::new(obs_dim + goal_dim, action_dim, sac, seed),
-            obs_norm: Normalizer::new(obs_dim, config.normalizer.clone()).with_scale(spec.grid_dims.clone(), config.grid_scale),
+            sac: Sac::new(view_dim + goal_dim, action_dim, sac, seed),
+            obs_norm: Normalizer::new(view_dim, config.normalizer.clone()).with_scale(view.grid_dims(spec), config.grid_scale),
             goal_norm: Normalizer::new(goal_dim, config.normalizer.clone()),
             replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true).with_future_window(her_window),
             expert: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, usize::MAX, true).with_future_window(her_window),
@@ -81,19 +88,33 @@ impl Level {
             obs_dim,
             goal_dim,
             action_dim,
+            view,
+            view_dim,
         }
     }
 
-    /// `[norm(obs), norm(goal)]` rows.
+    /// Width of a network input row: the viewed observation and the goal.
+    pub(crate) fn in_dim(&self) -> usize {
+        self.view_dim + self.goal_dim
+    }
+
+    /// Feeds rows of observations (as the task gives them) to `obs_norm`'s statistics.
+    fn update_obs_norm(&mut self, obs: &[f32]) {
+        let viewed = self.view.rows(obs, self.obs_dim);
+        self.obs_norm.update(&viewed);
+    }
+
+    /// `[norm(view(obs)), norm(goal)]` rows.
     fn input(&self, obs: &[f32], goals: &[f32]) -> Vec<f32> {
         let rows = obs.len() / self.obs_dim;
-        let mut o = obs.to_vec();
+        let mut o = self.view.rows(obs, self.obs_dim).into_owned();
         let mut g = goals.to_vec();
         self.obs_norm.normalize(&mut o);
         self.goal_norm.normalize(&mut g);
-        let mut out = Vec::with_capacity(rows * (self.obs_dim + self.goal_dim));
+        let d = self.view_dim;
+        let mut out = Vec::with_capacity(rows * self.in_dim());
         for r in 0..rows {
-            out.extend_from_slice(&o[r * self.obs_dim..(r + 1) * self.obs_dim]);
+            out.extend_from_slice(&o[r * d..(r + 1) * d]);
             out.extend_from_slice(&g[r * self.goal_dim..(r + 1) * self.goal_dim]);
         }
         out
@@ -292,6 +313,7 @@ impl Trainer {
             }
         };
         let spec = env.spec().clone();
+        config.grid_view.check(&spec).map_err(TrainError::Config)?;
         let demos = if config.method.uses_demos() {
             let set = if let Some(path) = &config.demos {
                 DemoSet::load(path, Some(&spec))?
@@ -316,7 +338,7 @@ impl Trainer {
             .hierarchical()
             .then(|| Level::new(&spec, spec.goal_dim, sac_for(&config.high), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
         let adversarial = config.method.adversarial();
-        let in_dim = spec.obs_dim + spec.goal_dim;
+        let in_dim = low.in_dim();
         let disc_low = adversarial.then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
         let disc_high = (adversarial && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.discriminator.clone(), seed ^ 0xd15c_0002));
         let goals = GoalBox { low: spec.goal_low.clone(), high: spec.goal_high.clone() };
@@ -369,7 +391,7 @@ impl Trainer {
             let obs: Vec<f32> = e.observations.concat();
             let ag: Vec<f32> = e.achieved_goals.concat();
             for level in std::iter::once(&mut self.low).chain(self.high.as_mut()) {
-                level.obs_norm.update(&obs);
+                level.update_obs_norm(&obs);
                 level.goal_norm.update(&ag);
             }
         }
@@ -551,13 +573,13 @@ impl Trainer {
         let r = self.rollout(layout, goal_seed, true)?;
         let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);
         if let Some(high) = &mut self.high {
-            high.obs_norm.update(&r.high.obs);
+            high.update_obs_norm(&r.high.obs);
             high.goal_norm.update(&r.high.goals);
             high.replay.push(r.high);
         }
         // A hand-designed primitive learns nothing: its level keeps an empty replay.
         if self.scripted.is_none() {
-            self.low.obs_norm.update(&r.low.obs);
+            self.low.update_obs_norm(&r.low.obs);
             self.low.goal_norm.update(&r.low.goals);
             self.low.replay.push(r.low);
         }
@@ -625,7 +647,7 @@ impl Trainer {
                         level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                     } else {
                         let device = level.sac.device().clone();
-                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.obs_dim + level.goal_dim, action_dim: level.action_dim, weight: psi, q_filter: true, device: &device };
+                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.in_dim(), action_dim: level.action_dim, weight: psi, q_filter: true, device: &device };
                         level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                     }
                 } else {
@@ -685,6 +707,7 @@ impl Trainer {
             self.low.sac.policy_snapshot(),
             self.low.obs_norm.clone(),
             self.low.goal_norm.clone(),
+            self.low.view,
         )
     }
 
@@ -858,6 +881,29 @@ mod tests {
         let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 0.03\n", "");
         assert!(!toml.contains("grid_scale"));
         assert_eq!(toml::from_str::<TrainConfig>(&toml).expect("parses").grid_scale, 1.0, "a config from before the field keeps the grid as it was");
+    }
+
+    #[test]
+    fn the_egocentric_view_feeds_every_network_and_its_primitive_round_trips() {
+        let pick = TrainConfig { task: TaskKind::Pick, method: Method::Hier, grid_view: GridView::Egocentric, ..TrainConfig::smoke() };
+        assert!(matches!(Trainer::new(pick), Err(TrainError::Config(m)) if m.contains("egocentric")));
+        let config = TrainConfig { method: Method::CrispIrl, grid_view: GridView::Egocentric, epochs: 3, ..TrainConfig::smoke() };
+        let mut trainer = Trainer::new(config).expect("maze");
+        let ego = crisp_env::maze::EGO_OBS_DIM;
+        let obs = trainer.env.reset(5);
+        for level in [&trainer.low, trainer.high.as_ref().expect("high")] {
+            assert_eq!((level.obs_dim, level.view_dim, level.obs_norm.dim(), level.in_dim()), (124, ego, ego, ego + 3));
+            assert_eq!(level.input(&obs.observation, &obs.desired_goal).len(), ego + 3);
+        }
+        while !trainer.finished() {
+            trainer.step_epoch().expect("an epoch with the egocentric view");
+        }
+        // The primitive sees the task's observations as the run did, also read back from bytes.
+        let primitive = trainer.primitive();
+        let restored = crate::primitive::TrainedPrimitive::from_bytes("test", &primitive.to_bytes().expect("bytes")).expect("reads back");
+        let a = crate::pip::Primitive::act(&primitive, &obs.observation, &obs.desired_goal);
+        assert_eq!(a, crate::pip::Primitive::act(&restored, &obs.observation, &obs.desired_goal));
+        assert_eq!(a, trainer.low.act(&obs.observation, &obs.desired_goal, true, &mut ChaCha8Rng::seed_from_u64(0)));
     }
 
     #[test]

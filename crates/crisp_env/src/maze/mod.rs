@@ -146,6 +146,42 @@ impl Default for MazeEnv {
 /// Observation length: gripper xyz plus the 11x11 wall grid.
 pub const OBS_DIM: usize = 3 + GRID * GRID;
 
+/// Radius of [`egocentric_observation`]'s map: 10 cells each way, so that from any cell the
+/// map holds the whole 11x11 grid.
+pub const EGO_RADIUS: usize = GRID - 1;
+
+/// Side of [`egocentric_observation`]'s map (21).
+pub const EGO_SIDE: usize = 2 * EGO_RADIUS + 1;
+
+/// Length of an egocentric observation: gripper xyz plus the 21x21 map.
+pub const EGO_OBS_DIM: usize = 3 + EGO_SIDE * EGO_SIDE;
+
+/// The same observation seen from the gripper: the gripper position, then the wall grid shifted
+/// so that the gripper's cell is the centre of a 21x21 map (row-major; map cell `(i, j)` is grid
+/// cell `(row + i - 10, col + j - 10)` of the gripper's cell `(row, col)`, cells off the grid
+/// count as wall). It carries what the observation carries, arranged so that "a wall just
+/// east of the gripper" is the same input in every maze: an MLP trained on 100 mazes
+/// generalizes its wall reading better from it (`subgoal_regression` example,
+/// docs/results/diagnostics/README.md). Not the paper's input; an option of the trainer
+/// (`grid_view`). `observation` is a maze observation ([`OBS_DIM`] values) with the default
+/// cell size.
+pub fn egocentric_observation(observation: &[f32]) -> Vec<f32> {
+    let cell = MazeConfig::default().cell_size;
+    let to_cell = |v: f32| ((v / cell).floor() as i64).clamp(0, GRID as i64 - 1);
+    let (row, col) = (to_cell(observation[1]), to_cell(observation[0]));
+    let half = EGO_RADIUS as i64;
+    let mut out = Vec::with_capacity(EGO_OBS_DIM);
+    out.extend_from_slice(&observation[..3]);
+    for i in 0..EGO_SIDE as i64 {
+        for j in 0..EGO_SIDE as i64 {
+            let (r, c) = (row + i - half, col + j - half);
+            let on_grid = (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c);
+            out.push(if on_grid { observation[3 + r as usize * GRID + c as usize] } else { 1.0 });
+        }
+    }
+    out
+}
+
 impl MazeEnv {
     /// A maze with the default configuration, on layout 0.
     pub fn new() -> Self {
@@ -518,5 +554,31 @@ mod tests {
         let env = MazeEnv::new();
         assert_eq!(env.compute_reward(&[0.5, 0.5, 0.05], &[0.53, 0.5, 0.05]), 0.0);
         assert_eq!(env.compute_reward(&[0.5, 0.5, 0.05], &[0.56, 0.5, 0.05]), -1.0);
+    }
+    #[test]
+    fn egocentric_observation_centres_the_grid_on_the_gripper() {
+        let mut env = MazeEnv::new();
+        let obs = env.reset(7).observation;
+        let ego = egocentric_observation(&obs);
+        assert_eq!(ego.len(), EGO_OBS_DIM);
+        assert_eq!(&ego[..3], &obs[..3], "the position is kept");
+        let (row, col) = MazeConfig::default().cell_of(obs[0], obs[1]).expect("on the grid");
+        let at = |di: i64, dj: i64| ego[3 + ((EGO_RADIUS as i64 + di) as usize) * EGO_SIDE + (EGO_RADIUS as i64 + dj) as usize];
+        for di in -(EGO_RADIUS as i64)..=EGO_RADIUS as i64 {
+            for dj in -(EGO_RADIUS as i64)..=EGO_RADIUS as i64 {
+                let (r, c) = (row as i64 + di, col as i64 + dj);
+                let expected = if (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c) {
+                    obs[3 + r as usize * GRID + c as usize]
+                } else {
+                    1.0
+                };
+                assert_eq!(at(di, dj), expected, "offset ({di}, {dj})");
+            }
+        }
+        assert_eq!(at(0, 0), 0.0, "the gripper's own cell is free");
+        // The border: the start cell (1, 3) has the border wall one row down (row 0).
+        assert_eq!((row, col), START_CELL);
+        assert_eq!(at(-1, 0), 1.0);
+        assert_eq!(at(-(EGO_RADIUS as i64), 0), 1.0, "off the grid counts as wall");
     }
 }
