@@ -30,7 +30,7 @@
 //! is the same input unit in every maze. It asks whether a gripper-centred view of the same
 //! walls lets the network generalize from few mazes.
 use burn::optim::{AdamConfig, GradientsParams};
-use crisp_env::maze::{GRID, MazeEnv};
+use crisp_env::maze::MazeEnv;
 use crisp_env::{Env, TaskKind};
 use crisp_expert::Episode;
 use crisp_learn::nn::{Activation, Mlp};
@@ -50,33 +50,13 @@ struct Rows {
     layout: Vec<u64>,
 }
 
-/// The egocentric wall map of an observation (gripper xyz then the 11x11 grid, row-major) of
-/// radius `half`: cell `(i, j)` of the `(2 half + 1)^2` map is grid cell
-/// `(row + i - half, col + j - half)` around the gripper's cell `(row, col)`, 1 off the grid.
-/// Radius 10 (the default) sees the whole grid from any cell.
-fn egocentric(obs: &[f32], half: usize) -> Vec<f32> {
-    let cell = 0.1;
-    let (row, col) = ((obs[1] / cell) as i64, (obs[0] / cell) as i64);
-    let side = 2 * half as i64 + 1;
-    let half = half as i64;
-    let mut x = obs[..3].to_vec();
-    for i in 0..side {
-        for j in 0..side {
-            let (r, c) = (row + i - half, col + j - half);
-            let inside = (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c);
-            x.push(if inside { obs[3 + (r as usize) * GRID + c as usize] } else { 1.0 });
-        }
-    }
-    x
-}
-
 fn rows(demos: &[Episode], window: usize, no_grid: bool, ego: Option<usize>) -> Rows {
     let mut r = Rows::default();
     for e in demos {
         let t_end = e.actions.len();
         for t in 0..t_end {
             let mut x = match ego {
-                Some(half) => egocentric(&e.observations[t], half),
+                Some(radius) => crisp_env::maze::egocentric_map(&e.observations[t], radius),
                 None => e.observations[t].clone(),
             };
             if no_grid {

@@ -166,14 +166,20 @@ pub const EGO_OBS_DIM: usize = 3 + EGO_SIDE * EGO_SIDE;
 /// (`grid_view`). `observation` is a maze observation ([`OBS_DIM`] values) with the default
 /// cell size.
 pub fn egocentric_observation(observation: &[f32]) -> Vec<f32> {
+    egocentric_map(observation, EGO_RADIUS)
+}
+
+/// [`egocentric_observation`] with a map of any radius: the gripper position, then the
+/// `(2 radius + 1)^2` cells around the gripper's cell (radius 3: the 7x7 cells nearest it).
+pub fn egocentric_map(observation: &[f32], radius: usize) -> Vec<f32> {
     let cell = MazeConfig::default().cell_size;
     let to_cell = |v: f32| ((v / cell).floor() as i64).clamp(0, GRID as i64 - 1);
     let (row, col) = (to_cell(observation[1]), to_cell(observation[0]));
-    let half = EGO_RADIUS as i64;
-    let mut out = Vec::with_capacity(EGO_OBS_DIM);
+    let (half, side) = (radius as i64, 2 * radius as i64 + 1);
+    let mut out = Vec::with_capacity(3 + (side * side) as usize);
     out.extend_from_slice(&observation[..3]);
-    for i in 0..EGO_SIDE as i64 {
-        for j in 0..EGO_SIDE as i64 {
+    for i in 0..side {
+        for j in 0..side {
             let (r, c) = (row + i - half, col + j - half);
             let on_grid = (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c);
             out.push(if on_grid { observation[3 + r as usize * GRID + c as usize] } else { 1.0 });
@@ -580,5 +586,13 @@ mod tests {
         assert_eq!((row, col), START_CELL);
         assert_eq!(at(-1, 0), 1.0);
         assert_eq!(at(-(EGO_RADIUS as i64), 0), 1.0, "off the grid counts as wall");
+        // A smaller map is the centre of the full one.
+        let small = egocentric_map(&obs, 2);
+        assert_eq!(small.len(), 3 + 25);
+        for i in 0..5 {
+            for j in 0..5 {
+                assert_eq!(small[3 + i * 5 + j], at(i as i64 - 2, j as i64 - 2));
+            }
+        }
     }
 }
