@@ -39,7 +39,7 @@ for run_dir in sorted(os.listdir(results)):
 configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]
 setting = "; ".join(sorted({run_preset.describe(c) for c in configs})) or "the default CPU preset"
 updates_label = ", ".join(str(u) for u in sorted({run_preset.updates(c) for c in configs})) or "10"
-order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "raps", "flat"] if m in runs]
+order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "raps", "flat", "dac", "bc"] if m in runs]
 with open(os.path.join(root, f"{name}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")
     for m in order:
@@ -81,5 +81,5 @@ with open(os.path.join(root, f"{name}.md"), "w") as f:
             return f"{np.mean(v):.3f}; " + " / ".join(f"{t:.2f}" for t in v) if v else ""
 
         f.write(f"| {m} | {len(finals)} | {np.mean(finals):.3f} | {min(finals):.2f}..{max(finals):.2f} | {np.mean(best):.3f} | {walls} | {column('val')} | {column('train')} |\n")
-    f.write(f"\n![success curves]({task}_success.png)\n")
+    f.write(f"\n![success curves]({name}_success.png)\n")
 print(open(os.path.join(root, f"{name}.md")).read())

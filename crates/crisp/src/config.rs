@@ -31,13 +31,41 @@ pub enum Method {
     /// each; nothing learns at the low level, no demos. Maze only: the paper's table-top
     /// primitives (reach, open, close) change the high level's action space and are not built.
     Raps,
+    /// HAC (Hierarchical Actor-Critic, Levy et al. 2019) on two levels of SAC, no demos: the
+    /// high level learns from hindsight action transitions (the subgoal it asked for replaced
+    /// by what the primitive reached), hindsight goals (HER) and subgoal testing (with
+    /// probability [`TrainConfig::subgoal_test_prob`] a subgoal is tried with the primitive
+    /// acting without noise, and a miss adds a transition with the subgoal asked for, reward
+    /// `-H` and no bootstrap, `H` the high level's horizon).
+    Hac,
     /// One-level SAC over the full horizon.
     Flat,
+    /// DAC (Discriminator Actor-Critic, Kostrikov et al. 2019), the paper's flat baseline
+    /// with demos, in the form CRISP's regularizers take: one-level SAC over the full horizon on
+    /// the sparse reward, its actor also pushed by the LSGAN discriminator of Eq. 2 (weight
+    /// `psi`, Eq. 4) trained on the demos' (state, final goal, action) rows. Kostrikov's DAC
+    /// feeds the discriminator to the critic as a reward instead.
+    Dac,
+    /// Behaviour cloning: one-level policy regressed onto the demos' (state, final goal,
+    /// action) rows (squared error, no Q-filter, no RL term in the actor loss).
+    Bc,
 }
 
 impl Method {
     /// Every method.
-    pub const ALL: [Method; 8] = [Method::CrispIrl, Method::CrispBc, Method::CrispRpl, Method::Rpl, Method::Hier, Method::HierNeg, Method::Raps, Method::Flat];
+    pub const ALL: [Method; 11] = [
+        Method::CrispIrl,
+        Method::CrispBc,
+        Method::CrispRpl,
+        Method::Rpl,
+        Method::Hier,
+        Method::HierNeg,
+        Method::Hac,
+        Method::Raps,
+        Method::Flat,
+        Method::Dac,
+        Method::Bc,
+    ];
 
     /// The name on the command line.
     pub fn name(self) -> &'static str {
@@ -48,19 +76,22 @@ impl Method {
             Method::Rpl => "rpl",
             Method::Hier => "hier",
             Method::HierNeg => "hier-neg",
+            Method::Hac => "hac",
             Method::Raps => "raps",
             Method::Flat => "flat",
+            Method::Dac => "dac",
+            Method::Bc => "bc",
         }
     }
 
     /// Whether the method uses the demos.
     pub fn uses_demos(self) -> bool {
-        matches!(self, Method::CrispIrl | Method::CrispBc | Method::CrispRpl | Method::Rpl)
+        matches!(self, Method::CrispIrl | Method::CrispBc | Method::CrispRpl | Method::Rpl | Method::Dac | Method::Bc)
     }
 
     /// Whether the regularizer is the adversarial (IRL) one; otherwise BC.
     pub fn adversarial(self) -> bool {
-        matches!(self, Method::CrispIrl | Method::CrispRpl)
+        matches!(self, Method::CrispIrl | Method::CrispRpl | Method::Dac)
     }
 
     /// Whether `D_g` comes from PIP (re-parsed every `p` epochs) rather than a fixed window.
@@ -70,7 +101,18 @@ impl Method {
 
     /// Whether the agent is hierarchical.
     pub fn hierarchical(self) -> bool {
-        self != Method::Flat
+        !matches!(self, Method::Flat | Method::Dac | Method::Bc)
+    }
+
+    /// Whether the demos are parsed into subgoals (`D_g`): the hierarchical methods with demos.
+    /// The flat ones (DAC, BC) imitate the demos' steps toward the final goal as they are.
+    pub fn parses_demos(self) -> bool {
+        self.uses_demos() && self.hierarchical()
+    }
+
+    /// Whether the actor learns from the expert alone (BC: no RL term, no Q-filter).
+    pub fn pure_imitation(self) -> bool {
+        self == Method::Bc
     }
 
     /// Whether the low level is the task's hand-designed primitive rather than a learner.
@@ -212,6 +254,9 @@ pub struct TrainConfig {
     pub rpl_window: usize,
     /// HIER-NEG's extra reward when the primitive misses its subgoal (-1).
     pub miss_penalty: f32,
+    /// HAC's subgoal-testing rate `lambda`: the share of training subgoals tried with the
+    /// primitive acting without noise, a miss then penalized by `-H` (0.3, Levy et al.).
+    pub subgoal_test_prob: f64,
     /// Evaluate every this many epochs (and at the end).
     pub eval_every: usize,
     /// Evaluation episodes on the test layouts, deterministic actions (100).
@@ -285,6 +330,7 @@ impl Default for TrainConfig {
             pip_period: 50,
             rpl_window: 15,
             miss_penalty: -1.0,
+            subgoal_test_prob: 0.3,
             eval_every: 50,
             eval_episodes: 100,
             demos: None,
@@ -383,8 +429,10 @@ impl TrainConfig {
         if self.expert_rl_rows >= self.batch_size {
             return Err(format!("expert_rl_rows ({}) must be below batch_size ({})", self.expert_rl_rows, self.batch_size));
         }
-        if !(0.0..=1.0).contains(&self.random_eps) {
-            return Err(format!("random_eps must be in [0, 1], got {}", self.random_eps));
+        for (name, v) in [("random_eps", self.random_eps), ("subgoal_test_prob", self.subgoal_test_prob)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{name} must be in [0, 1], got {v}"));
+            }
         }
         for (name, v) in [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps), ("grid_scale", self.grid_scale)] {
             if !v.is_finite() || v < 0.0 {

@@ -327,7 +327,12 @@ impl Trainer {
             Vec::new()
         };
         let regularized = config.method.uses_demos();
-        let sac_for = |base: &SacConfig| SacConfig { rl_weight: if regularized { config.rl_weight } else { 1.0 }, ..base.clone() };
+        let rl_weight = match (config.method.pure_imitation(), regularized) {
+            (true, _) => 0.0,
+            (false, true) => config.rl_weight,
+            (false, false) => 1.0,
+        };
+        let sac_for = |base: &SacConfig| SacConfig { rl_weight, ..base.clone() };
         let seed = config.seed;
         // The primitive of a hierarchy relabels within its own reach (0: no window, which
         // `with_future_window` takes care of); a flat agent over the whole episode.
@@ -440,11 +445,25 @@ impl Trainer {
         Ok(parsed)
     }
 
+    /// The expert rows of a flat method with demos (DAC, BC): every demo step, toward the demo's
+    /// final goal.
+    fn flat_expert_rows(&mut self) {
+        self.low_expert.clear();
+        for demo in &self.demos {
+            for t in 0..demo.actions.len() {
+                self.low_expert.push((demo.observations[t].clone(), demo.desired_goals[t].clone(), demo.actions[t].clone()));
+            }
+        }
+    }
+
     /// Runs one epoch: maybe rebuild `D_g`, collect an episode, update both levels, maybe
     /// evaluate.
     pub fn step_epoch(&mut self) -> Result<EpochReport, TrainError> {
         let mut report = EpochReport::default();
-        let rebuild = self.config.method.uses_demos() && (self.epoch == 0 || (self.config.method.uses_pip() && self.epoch.is_multiple_of(self.config.pip_period)));
+        if self.epoch == 0 && self.config.method.uses_demos() && !self.config.method.parses_demos() {
+            self.flat_expert_rows();
+        }
+        let rebuild = self.config.method.parses_demos() && (self.epoch == 0 || (self.config.method.uses_pip() && self.epoch.is_multiple_of(self.config.pip_period)));
         if rebuild {
             let parsed = self.rebuild_d_g()?;
             report.metrics.pip = Some(pip::stats(&self.demos, &parsed, &self.spec.subgoal_metric));
@@ -505,7 +524,12 @@ impl Trainer {
         push_state(&mut r.high, &obs);
         // Deterministic actions draw nothing from the stream, so evaluation leaves it as it was.
         let rng = &mut self.rng;
+        let hac = self.config.method == Method::Hac;
         for _ in 0..h_steps {
+            // HAC's subgoal testing: this subgoal is tried with the primitive acting as in
+            // evaluation, and a miss is penalized.
+            let testing = hac && explore && rng.random_bool(self.config.subgoal_test_prob);
+            let (start_obs, start_achieved) = (obs.observation.clone(), obs.achieved_goal.clone());
             let (subgoal, high_action) = match &self.high {
                 Some(high) => {
                     let a = if explore {
@@ -521,7 +545,7 @@ impl Trainer {
             for _ in 0..low_budget {
                 let a = if let Some(primitive) = &self.scripted {
                     primitive.act(&obs.observation, &subgoal)
-                } else if explore {
+                } else if explore && !testing {
                     self.low.explore(&obs.observation, &subgoal, &self.config, rng)
                 } else {
                     self.low.act(&obs.observation, &subgoal, true, rng)
@@ -545,7 +569,7 @@ impl Trainer {
                 r.high.goals.extend_from_slice(&obs.desired_goal);
                 // Hindsight action (HAC): the transition says the high level asked for what the
                 // primitive reached, so it stays true whatever the primitive becomes.
-                if self.config.high_hindsight_action && !reached {
+                if (self.config.high_hindsight_action || hac) && !reached {
                     r.high.actions.extend(self.goals.to_action(&obs.achieved_goal));
                 } else {
                     r.high.actions.extend_from_slice(&high_action);
@@ -554,6 +578,17 @@ impl Trainer {
                 r.high.penalties.push(miss);
                 r.high.len += 1;
                 push_state(&mut r.high, &obs);
+                if testing && !reached {
+                    r.high_tests.push(ReplayEpisode {
+                        obs: [start_obs, obs.observation.clone()].concat(),
+                        achieved: [start_achieved, obs.achieved_goal.clone()].concat(),
+                        goals: obs.desired_goal.clone(),
+                        actions: high_action.clone(),
+                        penalties: vec![-(self.spec.high_level_horizon as f32)],
+                        len: 1,
+                        terminal: true,
+                    });
+                }
                 r.subgoals.push(subgoal);
                 r.reached_states.push(obs.achieved_goal.clone());
             }
@@ -576,6 +611,9 @@ impl Trainer {
             high.update_obs_norm(&r.high.obs);
             high.goal_norm.update(&r.high.goals);
             high.replay.push(r.high);
+            for test in r.high_tests {
+                high.replay.push(test);
+            }
         }
         // A hand-designed primitive learns nothing: its level keeps an empty replay.
         if self.scripted.is_none() {
@@ -621,7 +659,7 @@ impl Trainer {
                     actions: s.actions,
                     rewards: s.rewards,
                     next_obs: level.input(&s.next_obs, &s.goals),
-                    dones: vec![0.0; s.len],
+                    dones: s.dones,
                 };
                 let losses = if regularized && !rows.is_empty() {
                     let n = config.expert_batch.min(rows.len()).max(1);
@@ -647,7 +685,10 @@ impl Trainer {
                         level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                     } else {
                         let device = level.sac.device().clone();
-                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.in_dim(), action_dim: level.action_dim, weight: psi, q_filter: true, device: &device };
+                        // BC alone regresses onto the expert everywhere, at unit weight.
+                        let pure = config.method.pure_imitation();
+                        let weight = if pure { 1.0 } else { psi };
+                        let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.in_dim(), action_dim: level.action_dim, weight, q_filter: !pure, device: &device };
                         level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                     }
                 } else {
@@ -756,6 +797,8 @@ struct Rollout {
     /// Each proposed subgoal, and the state the primitive reached for it.
     subgoals: Vec<Vec<f32>>,
     reached_states: Vec<Vec<f32>>,
+    /// HAC's penalty transitions: the subgoals tested and missed.
+    high_tests: Vec<ReplayEpisode>,
     /// How many subgoals the primitive reached.
     reached_count: usize,
     steps: usize,
@@ -849,6 +892,33 @@ mod tests {
             desired_goals: vec![vec![99.0]; len + 1],
             actions: (0..len).map(|t| vec![10.0 * t as f32]).collect(),
         }
+    }
+
+    #[test]
+    fn hac_penalizes_each_tested_and_missed_subgoal_with_minus_h_and_no_bootstrap() {
+        let config = |method, p| TrainConfig { method, subgoal_test_prob: p, ..TrainConfig::smoke() };
+        let mut hac = Trainer::new(config(Method::Hac, 1.0)).expect("hac");
+        let r = hac.rollout(0, None, true).expect("rollout");
+        let missed = r.subgoals.len() - r.reached_count;
+        assert!(missed > 0, "an untrained primitive misses subgoals");
+        assert_eq!(r.high_tests.len(), missed, "every subgoal is tested, every miss penalized");
+        let h = hac.spec.high_level_horizon as f32;
+        for t in &r.high_tests {
+            assert!(t.terminal && t.len == 1 && t.penalties == [-h], "{t:?}");
+        }
+        // The penalty keeps the subgoal asked for; the hindsight transition says what was reached.
+        let missed_at: Vec<usize> = r.subgoals.iter().zip(&r.reached_states).enumerate().filter(|(_, (g, s))| !hac.env.subgoal_reached(s, g)).map(|(i, _)| i).collect();
+        let ad = hac.spec.goal_dim;
+        for (t, &i) in r.high_tests.iter().zip(&missed_at) {
+            assert_eq!(r.high.actions[i * ad..(i + 1) * ad], hac.goals.to_action(&r.reached_states[i])[..]);
+            assert_eq!(hac.goals.to_goal(&t.actions), r.subgoals[i]);
+        }
+        let mut untested = Trainer::new(config(Method::Hac, 0.0)).expect("hac");
+        assert!(untested.rollout(0, None, true).expect("rollout").high_tests.is_empty());
+        let mut hier = Trainer::new(config(Method::Hier, 1.0)).expect("hier");
+        assert!(hier.rollout(0, None, true).expect("rollout").high_tests.is_empty(), "only HAC tests subgoals");
+        let evaluation = hac.rollout(0, None, false).expect("rollout");
+        assert!(evaluation.high_tests.is_empty(), "evaluation tests nothing");
     }
 
     #[test]

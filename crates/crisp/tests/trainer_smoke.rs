@@ -47,10 +47,18 @@ fn every_method_runs_a_few_epochs() {
         assert!(last.test_success.is_some(), "{method}: evaluated at the end");
         assert!(last.env_steps > 0);
         assert!(last.low.critic.is_finite() && last.low.actor.is_finite(), "{method}: {last:?}");
-        assert_eq!(last.high.is_some(), method != Method::Flat, "{method}");
-        assert_eq!(last.subgoal_reach.is_some(), method != Method::Flat, "{method}");
+        let flat = matches!(method, Method::Flat | Method::Dac | Method::Bc);
+        assert_eq!(last.high.is_some(), !flat, "{method}");
+        assert_eq!(last.subgoal_reach.is_some(), !flat, "{method}");
         assert!(last.subgoal_reach.is_none_or(|r| (0.0..=1.0).contains(&r)));
-        assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl), "{method}");
+        assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl | Method::Dac), "{method}");
+        // The flat methods with demos imitate them through the regularizer term.
+        if matches!(method, Method::Dac | Method::Bc) {
+            assert!(last.low.regularizer > 0.0, "{method}: {last:?}");
+        }
+        if method == Method::Flat {
+            assert_eq!(last.low.regularizer, 0.0, "{method}: {last:?}");
+        }
         // RAPS's primitive is scripted: its level never updates.
         assert_eq!(metrics.iter().all(|m| m.low == SacLosses::default()), method == Method::Raps, "{method}");
         let rebuilt = metrics.iter().filter(|m| m.pip.is_some()).count();
@@ -123,4 +131,17 @@ fn the_low_level_can_have_its_own_regularizer_weight() {
     let (shared, own) = (first(base.clone()), first(TrainConfig { low_psi: Some(0.0), ..base }));
     assert_eq!(shared.high, own.high);
     assert_ne!(shared.low.actor, own.low.actor);
+}
+
+#[test]
+fn bc_regresses_onto_the_demos_and_dac_trains_its_discriminator_on_them() {
+    let config = |method| TrainConfig { epochs: 30, updates_per_epoch: 5, eval_every: 30, eval_episodes: 1, ..tiny(method, 3) };
+    let bc = run(config(Method::Bc));
+    let first: f32 = bc[..3].iter().map(|m| m.low.regularizer).sum::<f32>() / 3.0;
+    let last: f32 = bc[bc.len() - 3..].iter().map(|m| m.low.regularizer).sum::<f32>() / 3.0;
+    assert!(last < 0.5 * first, "the BC loss falls as the policy fits the demos: {first} -> {last}");
+    let dac = run(config(Method::Dac));
+    let d = dac.last().and_then(|m| m.disc_low.clone()).expect("DAC has a discriminator");
+    // LSGAN targets 1 for the expert and 0 for the policy: trained, it tells them apart.
+    assert!(d.expert_mean > d.policy_mean, "{d:?}");
 }

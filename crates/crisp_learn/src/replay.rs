@@ -27,6 +27,9 @@ pub struct ReplayEpisode {
     pub penalties: Vec<f32>,
     /// Number of transitions `T`.
     pub len: usize,
+    /// Whether the last transition ends the episode: its critic target does not bootstrap
+    /// (HAC's subgoal-testing penalty transitions, which HAC discounts by 0). `false` otherwise.
+    pub terminal: bool,
 }
 
 /// A sampled transition batch, before normalization.
@@ -44,6 +47,8 @@ pub struct Sample {
     pub rewards: Vec<f32>,
     /// `[len, obs_dim]`.
     pub next_obs: Vec<f32>,
+    /// `[len]`: 1 where the transition ends its episode ([`ReplayEpisode::terminal`]), else 0.
+    pub dones: Vec<f32>,
 }
 
 impl Sample {
@@ -55,6 +60,7 @@ impl Sample {
         self.actions.extend(other.actions);
         self.rewards.extend(other.rewards);
         self.next_obs.extend(other.next_obs);
+        self.dones.extend(other.dones);
     }
 }
 
@@ -162,6 +168,7 @@ impl Replay {
             s.actions.extend_from_slice(&ep.actions[t * ad..(t + 1) * ad]);
             s.goals.extend_from_slice(goal);
             s.rewards.push(reward(next_achieved, goal) + ep.penalties.get(t).copied().unwrap_or(0.0));
+            s.dones.push(if ep.terminal && t + 1 == ep.len { 1.0 } else { 0.0 });
         }
         s
     }
@@ -171,6 +178,7 @@ impl Replay {
     /// Stores every episode under `prefix` as concatenated arrays plus their lengths.
     pub fn save(&self, prefix: &str, archive: &mut Archive) {
         let mut lens = Vec::with_capacity(self.episodes.len());
+        let terminal: Vec<u64> = self.episodes.iter().map(|e| u64::from(e.terminal)).collect();
         let (mut obs, mut achieved, mut goals, mut actions, mut penalties) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for e in &self.episodes {
             lens.push(e.len as u64);
@@ -182,6 +190,7 @@ impl Replay {
         }
         let flat = |data: Vec<f32>| Array::F32 { shape: vec![data.len()], data };
         archive.buffers.insert(format!("{prefix}.lens"), Array::U64 { shape: vec![lens.len()], data: lens });
+        archive.buffers.insert(format!("{prefix}.terminal"), Array::U64 { shape: vec![terminal.len()], data: terminal });
         for (name, data) in [("obs", obs), ("achieved", achieved), ("goals", goals), ("actions", actions), ("penalties", penalties)] {
             archive.buffers.insert(format!("{prefix}.{name}"), flat(data));
         }
@@ -202,9 +211,15 @@ impl Replay {
         let goals = get("goals", goal_total * gd)?;
         let actions = get("actions", total * ad)?;
         let penalties = get("penalties", total)?;
+        // Checkpoints from before terminal episodes existed hold none.
+        let terminal_name = format!("{prefix}.terminal");
+        let terminal = if archive.buffers.contains_key(&terminal_name) { archive.u64s(&terminal_name)?.to_vec() } else { vec![0; n] };
+        if terminal.len() != n {
+            return Err(archive.state_error(format!("{prefix}.terminal: {} flags for {n} episodes", terminal.len())));
+        }
         self.clear();
         let (mut o, mut g, mut t) = (0, 0, 0);
-        for &len in lens {
+        for (&len, &end) in lens.iter().zip(&terminal) {
             let len = len as usize;
             let gr = goal_rows(len);
             self.episodes.push_back(ReplayEpisode {
@@ -214,6 +229,7 @@ impl Replay {
                 actions: actions[t * ad..(t + len) * ad].to_vec(),
                 penalties: penalties[t..t + len].to_vec(),
                 len,
+                terminal: end != 0,
             });
             o += len + 1;
             g += gr;
@@ -242,6 +258,7 @@ mod tests {
             actions: vec![1.0; len],
             penalties: vec![0.0; len],
             len,
+            terminal: false,
         }
     }
 
@@ -294,5 +311,29 @@ mod tests {
             r.push(line_episode(10));
         }
         assert_eq!(r.len(), 20);
+    }
+
+    #[test]
+    fn a_terminal_episode_ends_in_a_done_and_keeps_its_flag_through_a_checkpoint() {
+        let mut r = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false);
+        r.push(line_episode(3));
+        r.push(ReplayEpisode { penalties: vec![-15.0], terminal: true, ..line_episode(1) });
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let reward = |_: &[f32], _: &[f32]| -1.0;
+        let s = r.sample(400, 0.0, &mut rng, &reward);
+        for i in 0..s.len {
+            // Only the penalty transition (reward -1 - 15) is terminal.
+            assert_eq!(s.dones[i] == 1.0, s.rewards[i] == -16.0, "row {i}: done {} reward {}", s.dones[i], s.rewards[i]);
+        }
+        assert!(s.dones.contains(&1.0) && s.dones.contains(&0.0));
+        let mut archive = Archive::default();
+        r.save("high", &mut archive);
+        let mut back = Replay::new(Dims { obs: 1, goal: 1, action: 1 }, 1000, false);
+        back.load("high", &archive).expect("loads");
+        assert_eq!(back.episodes, r.episodes);
+        // A checkpoint written before the flag existed loads with no terminal episode.
+        archive.buffers.remove("high.terminal");
+        back.load("high", &archive).expect("loads without flags");
+        assert!(back.episodes.iter().all(|e| !e.terminal));
     }
 }
