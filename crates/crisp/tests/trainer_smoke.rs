@@ -145,3 +145,14 @@ fn bc_regresses_onto_the_demos_and_dac_trains_its_discriminator_on_them() {
     // LSGAN targets 1 for the expert and 0 for the policy: trained, it tells them apart.
     assert!(d.expert_mean > d.policy_mean, "{d:?}");
 }
+
+#[test]
+fn rates_outside_zero_one_are_refused_by_name() {
+    for (config, name) in [
+        (TrainConfig { subgoal_test_prob: 1.5, ..TrainConfig::default() }, "subgoal_test_prob"),
+        (TrainConfig { random_eps: -0.1, ..TrainConfig::default() }, "random_eps"),
+    ] {
+        let err = Trainer::new(config).expect_err("invalid");
+        assert!(err.to_string().contains(&format!("{name} must be in [0, 1]")), "{err}");
+    }
+}
