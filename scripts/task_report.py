@@ -39,7 +39,7 @@ for run_dir in sorted(os.listdir(results)):
 configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]
 setting = "; ".join(sorted({run_preset.describe(c) for c in configs})) or "the default CPU preset"
 updates_label = ", ".join(str(u) for u in sorted({run_preset.updates(c) for c in configs})) or "10"
-order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "raps", "flat", "dac", "bc"] if m in runs]
+order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "hac", "saga", "raps", "flat", "dac", "bc"] if m in runs]
 with open(os.path.join(root, f"{name}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")
     for m in order:

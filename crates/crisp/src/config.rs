@@ -38,6 +38,13 @@ pub enum Method {
     /// acting without noise, and a miss adds a transition with the subgoal asked for, reward
     /// `-H` and no bootstrap, `H` the high level's horizon).
     Hac,
+    /// SAGA (state-conditioned adversarial subgoal generation, Wang et al. 2023) on two levels
+    /// of SAC, no demos: a discriminator tells the high level's subgoals from the states the
+    /// current primitive reached from the same states (the newest
+    /// [`TrainConfig::saga_recent_episodes`] high-level episodes), and the high level is pushed
+    /// toward subgoals it cannot tell apart: CRISP-IRL's high-level term (Eq. 1, 3, same
+    /// weights) with the primitive's own reach in place of `D_g`.
+    Saga,
     /// One-level SAC over the full horizon.
     Flat,
     /// DAC (Discriminator Actor-Critic, Kostrikov et al. 2019), the paper's flat baseline
@@ -53,7 +60,7 @@ pub enum Method {
 
 impl Method {
     /// Every method.
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 12] = [
         Method::CrispIrl,
         Method::CrispBc,
         Method::CrispRpl,
@@ -61,6 +68,7 @@ impl Method {
         Method::Hier,
         Method::HierNeg,
         Method::Hac,
+        Method::Saga,
         Method::Raps,
         Method::Flat,
         Method::Dac,
@@ -77,6 +85,7 @@ impl Method {
             Method::Hier => "hier",
             Method::HierNeg => "hier-neg",
             Method::Hac => "hac",
+            Method::Saga => "saga",
             Method::Raps => "raps",
             Method::Flat => "flat",
             Method::Dac => "dac",
@@ -108,6 +117,16 @@ impl Method {
     /// The flat ones (DAC, BC) imitate the demos' steps toward the final goal as they are.
     pub fn parses_demos(self) -> bool {
         self.uses_demos() && self.hierarchical()
+    }
+
+    /// Whether the high level carries a regularizer: the methods with demos, and SAGA's.
+    pub fn regularizes_high(self) -> bool {
+        self.hierarchical() && (self.uses_demos() || self == Method::Saga)
+    }
+
+    /// Whether the high level's regularizer is adversarial (a discriminator at the high level).
+    pub fn high_adversarial(self) -> bool {
+        self.hierarchical() && (self.adversarial() || self == Method::Saga)
     }
 
     /// Whether the actor learns from the expert alone (BC: no RL term, no Q-filter).
@@ -257,6 +276,10 @@ pub struct TrainConfig {
     /// HAC's subgoal-testing rate `lambda`: the share of training subgoals tried with the
     /// primitive acting without noise, a miss then penalized by `-H` (0.3, Levy et al.).
     pub subgoal_test_prob: f64,
+    /// SAGA's window: the discriminator's "achievable" subgoals are the states the primitive
+    /// reached in the newest this many high-level episodes (20; the current primitive's reach,
+    /// as SAGA relabels from recent low-level trajectories).
+    pub saga_recent_episodes: usize,
     /// Evaluate every this many epochs (and at the end).
     pub eval_every: usize,
     /// Evaluation episodes on the test layouts, deterministic actions (100).
@@ -331,6 +354,7 @@ impl Default for TrainConfig {
             rpl_window: 15,
             miss_penalty: -1.0,
             subgoal_test_prob: 0.3,
+            saga_recent_episodes: 20,
             eval_every: 50,
             eval_episodes: 100,
             demos: None,
@@ -420,6 +444,7 @@ impl TrainConfig {
             ("eval_every", self.eval_every),
             ("pip.reach_budget", self.pip.reach_budget),
             ("train_instances", self.train_instances),
+            ("saga_recent_episodes", self.saga_recent_episodes),
         ];
         for (name, v) in positive {
             if v == 0 {

@@ -326,26 +326,24 @@ impl Trainer {
         } else {
             Vec::new()
         };
-        let regularized = config.method.uses_demos();
-        let rl_weight = match (config.method.pure_imitation(), regularized) {
+        let rl_weight = |regularized: bool| match (config.method.pure_imitation(), regularized) {
             (true, _) => 0.0,
             (false, true) => config.rl_weight,
             (false, false) => 1.0,
         };
-        let sac_for = |base: &SacConfig| SacConfig { rl_weight, ..base.clone() };
+        let sac_for = |base: &SacConfig, regularized: bool| SacConfig { rl_weight: rl_weight(regularized), ..base.clone() };
         let seed = config.seed;
         // The primitive of a hierarchy relabels within its own reach (0: no window, which
         // `with_future_window` takes care of); a flat agent over the whole episode.
         let low_window = config.method.hierarchical().then_some(config.low_her_window);
-        let low = Level::new(&spec, spec.action_dim, sac_for(&config.low), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
-        let high = config
-            .method
-            .hierarchical()
-            .then(|| Level::new(&spec, spec.goal_dim, sac_for(&config.high), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
-        let adversarial = config.method.adversarial();
+        let low = Level::new(&spec, spec.action_dim, sac_for(&config.low, config.method.uses_demos()), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
+        let high = config.method.hierarchical().then(|| {
+            Level::new(&spec, spec.goal_dim, sac_for(&config.high, config.method.regularizes_high()), &config, None, seed.wrapping_mul(2).wrapping_add(2))
+        });
         let in_dim = low.in_dim();
-        let disc_low = adversarial.then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
-        let disc_high = (adversarial && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.discriminator.clone(), seed ^ 0xd15c_0002));
+        let disc_low = config.method.adversarial().then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
+        let disc_high = (config.method.high_adversarial() && high.is_some())
+            .then(|| Discriminator::new(in_dim, spec.goal_dim, config.discriminator.clone(), seed ^ 0xd15c_0002));
         let goals = GoalBox { low: spec.goal_low.clone(), high: spec.goal_high.clone() };
         let mut trainer = Self {
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -445,6 +443,20 @@ impl Trainer {
         Ok(parsed)
     }
 
+    /// SAGA's "achievable" subgoals: from every state of the newest high-level episodes, the
+    /// state the primitive reached from it, as a high-level action toward that episode's goal.
+    fn saga_rows(&mut self) {
+        self.high_expert.clear();
+        let Some(high) = &self.high else { return };
+        let (od, gd) = (high.obs_dim, high.goal_dim);
+        for ep in high.replay.recent(self.config.saga_recent_episodes) {
+            for t in 0..ep.len {
+                let reached = &ep.achieved[(t + 1) * gd..(t + 2) * gd];
+                self.high_expert.push((ep.obs[t * od..(t + 1) * od].to_vec(), ep.goals[..gd].to_vec(), self.goals.to_action(reached)));
+            }
+        }
+    }
+
     /// The expert rows of a flat method with demos (DAC, BC): every demo step, toward the demo's
     /// final goal.
     fn flat_expert_rows(&mut self) {
@@ -475,6 +487,9 @@ impl Trainer {
         let rollout_s = t0.elapsed().as_secs_f32();
         self.env_steps += steps as u64;
 
+        if self.config.method == Method::Saga {
+            self.saga_rows();
+        }
         let t1 = Instant::now();
         let (low, high, disc_low, disc_high) = self.update()?;
         let update_s = t1.elapsed().as_secs_f32();
@@ -635,12 +650,17 @@ impl Trainer {
         let subgoal_reward = sparse_reward(&self.spec.subgoal_metric, threshold);
         let low_reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync) = if self.high.is_some() { &subgoal_reward } else { &goal_reward };
         let high_reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync) = &goal_reward;
-        let adversarial = config.method.adversarial();
-        let regularized = config.method.uses_demos();
         let (low_rows, high_rows) = (&self.low_expert, &self.high_expert);
         let low_psi = config.low_psi.unwrap_or(config.psi);
         let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
-        let run_level = |level: &mut Level, disc: &mut Option<Discriminator>, rows: &[ExpertRow], reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync), psi: f32| -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
+        let (low_flags, high_flags) = ((config.method.uses_demos(), config.method.adversarial()), (config.method.regularizes_high(), config.method.high_adversarial()));
+        let run_level = |level: &mut Level,
+                         disc: &mut Option<Discriminator>,
+                         rows: &[ExpertRow],
+                         reward: &(dyn Fn(&[f32], &[f32]) -> f32 + Sync),
+                         psi: f32,
+                         (regularized, adversarial): (bool, bool)|
+         -> Result<(SacLosses, Option<DiscriminatorStats>), TrainError> {
             let mut sum = SacLosses::default();
             let mut dsum: Option<DiscriminatorStats> = None;
             let p = if config.her_k > 0 { future_p(config.her_k) } else { 0.0 };
@@ -714,15 +734,16 @@ impl Trainer {
         };
         // The web has no threads: the levels update one after the other there.
         #[cfg(target_arch = "wasm32")]
-        let (low_result, high_result) = (run_level(low, disc_low, low_rows, low_reward, low_psi), high.as_mut().map(|h| run_level(h, disc_high, high_rows, high_reward, config.psi)));
+        let (low_result, high_result) =
+            (run_level(low, disc_low, low_rows, low_reward, low_psi, low_flags), high.as_mut().map(|h| run_level(h, disc_high, high_rows, high_reward, config.psi, high_flags)));
         #[cfg(not(target_arch = "wasm32"))]
         let (low_result, high_result) = std::thread::scope(|scope| {
             let high_thread = high.as_mut().map(|h| {
                 std::thread::Builder::new()
                     .name("crisp-update-high".into())
-                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows, high_reward, config.psi))
+                    .spawn_scoped(scope, || run_level(h, disc_high, high_rows, high_reward, config.psi, high_flags))
             });
-            let low_result = run_level(low, disc_low, low_rows, low_reward, low_psi);
+            let low_result = run_level(low, disc_low, low_rows, low_reward, low_psi, low_flags);
             let high_result = match high_thread {
                 Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| Err(TrainError::Config("the high-level update thread panicked".into())))),
                 Some(Err(e)) => Some(Err(TrainError::Config(format!("cannot start the high-level update thread: {e}")))),
@@ -919,6 +940,27 @@ mod tests {
         assert!(hier.rollout(0, None, true).expect("rollout").high_tests.is_empty(), "only HAC tests subgoals");
         let evaluation = hac.rollout(0, None, false).expect("rollout");
         assert!(evaluation.high_tests.is_empty(), "evaluation tests nothing");
+    }
+
+    #[test]
+    fn sagas_discriminator_learns_from_what_the_primitive_reached_in_the_newest_episodes() {
+        let mut saga = Trainer::new(TrainConfig { method: Method::Saga, saga_recent_episodes: 2, epochs: 3, ..TrainConfig::smoke() }).expect("saga");
+        let mut reached = Vec::new();
+        for _ in 0..3 {
+            let report = saga.step_epoch().expect("epoch");
+            assert!(report.metrics.disc_high.is_some() && report.pip.is_none(), "a high-level discriminator, no demos to parse");
+            let newest: Vec<_> = saga.high.as_ref().expect("high").replay.recent(2).cloned().collect();
+            reached.push(newest);
+        }
+        // The rows of the last update: the newest two episodes, each state toward what was reached.
+        let newest = reached.last().expect("epochs");
+        let gd = saga.spec.goal_dim;
+        let want: Vec<Vec<f32>> = newest.iter().flat_map(|ep| (0..ep.len).map(move |t| ep.achieved[(t + 1) * gd..(t + 2) * gd].to_vec())).collect();
+        assert_eq!(saga.high_expert.len(), want.len());
+        for (row, w) in saga.high_expert.iter().zip(&want) {
+            assert_eq!(row.2, saga.goals.to_action(w));
+        }
+        assert!(saga.low_expert.is_empty() && saga.disc_low.is_none(), "SAGA's primitive is plain SAC");
     }
 
     #[test]

@@ -52,6 +52,7 @@ fn every_method_runs_a_few_epochs() {
         assert_eq!(last.subgoal_reach.is_some(), !flat, "{method}");
         assert!(last.subgoal_reach.is_none_or(|r| (0.0..=1.0).contains(&r)));
         assert_eq!(last.disc_low.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl | Method::Dac), "{method}");
+        assert_eq!(last.disc_high.is_some(), matches!(method, Method::CrispIrl | Method::CrispRpl | Method::Saga), "{method}");
         // The flat methods with demos imitate them through the regularizer term.
         if matches!(method, Method::Dac | Method::Bc) {
             assert!(last.low.regularizer > 0.0, "{method}: {last:?}");

@@ -68,7 +68,7 @@ enum Command {
         /// The task (maze, pick, bin, hollow, rope, kitchen).
         #[arg(long, default_value = "maze")]
         task: TaskKind,
-        /// crisp-irl, crisp-bc, crisp-rpl, rpl, hier, hier-neg, hac, raps (maze only), flat, dac or bc.
+        /// crisp-irl, crisp-bc, crisp-rpl, rpl, hier, hier-neg, hac, saga, raps (maze only), flat, dac or bc.
         #[arg(long, default_value = "crisp-irl")]
         method: crisp::config::Method,
         /// Seed of the run.

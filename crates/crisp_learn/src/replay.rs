@@ -108,6 +108,11 @@ impl Replay {
         self.future_window
     }
 
+    /// The `n` newest episodes, newest first.
+    pub fn recent(&self, n: usize) -> impl Iterator<Item = &ReplayEpisode> {
+        self.episodes.iter().rev().take(n)
+    }
+
     /// Stored transitions.
     pub fn len(&self) -> usize {
         self.transitions
