@@ -4,7 +4,6 @@ episodes and the state the primitive reached for it; the `nonstationarity` colum
 metrics.csv), mean over seeds at every evaluation, per hierarchical method.
 Usage: nonstationarity_report.py OUT_NAME TITLE RESULTS_DIR... (folders of <method>-seed<k>/)
 Writes docs/results/OUT_NAME.md and OUT_NAME.png next to the results folders."""
-import csv
 import os
 import sys
 
@@ -14,19 +13,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from run_metrics import runs_in
+
 out_name, title, dirs = sys.argv[1], sys.argv[2], sys.argv[3:]
 root = os.path.dirname(dirs[0].rstrip("/"))
 runs = {}
 for d in dirs:
-    for run_dir in sorted(os.listdir(d)):
-        path = os.path.join(d, run_dir, "metrics.csv")
-        if not os.path.isfile(path):
-            continue
-        method, seed = run_dir.rsplit("-seed", 1)
-        rows = [r for r in csv.DictReader(open(path)) if r["nonstationarity"] != ""]
+    for method, seed, _, rows in runs_in(d, "nonstationarity"):
         if not rows:
             continue  # a flat method proposes no subgoals
-        runs.setdefault(method, {})[int(seed)] = {
+        runs.setdefault(method, {})[seed] = {
             "epoch": [int(r["epoch"]) for r in rows],
             "dist": [float(r["nonstationarity"]) for r in rows],
             "success": [float(r["test_success"]) for r in rows],

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import run_preset
+from run_metrics import runs_in
 
 results, epochs, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 task = sys.argv[4] if len(sys.argv) > 4 else "maze"
@@ -20,12 +21,8 @@ name = sys.argv[5] if len(sys.argv) > 5 else task
 title = {"maze": "Maze", "pick": "Pick and place", "bin": "Bin", "hollow": "Hollow", "rope": "Rope", "kitchen": "Kitchen"}.get(task, task)
 root = os.path.dirname(results.rstrip("/"))
 runs = {}
-for run_dir in sorted(os.listdir(results)):
-    path = os.path.join(results, run_dir, "metrics.csv")
-    if not os.path.isfile(path):
-        continue
-    method, seed = run_dir.rsplit("-seed", 1)
-    rows = [r for r in csv.DictReader(open(path)) if r["test_success"] != ""]
+for method, seed, run_path, rows in runs_in(results, "test_success"):
+    run_dir = os.path.basename(run_path)
     wall = open(os.path.join(results, run_dir, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, run_dir, "wall_seconds")) else ""
     def final_eval(file):
         # One number written by bench_task.sh's `crisp eval` of the final checkpoint, if any.
