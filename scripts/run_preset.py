@@ -14,7 +14,8 @@ def describe(config):
     hidden = low.get("hidden", [256, 256, 256])
     net = f"{len(hidden)}x{hidden[0]}" if len(set(hidden)) == 1 else "-".join(map(str, hidden))
     grid = config.get("grid_scale", 1.0)
-    scaled = f", grid inputs x {grid:g}" if grid != 1.0 else ""
+    # Only the maze's observation has a wall grid for the factor to scale.
+    scaled = f", grid inputs x {grid:g}" if grid != 1.0 and config.get("task", "maze") == "maze" else ""
     return f"{net} {low.get('activation', 'relu').lower()}, batch {config.get('batch_size', 256)}, {updates(config)} updates per level per epoch{scaled}"
 
 
