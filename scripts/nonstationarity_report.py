@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from run_metrics import runs_in
+from run_metrics import ordered, runs_in
 
 out_name, title, dirs = sys.argv[1], sys.argv[2], sys.argv[3:]
 root = os.path.dirname(dirs[0].rstrip("/"))
@@ -28,8 +28,7 @@ for d in dirs:
             "success": [float(r["test_success"]) for r in rows],
         }
 
-known = ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "hac", "saga", "raps"]
-order = [m for m in known if m in runs] + sorted(m for m in runs if m not in known)
+order = ordered(runs)
 
 
 def curve(method, key):

@@ -3,6 +3,14 @@ metrics.csv (as `crisp train` writes it)."""
 import csv
 import os
 
+# Every method, in the order the reports list them (`crisp::config::Method::ALL`).
+METHOD_ORDER = ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "hac", "saga", "raps", "flat", "dac", "bc"]
+
+
+def ordered(methods):
+    """`methods` in METHOD_ORDER, any unknown ones after them, sorted."""
+    return [m for m in METHOD_ORDER if m in methods] + sorted(m for m in methods if m not in METHOD_ORDER)
+
 
 def runs_in(results, column):
     """(method, seed, run folder, rows) for every run under `results`, sorted by folder name;

@@ -2,7 +2,6 @@
 <task>_curves.csv and <task>_success.png (mean over seeds with a min-max band, as the paper's
 figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK [NAME]
 NAME (default TASK) names the outputs: <NAME>.md, <NAME>_curves.csv, <NAME>_success.png."""
-import csv
 import os
 import sys
 
@@ -13,7 +12,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import run_preset
-from run_metrics import runs_in
+from run_metrics import ordered, runs_in
 
 results, epochs, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 task = sys.argv[4] if len(sys.argv) > 4 else "maze"
@@ -22,21 +21,20 @@ title = {"maze": "Maze", "pick": "Pick and place", "bin": "Bin", "hollow": "Holl
 root = os.path.dirname(results.rstrip("/"))
 runs = {}
 for method, seed, run_path, rows in runs_in(results, "test_success"):
-    run_dir = os.path.basename(run_path)
-    wall = open(os.path.join(results, run_dir, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(results, run_dir, "wall_seconds")) else ""
+    wall = open(os.path.join(run_path, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(run_path, "wall_seconds")) else ""
     def final_eval(file):
         # One number written by bench_task.sh's `crisp eval` of the final checkpoint, if any.
-        p = os.path.join(results, run_dir, file)
+        p = os.path.join(run_path, file)
         text = open(p).read().strip() if os.path.isfile(p) else ""
         return float(text) if text else None
 
     train, val = final_eval("train_success"), final_eval("val_success")
-    runs.setdefault(method, []).append({"seed": int(seed), "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall, "train": train, "val": val})
+    runs.setdefault(method, []).append({"seed": seed, "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall, "train": train, "val": val})
 
 configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]
 setting = "; ".join(sorted({run_preset.describe(c) for c in configs})) or "the default CPU preset"
 updates_label = ", ".join(str(u) for u in sorted({run_preset.updates(c) for c in configs})) or "10"
-order = [m for m in ["crisp-irl", "crisp-bc", "crisp-rpl", "rpl", "hier", "hier-neg", "hac", "saga", "raps", "flat", "dac", "bc"] if m in runs]
+order = ordered(runs)
 with open(os.path.join(root, f"{name}_curves.csv"), "w") as f:
     f.write("method,epoch,seeds,mean_success,min_success,max_success\n")
     for m in order:
