@@ -544,7 +544,7 @@ impl Trainer {
             // HAC's subgoal testing: this subgoal is tried with the primitive acting as in
             // evaluation, and a miss is penalized.
             let testing = hac && explore && rng.random_bool(self.config.subgoal_test_prob);
-            let (start_obs, start_achieved) = (obs.observation.clone(), obs.achieved_goal.clone());
+            let start = testing.then(|| (obs.observation.clone(), obs.achieved_goal.clone()));
             let (subgoal, high_action) = match &self.high {
                 Some(high) => {
                     let a = if explore {
@@ -593,7 +593,7 @@ impl Trainer {
                 r.high.penalties.push(miss);
                 r.high.len += 1;
                 push_state(&mut r.high, &obs);
-                if testing && !reached {
+                if let Some((start_obs, start_achieved)) = start.filter(|_| !reached) {
                     r.high_tests.push(ReplayEpisode {
                         obs: [start_obs, obs.observation.clone()].concat(),
                         achieved: [start_achieved, obs.achieved_goal.clone()].concat(),
