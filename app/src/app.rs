@@ -165,7 +165,7 @@ impl WorkbenchApp {
         if task != TaskKind::Maze && self.state.pip.primitive == crate::pip_view::PrimitiveChoice::Bundled {
             self.state.pip.primitive = crate::pip_view::PrimitiveChoice::HandMade;
         }
-        // The task's PIP reach budget (REFERENCE.md: 15; the rope's 5).
+        // The task's PIP reach budget (paper-settings.md: 15; the rope's 5).
         self.state.pip.reach_budget = crisp::config::TrainConfig::default().with_task(task).pip.reach_budget;
         self.pip_restore_primitive();
         let form = &mut self.state.train;

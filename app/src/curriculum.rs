@@ -100,11 +100,19 @@ impl WorkbenchApp {
             ui.selectable_value(&mut self.curriculum.show_d_g, true, "D_g on demo layouts");
             if self.curriculum.show_d_g && !d_g_layouts.is_empty() {
                 let mut k = d_g_layouts.iter().position(|&l| l == self.curriculum.d_g_layout).unwrap_or(0);
-                ui.add(egui::Slider::new(&mut k, 0..=d_g_layouts.len() - 1).text("demo layout").custom_formatter(|v, _| format!("layout {}", d_g_layouts[(v as usize).min(d_g_layouts.len() - 1)])));
+                ui.add(
+                    egui::Slider::new(&mut k, 0..=d_g_layouts.len() - 1)
+                        .text("demo layout")
+                        .custom_formatter(|v, _| format!("layout {}", d_g_layouts[(v as usize).min(d_g_layouts.len() - 1)])),
+                );
                 self.curriculum.d_g_layout = d_g_layouts[k];
             } else if episodes > 0 {
                 let mut e = self.curriculum.episode.min(episodes - 1);
-                ui.add(egui::Slider::new(&mut e, 0..=episodes - 1).text("evaluation episode").custom_formatter(|v, _| format!("layout {}", snap.proposed[(v as usize).min(episodes - 1)].0)));
+                ui.add(
+                    egui::Slider::new(&mut e, 0..=episodes - 1)
+                        .text("evaluation episode")
+                        .custom_formatter(|v, _| format!("layout {}", snap.proposed[(v as usize).min(episodes - 1)].0)),
+                );
                 self.curriculum.episode = e;
             }
             ui.label(format!("{} proposed subgoal sequences, {} D_g subgoals", episodes, snap.d_g.len()));
@@ -165,10 +173,8 @@ impl WorkbenchApp {
                 // The task's subgoal metric: metres on most tasks, the scaled per-element
                 // distance on the kitchen (where angles and metres mix).
                 let metric = self.curriculum.env.as_ref().map_or(crisp_env::GoalMetric::L2, |(_, env)| env.spec().subgoal_metric.clone());
-                let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> = phases
-                    .iter()
-                    .map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i], &metric), d_g_subgoal_distances(&history.snapshots[i], &metric)))
-                    .collect();
+                let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> =
+                    phases.iter().map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i], &metric), d_g_subgoal_distances(&history.snapshots[i], &metric))).collect();
                 let unit = if metric == crisp_env::GoalMetric::L2 { "metres" } else { "subgoal metric (largest scaled element distance)" };
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);
                 ui.label("Proposed subgoal step (distance from the previous reached state), fraction per bin");

@@ -7,6 +7,7 @@ use crisp_env::{Scene, Split, TaskKind};
 use crisp_expert::{DemoSet, Episode};
 
 use crate::WorkbenchApp;
+use crate::platform::{BackgroundJob, Poll};
 use crate::scene_view::{Layer, colors, xyz};
 
 /// Where the loaded demos came from.
@@ -21,40 +22,36 @@ pub enum DemoSource {
     Generated { seed: u64 },
 }
 
-/// Demo generation in progress: on its own thread natively, attempt by attempt inside the
-/// frame loop on the web. Both follow [`crisp_expert::generate`]'s rule, so the same seed
-/// gives the same demos.
-#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+/// Demo generation in progress: on its own thread natively (in parallel, as
+/// [`crisp_expert::generate`]), attempt by attempt inside the frame loop on the web. Both follow
+/// [`crisp_expert::generate`]'s rule, so the same seed gives the same demos.
 pub struct Generation {
-    task: TaskKind,
     count: usize,
     seed: u64,
     progress: Arc<std::sync::atomic::AtomicUsize>,
-    #[cfg(not(target_arch = "wasm32"))]
-    result: std::sync::mpsc::Receiver<crisp_expert::Generated>,
-    #[cfg(target_arch = "wasm32")]
-    inline: (u64, Vec<Episode>),
+    job: BackgroundJob<DemoSet>,
 }
 
 impl Generation {
-    fn start(task: TaskKind, count: usize, seed: u64) -> Result<Self, String> {
+    fn start(task: TaskKind, count: usize, seed: u64) -> Self {
+        use std::sync::atomic::Ordering::Relaxed;
         let progress = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            let (tx, rx) = std::sync::mpsc::sync_channel(1);
-            let p = progress.clone();
-            std::thread::Builder::new()
-                .name("crisp-demos".into())
-                .spawn(move || {
-                    let generated = crisp_expert::generate(task, count, seed, &|attempts, _| p.store(attempts, std::sync::atomic::Ordering::Relaxed));
-                    // The receiver may be gone (the app closed); nothing to do then.
-                    let _ = tx.send(generated);
-                })
-                .map_err(|e| format!("cannot start the demo thread: {e}"))?;
-            Ok(Self { task, count, seed, progress, result: rx })
-        }
-        #[cfg(target_arch = "wasm32")]
-        Ok(Self { task, count, seed, progress, inline: (0, Vec::new()) })
+        let (p, q) = (progress.clone(), progress.clone());
+        let native = move || crisp_expert::generate(task, count, seed, &|attempts, _| p.store(attempts, Relaxed)).demos;
+        let max_attempts = crisp_expert::max_attempts(count);
+        let (mut next, mut kept) = (0, Vec::new());
+        let web = move |budget: web_time::Duration| {
+            let t0 = web_time::Instant::now();
+            while kept.len() < count && next < max_attempts && t0.elapsed() < budget {
+                if let Ok(e) = crisp_expert::attempt(task, seed, next) {
+                    kept.push(e);
+                }
+                next += 1;
+                q.store(next as usize, Relaxed);
+            }
+            (kept.len() >= count || next >= max_attempts).then(|| crisp_expert::demo_set(task, seed, std::mem::take(&mut kept)))
+        };
+        Self { count, seed, progress, job: BackgroundJob::split("crisp-demos", native, web) }
     }
 
     /// Attempts made so far.
@@ -62,28 +59,11 @@ impl Generation {
         self.progress.load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// Polls (natively) or works for `budget` (web); returns the demos when done.
-    fn poll(&mut self, _budget: web_time::Duration) -> Option<DemoSet> {
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            self.result.try_recv().ok().map(|g| g.demos)
-        }
-        #[cfg(target_arch = "wasm32")]
-        {
-            let t0 = web_time::Instant::now();
-            let max_attempts = crisp_expert::max_attempts(self.count);
-            let (next, kept) = &mut self.inline;
-            while kept.len() < self.count && *next < max_attempts && t0.elapsed() < _budget {
-                if let Ok(e) = crisp_expert::attempt(self.task, self.seed, *next) {
-                    kept.push(e);
-                }
-                *next += 1;
-                self.progress.store(*next as usize, std::sync::atomic::Ordering::Relaxed);
-            }
-            if kept.len() < self.count && *next < max_attempts {
-                return None;
-            }
-            Some(crisp_expert::demo_set(self.task, self.seed, std::mem::take(kept)))
+    /// The demos once they are there (on the web, first works for `budget`).
+    fn poll(&mut self, budget: web_time::Duration) -> Option<Result<DemoSet, String>> {
+        match self.job.poll(budget) {
+            Poll::Pending => None,
+            Poll::Done(answer) => Some(answer),
         }
     }
 }
@@ -329,13 +309,17 @@ impl WorkbenchApp {
         }
         let Some(job) = self.demos.generation.as_mut() else { return };
         ctx.request_repaint_after(web_time::Duration::from_millis(100));
-        if let Some(set) = job.poll(web_time::Duration::from_millis(12)) {
-            let seed = job.seed;
-            let (n, count) = (set.episodes.len(), job.count);
-            self.demos.generation = None;
-            self.state.demo_path = None;
-            self.set_demos(set, DemoSource::Generated { seed });
-            self.notify(format!("generated {n} of {count} demos (seed {seed})"), n < count);
+        let Some(answer) = job.poll(web_time::Duration::from_millis(12)) else { return };
+        let (seed, count) = (job.seed, job.count);
+        self.demos.generation = None;
+        match answer {
+            Ok(set) => {
+                let n = set.episodes.len();
+                self.state.demo_path = None;
+                self.set_demos(set, DemoSource::Generated { seed });
+                self.notify(format!("generated {n} of {count} demos (seed {seed})"), n < count);
+            }
+            Err(e) => self.notify(format!("demo generation failed: {e}"), true),
         }
     }
 
@@ -378,10 +362,7 @@ impl WorkbenchApp {
                 }
                 let browsing = self.demos.dialog.is_some();
                 if ui.add_enabled(!browsing, egui::Button::new("Browse…")).on_hover_text("choose a demo file in a file dialog").clicked() {
-                    match crate::file_dialog::PendingDialog::pick("Open demos", "demo files", &["npz"]) {
-                        Ok(d) => self.demos.dialog = Some(d),
-                        Err(e) => self.demos.error = Some(format!("cannot open a file dialog: {e}")),
-                    }
+                    self.demos.dialog = Some(crate::file_dialog::PendingDialog::pick("Open demos", "demo files", &["npz"]));
                 }
             });
             let recent: Vec<PathBuf> = self.state.recent.iter().filter(|p| p.extension().is_some_and(|e| e == "npz")).cloned().collect();
@@ -411,10 +392,7 @@ impl WorkbenchApp {
                 let s = ui.label("seed");
                 ui.add(egui::DragValue::new(&mut self.demos.gen_seed)).labelled_by(s.id);
                 if ui.button("Run expert").on_hover_text("RRT expert demos on the training layouts").clicked() {
-                    match Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed) {
-                        Ok(g) => self.demos.generation = Some(g),
-                        Err(e) => self.notify(e, true),
-                    }
+                    self.demos.generation = Some(Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed));
                 }
             });
         });

@@ -3,12 +3,13 @@
 //! by drag and drop.
 
 use std::path::PathBuf;
-use std::sync::mpsc::{Receiver, TryRecvError};
+
+use crate::platform::{BackgroundJob, Poll};
 
 /// An open dialog: poll it each frame until it answers.
 #[derive(Debug)]
 pub struct PendingDialog {
-    answer: Receiver<Option<PathBuf>>,
+    job: BackgroundJob<Option<PathBuf>>,
 }
 
 /// What a poll found.
@@ -24,19 +25,15 @@ pub enum DialogAnswer {
 
 impl PendingDialog {
     /// Opens a "pick one file" dialog for files ending in one of `extensions`.
-    pub fn pick(title: &str, filter: &str, extensions: &[&str]) -> std::io::Result<Self> {
-        let (tx, answer) = std::sync::mpsc::sync_channel(1);
+    pub fn pick(title: &str, filter: &str, extensions: &[&str]) -> Self {
         let dialog = rfd::FileDialog::new().set_title(title).add_filter(filter, extensions).add_filter("any file", &["*"]);
-        std::thread::Builder::new().name("crisp-file-dialog".into()).spawn(move || {
-            let _ = tx.send(dialog.pick_file());
-        })?;
-        Ok(Self { answer })
+        Self { job: BackgroundJob::spawn("crisp-file-dialog", move || dialog.pick_file()) }
     }
 
     /// Polls the dialog in `slot`, if any: `Some` once it has answered (the slot is then
     /// cleared); while it waits, asks `ctx` to repaint soon so the answer is seen.
     pub fn settle(slot: &mut Option<Self>, ctx: &egui::Context) -> Option<DialogAnswer> {
-        match slot.as_ref()?.poll() {
+        match slot.as_mut()?.poll() {
             DialogAnswer::Waiting => {
                 ctx.request_repaint_after(web_time::Duration::from_millis(100));
                 None
@@ -49,11 +46,11 @@ impl PendingDialog {
     }
 
     /// Whether the dialog has answered.
-    pub fn poll(&self) -> DialogAnswer {
-        match self.answer.try_recv() {
-            Ok(Some(path)) => DialogAnswer::Picked(path),
-            Ok(None) | Err(TryRecvError::Disconnected) => DialogAnswer::Nothing,
-            Err(TryRecvError::Empty) => DialogAnswer::Waiting,
+    pub fn poll(&mut self) -> DialogAnswer {
+        match self.job.poll(web_time::Duration::ZERO) {
+            Poll::Done(Ok(Some(path))) => DialogAnswer::Picked(path),
+            Poll::Done(Ok(None) | Err(_)) => DialogAnswer::Nothing,
+            Poll::Pending => DialogAnswer::Waiting,
         }
     }
 }

@@ -6,6 +6,8 @@
 //! - [`curriculum`]: subgoals per snapshot, phases, distance histograms, non-stationarity.
 //! - [`training`]: the config form, runs on their own threads, live curves.
 //! - [`export`]: `.rrd`, MCAP and PNG exports (native).
+//! - [`platform`]: what differs between desktop and web: [`platform::BackgroundJob`], the one
+//!   way work runs off the UI thread (demo generation, PIP parses, file dialogs).
 //!
 //! It holds no algorithm: parsing, training and recording come from `crisp`, `crisp_expert` and
 //! `crisp_record`; the app only drives them and draws what they report.
@@ -17,6 +19,7 @@ pub mod export;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod file_dialog;
 pub mod pip_view;
+pub mod platform;
 pub mod scene_view;
 pub mod training;
 

@@ -42,7 +42,9 @@ fn main() -> anyhow::Result<()> {
             "--pip-steps" => pip_steps = args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--pip-steps needs a number"))?,
             "--demo" => demo = Some(args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--demo needs a demo index"))?),
             "-h" | "--help" => {
-                println!("crisp_workbench [--task maze|pick|bin|hollow] [--tab scene|pip|curriculum|training] [--demo N] [--pip-steps N] [--compare] [--train METHOD]... [--screenshot FILE.png [--shot-delay SECONDS]] [--reset]");
+                println!(
+                    "crisp_workbench [--task maze|pick|bin|hollow] [--tab scene|pip|curriculum|training] [--demo N] [--pip-steps N] [--compare] [--train METHOD]... [--screenshot FILE.png [--shot-delay SECONDS]] [--reset]"
+                );
                 return Ok(());
             }
             other => anyhow::bail!("unknown argument {other:?} (try --help)"),

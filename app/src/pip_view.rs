@@ -9,6 +9,7 @@ use crisp::primitive::TrainedPrimitive;
 use crisp_env::{Env, TaskKind};
 
 use crate::WorkbenchApp;
+use crate::platform::{BackgroundJob, Poll};
 use crate::scene_view::{self, Layer, SceneView, colors, xyz};
 
 /// Which primitive the stepper parses with.
@@ -129,14 +130,11 @@ type ParseResults = Vec<Result<Parsed, String>>;
 
 /// A parse in flight. Natively it runs on a `crisp-pip-parse` thread, so a task whose rollouts
 /// are slow (a rope demo's candidates are up to five pokes each) never stalls a frame; on the web
-/// (no threads) it has already run when the job is made.
+/// (no threads) it runs in the frame that first polls it.
 struct ParseJob {
     /// The demo being parsed.
     demo: usize,
-    #[cfg(not(target_arch = "wasm32"))]
-    results: std::sync::mpsc::Receiver<ParseResults>,
-    #[cfg(target_arch = "wasm32")]
-    results: Option<ParseResults>,
+    job: BackgroundJob<ParseResults>,
 }
 
 impl ParseJob {
@@ -146,36 +144,16 @@ impl ParseJob {
             let mut env = task.make();
             configs.iter().map(|c| crisp::pip::parse(env.as_mut(), primitive.as_ref(), &demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
         };
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            let (tx, rx) = std::sync::mpsc::sync_channel(1);
-            let spawned = std::thread::Builder::new().name("crisp-pip-parse".into()).spawn(move || {
-                // The receiver is gone when a newer parse replaced this one.
-                let _ = tx.send(work());
-            });
-            if let Err(e) = spawned {
-                let (tx, rx2) = std::sync::mpsc::sync_channel(1);
-                let _ = tx.send(vec![Err(format!("cannot start the parse thread: {e}"))]);
-                return Self { demo: index, results: rx2 };
-            }
-            Self { demo: index, results: rx }
-        }
-        #[cfg(target_arch = "wasm32")]
-        Self { demo: index, results: Some(work()) }
+        Self { demo: index, job: BackgroundJob::spawn("crisp-pip-parse", work) }
     }
 
-    /// The results once they are there.
+    /// The results once they are there; a failed job is one error for the demo.
     fn poll(&mut self) -> Option<ParseResults> {
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            match self.results.try_recv() {
-                Ok(r) => Some(r),
-                Err(std::sync::mpsc::TryRecvError::Empty) => None,
-                Err(std::sync::mpsc::TryRecvError::Disconnected) => Some(vec![Err(format!("demo {}: the parse thread stopped", self.demo))]),
-            }
+        match self.job.poll(web_time::Duration::ZERO) {
+            Poll::Pending => None,
+            Poll::Done(Ok(results)) => Some(results),
+            Poll::Done(Err(e)) => Some(vec![Err(format!("demo {}: {e}", self.demo))]),
         }
-        #[cfg(target_arch = "wasm32")]
-        self.results.take()
     }
 }
 
@@ -453,10 +431,7 @@ impl WorkbenchApp {
                     self.pip_open_path(path);
                 }
                 if ui.add_enabled(self.pip.dialog.is_none(), egui::Button::new("Browse…")).on_hover_text("choose a policy file in a file dialog").clicked() {
-                    match crate::file_dialog::PendingDialog::pick("Open a primitive", "policy files", &["safetensors"]) {
-                        Ok(d) => self.pip.dialog = Some(d),
-                        Err(e) => self.pip.error = Some(format!("cannot open a file dialog: {e}")),
-                    }
+                    self.pip.dialog = Some(crate::file_dialog::PendingDialog::pick("Open a primitive", "policy files", &["safetensors"]));
                 }
             }
             if self.pip.awaiting.is_some() {
@@ -556,18 +531,21 @@ impl WorkbenchApp {
         let current = f.get(side.cursor).copied();
         let attempt = current.and_then(|(a, _)| parsed.trace.attempts.get(a));
         let failed = parsed.trace.failed_attempts().count();
-        ui.label(format!(
-            "demo {index}: {} states, {} attempts ({failed} missed), {} segments",
-            demo.observations.len(),
-            parsed.trace.attempts.len(),
-            parsed.trace.segments.len()
-        ));
+        ui.label(format!("demo {index}: {} states, {} attempts ({failed} missed), {} segments", demo.observations.len(), parsed.trace.attempts.len(), parsed.trace.segments.len()));
         // What the cursor shows.
         let outcome = attempt.zip(current).map(|(a, (_, step))| outcome(a, step));
         let (status, color) = match (attempt, current, &outcome) {
-            (Some(a), Some((i, step)), Some((what, color))) => {
-                (format!("attempt {} of {}: s_in = state {}, candidate s_i = state {}, step {step}/{} - {what}", i + 1, parsed.trace.attempts.len(), a.from, a.candidate, a.steps_used), *color)
-            }
+            (Some(a), Some((i, step)), Some((what, color))) => (
+                format!(
+                    "attempt {} of {}: s_in = state {}, candidate s_i = state {}, step {step}/{} - {what}",
+                    i + 1,
+                    parsed.trace.attempts.len(),
+                    a.from,
+                    a.candidate,
+                    a.steps_used
+                ),
+                *color,
+            ),
             _ => ("fixed-window parsing makes no rollouts".to_owned(), ui.visuals().text_color()),
         };
         ui.colored_label(color, status);

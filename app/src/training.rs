@@ -137,7 +137,16 @@ impl WorkbenchApp {
         let handle = TrainerHandle::spawn(&name, trainer, options).map_err(|e| e.to_string())?;
         #[cfg(target_arch = "wasm32")]
         let handle = TrainerHandle::inline(&name, trainer, options);
-        self.runs.list.push(Run { name: name.clone(), config, history: RunHistory::default(), status: RunStatus::Running, last_pip: None, demos, visible: true, handle: Some(handle) });
+        self.runs.list.push(Run {
+            name: name.clone(),
+            config,
+            history: RunHistory::default(),
+            status: RunStatus::Running,
+            last_pip: None,
+            demos,
+            visible: true,
+            handle: Some(handle),
+        });
         Ok(name)
     }
 

@@ -124,7 +124,15 @@ fn a_failing_run_shows_why_and_the_app_lives_on() {
     let e = h.state_mut().start_run(config.clone()).expect_err("zero epochs is rejected");
     assert!(e.contains("epochs"), "{e}");
     // A run whose learning rate blows up ends as failed (NaN), with the reason on screen.
-    config = crisp::config::TrainConfig { epochs: 50, method: crisp::config::Method::Flat, updates_per_epoch: 5, batch_size: 16, expert_rl_rows: 4, eval_every: 1000, ..crisp::config::TrainConfig::default() };
+    config = crisp::config::TrainConfig {
+        epochs: 50,
+        method: crisp::config::Method::Flat,
+        updates_per_epoch: 5,
+        batch_size: 16,
+        expert_rl_rows: 4,
+        eval_every: 1000,
+        ..crisp::config::TrainConfig::default()
+    };
     config.low.actor_lr = 1e12;
     config.low.critic_lr = 1e12;
     let name = h.state_mut().start_run(config).expect("starts");

@@ -22,7 +22,13 @@ fn the_app_opens_a_window_under_xvfb_and_draws_something() {
     let free = |n: u32| !std::path::Path::new(&format!("/tmp/.X{n}-lock")).exists() && !std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists();
     let start = 90 + std::process::id() % 100;
     let display = (0..400).map(|k| 90 + (start - 90 + k) % 400).find(|&n| free(n)).expect("a free X display number");
-    let mut xvfb = Command::new("Xvfb").arg(format!(":{display}")).args(["-screen", "0", "1280x800x24", "-nolisten", "tcp"]).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("Xvfb starts");
+    let mut xvfb = Command::new("Xvfb")
+        .arg(format!(":{display}"))
+        .args(["-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb starts");
     let socket = std::path::PathBuf::from(format!("/tmp/.X11-unix/X{display}"));
     let t0 = Instant::now();
     while !socket.exists() && t0.elapsed() < Duration::from_secs(10) {

@@ -1,29 +1,19 @@
 //! `NumPy` reads our demo files: the format is what the docs say, for an independent reader.
 //!
-//! Needs a Python with numpy (`python3 -m pip install numpy`; `.ci/run` installs it). Set
-//! `CRISP_PYTHON` to use another interpreter.
+//! Needs a Python with numpy: the venv `.ci/setup` makes (`bash scripts/test.sh` runs it), or
+//! `CRISP_PYTHON`.
 
 use std::process::Command;
 
 use crisp_expert::{DemoSet, Episode};
 
-fn python() -> String {
-    std::env::var("CRISP_PYTHON").unwrap_or_else(|_| "python3".into())
-}
+mod common;
+use common::{INSTALL_HINT, python};
 
 fn run_python(script: &str, args: &[&std::path::Path]) -> String {
-    let out = Command::new(python())
-        .arg("-c")
-        .arg(script)
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot start `{}` ({e}); install Python 3 with numpy or set CRISP_PYTHON", python()));
+    let out = Command::new(python()).arg("-c").arg(script).args(args).output().unwrap_or_else(|e| panic!("cannot start `{}` ({e}): {INSTALL_HINT}", python()));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !stderr.contains("No module named 'numpy'"),
-        "numpy is not installed for `{}`: run `python3 -m pip install numpy` (or `bash .ci/setup`)",
-        python()
-    );
+    assert!(!stderr.contains("No module named 'numpy'"), "numpy is not installed for `{}`: {INSTALL_HINT}", python());
     assert!(out.status.success(), "python failed:\n{stderr}");
     String::from_utf8_lossy(&out.stdout).into_owned()
 }

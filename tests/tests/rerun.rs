@@ -1,32 +1,34 @@
 //! rerun's own reader accepts our recordings: a short training and a PIP parse, written
 //! headless, pass `rerun rrd verify`, and hold the entities we log.
 //!
-//! Needs the `rerun` command of the `rerun-sdk` `PyPI` package at the crate's version
-//! (`python3 -m pip install rerun-sdk==0.36.3`; `.ci/setup` installs it). Set `CRISP_RERUN` to
-//! use another binary.
+//! Needs the `rerun` command of the `rerun-sdk` `PyPI` package at the crate's version (0.36.3):
+//! the venv `.ci/setup` makes (`bash scripts/test.sh` runs it), or `CRISP_RERUN`.
 
 use std::process::Command;
+
+mod common;
+use common::{INSTALL_HINT, python, venv_rerun};
 
 use crisp::config::{Method, TrainConfig};
 use crisp::trainer::Trainer;
 use crisp_learn::sac::SacConfig;
 
 fn rerun(args: &[&str], file: &std::path::Path) -> String {
-    // `CRISP_RERUN`, else `rerun` on PATH, else the same CLI through `python3 -m rerun`.
+    // `CRISP_RERUN`, else the venv's `rerun`, else `rerun` on PATH, else `python -m rerun`.
     let attempt = |program: &str, prefix: &[&str]| Command::new(program).args(prefix).args(args).arg(file).env("RERUN_ANALYTICS", "0").output();
-    let (label, out) = match std::env::var("CRISP_RERUN") {
-        Ok(bin) => (bin.clone(), attempt(&bin, &[])),
-        Err(_) => match attempt("rerun", &[]) {
+    let (label, out) = match std::env::var("CRISP_RERUN").ok().or_else(venv_rerun) {
+        Some(bin) => (bin.clone(), attempt(&bin, &[])),
+        None => match attempt("rerun", &[]) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                let python = std::env::var("CRISP_PYTHON").unwrap_or_else(|_| "python3".into());
+                let python = python();
                 (format!("{python} -m rerun"), attempt(&python, &["-m", "rerun"]))
             }
             other => ("rerun".into(), other),
         },
     };
-    let out = out.unwrap_or_else(|e| panic!("cannot start `{label}` ({e}): install it with `python3 -m pip install rerun-sdk==0.36.3` (or `bash .ci/setup`), or set CRISP_RERUN"));
+    let out = out.unwrap_or_else(|e| panic!("cannot start `{label}` ({e}): {INSTALL_HINT} (or CRISP_RERUN)"));
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(!text.contains("No module named rerun"), "rerun-sdk is not installed: `python3 -m pip install rerun-sdk==0.36.3` (or `bash .ci/setup`)");
+    assert!(!text.contains("No module named rerun"), "rerun-sdk is not installed for `{label}`: {INSTALL_HINT}");
     assert!(out.status.success(), "`{label} {}` failed on {}:\n{text}", args.join(" "), file.display());
     text
 }

@@ -57,7 +57,15 @@ fn main() {
             table[rel][2 + k] += usize::from(rate > 0.5);
             if std::env::var("SHOW").is_ok() && rate < 0.5 && k == 0 {
                 let l = env.layout();
-                println!("layout {layout} rel {rel} wall row {} col {} gates {:?} start {:?} goal {:?} goal xy {:?}", l.wall_row, l.wall_col, l.gates, l.start, l.goal, &obs.desired_goal[..2]);
+                println!(
+                    "layout {layout} rel {rel} wall row {} col {} gates {:?} start {:?} goal {:?} goal xy {:?}",
+                    l.wall_row,
+                    l.wall_col,
+                    l.gates,
+                    l.start,
+                    l.goal,
+                    &obs.desired_goal[..2]
+                );
                 for (_, subs, reached) in &proposed {
                     for (s, r) in subs.iter().zip(reached).take(6) {
                         println!("   sub ({:.2},{:.2}) -> ({:.2},{:.2})", s[0], s[1], r[0], r[1]);

@@ -91,11 +91,13 @@ fn main() {
         out
     };
     let mut eval_rng = ChaCha8Rng::seed_from_u64(99);
-    let probes: Vec<_> = (0..200).map(|_| {
-        let layout = eval_rng.random_range(100..200);
-        let (s, g, d) = pair(&mut env, layout, &mut eval_rng);
-        (s, g, d)
-    }).collect();
+    let probes: Vec<_> = (0..200)
+        .map(|_| {
+            let layout = eval_rng.random_range(100..200);
+            let (s, g, d) = pair(&mut env, layout, &mut eval_rng);
+            (s, g, d)
+        })
+        .collect();
     let started = std::time::Instant::now();
     for episode in 1..=2000 {
         let layout = rng.random_range(0..100);
@@ -106,11 +108,7 @@ fn main() {
         ep.achieved.extend_from_slice(&obs.achieved_goal);
         for _ in 0..C {
             let x = input(&on, &gn, &obs.observation, &sub);
-            let a: Vec<f32> = if rng.random_bool(0.2) {
-                (0..4).map(|_| rng.random_range(-1.0..1.0)).collect()
-            } else {
-                sac.act(&x, 1, false, &mut rng)
-            };
+            let a: Vec<f32> = if rng.random_bool(0.2) { (0..4).map(|_| rng.random_range(-1.0..1.0)).collect() } else { sac.act(&x, 1, false, &mut rng) };
             obs = env.step(&a).expect("step").obs;
             ep.goals.extend_from_slice(&sub);
             ep.actions.extend_from_slice(&a);
@@ -128,7 +126,14 @@ fn main() {
         let mut last = None;
         for _ in 0..updates {
             let s = replay.sample(batch, future_p(4), &mut rng, &reward);
-            let b = Batch { len: s.len, obs: input(&on, &gn, &s.obs, &s.goals), actions: s.actions, rewards: s.rewards, next_obs: input(&on, &gn, &s.next_obs, &s.goals), dones: vec![0.0; s.len] };
+            let b = Batch {
+                len: s.len,
+                obs: input(&on, &gn, &s.obs, &s.goals),
+                actions: s.actions,
+                rewards: s.rewards,
+                next_obs: input(&on, &gn, &s.next_obs, &s.goals),
+                dones: vec![0.0; s.len],
+            };
             last = Some(sac.update(&b, None).expect("finite"));
         }
         if episode % 100 == 0 {

@@ -215,7 +215,9 @@ fn main() {
         if conv { ", raw cells through 2 convolutions (16, 32 channels)" } else { "" }
     );
     println!("held-out: {} rows from demos on test instances 100..200", held_out.x.len());
-    println!("| training demos (instances) | rows | train error (m) | train within 0.05 | train wall-free (labels) | held-out error (m) | held-out within 0.05 | held-out wall-free (labels) |");
+    println!(
+        "| training demos (instances) | rows | train error (m) | train within 0.05 | train wall-free (labels) | held-out error (m) | held-out within 0.05 | held-out wall-free (labels) |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     let mut checkers = std::collections::HashMap::new();
     for count in counts {
@@ -232,8 +234,11 @@ fn main() {
         let targets: Vec<[f32; 3]> = train.label.iter().zip(&train.pos).map(|(l, p)| [l[0] - p[0], l[1] - p[1], 0.0]).collect();
         let device = train_device();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let mut net =
-            if conv { Net::Conv(Box::new(ConvNet::new(d_in, side, &mut rng, &device))) } else { Net::Mlp(Mlp::new(d_in, &[256, 256, 256], 3, Activation::Relu, &mut rng, &device)) };
+        let mut net = if conv {
+            Net::Conv(Box::new(ConvNet::new(d_in, side, &mut rng, &device)))
+        } else {
+            Net::Mlp(Mlp::new(d_in, &[256, 256, 256], 3, Activation::Relu, &mut rng, &device))
+        };
         let mut opt_mlp = AdamConfig::new().with_epsilon(1e-8).init();
         let mut opt_conv = AdamConfig::new().with_epsilon(1e-8).init();
         let batch = 256;

@@ -8,164 +8,24 @@
 //!
 //! A run directory keeps its checkpoints under `checkpoints/epoch-NNNNNN/` and names the newest
 //! in `checkpoints/latest` (one line, written atomically). [`resolve`] accepts either a
-//! checkpoint directory or a run directory.
+//! checkpoint directory or a run directory. This module is the layout on disk; the trainer's
+//! own state is written and read by `Trainer::save_checkpoint` and `Trainer::from_checkpoint`
+//! (`trainer/checkpoint.rs`), and a primitive alone by
+//! [`crate::primitive::TrainedPrimitive::from_checkpoint`], which reads no more than the actor
+//! and its normalizers.
 
 use std::path::{Path, PathBuf};
 
-use crisp_learn::checkpoint::{Archive, Array, CheckpointError};
+use crisp_learn::checkpoint::CheckpointError;
 
 use crate::config::TrainConfig;
-use crate::pip::SubgoalTransition;
-use crate::trainer::{ExpertRow, Level, TrainError, Trainer};
+use crate::error::TrainError;
 
 /// Format version of the checkpoint layout.
 pub const CHECKPOINT_VERSION: u32 = 1;
 
-const CONFIG: &str = "config.toml";
-
-fn rows_to_array(rows: impl Iterator<Item = Vec<f32>>, width: usize) -> Array {
-    let data: Vec<f32> = rows.flatten().collect();
-    Array::F32 { shape: vec![data.len() / width.max(1), width], data }
-}
-
-fn array_rows(a: &Archive, name: &str, rows: usize, width: usize) -> Result<Vec<Vec<f32>>, CheckpointError> {
-    let (_, data) = a.f32s(false, name, Some(rows * width))?;
-    Ok(if width == 0 { vec![Vec::new(); rows] } else { data.chunks_exact(width).map(<[f32]>::to_vec).collect() })
-}
-
-impl Level {
-    fn save(&self, prefix: &str, a: &mut Archive) -> Result<(), CheckpointError> {
-        self.sac.save(prefix, a)?;
-        self.replay.save(&format!("{prefix}.replay"), a);
-        self.expert.save(&format!("{prefix}.expert_replay"), a);
-        a.put_state(&format!("{prefix}.obs_norm"), &self.obs_norm);
-        a.put_state(&format!("{prefix}.goal_norm"), &self.goal_norm);
-        a.put_state(&format!("{prefix}.rng"), &self.rng);
-        Ok(())
-    }
-
-    fn load(&mut self, prefix: &str, a: &Archive) -> Result<(), CheckpointError> {
-        self.sac.load(prefix, a)?;
-        self.replay.load(&format!("{prefix}.replay"), a)?;
-        // Checkpoints written before the expert replay existed have none: it is rebuilt with
-        // the next `D_g`.
-        if a.buffers.contains_key(&format!("{prefix}.expert_replay.lens")) {
-            self.expert.load(&format!("{prefix}.expert_replay"), a)?;
-        }
-        self.obs_norm = a.state(&format!("{prefix}.obs_norm"))?;
-        self.goal_norm = a.state(&format!("{prefix}.goal_norm"))?;
-        if self.obs_norm.dim() != self.view_dim || self.goal_norm.dim() != self.goal_dim {
-            return Err(a.state_error(format!("{prefix}: normalizer dimensions do not match the task")));
-        }
-        self.rng = a.state(&format!("{prefix}.rng"))?;
-        Ok(())
-    }
-}
-
-impl Trainer {
-    /// Writes a checkpoint of the whole run to `dir` (atomically).
-    pub fn save_checkpoint(&self, dir: &Path) -> Result<(), TrainError> {
-        let mut a = Archive::default();
-        a.put_state("version", &CHECKPOINT_VERSION);
-        a.put_state("epoch", &self.epoch);
-        a.put_state("env_steps", &self.env_steps);
-        a.put_state("rng", &self.rng);
-        self.low.save("low", &mut a)?;
-        if let Some(high) = &self.high {
-            high.save("high", &mut a)?;
-        }
-        if let Some(d) = &self.disc_low {
-            d.save("disc_low", &mut a)?;
-        }
-        if let Some(d) = &self.disc_high {
-            d.save("disc_high", &mut a)?;
-        }
-        let (od, gd, ad) = (self.spec.obs_dim, self.spec.goal_dim, self.spec.action_dim);
-        a.put_state("d_g.len", &self.d_g.len());
-        a.buffers.insert("d_g.observation".into(), rows_to_array(self.d_g.iter().map(|t| t.observation.clone()), od));
-        a.buffers.insert("d_g.next_observation".into(), rows_to_array(self.d_g.iter().map(|t| t.next_observation.clone()), od));
-        a.buffers.insert("d_g.subgoal".into(), rows_to_array(self.d_g.iter().map(|t| t.subgoal.clone()), gd));
-        a.buffers.insert("d_g.goal".into(), rows_to_array(self.d_g.iter().map(|t| t.goal.clone()), gd));
-        let index = |f: &dyn Fn(&SubgoalTransition) -> usize| Array::U64 { shape: vec![self.d_g.len()], data: self.d_g.iter().map(|t| f(t) as u64).collect() };
-        a.buffers.insert("d_g.from".into(), index(&|t| t.from));
-        a.buffers.insert("d_g.to".into(), index(&|t| t.to));
-        a.buffers.insert("d_g.layout".into(), Array::U64 { shape: vec![self.d_g_layouts.len()], data: self.d_g_layouts.clone() });
-        for (name, rows, action) in [("low_expert", &self.low_expert, ad), ("high_expert", &self.high_expert, gd)] {
-            a.put_state(&format!("{name}.len"), &rows.len());
-            a.buffers.insert(format!("{name}.obs"), rows_to_array(rows.iter().map(|r| r.0.clone()), od));
-            a.buffers.insert(format!("{name}.goal"), rows_to_array(rows.iter().map(|r| r.1.clone()), gd));
-            a.buffers.insert(format!("{name}.action"), rows_to_array(rows.iter().map(|r| r.2.clone()), action));
-        }
-        a.write_dir(dir)?;
-        // The resolved config beside the arrays, as `crisp train` writes it.
-        let toml = toml::to_string_pretty(&self.config).map_err(|e| TrainError::Config(format!("cannot encode the config: {e}")))?;
-        let path = dir.join(CONFIG);
-        crisp_expert::write_atomically(&path, toml.as_bytes()).map_err(|source| CheckpointError::Io { path, source })?;
-        Ok(())
-    }
-
-    /// Rebuilds a run from a checkpoint directory written by [`Trainer::save_checkpoint`]:
-    /// the next epoch runs exactly as it would have in the original run.
-    pub fn from_checkpoint(dir: &Path) -> Result<Self, TrainError> {
-        let config = read_config(dir)?;
-        Self::from_checkpoint_with(dir, config)
-    }
-
-    /// As [`Trainer::from_checkpoint`], with a config that may change what does not shape the
-    /// networks or buffers (epochs, evaluation settings).
-    pub fn from_checkpoint_with(dir: &Path, config: TrainConfig) -> Result<Self, TrainError> {
-        let a = Archive::read_dir(dir)?;
-        let version: u32 = a.state("version")?;
-        if version != CHECKPOINT_VERSION {
-            return Err(a.state_error(format!("checkpoint version {version}, this build reads {CHECKPOINT_VERSION}")).into());
-        }
-        let mut t = Trainer::new(config)?;
-        t.epoch = a.state("epoch")?;
-        t.env_steps = a.state("env_steps")?;
-        t.rng = a.state("rng")?;
-        t.low.load("low", &a)?;
-        if let Some(high) = &mut t.high {
-            high.load("high", &a)?;
-        }
-        if let Some(d) = &mut t.disc_low {
-            d.load("disc_low", &a)?;
-        }
-        if let Some(d) = &mut t.disc_high {
-            d.load("disc_high", &a)?;
-        }
-        let (od, gd, ad) = (t.spec.obs_dim, t.spec.goal_dim, t.spec.action_dim);
-        let n: usize = a.state("d_g.len")?;
-        let obs = array_rows(&a, "d_g.observation", n, od)?;
-        let next = array_rows(&a, "d_g.next_observation", n, od)?;
-        let subgoal = array_rows(&a, "d_g.subgoal", n, gd)?;
-        let goal = array_rows(&a, "d_g.goal", n, gd)?;
-        let (from, to, layouts) = (a.u64s("d_g.from")?, a.u64s("d_g.to")?, a.u64s("d_g.layout")?);
-        if from.len() != n || to.len() != n || layouts.len() != n {
-            return Err(a.state_error(format!("d_g: index arrays are not {n} long")).into());
-        }
-        t.d_g = (0..n)
-            .map(|i| SubgoalTransition {
-                observation: obs[i].clone(),
-                subgoal: subgoal[i].clone(),
-                goal: goal[i].clone(),
-                next_observation: next[i].clone(),
-                from: from[i] as usize,
-                to: to[i] as usize,
-            })
-            .collect();
-        t.d_g_layouts = layouts.to_vec();
-        let expert_rows = |name: &str, action: usize| -> Result<Vec<ExpertRow>, CheckpointError> {
-            let n: usize = a.state(&format!("{name}.len"))?;
-            let o = array_rows(&a, &format!("{name}.obs"), n, od)?;
-            let g = array_rows(&a, &format!("{name}.goal"), n, gd)?;
-            let act = array_rows(&a, &format!("{name}.action"), n, action)?;
-            Ok(o.into_iter().zip(g).zip(act).map(|((o, g), a)| (o, g, a)).collect())
-        };
-        t.low_expert = expert_rows("low_expert", ad)?;
-        t.high_expert = expert_rows("high_expert", gd)?;
-        Ok(t)
-    }
-}
+/// The resolved config's file name inside a checkpoint (and a run directory).
+pub const CONFIG: &str = "config.toml";
 
 /// The resolved config stored in a checkpoint.
 pub fn read_config(dir: &Path) -> Result<TrainConfig, TrainError> {
@@ -179,15 +39,12 @@ pub fn epoch_dir(run: &Path, epoch: usize) -> PathBuf {
     run.join("checkpoints").join(format!("epoch-{epoch:06}"))
 }
 
-/// Saves a checkpoint of `trainer` into run directory `run` and points `checkpoints/latest` at
-/// it. Returns the checkpoint's directory.
-pub fn save_in_run(trainer: &Trainer, run: &Path) -> Result<PathBuf, TrainError> {
-    let dir = epoch_dir(run, trainer.epoch());
-    trainer.save_checkpoint(&dir)?;
+/// Points `checkpoints/latest` of run directory `run` at checkpoint `dir` (atomically).
+pub fn point_latest(run: &Path, dir: &Path) -> Result<(), TrainError> {
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let latest = run.join("checkpoints").join("latest");
     crisp_expert::write_atomically(&latest, format!("{name}\n").as_bytes()).map_err(|source| CheckpointError::Io { path: latest, source })?;
-    Ok(dir)
+    Ok(())
 }
 
 /// A checkpoint directory from a path that is either one, or a run directory (its latest).
@@ -205,6 +62,8 @@ pub fn resolve(path: &Path) -> Result<PathBuf, TrainError> {
                 Err(CheckpointError::Format { path: latest, problem: format!("names {:?}, which holds no checkpoint", name.trim()) }.into())
             }
         }
-        Err(_) => Err(CheckpointError::Format { path: path.to_path_buf(), problem: "neither a checkpoint (no state.json) nor a run directory with checkpoints/latest".into() }.into()),
+        Err(_) => {
+            Err(CheckpointError::Format { path: path.to_path_buf(), problem: "neither a checkpoint (no state.json) nor a run directory with checkpoints/latest".into() }.into())
+        }
     }
 }

@@ -1,5 +1,5 @@
 //! Every hyperparameter of a training run, in one serde struct per component. Each field's
-//! doc gives the paper's or the authors' value (REFERENCE.md); `TrainConfig::paper()` is the
+//! doc gives the paper's or the authors' value (paper-settings.md); `TrainConfig::paper()` is the
 //! paper's table, `TrainConfig::default()` a smaller preset that fits two CPU cores.
 
 use crisp_env::TaskKind;
@@ -7,155 +7,10 @@ use crisp_learn::discriminator::DiscriminatorConfig;
 use crisp_learn::normalizer::NormalizerConfig;
 use crisp_learn::sac::SacConfig;
 
+pub use crate::method::Method;
+use crate::method::Regularizer;
 use crate::pip::{PipConfig, PipVariant};
 pub use crate::view::GridView;
-
-/// Which algorithm the trainer runs. All share one trainer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// CRISP with the LSGAN IRL regularizer at both levels, `D_g` from PIP.
-    CrispIrl,
-    /// CRISP with the BC (Q-filtered) regularizer at both levels, `D_g` from PIP.
-    CrispBc,
-    /// CRISP-IRL with `D_g` from fixed-window parsing.
-    CrispRpl,
-    /// Relay policy learning as the paper compares it: fixed-window parsing, BC regularization.
-    Rpl,
-    /// Two-level SAC, no demos.
-    Hier,
-    /// HIER with a penalty on the high level whenever the primitive misses its subgoal.
-    HierNeg,
-    /// RAPS as the paper sets it up for the maze: the high level (SAC) proposes subgoals and the
-    /// hand-designed primitive ([`crate::primitive::StraightLine`]) travels straight toward
-    /// each; nothing learns at the low level, no demos. Maze only: the paper's table-top
-    /// primitives (reach, open, close) change the high level's action space and are not built.
-    Raps,
-    /// HAC (Hierarchical Actor-Critic, Levy et al. 2019) on two levels of SAC, no demos: the
-    /// high level learns from hindsight action transitions (the subgoal it asked for replaced
-    /// by what the primitive reached), hindsight goals (HER) and subgoal testing (with
-    /// probability [`TrainConfig::subgoal_test_prob`] a subgoal is tried with the primitive
-    /// acting without noise, and a miss adds a transition with the subgoal asked for, reward
-    /// `-H` and no bootstrap, `H` the high level's horizon).
-    Hac,
-    /// SAGA (state-conditioned adversarial subgoal generation, Wang et al. 2023) on two levels
-    /// of SAC, no demos: a discriminator tells the high level's subgoals from the states the
-    /// current primitive reached from the same states (the newest
-    /// [`TrainConfig::saga_recent_episodes`] high-level episodes), and the high level is pushed
-    /// toward subgoals it cannot tell apart: CRISP-IRL's high-level term (Eq. 1, 3, same
-    /// weights) with the primitive's own reach in place of `D_g`.
-    Saga,
-    /// One-level SAC over the full horizon.
-    Flat,
-    /// DAC (Discriminator Actor-Critic, Kostrikov et al. 2019), the paper's flat baseline
-    /// with demos, in the form CRISP's regularizers take: one-level SAC over the full horizon on
-    /// the sparse reward, its actor also pushed by the LSGAN discriminator of Eq. 2 (weight
-    /// `psi`, Eq. 4) trained on the demos' (state, final goal, action) rows. Kostrikov's DAC
-    /// feeds the discriminator to the critic as a reward instead.
-    Dac,
-    /// Behaviour cloning: one-level policy regressed onto the demos' (state, final goal,
-    /// action) rows (squared error, no Q-filter, no RL term in the actor loss).
-    Bc,
-}
-
-impl Method {
-    /// Every method.
-    pub const ALL: [Method; 12] = [
-        Method::CrispIrl,
-        Method::CrispBc,
-        Method::CrispRpl,
-        Method::Rpl,
-        Method::Hier,
-        Method::HierNeg,
-        Method::Hac,
-        Method::Saga,
-        Method::Raps,
-        Method::Flat,
-        Method::Dac,
-        Method::Bc,
-    ];
-
-    /// The name on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::CrispIrl => "crisp-irl",
-            Method::CrispBc => "crisp-bc",
-            Method::CrispRpl => "crisp-rpl",
-            Method::Rpl => "rpl",
-            Method::Hier => "hier",
-            Method::HierNeg => "hier-neg",
-            Method::Hac => "hac",
-            Method::Saga => "saga",
-            Method::Raps => "raps",
-            Method::Flat => "flat",
-            Method::Dac => "dac",
-            Method::Bc => "bc",
-        }
-    }
-
-    /// Whether the method uses the demos.
-    pub fn uses_demos(self) -> bool {
-        matches!(self, Method::CrispIrl | Method::CrispBc | Method::CrispRpl | Method::Rpl | Method::Dac | Method::Bc)
-    }
-
-    /// Whether the regularizer is the adversarial (IRL) one; otherwise BC.
-    pub fn adversarial(self) -> bool {
-        matches!(self, Method::CrispIrl | Method::CrispRpl | Method::Dac)
-    }
-
-    /// Whether `D_g` comes from PIP (re-parsed every `p` epochs) rather than a fixed window.
-    pub fn uses_pip(self) -> bool {
-        matches!(self, Method::CrispIrl | Method::CrispBc)
-    }
-
-    /// Whether the agent is hierarchical.
-    pub fn hierarchical(self) -> bool {
-        !matches!(self, Method::Flat | Method::Dac | Method::Bc)
-    }
-
-    /// Whether the demos are parsed into subgoals (`D_g`): the hierarchical methods with demos.
-    /// The flat ones (DAC, BC) imitate the demos' steps toward the final goal as they are.
-    pub fn parses_demos(self) -> bool {
-        self.uses_demos() && self.hierarchical()
-    }
-
-    /// Whether the high level carries a regularizer: the methods with demos, and SAGA's.
-    pub fn regularizes_high(self) -> bool {
-        self.hierarchical() && (self.uses_demos() || self == Method::Saga)
-    }
-
-    /// Whether the high level's regularizer is adversarial (a discriminator at the high level).
-    pub fn high_adversarial(self) -> bool {
-        self.hierarchical() && (self.adversarial() || self == Method::Saga)
-    }
-
-    /// Whether the actor learns from the expert alone (BC: no RL term, no Q-filter).
-    pub fn pure_imitation(self) -> bool {
-        self == Method::Bc
-    }
-
-    /// Whether the low level is the task's hand-designed primitive rather than a learner.
-    pub fn scripted_primitive(self) -> bool {
-        self == Method::Raps
-    }
-}
-
-impl std::fmt::Display for Method {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Method {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            let known: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-            format!("unknown method {s:?} (known: {})", known.join(", "))
-        })
-    }
-}
 
 /// A training run.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -167,7 +22,7 @@ pub struct TrainConfig {
     pub method: Method,
     /// Seed of everything random in the run.
     pub seed: u64,
-    /// Epochs; one epoch = one training episode, then the updates (REFERENCE.md).
+    /// Epochs; one epoch = one training episode, then the updates (paper-settings.md).
     pub epochs: usize,
     /// Gradient updates per level per epoch (10).
     pub updates_per_epoch: usize,
@@ -178,7 +33,7 @@ pub struct TrainConfig {
     /// Rows of each RL batch (critic and actor) drawn from the expert replay, the rest from the
     /// agent's own: the demos' transitions toward their `D_g` subgoals for the low level, the
     /// `D_g` chains for the high level, HER-relabeled like the agent's own. The authors' code
-    /// draws 128 of its 1024 rows there (REFERENCE.md; the paper preset does too). The CPU preset
+    /// draws 128 of its 1024 rows there (paper-settings.md; the paper preset does too). The CPU preset
     /// keeps 0, the RL batch on the agent's own experience (the regularizer still sees the
     /// expert rows): 32 of 256 measured no gain on the maze (docs/results/diagnostics/), and 0
     /// keeps the committed runs' configs reproducible.
@@ -202,7 +57,7 @@ pub struct TrainConfig {
     pub random_eps: f64,
     /// Gaussian noise added to explored actions (0.05).
     pub noise_eps: f32,
-    /// Regularizer weight `psi` (REFERENCE.md: 0.001 for the maze, 0.005 for pick, bin and
+    /// Regularizer weight `psi` (paper-settings.md: 0.001 for the maze, 0.005 for pick, bin and
     /// hollow; see [`TrainConfig::with_task`]).
     pub psi: f32,
     /// The low level's own regularizer weight, when it should differ from the high level's
@@ -230,7 +85,7 @@ pub struct TrainConfig {
     /// goal (6 values) in the first layer: a primitive trained alone on easy reaches gets 0.21
     /// of them after 1000 updates with the grid as it is, 1.00 with it at a tenth, and
     /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs with 0.1 and
-    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, session 8). A config
+    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, the grid-scale runs). A config
     /// written before the field (a resolved config without it) means 1, so those rerun as they
     /// ran; a partial config without it takes its base's value ([`TrainConfig::from_toml`]).
     #[serde(default = "unscaled")]
@@ -293,7 +148,29 @@ pub struct TrainConfig {
 /// The top-level fields of every `config.toml` that `crisp train` has written since the first
 /// version; a file with all of them is a resolved config ([`TrainConfig::from_toml`]).
 pub const RESOLVED_KEYS: [&str; 23] = [
-    "task", "method", "seed", "epochs", "updates_per_epoch", "batch_size", "expert_batch", "replay_capacity", "her_k", "random_eps", "noise_eps", "psi", "rl_weight", "pip_period", "rpl_window", "miss_penalty", "eval_every", "eval_episodes", "high", "low", "discriminator", "normalizer", "pip",
+    "task",
+    "method",
+    "seed",
+    "epochs",
+    "updates_per_epoch",
+    "batch_size",
+    "expert_batch",
+    "replay_capacity",
+    "her_k",
+    "random_eps",
+    "noise_eps",
+    "psi",
+    "rl_weight",
+    "pip_period",
+    "rpl_window",
+    "miss_penalty",
+    "eval_every",
+    "eval_episodes",
+    "high",
+    "low",
+    "discriminator",
+    "normalizer",
+    "pip",
 ];
 
 /// Lays `over` onto `base`: nested tables merge key by key where `over`'s keys are all known to
@@ -364,7 +241,7 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    /// This config on `task`, with the task's settings from REFERENCE.md: the regularizer
+    /// This config on `task`, with the task's settings from paper-settings.md: the regularizer
     /// weight `psi` (maze and kitchen 0.001; pick, bin, hollow, rope 0.005), the epochs of the
     /// published curves (maze and pick 2100, bin 2400, hollow 3500, rope 600, kitchen 1900), the
     /// PIP period `p` (50; rope and kitchen 100) and the PIP reach budget (15; rope 5, kitchen 17).
@@ -383,14 +260,7 @@ impl TrainConfig {
 
     /// The paper's table: 3 x 512 networks, batch 1024.
     pub fn paper() -> Self {
-        Self {
-            batch_size: 1024,
-            expert_rl_rows: 128,
-            grid_scale: 1.0,
-            high: SacConfig { action_l2: 0.0, ..SacConfig::paper() },
-            low: SacConfig::paper(),
-            ..Self::default()
-        }
+        Self { batch_size: 1024, expert_rl_rows: 128, grid_scale: 1.0, high: SacConfig { action_l2: 0.0, ..SacConfig::paper() }, low: SacConfig::paper(), ..Self::default() }
     }
 
     /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,
@@ -434,6 +304,27 @@ impl TrainConfig {
         toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| e.to_string())
     }
 
+    /// The low level's (or the flat policy's) learner: [`TrainConfig::low`] with the RL term's
+    /// weight its regularizer asks for ([`TrainConfig::rl_weight`] beside a regularizer, 0 for
+    /// pure imitation, 1 without one).
+    pub fn low_sac(&self) -> SacConfig {
+        self.level_sac(&self.low, self.method.spec().low)
+    }
+
+    /// The high level's learner, as [`TrainConfig::low_sac`] for the low one.
+    pub fn high_sac(&self) -> SacConfig {
+        self.level_sac(&self.high, self.method.spec().high)
+    }
+
+    fn level_sac(&self, base: &SacConfig, regularizer: Regularizer) -> SacConfig {
+        let rl_weight = match regularizer {
+            Regularizer::None => 1.0,
+            Regularizer::Lsgan | Regularizer::Bc => self.rl_weight,
+            Regularizer::Imitation => 0.0,
+        };
+        SacConfig { rl_weight, ..base.clone() }
+    }
+
     /// Checks the values that would make a run meaningless or panic.
     pub fn validate(&self) -> Result<(), String> {
         let positive = [
@@ -459,7 +350,9 @@ impl TrainConfig {
                 return Err(format!("{name} must be in [0, 1], got {v}"));
             }
         }
-        for (name, v) in [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps), ("grid_scale", self.grid_scale)] {
+        for (name, v) in
+            [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps), ("grid_scale", self.grid_scale)]
+        {
             if !v.is_finite() || v < 0.0 {
                 return Err(format!("{name} must be finite and non-negative, got {v}"));
             }

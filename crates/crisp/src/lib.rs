@@ -6,18 +6,21 @@
 //!   with the full per-attempt trace the workbench's PIP stepper shows.
 //! - [`primitive`]: the primitives PIP rolls out (a frozen trained policy, storable as one
 //!   safetensors file; RAPS's straight-line maze primitive).
-//! - [`config`]: every hyperparameter ([`config::TrainConfig`]) and the methods
-//!   ([`config::Method`]).
+//! - [`method`]: the methods the paper compares, each as data ([`method::MethodSpec`]).
+//! - [`config`]: every hyperparameter ([`config::TrainConfig`]).
+//! - [`error`]: why a run cannot start or go on ([`error::TrainError`]).
 //! - [`trainer`]: Algorithm 2 (CRISP) and every baseline from one loop.
 //! - [`history`]: a run's metrics and curriculum snapshots (`history.jsonl`), with the
 //!   paper's initial/mid/final phases.
-//! - [`checkpoint`]: whole-run checkpoints and resume.
+//! - [`checkpoint`]: the layout of checkpoints and run directories on disk.
 //! - [`run`]: a run behind a handle (own thread natively, ticked on the web): pause, resume,
 //!   stop, checkpoint, and a bounded channel of events.
 
 pub mod checkpoint;
 pub mod config;
+pub mod error;
 pub mod history;
+pub mod method;
 pub mod pip;
 pub mod primitive;
 pub mod run;

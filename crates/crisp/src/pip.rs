@@ -14,7 +14,7 @@
 //!
 //! [`PipVariant`] selects:
 //! - [`PipVariant::Paper`]: Algorithm 1 as printed: the **last reachable** state is the subgoal.
-//! - [`PipVariant::Authors`]: the authors' code (REFERENCE.md): the **first unreachable**
+//! - [`PipVariant::Authors`]: the authors' code (paper-settings.md): the **first unreachable**
 //!   state is the subgoal label, every state inside the segment is paired with it, and parsing
 //!   restarts from the failing index.
 //! - [`PipVariant::FixedWindow`]: RPL's parsing: a subgoal every `k` demo states, no rollouts.
@@ -87,7 +87,7 @@ impl std::fmt::Display for PipVariant {
 pub struct PipConfig {
     /// The parser (default: the paper's).
     pub variant: PipVariant,
-    /// Low-level steps the primitive gets per candidate (REFERENCE.md: 15 for the maze, = `c`).
+    /// Low-level steps the primitive gets per candidate (paper-settings.md: 15 for the maze, = `c`).
     pub reach_budget: usize,
 }
 
@@ -253,7 +253,9 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
             // was exactly that one).
             if s_in < last {
                 let tried = out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last);
-                let reached = if let Some(a) = tried { a.reached } else {
+                let reached = if let Some(a) = tried {
+                    a.reached
+                } else {
                     let a = attempt(env, primitive, demo, s_in, last, config.reach_budget)?;
                     let reached = a.reached;
                     out.trace.attempts.push(a);
@@ -289,17 +291,8 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
 
 /// Parses every demo in parallel. Each worker builds its own env with `make_env`; results are
 /// in demo order and do not depend on scheduling.
-pub fn parse_all(
-    demos: &[Episode],
-    make_env: &(dyn Fn() -> Box<dyn Env> + Sync),
-    primitive: &dyn Primitive,
-    config: &PipConfig,
-) -> Result<Vec<Parsed>, EnvError> {
-    demos
-        .par_iter()
-        .enumerate()
-        .map_init(make_env, |env, (i, demo)| parse(env.as_mut(), primitive, demo, i, config))
-        .collect()
+pub fn parse_all(demos: &[Episode], make_env: &(dyn Fn() -> Box<dyn Env> + Sync), primitive: &dyn Primitive, config: &PipConfig) -> Result<Vec<Parsed>, EnvError> {
+    demos.par_iter().enumerate().map_init(make_env, |env, (i, demo)| parse(env.as_mut(), primitive, demo, i, config)).collect()
 }
 
 /// Summary statistics of a parse, as logged every PIP rebuild.
@@ -322,11 +315,8 @@ pub fn stats(demos: &[Episode], parsed: &[Parsed], metric: &GoalMetric) -> PipSt
     let segments: usize = parsed.iter().map(|p| p.trace.segments.len()).sum();
     let attempts: usize = parsed.iter().map(|p| p.trace.attempts.len()).sum();
     let failed: usize = parsed.iter().map(|p| p.trace.failed_attempts().count()).sum();
-    let distances: Vec<f32> = parsed
-        .iter()
-        .zip(demos)
-        .flat_map(|(p, d)| p.trace.segments.iter().map(move |s| metric.distance(&d.achieved_goals[s.start], &d.achieved_goals[s.end])))
-        .collect();
+    let distances: Vec<f32> =
+        parsed.iter().zip(demos).flat_map(|(p, d)| p.trace.segments.iter().map(move |s| metric.distance(&d.achieved_goals[s.start], &d.achieved_goals[s.end]))).collect();
     PipStats {
         segments_per_demo: segments as f32 / parsed.len().max(1) as f32,
         mean_subgoal_distance: distances.iter().sum::<f32>() / distances.len().max(1) as f32,
@@ -402,13 +392,7 @@ mod tests {
     /// Demo states at 0, 0.1, ..., 1.0 (eleven states).
     fn demo() -> Episode {
         let xs: Vec<Vec<f32>> = (0..=10).map(|i| vec![i as f32 * 0.1]).collect();
-        Episode {
-            layout: 0,
-            observations: xs.clone(),
-            achieved_goals: xs.clone(),
-            desired_goals: vec![vec![1.0]; 11],
-            actions: vec![vec![1.0]; 10],
-        }
+        Episode { layout: 0, observations: xs.clone(), achieved_goals: xs.clone(), desired_goals: vec![vec![1.0]; 11], actions: vec![vec![1.0]; 10] }
     }
 
     /// Full speed toward the subgoal: covers 0.1 per step, so with a budget of 3 steps it

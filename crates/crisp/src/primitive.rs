@@ -18,6 +18,8 @@ use crisp_learn::checkpoint::{Archive, CheckpointError};
 use crisp_learn::normalizer::Normalizer;
 use crisp_learn::sac::Policy;
 
+use crate::config::TrainConfig;
+use crate::error::TrainError;
 use crate::pip::Primitive;
 use crate::view::GridView;
 
@@ -36,6 +38,11 @@ pub struct TrainedPrimitive {
     goal_norm: Normalizer,
     /// What the policy sees of an observation (the run's `grid_view`).
     view: GridView,
+}
+
+/// How a run's primitive is labelled: "crisp-irl seed 0, epoch 150".
+pub fn run_label(config: &TrainConfig, epoch: usize) -> String {
+    format!("{} seed {}, epoch {epoch}", config.method, config.seed)
 }
 
 /// What a policy file stores besides the weights.
@@ -114,11 +121,25 @@ impl TrainedPrimitive {
     }
 
     /// The primitive of a checkpoint directory, or of a run directory's latest checkpoint;
-    /// returns the checkpoint it came from too.
-    pub fn from_checkpoint(path: &Path) -> Result<(std::path::PathBuf, Self), crate::trainer::TrainError> {
+    /// returns the checkpoint it came from too. Reads the checkpoint's config, its state and
+    /// its weights, and builds the low-level actor alone: no replay, optimizer or other network
+    /// is read or built.
+    pub fn from_checkpoint(path: &Path) -> Result<(std::path::PathBuf, Self), TrainError> {
         let dir = crate::checkpoint::resolve(path)?;
-        let trainer = crate::trainer::Trainer::from_checkpoint(&dir)?;
-        Ok((dir, trainer.primitive()))
+        let config = crate::checkpoint::read_config(&dir)?;
+        let archive = Archive::read_weights_and_state(&dir)?;
+        let spec = config.task.make().spec().clone();
+        config.grid_view.check(&spec).map_err(|e| archive.state_error(e))?;
+        let obs_dim = config.grid_view.dim(&spec);
+        let policy = Policy::from_learner(PREFIX, config.low_sac(), obs_dim + spec.goal_dim, spec.action_dim, &archive)?;
+        let obs_norm: Normalizer = archive.state(&format!("{PREFIX}.obs_norm"))?;
+        let goal_norm: Normalizer = archive.state(&format!("{PREFIX}.goal_norm"))?;
+        if (obs_norm.dim(), goal_norm.dim()) != (obs_dim, spec.goal_dim) {
+            return Err(archive.state_error(format!("{PREFIX}: normalizer dimensions do not match the task")).into());
+        }
+        let epoch: usize = archive.state("epoch")?;
+        let primitive = Self::new(config.task, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.grid_view);
+        Ok((dir, primitive))
     }
 
     /// Reads a policy file.
@@ -240,6 +261,24 @@ mod tests {
         assert!(e.to_string().contains("x.safetensors"), "{e}");
         let e = TrainedPrimitive::from_bytes("y.safetensors", b"not a file").expect_err("garbage");
         assert!(e.to_string().contains("y.safetensors"), "{e}");
+    }
+
+    #[test]
+    fn a_checkpoints_primitive_is_read_without_the_trainer_and_acts_as_the_runs() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for method in [Method::CrispIrl, Method::Bc] {
+            let mut trainer = Trainer::new(TrainConfig { method, epochs: 2, ..TrainConfig::smoke() }).expect("trainer");
+            trainer.step_epoch().expect("epoch");
+            let run = dir.path().join(method.name());
+            let checkpoint = trainer.save_in_run(&run).expect("checkpoint");
+            let (from, read) = TrainedPrimitive::from_checkpoint(&run).expect("reads the primitive");
+            assert_eq!(from, checkpoint);
+            let own = trainer.primitive();
+            assert_eq!((read.epoch, &read.label, read.task), (1, &own.label, own.task));
+            assert_eq!(read.to_bytes().expect("bytes"), own.to_bytes().expect("bytes"), "{method}: the same policy file as the trainer's own primitive");
+            let obs = trainer.env.observe();
+            assert_eq!(read.act(&obs.observation, &obs.desired_goal), own.act(&obs.observation, &obs.desired_goal));
+        }
     }
 
     #[test]

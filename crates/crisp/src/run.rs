@@ -16,7 +16,6 @@ use std::sync::mpsc;
 
 use web_time::{Duration, Instant};
 
-use crate::checkpoint;
 use crate::config::TrainConfig;
 use crate::primitive::TrainedPrimitive;
 use crate::trainer::{EpochReport, TrainError, Trainer};
@@ -116,7 +115,7 @@ impl Driver {
 
     /// Writes a checkpoint into run directory `dir` and reports it.
     fn save(&self, dir: &std::path::Path, out: &mut dyn FnMut(Event)) {
-        match checkpoint::save_in_run(&self.trainer, dir) {
+        match self.trainer.save_in_run(dir) {
             Ok(path) => out(Event::Checkpointed(path)),
             Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
         }
@@ -162,8 +161,16 @@ impl Driver {
 
 enum Mode {
     #[cfg(not(target_arch = "wasm32"))]
-    Thread { commands: mpsc::SyncSender<Command>, events: mpsc::Receiver<Event>, thread: Option<std::thread::JoinHandle<()>> },
-    Inline { driver: Box<Driver>, commands: VecDeque<Command>, events: VecDeque<Event> },
+    Thread {
+        commands: mpsc::SyncSender<Command>,
+        events: mpsc::Receiver<Event>,
+        thread: Option<std::thread::JoinHandle<()>>,
+    },
+    Inline {
+        driver: Box<Driver>,
+        commands: VecDeque<Command>,
+        events: VecDeque<Event>,
+    },
 }
 
 /// A training run that can be paused, resumed, stopped and checkpointed, reporting [`Event`]s.

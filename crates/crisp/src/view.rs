@@ -28,10 +28,7 @@ impl GridView {
         match self {
             GridView::Absolute => Ok(()),
             GridView::Egocentric if spec.obs_dim == OBS_DIM && spec.grid_dims == (3..OBS_DIM) => Ok(()),
-            GridView::Egocentric => Err(format!(
-                "grid_view = \"egocentric\" needs the maze's wall grid, and this task's {}-D observation has none",
-                spec.obs_dim
-            )),
+            GridView::Egocentric => Err(format!("grid_view = \"egocentric\" needs the maze's wall grid, and this task's {}-D observation has none", spec.obs_dim)),
         }
     }
 

@@ -43,7 +43,7 @@ fn a_checkpoint_round_trip_resumes_to_identical_next_epoch_losses() {
         for _ in 0..3 {
             epoch(&mut original);
         }
-        let saved = checkpoint::save_in_run(&original, dir.path()).expect("checkpoint");
+        let saved = original.save_in_run(dir.path()).expect("checkpoint");
         let after: Vec<_> = (0..3).map(|_| epoch(&mut original)).collect();
 
         let mut resumed = Trainer::from_checkpoint(&checkpoint::resolve(dir.path()).expect("latest")).expect("resume");
@@ -59,7 +59,7 @@ fn a_damaged_checkpoint_is_a_clear_error() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut t = Trainer::new(tiny(Method::Hier)).expect("valid");
     epoch(&mut t);
-    let ckpt = checkpoint::save_in_run(&t, dir.path()).expect("checkpoint");
+    let ckpt = t.save_in_run(dir.path()).expect("checkpoint");
     let buffers = ckpt.join("buffers.safetensors");
     let bytes = std::fs::read(&buffers).expect("read");
     std::fs::write(&buffers, &bytes[..bytes.len() / 2]).expect("truncate");

@@ -90,7 +90,7 @@ fn every_method_runs_on_pick_and_kitchen_and_the_hierarchy_on_bin_hollow_and_rop
     let on = |task, method| TrainConfig { epochs: 2, ..tiny(method, 0) }.with_task_keeping_budget(task);
     for (task, horizon) in [(TaskKind::Pick, 49), (TaskKind::Kitchen, 280)] {
         for method in Method::ALL {
-            if method.scripted_primitive() {
+            if method.spec().primitive == crisp::method::PrimitiveKind::HandMade {
                 let err = Trainer::new(on(task, method)).expect_err("no hand-designed primitive");
                 assert!(err.to_string().contains("needs a hand-designed primitive"), "{task}: {err}");
                 continue;
@@ -149,10 +149,9 @@ fn bc_regresses_onto_the_demos_and_dac_trains_its_discriminator_on_them() {
 
 #[test]
 fn rates_outside_zero_one_are_refused_by_name() {
-    for (config, name) in [
-        (TrainConfig { subgoal_test_prob: 1.5, ..TrainConfig::default() }, "subgoal_test_prob"),
-        (TrainConfig { random_eps: -0.1, ..TrainConfig::default() }, "random_eps"),
-    ] {
+    for (config, name) in
+        [(TrainConfig { subgoal_test_prob: 1.5, ..TrainConfig::default() }, "subgoal_test_prob"), (TrainConfig { random_eps: -0.1, ..TrainConfig::default() }, "random_eps")]
+    {
         let err = Trainer::new(config).expect_err("invalid");
         assert!(err.to_string().contains(&format!("{name} must be in [0, 1]")), "{err}");
     }

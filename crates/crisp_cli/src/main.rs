@@ -187,11 +187,7 @@ fn main() -> ExitCode {
             }
             // clap's message may span lines before its usage block: fold them into one.
             let text = e.render().to_string();
-            let message: Vec<&str> = text
-                .lines()
-                .take_while(|l| !l.trim().is_empty() && !l.starts_with("Usage:"))
-                .map(str::trim)
-                .collect();
+            let message: Vec<&str> = text.lines().take_while(|l| !l.trim().is_empty() && !l.starts_with("Usage:")).map(str::trim).collect();
             eprintln!("{} (see `crisp --help`)", message.join(" "));
             return ExitCode::from(2);
         }
@@ -201,10 +197,7 @@ fn main() -> ExitCode {
         1 => "info",
         _ => "debug",
     };
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| level.into()))
-        .with_writer(std::io::stderr)
-        .init();
+    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| level.into())).with_writer(std::io::stderr).init();
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -232,11 +225,7 @@ fn run(command: Command) -> Result<()> {
 
 fn bar(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
-    bar.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    bar.set_style(ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed})").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "));
     bar.set_prefix(what.to_owned());
     bar
 }
@@ -430,11 +419,7 @@ fn train(
                 tracing::info!(dir = %dir.display(), "checkpoint written");
             }
             crisp::run::Event::Failed(why) => failure = Some(why),
-            crisp::run::Event::Finished { .. }
-            | crisp::run::Event::Stopped { .. }
-            | crisp::run::Event::Paused
-            | crisp::run::Event::Resumed
-            | crisp::run::Event::Primitive(_) => {}
+            crisp::run::Event::Finished { .. } | crisp::run::Event::Stopped { .. } | crisp::run::Event::Paused | crisp::run::Event::Resumed | crisp::run::Event::Primitive(_) => {}
         }
         if handle.ended() {
             break;
@@ -454,21 +439,15 @@ fn train(
     if let Some(why) = failure {
         bail!("{method} on {task} (seed {seed}) failed: {why}");
     }
-    out!(
-        "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
-        method,
-        task,
-        config.epochs,
-        last_success.map_or("-".into(), |s| format!("{s:.2}")),
-        out.display()
-    );
+    out!("{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}", method, task, config.epochs, last_success.map_or("-".into(), |s| format!("{s:.2}")), out.display());
     Ok(())
 }
 
 /// `A..B` as a layout range.
 fn layout_range(text: &str) -> Result<std::ops::Range<u64>> {
     let (a, b) = text.split_once("..").with_context(|| format!("--layouts {text:?}: expected A..B, e.g. 100..200"))?;
-    let (a, b): (u64, u64) = (a.trim().parse().with_context(|| format!("--layouts {text:?}: bad start"))?, b.trim().parse().with_context(|| format!("--layouts {text:?}: bad end"))?);
+    let (a, b): (u64, u64) =
+        (a.trim().parse().with_context(|| format!("--layouts {text:?}: bad start"))?, b.trim().parse().with_context(|| format!("--layouts {text:?}: bad end"))?);
     if b <= a {
         bail!("--layouts {text:?}: the range is empty");
     }
@@ -599,15 +578,7 @@ fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
         for activation in [crisp_learn::nn::Activation::Tanh, crisp_learn::nn::Activation::Relu] {
             for learners in [1, 2] {
                 let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners);
-                out!(
-                    "{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s",
-                    hidden.len(),
-                    hidden[0],
-                    activation,
-                    batch,
-                    learners,
-                    r.updates_per_s
-                );
+                out!("{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s", hidden.len(), hidden[0], activation, batch, learners, r.updates_per_s);
                 results.push(r);
             }
         }

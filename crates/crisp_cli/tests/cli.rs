@@ -10,11 +10,7 @@ fn crisp() -> Command {
 fn demos_then_inspect() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("maze.npz");
-    let run = crisp()
-        .args(["demos", "--task", "maze", "--count", "8", "--seed", "3", "--out"])
-        .arg(&out)
-        .output()
-        .expect("runs");
+    let run = crisp().args(["demos", "--task", "maze", "--count", "8", "--seed", "3", "--out"]).arg(&out).output().expect("runs");
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&run.stderr));
     assert!(stdout.contains("8 of 8 attempts reached the goal; 0 failed"), "{stdout}");

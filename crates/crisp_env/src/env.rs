@@ -72,11 +72,11 @@ pub struct EnvSpec {
     /// level's reward, PIP's reachability, the non-stationarity distance); the same threshold
     /// applies. The goal metric for every task but the kitchen.
     pub subgoal_metric: GoalMetric,
-    /// Flat horizon `T = H * c` (REFERENCE.md): the episode is truncated after this many steps.
+    /// Flat horizon `T = H * c` (paper-settings.md): the episode is truncated after this many steps.
     pub max_episode_steps: usize,
-    /// Low-level steps per subgoal `c` (REFERENCE.md: 15 for the maze).
+    /// Low-level steps per subgoal `c` (paper-settings.md: 15 for the maze).
     pub low_level_horizon: usize,
-    /// High-level steps per episode `H` (REFERENCE.md: 15 for the maze).
+    /// High-level steps per episode `H` (paper-settings.md: 15 for the maze).
     pub high_level_horizon: usize,
     /// The observation dimensions that hold a wall grid (the maze's 121 cells, `3..124`);
     /// empty for every other task.
@@ -109,10 +109,7 @@ impl GoalMetric {
     pub fn distance(&self, a: &[f32], b: &[f32]) -> f32 {
         match self {
             GoalMetric::L2 => goal_distance(a, b),
-            GoalMetric::Elements(elements) => elements
-                .iter()
-                .map(|e| e.scale * e.indices.iter().map(|&i| (a[i] - b[i]) * (a[i] - b[i])).sum::<f32>().sqrt())
-                .fold(0.0, f32::max),
+            GoalMetric::Elements(elements) => elements.iter().map(|e| e.scale * e.indices.iter().map(|&i| (a[i] - b[i]) * (a[i] - b[i])).sum::<f32>().sqrt()).fold(0.0, f32::max),
         }
     }
 }
@@ -256,11 +253,7 @@ pub trait Env: Send {
     /// Rebuilds the physics so that the task is in the state `observation` describes (for
     /// example a state of a demo) with goal `desired_goal`; stepping from there behaves as it
     /// did when that state was first reached. Resets the step counter.
-    fn reset_to_state(
-        &mut self,
-        observation: &[f32],
-        desired_goal: &[f32],
-    ) -> Result<Observation, EnvError>;
+    fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError>;
 
     /// The current observation.
     fn observe(&self) -> Observation;

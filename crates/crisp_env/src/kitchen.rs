@@ -27,7 +27,7 @@
 //!   (-0.88, -0.01) whose second value is a second joint of its knob model; ours has one joint,
 //!   so the element is its angle (the value after it is the knob's rate, which a subgoal taken
 //!   from the middle of a push could never match at rest). Either order of the two subtasks
-//!   succeeds. Episodes last 280 steps (REFERENCE.md: `H = c = 17`).
+//!   succeeds. Episodes last 280 steps (paper-settings.md: `H = c = 17`).
 //! - **Subgoals** (what the high level proposes and PIP labels: whole states) are reached when
 //!   the task elements are within 0.3 **and the grip point within 0.05 m**
 //!   ([`KitchenConfig::subgoal_grip_tolerance`], `EnvSpec::subgoal_metric`): with the task
@@ -197,11 +197,7 @@ fn lever(length: f32) -> Vec<([f32; 3], [f32; 3])> {
 /// extends along +x), with a vertical handle bar near the free edge.
 fn door(side: f32, w: f32, h: f32, z0: f32) -> Vec<([f32; 3], [f32; 3])> {
     let bar_x = side * (2.0 * w - 0.03);
-    vec![
-        ([side * w, -0.01, z0 + h], [w, 0.01, h]),
-        ([bar_x, -0.055, z0 + h], [0.008, 0.008, 0.6 * h]),
-        ([bar_x, -0.0335, z0 + 0.4 * h + 0.005], [0.006, 0.0135, 0.005]),
-    ]
+    vec![([side * w, -0.01, z0 + h], [w, 0.01, h]), ([bar_x, -0.055, z0 + h], [0.008, 0.008, 0.6 * h]), ([bar_x, -0.0335, z0 + 0.4 * h + 0.005], [0.006, 0.0135, 0.005])]
 }
 
 impl Default for KitchenConfig {
@@ -444,10 +440,7 @@ impl KitchenEnv {
             let body = world.insert_body(RigidBodyBuilder::dynamic().pose(part.pose(q)).angular_damping(0.5).linear_damping(0.5));
             let volume: f32 = part.boxes.iter().map(|(_, h)| 8.0 * h[0] * h[1] * h[2]).sum();
             for &(at, [x, y, z]) in &part.boxes {
-                world.insert_collider(
-                    ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at)).density(part.mass / volume).friction(c.friction),
-                    Some(body),
-                );
+                world.insert_collider(ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at)).density(part.mass / volume).friction(c.friction), Some(body));
             }
             let joint: GenericJoint = match part.joint {
                 JointKind::Hinge => RevoluteJointBuilder::new(Vector::Z)
@@ -481,10 +474,7 @@ impl KitchenEnv {
         let kettle = world.insert_body(RigidBodyBuilder::dynamic().pose(Pose::from_parts(Vector::new(s[k], s[k + 1], s[k + 2]), quat)));
         let volume: f32 = c.kettle_boxes.iter().map(|(_, h)| 8.0 * h[0] * h[1] * h[2]).sum();
         for &(at, [x, y, z]) in &c.kettle_boxes {
-            world.insert_collider(
-                ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at)).density(c.kettle_mass / volume).friction(c.friction),
-                Some(kettle),
-            );
+            world.insert_collider(ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at)).density(c.kettle_mass / volume).friction(c.friction), Some(kettle));
         }
         let g = layout::GRIP;
         let v = layout::GRIP_VELOCITY;

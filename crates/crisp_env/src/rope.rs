@@ -27,7 +27,7 @@ use rapier3d::prelude::*;
 
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
-/// Physical and task parameters of the rope. Defaults follow REFERENCE.md and the issue.
+/// Physical and task parameters of the rope. Defaults follow paper-settings.md and the issue.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RopeConfig {
@@ -198,10 +198,13 @@ impl RopeEnv {
 
     /// The xy of every cylinder, in chain order.
     pub fn positions(&self) -> Vec<[f32; 2]> {
-        self.links.iter().map(|&h| {
-            let t = self.world.bodies[h].translation();
-            [t.x, t.y]
-        }).collect()
+        self.links
+            .iter()
+            .map(|&h| {
+                let t = self.world.bodies[h].translation();
+                [t.x, t.y]
+            })
+            .collect()
     }
 
     /// A straight rope centred at `center`, along `heading`.
@@ -360,11 +363,7 @@ impl Env for RopeEnv {
         for i in 0..c.links - 1 {
             let d = (observation[2 * i + 2] - observation[2 * i]).hypot(observation[2 * i + 3] - observation[2 * i + 1]);
             if d > 1.5 * c.spacing || d < 0.5 * c.spacing {
-                return Err(EnvError::InfeasibleState(format!(
-                    "cylinders {i} and {} are {d:.3} m apart; the chain holds them {:.3} m apart",
-                    i + 1,
-                    c.spacing
-                )));
+                return Err(EnvError::InfeasibleState(format!("cylinders {i} and {} are {d:.3} m apart; the chain holds them {:.3} m apart", i + 1, c.spacing)));
             }
         }
         self.goal = desired_goal.to_vec();

@@ -79,9 +79,6 @@ impl FromStr for TaskKind {
     type Err = UnknownTask;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        TaskKind::ALL
-            .into_iter()
-            .find(|t| t.name() == s)
-            .ok_or_else(|| UnknownTask(s.to_owned()))
+        TaskKind::ALL.into_iter().find(|t| t.name() == s).ok_or_else(|| UnknownTask(s.to_owned()))
     }
 }

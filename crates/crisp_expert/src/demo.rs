@@ -201,18 +201,7 @@ impl fmt::Debug for Named<'_> {
 }
 
 /// The arrays of format version 1, in the order they are written.
-const ARRAYS: [&str; 10] = [
-    "format_version",
-    "task",
-    "generator",
-    "generator_seed",
-    "layout",
-    "lengths",
-    "observations",
-    "achieved_goals",
-    "desired_goals",
-    "actions",
-];
+const ARRAYS: [&str; 10] = ["format_version", "task", "generator", "generator_seed", "layout", "lengths", "observations", "achieved_goals", "desired_goals", "actions"];
 
 impl DemoSet {
     /// The longest episode's number of actions.
@@ -245,8 +234,7 @@ impl DemoSet {
         if bytes.is_empty() {
             return Err(named.err(DemoErrorKind::Empty("0 bytes")));
         }
-        let mut zip = zip::ZipArchive::new(Cursor::new(bytes))
-            .map_err(|e| named.err(DemoErrorKind::NotAnArchive(e.to_string())))?;
+        let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| named.err(DemoErrorKind::NotAnArchive(e.to_string())))?;
         let mut read = |name: &str| -> Result<npyz::NpyFile<Cursor<Vec<u8>>>, DemoError> {
             let mut entry = match zip.by_name(&format!("{name}.npy")) {
                 Ok(entry) => entry,
@@ -256,9 +244,7 @@ impl DemoSet {
                 Err(e) => return Err(named.err(DemoErrorKind::NotAnArchive(e.to_string()))),
             };
             let mut data = Vec::new();
-            entry
-                .read_to_end(&mut data)
-                .map_err(|e| named.err(DemoErrorKind::NotAnArchive(format!("`{name}.npy`: {e}"))))?;
+            entry.read_to_end(&mut data).map_err(|e| named.err(DemoErrorKind::NotAnArchive(format!("`{name}.npy`: {e}"))))?;
             npyz::NpyFile::new(Cursor::new(data)).map_err(|e| bad(&named, name, format!("not a .npy array: {e}")))
         };
 
@@ -268,9 +254,10 @@ impl DemoSet {
         }
         let task: String = scalar(&named, "task", read("task")?)?;
         if let Some(spec) = expected
-            && task != spec.name {
-                return Err(named.err(DemoErrorKind::WrongTask { found: task, expected: spec.name.to_owned() }));
-            }
+            && task != spec.name
+        {
+            return Err(named.err(DemoErrorKind::WrongTask { found: task, expected: spec.name.to_owned() }));
+        }
         let generator: String = scalar(&named, "generator", read("generator")?)?;
         let generator_seed: u64 = scalar(&named, "generator_seed", read("generator_seed")?)?;
         let (layout_shape, layouts) = array::<i64>(&named, "layout", read("layout")?)?;
@@ -310,12 +297,7 @@ impl DemoSet {
                 ("actions", action_dim, spec.action_dim),
             ] {
                 if found != want {
-                    return Err(named.err(DemoErrorKind::WrongDimension {
-                        name: name.into(),
-                        found,
-                        expected: want,
-                        task: task.clone(),
-                    }));
+                    return Err(named.err(DemoErrorKind::WrongDimension { name: name.into(), found, expected: want, task: task.clone() }));
                 }
             }
         }
@@ -411,10 +393,7 @@ impl DemoSet {
         debug_assert!(arrays.iter().map(|a| a.0).eq(ARRAYS));
 
         let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
-        let options = SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
+        let options = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).last_modified_time(zip::DateTime::default()).unix_permissions(0o644);
         for (name, data) in arrays {
             zip.start_file(format!("{name}.npy"), options).map_err(zip_io)?;
             zip.write_all(&data)?;
@@ -458,11 +437,7 @@ fn bad(named: &Named<'_>, name: &str, problem: String) -> DemoError {
 }
 
 fn expect_rank(named: &Named<'_>, name: &str, shape: &[usize], rank: usize) -> Result<(), DemoError> {
-    if shape.len() == rank {
-        Ok(())
-    } else {
-        Err(bad(named, name, format!("has {} dimensions {shape:?}, expected {rank}", shape.len())))
-    }
+    if shape.len() == rank { Ok(()) } else { Err(bad(named, name, format!("has {} dimensions {shape:?}, expected {rank}", shape.len()))) }
 }
 
 fn scalar<T: npyz::Deserialize>(named: &Named<'_>, name: &str, file: npyz::NpyFile<Cursor<Vec<u8>>>) -> Result<T, DemoError> {
@@ -470,9 +445,7 @@ fn scalar<T: npyz::Deserialize>(named: &Named<'_>, name: &str, file: npyz::NpyFi
         return Err(bad(named, name, format!("shape {:?}, expected a scalar", file.shape())));
     }
     let dtype = file.dtype();
-    let mut values = file
-        .into_vec::<T>()
-        .map_err(|e| bad(named, name, format!("dtype {}: {e}", dtype.descr())))?;
+    let mut values = file.into_vec::<T>().map_err(|e| bad(named, name, format!("dtype {}: {e}", dtype.descr())))?;
     values.pop().ok_or_else(|| bad(named, name, "no value".into()))
 }
 
@@ -482,9 +455,7 @@ fn array<T: npyz::Deserialize>(named: &Named<'_>, name: &str, file: npyz::NpyFil
         return Err(bad(named, name, "Fortran order is not supported".into()));
     }
     let dtype = file.dtype();
-    let values = file
-        .into_vec::<T>()
-        .map_err(|e| bad(named, name, format!("dtype {}: {e}", dtype.descr())))?;
+    let values = file.into_vec::<T>().map_err(|e| bad(named, name, format!("dtype {}: {e}", dtype.descr())))?;
     if values.len() != shape.iter().product::<usize>() {
         return Err(bad(named, name, format!("{} values for shape {shape:?}", values.len())));
     }

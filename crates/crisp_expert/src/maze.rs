@@ -1,8 +1,8 @@
 //! The maze expert: an RRT path from the start to the goal, followed by really stepping the
 //! task (appendix "Generating expert demonstrations", maze navigation).
 
-use crisp_env::maze::{GRID, MazeEnv, distance_to_goal};
 use crisp_env::Env;
+use crisp_env::maze::{GRID, MazeEnv, distance_to_goal};
 use rand_chacha::ChaCha8Rng;
 
 use crate::rrt::{self, CollisionChecker, RrtConfig, path_length, point_at};
@@ -30,12 +30,7 @@ pub fn checker(env: &MazeEnv, margin: f32) -> CollisionChecker {
     let cfg = env.config();
     let lo = cfg.cell_size;
     let hi = cfg.cell_size * (GRID - 1) as f32;
-    CollisionChecker::new(
-        &cfg.wall_cuboids(env.layout()),
-        cfg.gripper_radius + margin,
-        cfg.gripper_height,
-        [[lo, lo], [hi, hi]],
-    )
+    CollisionChecker::new(&cfg.wall_cuboids(env.layout()), cfg.gripper_radius + margin, cfg.gripper_height, [[lo, lo], [hi, hi]])
 }
 
 /// Plans a path on `layout` and turns it into a demo by stepping `env`. The path is followed
@@ -44,8 +39,7 @@ pub fn demo(env: &mut MazeEnv, layout: u64, config: &MazeExpertConfig, rng: &mut
     let first = env.reset(layout);
     let start = [first.achieved_goal[0], first.achieved_goal[1]];
     let goal = [first.desired_goal[0], first.desired_goal[1]];
-    let path = rrt::plan(&checker(env, config.rrt.clearance_margin), start, goal, &config.rrt, rng)
-        .map_err(|e| DemoFailure::Planner(e.to_string()))?;
+    let path = rrt::plan(&checker(env, config.rrt.clearance_margin), start, goal, &config.rrt, rng).map_err(|e| DemoFailure::Planner(e.to_string()))?;
     let scale = env.config().action_scale;
     let step_len = config.speed * scale;
     let total = path_length(&path);

@@ -2,8 +2,8 @@
 //! find the cylinder farthest from its goal position and poke it toward the goal; repeat until
 //! the rope is within the threshold or the poke budget is spent.
 
-use crisp_env::rope::{Poke, RopeConfig, RopeEnv};
 use crisp_env::Env;
+use crisp_env::rope::{Poke, RopeConfig, RopeEnv};
 
 use crate::{DemoFailure, Episode};
 
@@ -28,8 +28,7 @@ impl Default for RopeExpertConfig {
 /// length is pushed only that far: the pusher starts farther back and meets it late. When the
 /// rope leaves no room for the pusher behind that cylinder, the next farthest is poked.
 pub fn poke(rope: &RopeConfig, expert: &RopeExpertConfig, observation: &[f32], goal: &[f32]) -> Poke {
-    let mut order: Vec<(usize, f32)> =
-        (0..rope.links).map(|i| (i, (goal[2 * i] - observation[2 * i]).hypot(goal[2 * i + 1] - observation[2 * i + 1]))).collect();
+    let mut order: Vec<(usize, f32)> = (0..rope.links).map(|i| (i, (goal[2 * i] - observation[2 * i]).hypot(goal[2 * i + 1] - observation[2 * i + 1]))).collect();
     order.sort_by(|a, b| b.1.total_cmp(&a.1));
     let aim = |&(i, dist): &(usize, f32)| {
         let (dx, dy) = (goal[2 * i] - observation[2 * i], goal[2 * i + 1] - observation[2 * i + 1]);
@@ -37,11 +36,7 @@ pub fn poke(rope: &RopeConfig, expert: &RopeExpertConfig, observation: &[f32], g
         let back = rope.link_radius + rope.pusher_radius + expert.back_off + (rope.drag_length - dist).max(0.0);
         Poke { start: [observation[2 * i] - back * angle.cos(), observation[2 * i + 1] - back * angle.sin()], angle }
     };
-    order
-        .iter()
-        .map(aim)
-        .find(|p| rope.free_start(observation, p.start, p.angle).is_some())
-        .unwrap_or_else(|| aim(&order[0]))
+    order.iter().map(aim).find(|p| rope.free_start(observation, p.start, p.angle).is_some()).unwrap_or_else(|| aim(&order[0]))
 }
 
 /// Runs the expert on instance `instance` until the rope is within the threshold.

@@ -59,10 +59,7 @@ impl CollisionChecker {
     /// A checker for a ball of `radius` at `height` among `walls` (`(centre, half_extents)`),
     /// sampling within `bounds` (`[min, max]` in xy).
     pub fn new(walls: &[([f32; 3], [f32; 3])], radius: f32, height: f32, bounds: [[f32; 2]; 2]) -> Self {
-        let walls = walls
-            .iter()
-            .map(|(c, h)| (Pose::from_translation(Vector::from_array(*c)), Cuboid::new(Vector::from_array(*h))))
-            .collect();
+        let walls = walls.iter().map(|(c, h)| (Pose::from_translation(Vector::from_array(*c)), Cuboid::new(Vector::from_array(*h)))).collect();
         Self { walls, ball: Ball::new(radius), height, bounds }
     }
 
@@ -73,9 +70,7 @@ impl CollisionChecker {
     /// Whether the ball at `p` touches no wall.
     pub fn point_free(&self, p: [f32; 2]) -> bool {
         let at = self.pose(p);
-        self.walls.iter().all(|(pose, cuboid)| {
-            !intersection_test(&at, &self.ball, pose, cuboid).is_ok_and(|hit| hit.intersecting)
-        })
+        self.walls.iter().all(|(pose, cuboid)| !intersection_test(&at, &self.ball, pose, cuboid).is_ok_and(|hit| hit.intersecting))
     }
 
     /// Whether the ball swept from `a` to `b` touches no wall.
@@ -86,9 +81,7 @@ impl CollisionChecker {
         let at = self.pose(a);
         let vel = Vector::new(b[0] - a[0], b[1] - a[1], 0.0);
         let options = ShapeCastOptions::with_max_time_of_impact(1.0);
-        self.walls.iter().all(|(pose, cuboid)| {
-            matches!(cast_shapes(&at, vel, &self.ball, pose, Vector::ZERO, cuboid, options), Ok(None))
-        })
+        self.walls.iter().all(|(pose, cuboid)| matches!(cast_shapes(&at, vel, &self.ball, pose, Vector::ZERO, cuboid, options), Ok(None)))
     }
 
     fn sample(&self, rng: &mut impl Rng) -> [f32; 2] {
@@ -102,13 +95,7 @@ fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
 }
 
 /// Plans a collision-free path from `start` to `goal` (both included), then shortens it.
-pub fn plan(
-    checker: &CollisionChecker,
-    start: [f32; 2],
-    goal: [f32; 2],
-    config: &RrtConfig,
-    rng: &mut impl Rng,
-) -> Result<Vec<[f32; 2]>, RrtError> {
+pub fn plan(checker: &CollisionChecker, start: [f32; 2], goal: [f32; 2], config: &RrtConfig, rng: &mut impl Rng) -> Result<Vec<[f32; 2]>, RrtError> {
     if !checker.point_free(start) {
         return Err(RrtError::StartInCollision(start[0], start[1]));
     }
@@ -123,12 +110,7 @@ pub fn plan(
             break;
         }
         let target = if rng.random_bool(config.goal_bias) { goal } else { checker.sample(rng) };
-        let (near, d) = nodes
-            .iter()
-            .enumerate()
-            .map(|(i, &n)| (i, dist(n, target)))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or((0, 0.0));
+        let (near, d) = nodes.iter().enumerate().map(|(i, &n)| (i, dist(n, target))).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((0, 0.0));
         if d <= f32::EPSILON {
             continue;
         }
@@ -169,10 +151,7 @@ pub fn shortcut(checker: &CollisionChecker, path: &[[f32; 2]]) -> Vec<[f32; 2]> 
     let mut out = vec![first];
     let mut i = 0;
     while i + 1 < path.len() {
-        let j = (i + 1..path.len())
-            .rev()
-            .find(|&j| checker.segment_free(path[i], path[j]))
-            .unwrap_or(i + 1);
+        let j = (i + 1..path.len()).rev().find(|&j| checker.segment_free(path[i], path[j])).unwrap_or(i + 1);
         out.push(path[j]);
         i = j;
     }

@@ -6,8 +6,8 @@
 //! The expert reads only the observation (it is a state-feedback controller with no memory), so
 //! it recovers by itself when a grasp slips: it simply approaches again.
 
-use crisp_env::tabletop::{Fixture, TabletopConfig, TabletopEnv, TabletopState, TabletopTask};
 use crisp_env::Env;
+use crisp_env::tabletop::{Fixture, TabletopConfig, TabletopEnv, TabletopState, TabletopTask};
 use rand::Rng;
 
 use crate::{DemoFailure, Episode};
@@ -39,16 +39,7 @@ pub struct TabletopExpertConfig {
 
 impl Default for TabletopExpertConfig {
     fn default() -> Self {
-        Self {
-            approach_height: 0.08,
-            align: 0.006,
-            grasp_tolerance: 0.004,
-            held_slack: 0.004,
-            held_offset: 0.015,
-            carry_clearance: 0.025,
-            speed: 1.0,
-            speed_min: 0.8,
-        }
+        Self { approach_height: 0.08, align: 0.006, grasp_tolerance: 0.004, held_slack: 0.004, held_offset: 0.015, carry_clearance: 0.025, speed: 1.0, speed_min: 0.8 }
     }
 }
 

@@ -41,7 +41,9 @@ fn main() {
             ep.achieved.extend_from_slice(&p);
             if reward(&p, &g) == 0.0 {
                 ok = true;
-                if !explore { break; }
+                if !explore {
+                    break;
+                }
             }
         }
         (ep, ok)
@@ -54,7 +56,14 @@ fn main() {
         let mut last = None;
         for _ in 0..10 {
             let s = replay.sample(256, future_p(4), &mut rng, &reward);
-            let b = Batch { len: s.len, obs: input(&on, &gn, &s.obs, &s.goals), actions: s.actions, rewards: s.rewards, next_obs: input(&on, &gn, &s.next_obs, &s.goals), dones: vec![0.0; s.len] };
+            let b = Batch {
+                len: s.len,
+                obs: input(&on, &gn, &s.obs, &s.goals),
+                actions: s.actions,
+                rewards: s.rewards,
+                next_obs: input(&on, &gn, &s.next_obs, &s.goals),
+                dones: vec![0.0; s.len],
+            };
             last = Some(sac.update(&b, None).expect("finite"));
         }
         if epoch % 25 == 0 {

@@ -1,4 +1,4 @@
-//! Behaviour cloning with the Q-filter: the CRISP-BC regularizer (REFERENCE.md; Nair et al.
+//! Behaviour cloning with the Q-filter: the CRISP-BC regularizer (paper-settings.md; Nair et al.
 //! 2018).
 //!
 //! `L_BC = 1/N sum_rows 1[Q(s, a_e) > Q(s, pi(s))] * ||pi(s) - a_e||^2`, with `pi(s)` the

@@ -173,11 +173,8 @@ impl Archive {
     pub fn from_single_file(name: &str, bytes: &[u8]) -> Result<Self, CheckpointError> {
         let path = PathBuf::from(name);
         let (_, meta) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| format_error(&path, format!("not a safetensors file: {e}")))?;
-        let json = meta
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(SINGLE_STATE))
-            .ok_or_else(|| format_error(&path, format!("no {SINGLE_STATE:?} metadata: not a CRISP policy file")))?;
+        let json =
+            meta.metadata().as_ref().and_then(|m| m.get(SINGLE_STATE)).ok_or_else(|| format_error(&path, format!("no {SINGLE_STATE:?} metadata: not a CRISP policy file")))?;
         let mut state: serde_json::Map<String, serde_json::Value> = serde_json::from_str(json).map_err(|e| format_error(&path, format!("{SINGLE_STATE}: {e}")))?;
         let param_ids = match state.remove(PARAM_IDS) {
             Some(v) => serde_json::from_value(v).map_err(|e| format_error(&path, format!("entry \"param_ids\": {e}")))?,
@@ -189,6 +186,17 @@ impl Archive {
 
     /// Reads a directory written by [`Archive::write_dir`].
     pub fn read_dir(dir: &Path) -> Result<Self, CheckpointError> {
+        Self::read_dir_parts(dir, true)
+    }
+
+    /// Reads only the weights and the state of a directory written by [`Archive::write_dir`]:
+    /// no buffers and no optimizer records (a policy out of a whole-run checkpoint, without its
+    /// replays).
+    pub fn read_weights_and_state(dir: &Path) -> Result<Self, CheckpointError> {
+        Self::read_dir_parts(dir, false)
+    }
+
+    fn read_dir_parts(dir: &Path, everything: bool) -> Result<Self, CheckpointError> {
         let state_path = dir.join(STATE);
         let read = |p: &Path| std::fs::read(p).map_err(io(p));
         let mut state: serde_json::Map<String, serde_json::Value> =
@@ -199,9 +207,12 @@ impl Archive {
         };
         let weights_path = dir.join(WEIGHTS);
         let weights = from_safetensors(&read(&weights_path)?, &weights_path)?;
+        let mut blobs = BTreeMap::new();
+        if !everything {
+            return Ok(Self { weights, buffers: BTreeMap::new(), blobs, state, param_ids, source: dir.to_path_buf() });
+        }
         let buffers_path = dir.join(BUFFERS);
         let buffers = from_safetensors(&read(&buffers_path)?, &buffers_path)?;
-        let mut blobs = BTreeMap::new();
         let optim = dir.join(OPTIM);
         for entry in std::fs::read_dir(&optim).map_err(io(&optim))? {
             let path = entry.map_err(io(&optim))?.path();

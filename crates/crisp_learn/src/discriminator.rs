@@ -11,7 +11,7 @@
 //! `mean((D(s, g, pi(s, g)) - 1)^2)`, added to the actor loss with weight `psi`. `D` is an MLP
 //! with a sigmoid head over the normalized observation-goal input and the action.
 //!
-//! The paper labels policy rows 0 (Eq. 1); REFERENCE.md notes the authors' code uses -1. With a
+//! The paper labels policy rows 0 (Eq. 1); paper-settings.md notes the authors' code uses -1. With a
 //! sigmoid head only 0 is reachable, so 0 it is.
 
 use burn::module::Module;

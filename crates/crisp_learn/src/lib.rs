@@ -4,7 +4,7 @@
 //! - [`nn`]: MLPs with seeded initialization, soft target updates.
 //! - [`sac`]: soft actor-critic (tanh-squashed Gaussian actor, twin critics, target networks).
 //! - [`discriminator`]: the LSGAN discriminator of Eq. 1 and 2 of the paper.
-//! - [`bc`]: behaviour cloning with the Q-filter (REFERENCE.md).
+//! - [`bc`]: behaviour cloning with the Q-filter (paper-settings.md).
 //! - [`normalizer`]: running observation normalization.
 //! - [`replay`]: episodic replay with HER "future" relabeling.
 //! - [`checkpoint`]: checkpoint archives (safetensors weights, burn optimizer records, JSON state).

@@ -12,7 +12,7 @@ use crate::checkpoint::{Archive, Array, CheckpointError};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Activation {
-    /// `tanh` (the authors' networks, REFERENCE.md).
+    /// `tanh` (the authors' networks, paper-settings.md).
     Tanh,
     /// `relu`.
     Relu,
@@ -87,7 +87,7 @@ impl Mlp {
             .iter()
             .map(|l| {
                 // A fresh layer, not a clone: cloning a trained module and detaching it has
-                // broken gradients on the original in burn 0.22 (STACK.md).
+                // broken gradients on the original in burn 0.22 (seen when this was built).
                 let [d_in, d_out] = l.weight.val().dims();
                 let mut c = LinearConfig::new(d_in, d_out).init(&l.weight.val().device());
                 c.weight = Param::from_tensor(l.weight.val().detach()).set_require_grad(false);

@@ -1,4 +1,4 @@
-//! Running observation normalization, as HER's baselines code does it (REFERENCE.md: eps 0.01,
+//! Running observation normalization, as HER's baselines code does it (paper-settings.md: eps 0.01,
 //! clip 5, raw values clipped to 200 first).
 
 /// Normalization settings.

@@ -5,7 +5,7 @@
 //! - Critic: twin Q networks and their targets; the target is
 //!   `y = r + gamma * (1 - done) * (min_j Q'_j(s', a') - alpha * log pi(a'|s'))`, `a' ~ pi(s')`,
 //!   clipped to `[-1/(1-gamma), 0]` for the sparse `{-1, 0}` rewards (as HER does).
-//! - Actor loss (REFERENCE.md): `w_rl * (mean(alpha * log pi - min_j Q_j) + l2 * mean(a^2)) +
+//! - Actor loss (paper-settings.md): `w_rl * (mean(alpha * log pi - min_j Q_j) + l2 * mean(a^2)) +
 //!   w_reg * regularizer`, where the regularizer is the adversarial term of Eq. 3-4
 //!   ([`crate::discriminator`]) or BC with the Q-filter ([`crate::bc`]).
 //! - Targets: `target = (1 - tau) * target + tau * online` after each update (tau = 0.2).
@@ -23,7 +23,7 @@ use crate::checkpoint::{Archive, CheckpointError};
 use crate::nn::{Activation, Mlp};
 use crate::{NonFinite, finite, matrix, values};
 
-/// SAC hyperparameters. Defaults are the authors' (REFERENCE.md) except the network size,
+/// SAC hyperparameters. Defaults are the authors' (paper-settings.md) except the network size,
 /// see [`SacConfig::paper`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -140,10 +140,7 @@ pub struct TwinCritic {
 
 impl TwinCritic {
     fn new(obs_dim: usize, action_dim: usize, c: &SacConfig, rng: &mut ChaCha8Rng, device: &Device) -> Self {
-        Self {
-            q1: Mlp::new(obs_dim + action_dim, &c.hidden, 1, c.activation, rng, device),
-            q2: Mlp::new(obs_dim + action_dim, &c.hidden, 1, c.activation, rng, device),
-        }
+        Self { q1: Mlp::new(obs_dim + action_dim, &c.hidden, 1, c.activation, rng, device), q2: Mlp::new(obs_dim + action_dim, &c.hidden, 1, c.activation, rng, device) }
     }
 
     /// Both Q values, `[batch, 1]` each.
@@ -258,6 +255,13 @@ impl Policy {
     /// Reads what [`Policy::save`] stored.
     pub fn load(prefix: &str, archive: &Archive) -> Result<Self, CheckpointError> {
         let (config, obs_dim, action_dim): (SacConfig, usize, usize) = archive.state(&format!("{prefix}.policy"))?;
+        Self::from_learner(prefix, config, obs_dim, action_dim, archive)
+    }
+
+    /// The actor of a [`Sac`] that [`Sac::save`] stored under `prefix`, built as `config`
+    /// for `obs_dim` inputs and `action_dim` outputs: a checkpoint's policy without its critics,
+    /// optimizers or replays.
+    pub fn from_learner(prefix: &str, config: SacConfig, obs_dim: usize, action_dim: usize, archive: &Archive) -> Result<Self, CheckpointError> {
         if config.hidden.is_empty() || obs_dim == 0 || action_dim == 0 {
             return Err(archive.state_error(format!("{prefix}.policy: empty network shape")));
         }

@@ -1,6 +1,6 @@
 //! Four-room maze layouts on an 11x11 grid, generated from a layout index.
 //!
-//! As in the paper's appendix ("Maze navigation task") and the authors' code (REFERENCE.md):
+//! As in the paper's appendix ("Maze navigation task") and the authors' code (paper-settings.md):
 //! the border is wall; one horizontal wall at a random row in `3..=7` and one vertical wall at
 //! a random column in `4..=7` split the table into four rooms; each wall has two gates, one on
 //! each side of the crossing, at random positions. The start is cell (row 1, column 3), the goal
@@ -15,7 +15,7 @@ use crate::Split;
 
 /// Cells per side of the grid.
 pub const GRID: usize = 11;
-/// Rows the horizontal wall may take (inclusive range of REFERENCE.md).
+/// Rows the horizontal wall may take (inclusive range of paper-settings.md).
 pub const WALL_ROWS: std::ops::RangeInclusive<usize> = 3..=7;
 /// Columns the vertical wall may take.
 pub const WALL_COLS: std::ops::RangeInclusive<usize> = 4..=7;
@@ -128,28 +128,20 @@ impl MazeLayout {
     /// are recovered from the grid; start and goal are left at the start cell, to be set by
     /// the caller. Returns `None` unless the grid has closed borders and is a four-room maze.
     pub fn from_walls(walls: [[bool; GRID]; GRID]) -> Option<Self> {
-        let border_closed = (0..GRID).all(|i| {
-            walls[0][i] && walls[GRID - 1][i] && walls[i][0] && walls[i][GRID - 1]
-        });
+        let border_closed = (0..GRID).all(|i| walls[0][i] && walls[GRID - 1][i] && walls[i][0] && walls[i][GRID - 1]);
         if !border_closed {
             return None;
         }
         // The inner walls are the row and column that are wall in all but their gates.
-        let inner_row = (1..GRID - 1).find(|&r| {
-            (1..GRID - 1).filter(|&c| walls[r][c]).count() == GRID - 4
-        })?;
-        let inner_col = (1..GRID - 1).find(|&c| {
-            (1..GRID - 1).filter(|&r| walls[r][c]).count() == GRID - 4
-        })?;
+        let inner_row = (1..GRID - 1).find(|&r| (1..GRID - 1).filter(|&c| walls[r][c]).count() == GRID - 4)?;
+        let inner_col = (1..GRID - 1).find(|&c| (1..GRID - 1).filter(|&r| walls[r][c]).count() == GRID - 4)?;
         let row_gates: Vec<_> = (1..GRID - 1).filter(|&c| !walls[inner_row][c]).collect();
         let col_gates: Vec<_> = (1..GRID - 1).filter(|&r| !walls[r][inner_col]).collect();
         if row_gates.len() != 2 || col_gates.len() != 2 {
             return None;
         }
         // Only the two inner walls may be wall inside the border.
-        let clean = (1..GRID - 1).all(|r| {
-            (1..GRID - 1).all(|c| !walls[r][c] || r == inner_row || c == inner_col)
-        });
+        let clean = (1..GRID - 1).all(|r| (1..GRID - 1).all(|c| !walls[r][c] || r == inner_row || c == inner_col));
         if !clean {
             return None;
         }
@@ -157,12 +149,7 @@ impl MazeLayout {
             walls,
             wall_row: inner_row,
             wall_col: inner_col,
-            gates: [
-                (inner_row, row_gates[0]),
-                (inner_row, row_gates[1]),
-                (col_gates[0], inner_col),
-                (col_gates[1], inner_col),
-            ],
+            gates: [(inner_row, row_gates[0]), (inner_row, row_gates[1]), (col_gates[0], inner_col), (col_gates[1], inner_col)],
             start: START_CELL,
             goal: START_CELL,
         })
@@ -175,10 +162,7 @@ impl MazeLayout {
 
     /// All free cells.
     pub fn free_cells(&self) -> Vec<(usize, usize)> {
-        (0..GRID)
-            .flat_map(|r| (0..GRID).map(move |c| (r, c)))
-            .filter(|&(r, c)| !self.walls[r][c])
-            .collect()
+        (0..GRID).flat_map(|r| (0..GRID).map(move |c| (r, c))).filter(|&(r, c)| !self.walls[r][c]).collect()
     }
 
     /// The free cells reachable from `from` through 4-connected free cells (breadth first).
@@ -253,10 +237,7 @@ impl MazeLayout {
 /// The room cells (neither border nor inner wall nor gate) other than `start`: where a goal
 /// may lie.
 fn room_cells(wall_row: usize, wall_col: usize, start: (usize, usize)) -> Vec<(usize, usize)> {
-    (1..GRID - 1)
-        .flat_map(|r| (1..GRID - 1).map(move |c| (r, c)))
-        .filter(|&(r, c)| r != wall_row && c != wall_col && (r, c) != start)
-        .collect()
+    (1..GRID - 1).flat_map(|r| (1..GRID - 1).map(move |c| (r, c))).filter(|&(r, c)| r != wall_row && c != wall_col && (r, c) != start).collect()
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ use rapier3d::prelude::*;
 use crate::env::goal_distance;
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
-/// Physical and task parameters of the maze. Defaults follow REFERENCE.md.
+/// Physical and task parameters of the maze. Defaults follow paper-settings.md.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MazeConfig {
@@ -47,7 +47,7 @@ pub struct MazeConfig {
     pub substeps: usize,
     /// Duration of one substep in seconds (0.002: 0.04 s per action).
     pub substep_dt: f32,
-    /// Success threshold in metres (0.05, REFERENCE.md).
+    /// Success threshold in metres (0.05, paper-settings.md).
     pub distance_threshold: f32,
     /// Low-level steps per subgoal `c` (15) and high-level steps `H` (15).
     pub low_level_horizon: usize,
@@ -75,11 +75,7 @@ impl Default for MazeConfig {
 impl MazeConfig {
     /// World position of the centre of cell `(row, col)` at gripper height.
     pub fn cell_center(&self, (row, col): (usize, usize)) -> [f32; 3] {
-        [
-            (col as f32 + 0.5) * self.cell_size,
-            (row as f32 + 0.5) * self.cell_size,
-            self.gripper_height,
-        ]
+        [(col as f32 + 0.5) * self.cell_size, (row as f32 + 0.5) * self.cell_size, self.gripper_height]
     }
 
     /// The cell `(row, col)` a world xy position lies in, if on the grid.
@@ -98,16 +94,8 @@ impl MazeConfig {
             .wall_boxes()
             .into_iter()
             .map(|(r0, c0, r1, c1)| {
-                let center = [
-                    (c0 + c1 + 1) as f32 * 0.5 * s,
-                    (r0 + r1 + 1) as f32 * 0.5 * s,
-                    0.5 * self.wall_height,
-                ];
-                let half = [
-                    (c1 + 1 - c0) as f32 * 0.5 * s,
-                    (r1 + 1 - r0) as f32 * 0.5 * s,
-                    0.5 * self.wall_height,
-                ];
+                let center = [(c0 + c1 + 1) as f32 * 0.5 * s, (r0 + r1 + 1) as f32 * 0.5 * s, 0.5 * self.wall_height];
+                let half = [(c1 + 1 - c0) as f32 * 0.5 * s, (r1 + 1 - r0) as f32 * 0.5 * s, 0.5 * self.wall_height];
                 (center, half)
             })
             .collect()
@@ -128,12 +116,7 @@ pub struct MazeEnv {
 
 impl std::fmt::Debug for MazeEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MazeEnv")
-            .field("config", &self.config)
-            .field("layout", &self.layout)
-            .field("goal", &self.goal)
-            .field("steps", &self.steps)
-            .finish_non_exhaustive()
+        f.debug_struct("MazeEnv").field("config", &self.config).field("layout", &self.layout).field("goal", &self.goal).field("steps", &self.steps).finish_non_exhaustive()
     }
 }
 
@@ -302,14 +285,10 @@ fn build_world(config: &MazeConfig, layout: &MazeLayout, gripper_at: [f32; 3]) -
     world.integration_parameters.dt = config.substep_dt;
     let walls = world.insert_body(RigidBodyBuilder::fixed());
     for (c, h) in config.wall_cuboids(layout) {
-        world.insert_collider(
-            ColliderBuilder::cuboid(h[0], h[1], h[2]).translation(Vector::from_array(c)),
-            Some(walls),
-        );
+        world.insert_collider(ColliderBuilder::cuboid(h[0], h[1], h[2]).translation(Vector::from_array(c)), Some(walls));
     }
     let (gripper, _) = world.insert(
-        RigidBodyBuilder::kinematic_position_based()
-            .translation(Vector::new(gripper_at[0], gripper_at[1], config.gripper_height)),
+        RigidBodyBuilder::kinematic_position_based().translation(Vector::new(gripper_at[0], gripper_at[1], config.gripper_height)),
         ColliderBuilder::ball(config.gripper_radius),
     );
     // One step puts the walls into the broad phase that scene queries use.
@@ -362,15 +341,11 @@ impl Env for MazeEnv {
                 0.0 => false,
                 1.0 => true,
                 _ => {
-                    return Err(EnvError::InfeasibleState(format!(
-                        "wall grid value {v} at cell {i} is neither 0 nor 1"
-                    )));
+                    return Err(EnvError::InfeasibleState(format!("wall grid value {v} at cell {i} is neither 0 nor 1")));
                 }
             };
         }
-        let mut layout = MazeLayout::from_walls(walls).ok_or_else(|| {
-            EnvError::InfeasibleState("the wall grid is not a closed four-room maze".into())
-        })?;
+        let mut layout = MazeLayout::from_walls(walls).ok_or_else(|| EnvError::InfeasibleState("the wall grid is not a closed four-room maze".into()))?;
         let p = [observation[0], observation[1], self.config.gripper_height];
         let margin = clearance(&self.config, &layout, p);
         if margin < self.config.gripper_radius - 0.01 {
@@ -409,13 +384,7 @@ impl Env for MazeEnv {
             rotation: identity,
         }];
         for (i, (c, h)) in self.config.wall_cuboids(&self.layout).into_iter().enumerate() {
-            bodies.push(SceneBody {
-                name: format!("wall/{i}"),
-                kind: BodyKind::Wall,
-                shape: SceneShape::Cuboid { half_extents: h },
-                translation: c,
-                rotation: identity,
-            });
+            bodies.push(SceneBody { name: format!("wall/{i}"), kind: BodyKind::Wall, shape: SceneShape::Cuboid { half_extents: h }, translation: c, rotation: identity });
         }
         bodies.push(SceneBody {
             name: "gripper".into(),
@@ -424,11 +393,7 @@ impl Env for MazeEnv {
             translation: self.gripper_position(),
             rotation: identity,
         });
-        Scene {
-            bodies,
-            markers: vec![SceneMarker { name: "goal".into(), position: self.goal }],
-            bounds: [[0.0, 0.0, 0.0], [side, side, self.config.wall_height]],
-        }
+        Scene { bodies, markers: vec![SceneMarker { name: "goal".into(), position: self.goal }], bounds: [[0.0, 0.0, 0.0], [side, side, self.config.wall_height]] }
     }
 }
 
@@ -573,11 +538,7 @@ mod tests {
         for di in -(EGO_RADIUS as i64)..=EGO_RADIUS as i64 {
             for dj in -(EGO_RADIUS as i64)..=EGO_RADIUS as i64 {
                 let (r, c) = (row as i64 + di, col as i64 + dj);
-                let expected = if (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c) {
-                    obs[3 + r as usize * GRID + c as usize]
-                } else {
-                    1.0
-                };
+                let expected = if (0..GRID as i64).contains(&r) && (0..GRID as i64).contains(&c) { obs[3 + r as usize * GRID + c as usize] } else { 1.0 };
                 assert_eq!(at(di, dj), expected, "offset ({di}, {dj})");
             }
         }

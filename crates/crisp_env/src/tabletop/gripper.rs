@@ -116,14 +116,7 @@ pub struct Gripper {
 impl Gripper {
     /// Builds the gripper with its grip point at `at`, fingers `width` apart moving at
     /// `width_rate` (m/s, positive opening) and the whole gripper moving at `velocity`.
-    pub fn insert(
-        world: &mut PhysicsWorld,
-        config: &GripperConfig,
-        at: Vector,
-        width: f32,
-        width_rate: f32,
-        velocity: Vector,
-    ) -> Self {
+    pub fn insert(world: &mut PhysicsWorld, config: &GripperConfig, at: Vector, width: f32, width_rate: f32, velocity: Vector) -> Self {
         let [fx, fy, fz] = config.finger_half_extents;
         // The palm has no collider in the physics world: a kinematic body pushes with unbounded
         // force and could crush a tilted block into the table. Only the force-capped fingers
@@ -135,13 +128,8 @@ impl Gripper {
         for (i, side) in [1.0f32, -1.0].into_iter().enumerate() {
             let offset = side * config.finger_offset(width);
             let (finger, _) = world.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(at + Vector::new(0.0, offset, 0.0))
-                    .linvel(velocity + Vector::new(0.0, side * 0.5 * width_rate, 0.0))
-                    .gravity_scale(0.0),
-                ColliderBuilder::cuboid(fx, fy, fz)
-                    .density(config.finger_mass / finger_volume)
-                    .friction(config.finger_friction),
+                RigidBodyBuilder::dynamic().translation(at + Vector::new(0.0, offset, 0.0)).linvel(velocity + Vector::new(0.0, side * 0.5 * width_rate, 0.0)).gravity_scale(0.0),
+                ColliderBuilder::cuboid(fx, fy, fz).density(config.finger_mass / finger_volume).friction(config.finger_friction),
             );
             let (lo, hi) = (config.finger_offset(0.0), config.finger_offset(config.max_opening));
             let grip = side * config.finger_offset(width);

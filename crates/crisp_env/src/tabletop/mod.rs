@@ -111,12 +111,7 @@ impl ObjectShape {
             ObjectShape::Hollow { outer_half: o, inner_half: i, half_height: h } => {
                 let t = 0.5 * (o - i);
                 let mid = 0.5 * (o + i);
-                vec![
-                    ([0.0, mid, 0.0], [o, t, h]),
-                    ([0.0, -mid, 0.0], [o, t, h]),
-                    ([mid, 0.0, 0.0], [t, i, h]),
-                    ([-mid, 0.0, 0.0], [t, i, h]),
-                ]
+                vec![([0.0, mid, 0.0], [o, t, h]), ([0.0, -mid, 0.0], [o, t, h]), ([mid, 0.0, 0.0], [t, i, h]), ([-mid, 0.0, 0.0], [t, i, h])]
             }
         }
     }
@@ -209,7 +204,7 @@ pub struct TabletopConfig {
     pub contact_frequency: f32,
     /// Success threshold `delta` in metres.
     pub distance_threshold: f32,
-    /// Low-level steps per subgoal `c` (REFERENCE.md: pick 7, bin 8, hollow 10).
+    /// Low-level steps per subgoal `c` (paper-settings.md: pick 7, bin 8, hollow 10).
     pub low_level_horizon: usize,
     /// High-level steps per episode `H` (same values as `c`).
     pub high_level_horizon: usize,
@@ -218,7 +213,7 @@ pub struct TabletopConfig {
 impl TabletopConfig {
     /// The default configuration of `task`.
     ///
-    /// Thresholds: bin 0.04 and hollow 0.06 as REFERENCE.md; pick and place 0.05, tighter than
+    /// Thresholds: bin 0.04 and hollow 0.06 as paper-settings.md; pick and place 0.05, tighter than
     /// the authors' 0.1 (the issue allows it while the task stays solvable; it is the Fetch
     /// tasks' value and the experts reach it). With the hollow block's sizes, a centre within
     /// 0.06 of the goal at table height means the pole goes through the hole: with the pole
@@ -292,9 +287,7 @@ fn fixture_colliders(config: &TabletopConfig) -> Vec<ColliderBuilder> {
             let builder = match shape {
                 SceneShape::Cuboid { half_extents: [x, y, z] } => ColliderBuilder::cuboid(x, y, z),
                 // parry's cylinders stand along y; turn them to stand along z.
-                SceneShape::Cylinder { half_height, radius } => {
-                    ColliderBuilder::cylinder(half_height, radius).rotation(Vector::new(FRAC_PI_2, 0.0, 0.0))
-                }
+                SceneShape::Cylinder { half_height, radius } => ColliderBuilder::cylinder(half_height, radius).rotation(Vector::new(FRAC_PI_2, 0.0, 0.0)),
                 SceneShape::Ball { radius } => ColliderBuilder::ball(radius),
                 SceneShape::Capsule { half_height, radius } => ColliderBuilder::capsule_z(half_height, radius),
             };
@@ -326,15 +319,7 @@ impl TabletopState {
     /// Unpacks an observation vector (which must have [`OBS_DIM`] values).
     pub fn from_observation(o: &[f32]) -> Self {
         let v3 = |i: usize| [o[i], o[i + 1], o[i + 2]];
-        Self {
-            gripper: v3(0),
-            object: v3(3),
-            gripper_velocity: v3(9),
-            object_velocity: v3(12),
-            object_angular_velocity: v3(15),
-            opening: o[18],
-            opening_rate: o[19],
-        }
+        Self { gripper: v3(0), object: v3(3), gripper_velocity: v3(9), object_velocity: v3(12), object_angular_velocity: v3(15), opening: o[18], opening_rate: o[19] }
     }
 
     /// Packs the observation vector.
@@ -369,11 +354,7 @@ pub struct TabletopEnv {
 
 impl std::fmt::Debug for TabletopEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TabletopEnv")
-            .field("task", &self.config.task)
-            .field("goal", &self.goal)
-            .field("steps", &self.steps)
-            .finish_non_exhaustive()
+        f.debug_struct("TabletopEnv").field("task", &self.config.task).field("goal", &self.goal).field("steps", &self.steps).finish_non_exhaustive()
     }
 }
 
@@ -484,10 +465,8 @@ impl TabletopEnv {
     fn build(&mut self, state: &TabletopState) {
         let c = &self.config;
         let mut world = centimetre_world(c.substep_dt, c.contact_frequency);
-        let (_, table) = world.insert(
-            RigidBodyBuilder::fixed(),
-            ColliderBuilder::cuboid(TABLE_HALF, TABLE_HALF, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.table_friction),
-        );
+        let (_, table) =
+            world.insert(RigidBodyBuilder::fixed(), ColliderBuilder::cuboid(TABLE_HALF, TABLE_HALF, 0.1).translation(Vector::new(0.0, 0.0, -0.1)).friction(c.table_friction));
         let fixed = world.insert_body(RigidBodyBuilder::fixed());
         for collider in fixture_colliders(c) {
             world.insert_collider(collider, Some(fixed));
@@ -502,13 +481,7 @@ impl TabletopEnv {
                 .ccd_enabled(true),
         );
         for (at, [x, y, z]) in boxes {
-            world.insert_collider(
-                ColliderBuilder::cuboid(x, y, z)
-                    .translation(Vector::from_array(at))
-                    .density(c.object_mass / volume)
-                    .friction(c.object_friction),
-                Some(object),
-            );
+            world.insert_collider(ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at)).density(c.object_mass / volume).friction(c.object_friction), Some(object));
         }
         let gripper = Gripper::insert(
             &mut world,
@@ -525,7 +498,6 @@ impl TabletopEnv {
         self.gripper_velocity = Vector::from_array(state.gripper_velocity);
         self.steps = 0;
     }
-
 }
 
 impl Env for TabletopEnv {
@@ -571,36 +543,23 @@ impl Env for TabletopEnv {
         let tolerance = 1e-3;
         for i in 0..3 {
             if state.gripper[i] < lo[i] - tolerance || state.gripper[i] > hi[i] + tolerance {
-                return Err(EnvError::InfeasibleState(format!(
-                    "gripper {:?} is outside the workspace {lo:?}..{hi:?}",
-                    state.gripper
-                )));
+                return Err(EnvError::InfeasibleState(format!("gripper {:?} is outside the workspace {lo:?}..{hi:?}", state.gripper)));
             }
             if state.object[i] < c.workspace[0][i] - 0.05 || state.object[i] > c.workspace[1][i] + 0.05 {
                 return Err(EnvError::InfeasibleState(format!("object {:?} is off the table", state.object)));
             }
         }
         if state.object[2] < c.object.half_height() - 0.01 {
-            return Err(EnvError::InfeasibleState(format!(
-                "object centre at z = {:.3} is inside the table (it rests at {:.3})",
-                state.object[2],
-                c.object.half_height()
-            )));
+            return Err(EnvError::InfeasibleState(format!("object centre at z = {:.3} is inside the table (it rests at {:.3})", state.object[2], c.object.half_height())));
         }
         if !(-tolerance..=c.gripper.max_opening + tolerance).contains(&state.opening) {
-            return Err(EnvError::InfeasibleState(format!(
-                "finger opening {:.3} is outside 0..{}",
-                state.opening, c.gripper.max_opening
-            )));
+            return Err(EnvError::InfeasibleState(format!("finger opening {:.3} is outside 0..{}", state.opening, c.gripper.max_opening)));
         }
         self.goal = [desired_goal[0], desired_goal[1], desired_goal[2]];
         self.build(&state);
         // The object must not start inside fixed scenery (a block inside a bin wall).
         if self.object_overlaps_fixture() {
-            return Err(EnvError::InfeasibleState(format!(
-                "object at {:?} overlaps a fixture (bin wall or pole)",
-                state.object
-            )));
+            return Err(EnvError::InfeasibleState(format!("object at {:?} overlaps a fixture (bin wall or pole)", state.object)));
         }
         Ok(self.observe())
     }
@@ -636,11 +595,7 @@ impl Env for TabletopEnv {
                 rotation: rot.to_array(),
             });
         }
-        Scene {
-            bodies,
-            markers: vec![SceneMarker { name: "goal".into(), position: self.goal }],
-            bounds: [[-0.3, -0.3, 0.0], [0.3, 0.3, 0.3]],
-        }
+        Scene { bodies, markers: vec![SceneMarker { name: "goal".into(), position: self.goal }], bounds: [[-0.3, -0.3, 0.0], [0.3, 0.3, 0.3]] }
     }
 }
 
@@ -784,11 +739,8 @@ mod tests {
     fn reset_to_a_held_block_state_behaves_like_the_original() {
         let mut env = around_block(9);
         let goal = env.observe().desired_goal;
-        let plan: Vec<[f32; 4]> = [[0.0, 0.0, 0.0, -1.0]; 2]
-            .into_iter()
-            .chain([[0.0, 0.0, 1.0, -1.0]; 2])
-            .chain((0..12).map(|t| [0.8 * (t as f32 * 0.5).cos(), 0.6, 0.1, -1.0]))
-            .collect();
+        let plan: Vec<[f32; 4]> =
+            [[0.0, 0.0, 0.0, -1.0]; 2].into_iter().chain([[0.0, 0.0, 1.0, -1.0]; 2]).chain((0..12).map(|t| [0.8 * (t as f32 * 0.5).cos(), 0.6, 0.1, -1.0])).collect();
         for a in &plan[..6] {
             env.step(a).expect("valid");
         }
