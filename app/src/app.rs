@@ -169,10 +169,10 @@ impl WorkbenchApp {
         self.state.pip.reach_budget = crisp::config::TrainConfig::default().with_task(task).pip.reach_budget;
         self.pip_restore_primitive();
         let form = &mut self.state.train;
-        let epochs = form.config.epochs;
+        let epochs = form.config.budget.epochs;
         form.config = form.config.clone().with_task(task);
-        form.config.epochs = epochs;
-        form.toml = toml::to_string_pretty(&form.config).unwrap_or_default();
+        form.config.budget.epochs = epochs;
+        form.toml = form.config.to_toml().unwrap_or_default();
     }
 
     /// The task the workbench is on.

@@ -73,7 +73,7 @@ impl WorkbenchApp {
         });
         let run = &self.runs.list[self.curriculum.run];
         let history = &run.history;
-        let epochs = run.config.epochs.max(history.metrics.last().map_or(0, |m| m.epoch));
+        let epochs = run.config.budget.epochs.max(history.metrics.last().map_or(0, |m| m.epoch));
         let n = history.snapshots.len();
         self.curriculum.snapshot = self.curriculum.snapshot.min(n - 1);
         let phases: Vec<(Phase, usize)> = Phase::ALL.iter().filter_map(|&p| Some((p, history.phase_index(p, epochs)?))).collect();
@@ -129,7 +129,7 @@ impl WorkbenchApp {
                 } else {
                     snap.proposed.get(self.curriculum.episode).map_or(crisp_env::Split::Test.range().start, |p| p.0)
                 };
-                let task = run.config.task;
+                let task = run.config.task.name;
                 if self.curriculum.env.as_ref().is_none_or(|(t, _)| *t != task) {
                     self.curriculum.env = Some((task, task.make()));
                     self.curriculum.view = SceneView::for_task(task);

@@ -74,7 +74,11 @@ fn main() -> anyhow::Result<()> {
                 app.set_pip_compare(true);
             }
             for method in train {
-                let config = crisp::config::TrainConfig { method, epochs: 200, task: app.task(), ..crisp::config::TrainConfig::smoke() };
+                let config = crisp::config::TrainConfig::smoke().with(|w| {
+                    w.method = method;
+                    w.budget.epochs = 200;
+                    w.task.name = app.task();
+                });
                 app.start_run(config).map_err(|e| anyhow::anyhow!("--train {method}: {e}"))?;
             }
             if let Some(path) = screenshot {

@@ -22,8 +22,12 @@ pub struct TrainForm {
 
 impl Default for TrainForm {
     fn default() -> Self {
-        let config = TrainConfig { epochs: 300, eval_every: 25, eval_episodes: 50, ..TrainConfig::default() };
-        Self { toml: toml::to_string_pretty(&config).unwrap_or_default(), config }
+        let config = TrainConfig::default().with(|w| {
+            w.budget.epochs = 300;
+            w.budget.eval_every = 25;
+            w.budget.eval_episodes = 50;
+        });
+        Self { toml: config.to_toml().unwrap_or_default(), config }
     }
 }
 
@@ -67,7 +71,7 @@ impl Run {
     /// A finished run read from a history, with nothing to drive; its configured epochs are
     /// taken as the last one recorded.
     fn loaded(name: String, history: RunHistory) -> Self {
-        let config = TrainConfig { epochs: history.metrics.last().map_or(0, |m| m.epoch), ..TrainConfig::default() };
+        let config = TrainConfig::default().with(|w| w.budget.epochs = history.metrics.last().map_or(0, |m| m.epoch));
         Self { name, config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, handle: None }
     }
 
@@ -103,7 +107,7 @@ impl Runs {
             && !history.metrics.is_empty()
         {
             let run = Run::loaded(String::new(), history);
-            self.list.push(Run { name: format!("example crisp-irl seed 0 ({} epochs)", run.config.epochs), ..run });
+            self.list.push(Run { name: format!("example crisp-irl seed 0 ({} epochs)", run.config.budget.epochs), ..run });
         }
     }
 }
@@ -123,12 +127,12 @@ impl WorkbenchApp {
     pub fn start_run(&mut self, config: TrainConfig) -> Result<String, String> {
         self.runs.counter += 1;
         // The task leads the name except in the maze, so runs of two tasks read apart.
-        let task = if config.task == crisp_env::TaskKind::Maze { String::new() } else { format!("{}-", config.task) };
+        let task = if config.task.name == crisp_env::TaskKind::Maze { String::new() } else { format!("{}-", config.task.name) };
         let name = format!("{task}{}-s{}-{}", config.method, config.seed, self.runs.counter);
         let mut config = config;
-        if config.demos.is_none() {
+        if config.task.demos.is_none() {
             // Runs started here use the demos on screen when they came from a file.
-            config.demos.clone_from(&self.state.demo_path);
+            config.task.demos.clone_from(&self.state.demo_path);
         }
         let trainer = Trainer::new(config.clone()).map_err(|e| e.to_string())?;
         let demos = trainer.demos().to_vec();
@@ -263,38 +267,49 @@ impl WorkbenchApp {
                 changed |= ui.add(egui::DragValue::new(v).range(range)).labelled_by(l.id).changed();
                 ui.end_row();
             };
-            field(ui, "Epochs", &mut c.epochs, 1..=100_000);
-            field(ui, "Updates per epoch", &mut c.updates_per_epoch, 1..=1000);
-            field(ui, "Batch size", &mut c.batch_size, 1..=8192);
-            field(ui, "Evaluate every", &mut c.eval_every, 1..=10_000);
-            field(ui, "Eval episodes", &mut c.eval_episodes, 1..=1000);
-            field(ui, "PIP period p", &mut c.pip_period, 1..=10_000);
+            field(ui, "Epochs", &mut c.budget.epochs, 1..=100_000);
+            field(ui, "Updates per epoch", &mut c.budget.updates_per_epoch, 1..=1000);
+            field(ui, "Batch size", &mut c.budget.batch_size, 1..=8192);
+            field(ui, "Evaluate every", &mut c.budget.eval_every, 1..=10_000);
+            field(ui, "Eval episodes", &mut c.budget.eval_episodes, 1..=1000);
+            field(ui, "PIP period p", &mut c.pip.period, 1..=10_000);
             let l = ui.label("Seed");
             changed |= ui.add(egui::DragValue::new(&mut c.seed)).labelled_by(l.id).changed();
             ui.end_row();
             let l = ui.label("psi");
-            changed |= ui.add(egui::DragValue::new(&mut c.psi).speed(0.0001).range(0.0..=10.0)).labelled_by(l.id).changed();
+            changed |= ui.add(egui::DragValue::new(&mut c.regularizer.psi).speed(0.0001).range(0.0..=10.0)).labelled_by(l.id).changed();
             ui.end_row();
         });
         ui.horizontal_wrapped(|ui| {
             ui.label("Presets:");
             if ui.button("CPU").on_hover_text("3x256 relu, batch 256 (the default)").clicked() {
-                let keep = (c.method, c.seed, c.epochs);
-                *c = TrainConfig { method: keep.0, seed: keep.1, epochs: keep.2, ..TrainConfig::default().with_task(c.task) };
+                let keep = (c.method, c.seed, c.budget.epochs);
+                *c = TrainConfig::default().with_task(c.task.name).with(|w| {
+                    w.method = keep.0;
+                    w.seed = keep.1;
+                    w.budget.epochs = keep.2;
+                });
                 changed = true;
             }
             if ui.button("Paper").on_hover_text("3x512 tanh, batch 1024, the task's epochs and psi from the paper").clicked() {
                 let keep = (c.method, c.seed);
-                *c = TrainConfig { method: keep.0, seed: keep.1, ..TrainConfig::paper().with_task(c.task) };
+                *c = TrainConfig::paper().with_task(c.task.name).with(|w| {
+                    w.method = keep.0;
+                    w.seed = keep.1;
+                });
                 changed = true;
             }
             if ui.button("Smoke").on_hover_text("tiny networks, 20 epochs: checks that everything runs").clicked() {
-                *c = TrainConfig { method: c.method, seed: c.seed, task: c.task, ..TrainConfig::smoke() };
+                *c = TrainConfig::smoke().with(|w| {
+                    w.method = c.method;
+                    w.seed = c.seed;
+                    w.task.name = c.task.name;
+                });
                 changed = true;
             }
         });
         if changed {
-            self.state.train.toml = toml::to_string_pretty(&self.state.train.config).unwrap_or_default();
+            self.state.train.toml = self.state.train.config.to_toml().unwrap_or_default();
         }
         if ui.button("Start run").clicked() {
             let config = self.state.train.config.clone();
@@ -343,9 +358,9 @@ impl WorkbenchApp {
                 let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
                 match &run.status {
                     RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
-                    s => ui.label(format!("{epoch}/{} · success {success} · {}", run.config.epochs, format!("{s:?}").to_lowercase())),
+                    s => ui.label(format!("{epoch}/{} · success {success} · {}", run.config.budget.epochs, format!("{s:?}").to_lowercase())),
                 };
-                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.epochs.max(1) as f32).desired_width(40.0));
+                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.budget.epochs.max(1) as f32).desired_width(40.0));
                 ui.horizontal(|ui| {
                     if run.live() {
                         if run.status == RunStatus::Paused {

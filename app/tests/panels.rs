@@ -107,7 +107,10 @@ fn a_tiny_training_starts_shows_epochs_shares_its_primitive_and_stops() {
 #[test]
 fn a_raps_run_shares_the_straight_line_it_acts_with_not_its_idle_learner() {
     let mut h = harness();
-    let config = crisp::config::TrainConfig { method: crisp::config::Method::Raps, epochs: 1000, ..crisp::config::TrainConfig::smoke() };
+    let config = crisp::config::TrainConfig::smoke().with(|w| {
+        w.method = crisp::config::Method::Raps;
+        w.budget.epochs = 1000;
+    });
     let name = h.state_mut().start_run(config).expect("starts");
     h.state_mut().pip_choose(crisp_workbench::pip_view::PrimitiveChoice::Run(name.clone()));
     let label = h.state().pip().primitive_label().to_owned();
@@ -120,19 +123,18 @@ fn a_raps_run_shares_the_straight_line_it_acts_with_not_its_idle_learner() {
 #[test]
 fn a_failing_run_shows_why_and_the_app_lives_on() {
     let mut h = harness();
-    let mut config = crisp::config::TrainConfig { epochs: 0, ..crisp::config::TrainConfig::default() };
+    let mut config = crisp::config::TrainConfig::default().with(|w| w.budget.epochs = 0);
     let e = h.state_mut().start_run(config.clone()).expect_err("zero epochs is rejected");
     assert!(e.contains("epochs"), "{e}");
     // A run whose learning rate blows up ends as failed (NaN), with the reason on screen.
-    config = crisp::config::TrainConfig {
-        epochs: 50,
-        method: crisp::config::Method::Flat,
-        updates_per_epoch: 5,
-        batch_size: 16,
-        expert_rl_rows: 4,
-        eval_every: 1000,
-        ..crisp::config::TrainConfig::default()
-    };
+    config = crisp::config::TrainConfig::default().with(|w| {
+        w.budget.epochs = 50;
+        w.method = crisp::config::Method::Flat;
+        w.budget.updates_per_epoch = 5;
+        w.budget.batch_size = 16;
+        w.budget.expert_rl_rows = 4;
+        w.budget.eval_every = 1000;
+    });
     config.low.actor_lr = 1e12;
     config.low.critic_lr = 1e12;
     let name = h.state_mut().start_run(config).expect("starts");

@@ -36,22 +36,21 @@ fn rerun(args: &[&str], file: &std::path::Path) -> String {
 #[test]
 fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     let net = SacConfig { hidden: vec![16], ..SacConfig::default() };
-    let config = TrainConfig {
-        method: Method::CrispIrl,
-        epochs: 3,
-        updates_per_epoch: 1,
-        batch_size: 16,
-        expert_batch: 8,
-        expert_rl_rows: 4,
-        high: net.clone(),
-        low: net,
-        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() },
-        pip_period: 2,
-        eval_every: 1,
-        eval_episodes: 2,
-        demo_count: Some(4),
-        ..TrainConfig::default()
-    };
+    let config = TrainConfig::default().with(|w| {
+        w.method = Method::CrispIrl;
+        w.budget.epochs = 3;
+        w.budget.updates_per_epoch = 1;
+        w.budget.batch_size = 16;
+        w.budget.expert_batch = 8;
+        w.budget.expert_rl_rows = 4;
+        w.high = net.clone();
+        w.low = net;
+        w.regularizer.discriminator = crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() };
+        w.pip.period = 2;
+        w.budget.eval_every = 1;
+        w.budget.eval_episodes = 2;
+        w.task.demo_count = Some(4);
+    });
     let mut trainer = Trainer::new(config).expect("valid");
     let dir = tempfile::tempdir().expect("tempdir");
     let run_path = dir.path().join("run.rrd");
@@ -71,7 +70,7 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     }
 
     let demos = trainer.demos().to_vec();
-    let parsed = trainer.parse(&demos, &trainer.config().pip).expect("parse");
+    let parsed = trainer.parse(&demos, &trainer.config().pip.parser(crisp::method::Parsing::Pip)).expect("parse");
     let pip_path = dir.path().join("pip.rrd");
     crisp_record::record_pip(&pip_path, &demos, &parsed, "paper").expect("pip recording");
     assert!(rerun(&["rrd", "verify"], &pip_path).contains("verified without error"));

@@ -31,7 +31,8 @@ pub const CONFIG: &str = "config.toml";
 pub fn read_config(dir: &Path) -> Result<TrainConfig, TrainError> {
     let path = dir.join(CONFIG);
     let text = std::fs::read_to_string(&path).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
-    toml::from_str(&text).map_err(|e| TrainError::Checkpoint(CheckpointError::Format { path, problem: format!("invalid config: {e}") }))
+    // A checkpoint's config is resolved (any version); the base is never consulted for one.
+    TrainConfig::from_toml(&text, &TrainConfig::default()).map_err(|e| TrainError::Checkpoint(CheckpointError::Format { path, problem: format!("invalid config: {e}") }))
 }
 
 /// The checkpoint directory of `epoch` inside a run directory.

@@ -128,9 +128,9 @@ impl TrainedPrimitive {
         let dir = crate::checkpoint::resolve(path)?;
         let config = crate::checkpoint::read_config(&dir)?;
         let archive = Archive::read_weights_and_state(&dir)?;
-        let spec = config.task.make().spec().clone();
-        config.grid_view.check(&spec).map_err(|e| archive.state_error(e))?;
-        let obs_dim = config.grid_view.dim(&spec);
+        let spec = config.task.name.make().spec().clone();
+        config.diagnostics.grid_view.check(&spec).map_err(|e| archive.state_error(e))?;
+        let obs_dim = config.diagnostics.grid_view.dim(&spec);
         let policy = Policy::from_learner(PREFIX, config.low_sac(), obs_dim + spec.goal_dim, spec.action_dim, &archive)?;
         let obs_norm: Normalizer = archive.state(&format!("{PREFIX}.obs_norm"))?;
         let goal_norm: Normalizer = archive.state(&format!("{PREFIX}.goal_norm"))?;
@@ -138,7 +138,7 @@ impl TrainedPrimitive {
             return Err(archive.state_error(format!("{PREFIX}: normalizer dimensions do not match the task")).into());
         }
         let epoch: usize = archive.state("epoch")?;
-        let primitive = Self::new(config.task, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.grid_view);
+        let primitive = Self::new(config.task.name, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.diagnostics.grid_view);
         Ok((dir, primitive))
     }
 
@@ -232,9 +232,14 @@ mod tests {
     use super::*;
     use crate::config::{Method, TrainConfig};
     use crate::trainer::Trainer;
+    use crisp_env::Env as _;
 
     fn tiny() -> Trainer {
-        let config = TrainConfig { method: Method::Hier, epochs: 1, eval_episodes: 1, ..TrainConfig::default() };
+        let config = TrainConfig::default().with(|w| {
+            w.method = Method::Hier;
+            w.budget.epochs = 1;
+            w.budget.eval_episodes = 1;
+        });
         Trainer::new(config).expect("trainer")
     }
 
@@ -250,7 +255,13 @@ mod tests {
         assert_eq!(q.epoch, 0);
         assert_eq!(q.task, TaskKind::Maze);
         // A change of weights changes actions (the round trip is not trivially equal).
-        let fresh = Trainer::new(TrainConfig { seed: 9, method: Method::Hier, epochs: 1, ..TrainConfig::default() }).expect("trainer").primitive();
+        let fresh = Trainer::new(TrainConfig::default().with(|w| {
+            w.seed = 9;
+            w.method = Method::Hier;
+            w.budget.epochs = 1;
+        }))
+        .expect("trainer")
+        .primitive();
         assert_ne!(fresh.act(&obs, &goal), p.act(&obs, &goal));
     }
 
@@ -267,7 +278,11 @@ mod tests {
     fn a_checkpoints_primitive_is_read_without_the_trainer_and_acts_as_the_runs() {
         let dir = tempfile::tempdir().expect("tempdir");
         for method in [Method::CrispIrl, Method::Bc] {
-            let mut trainer = Trainer::new(TrainConfig { method, epochs: 2, ..TrainConfig::smoke() }).expect("trainer");
+            let mut trainer = Trainer::new(TrainConfig::smoke().with(|w| {
+                w.method = method;
+                w.budget.epochs = 2;
+            }))
+            .expect("trainer");
             trainer.step_epoch().expect("epoch");
             let run = dir.path().join(method.name());
             let checkpoint = trainer.save_in_run(&run).expect("checkpoint");
@@ -275,9 +290,18 @@ mod tests {
             assert_eq!(from, checkpoint);
             let own = trainer.primitive();
             assert_eq!((read.epoch, &read.label, read.task), (1, &own.label, own.task));
-            assert_eq!(read.to_bytes().expect("bytes"), own.to_bytes().expect("bytes"), "{method}: the same policy file as the trainer's own primitive");
-            let obs = trainer.env.observe();
-            assert_eq!(read.act(&obs.observation, &obs.desired_goal), own.act(&obs.observation, &obs.desired_goal));
+            // The same actor: the same actions on states of many instances toward many goals.
+            for layout in 0..20 {
+                let obs = trainer.env.reset(layout);
+                let goal: Vec<f32> = obs.desired_goal.iter().map(|g| g + 0.01 * layout as f32).collect();
+                assert_eq!(read.act(&obs.observation, &goal), own.act(&obs.observation, &goal), "{method}: acts as the run's primitive");
+            }
+            // The same metadata in its policy file (normalizers, label, shape; the weights' ids differ).
+            let (a, b) = (read.to_bytes().expect("bytes"), own.to_bytes().expect("bytes"));
+            let (a, b) = (Archive::from_single_file("a", &a).expect("reads"), Archive::from_single_file("b", &b).expect("reads"));
+            for key in ["primitive", "low.policy"] {
+                assert_eq!(a.state::<serde_json::Value>(key).expect("a"), b.state::<serde_json::Value>(key).expect("b"), "{method}: {key}");
+            }
         }
     }
 

@@ -7,23 +7,22 @@ use crisp_learn::sac::SacConfig;
 
 fn tiny(method: Method) -> TrainConfig {
     let net = SacConfig { hidden: vec![24, 24], ..SacConfig::default() };
-    TrainConfig {
-        method,
-        seed: 3,
-        epochs: 6,
-        updates_per_epoch: 2,
-        batch_size: 32,
-        expert_batch: 16,
-        expert_rl_rows: 8,
-        high: net.clone(),
-        low: net,
-        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![24], ..Default::default() },
-        pip_period: 4,
-        eval_every: 2,
-        eval_episodes: 2,
-        demo_count: Some(5),
-        ..TrainConfig::default()
-    }
+    TrainConfig::default().with(|w| {
+        w.method = method;
+        w.seed = 3;
+        w.budget.epochs = 6;
+        w.budget.updates_per_epoch = 2;
+        w.budget.batch_size = 32;
+        w.budget.expert_batch = 16;
+        w.budget.expert_rl_rows = 8;
+        w.high = net.clone();
+        w.low = net;
+        w.regularizer.discriminator = crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![24], ..Default::default() };
+        w.pip.period = 4;
+        w.budget.eval_every = 2;
+        w.budget.eval_episodes = 2;
+        w.task.demo_count = Some(5);
+    })
 }
 
 fn epoch(t: &mut Trainer) -> EpochMetrics {

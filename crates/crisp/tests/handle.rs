@@ -10,21 +10,20 @@ use crisp_learn::sac::SacConfig;
 
 fn tiny(method: Method, epochs: usize) -> TrainConfig {
     let net = SacConfig { hidden: vec![16], ..SacConfig::default() };
-    TrainConfig {
-        method,
-        epochs,
-        updates_per_epoch: 1,
-        batch_size: 16,
-        expert_batch: 8,
-        expert_rl_rows: 4,
-        high: net.clone(),
-        low: net,
-        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() },
-        eval_every: 1000,
-        eval_episodes: 1,
-        demo_count: Some(3),
-        ..TrainConfig::default()
-    }
+    TrainConfig::default().with(|w| {
+        w.method = method;
+        w.budget.epochs = epochs;
+        w.budget.updates_per_epoch = 1;
+        w.budget.batch_size = 16;
+        w.budget.expert_batch = 8;
+        w.budget.expert_rl_rows = 4;
+        w.high = net.clone();
+        w.low = net;
+        w.regularizer.discriminator = crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![16], ..Default::default() };
+        w.budget.eval_every = 1000;
+        w.budget.eval_episodes = 1;
+        w.task.demo_count = Some(3);
+    })
 }
 
 fn wait_for(h: &mut TrainerHandle, what: &str, pred: impl Fn(&Event) -> bool) -> Vec<Event> {

@@ -6,23 +6,22 @@ use crisp_learn::sac::{SacConfig, SacLosses};
 
 fn tiny(method: Method, seed: u64) -> TrainConfig {
     let net = SacConfig { hidden: vec![32, 32], ..SacConfig::default() };
-    TrainConfig {
-        method,
-        seed,
-        epochs: 4,
-        updates_per_epoch: 2,
-        batch_size: 32,
-        expert_batch: 16,
-        expert_rl_rows: 8,
-        high: net.clone(),
-        low: net,
-        discriminator: crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![32], ..Default::default() },
-        pip_period: 2,
-        eval_every: 2,
-        eval_episodes: 3,
-        demo_count: Some(6),
-        ..TrainConfig::default()
-    }
+    TrainConfig::default().with(|w| {
+        w.method = method;
+        w.seed = seed;
+        w.budget.epochs = 4;
+        w.budget.updates_per_epoch = 2;
+        w.budget.batch_size = 32;
+        w.budget.expert_batch = 16;
+        w.budget.expert_rl_rows = 8;
+        w.high = net.clone();
+        w.low = net;
+        w.regularizer.discriminator = crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![32], ..Default::default() };
+        w.pip.period = 2;
+        w.budget.eval_every = 2;
+        w.budget.eval_episodes = 3;
+        w.task.demo_count = Some(6);
+    })
 }
 
 fn run(config: TrainConfig) -> Vec<EpochMetrics> {
@@ -80,14 +79,14 @@ fn same_seed_same_metrics() {
 
 #[test]
 fn invalid_configs_are_refused() {
-    let err = Trainer::new(TrainConfig { batch_size: 0, ..TrainConfig::default() }).expect_err("invalid");
-    assert!(err.to_string().contains("batch_size must be at least 1"), "{err}");
+    let err = Trainer::new(TrainConfig::default().with(|w| w.budget.batch_size = 0)).expect_err("invalid");
+    assert!(err.to_string().contains("budget.batch_size: must be at least 1"), "{err}");
 }
 
 #[test]
 fn every_method_runs_on_pick_and_kitchen_and_the_hierarchy_on_bin_hollow_and_rope() {
     use crisp_env::TaskKind;
-    let on = |task, method| TrainConfig { epochs: 2, ..tiny(method, 0) }.with_task_keeping_budget(task);
+    let on = |task, method| tiny(method, 0).with(|w| w.budget.epochs = 2).with_task_keeping_budget(task);
     for (task, horizon) in [(TaskKind::Pick, 49), (TaskKind::Kitchen, 280)] {
         for method in Method::ALL {
             if method.spec().primitive == crisp::method::PrimitiveKind::HandMade {
@@ -116,8 +115,11 @@ trait KeepBudget {
 
 impl KeepBudget for TrainConfig {
     fn with_task_keeping_budget(self, task: crisp_env::TaskKind) -> Self {
-        let (epochs, pip_period) = (self.epochs, self.pip_period);
-        TrainConfig { epochs, pip_period, ..self.with_task(task) }
+        let (epochs, pip_period) = (self.budget.epochs, self.pip.period);
+        self.with_task(task).with(|w| {
+            w.budget.epochs = epochs;
+            w.pip.period = pip_period;
+        })
     }
 }
 
@@ -125,18 +127,25 @@ impl KeepBudget for TrainConfig {
 fn the_low_level_can_have_its_own_regularizer_weight() {
     let base = tiny(Method::CrispIrl, 5);
     // The same weight given explicitly changes nothing.
-    assert_eq!(run(TrainConfig { low_psi: Some(base.psi), ..base.clone() }), run(base.clone()));
+    assert_eq!(run(base.clone().with(|w| w.regularizer.low_psi = Some(base.regularizer.psi))), run(base.clone()));
     // Weight 0 on the low level changes its actor loss; the high level's first update, on data
     // collected before any update, is untouched.
     let first = |c: TrainConfig| Trainer::new(c).expect("valid").step_epoch().expect("epoch").metrics;
-    let (shared, own) = (first(base.clone()), first(TrainConfig { low_psi: Some(0.0), ..base }));
+    let (shared, own) = (first(base.clone()), first(base.with(|w| w.regularizer.low_psi = Some(0.0))));
     assert_eq!(shared.high, own.high);
     assert_ne!(shared.low.actor, own.low.actor);
 }
 
 #[test]
 fn bc_regresses_onto_the_demos_and_dac_trains_its_discriminator_on_them() {
-    let config = |method| TrainConfig { epochs: 30, updates_per_epoch: 5, eval_every: 30, eval_episodes: 1, ..tiny(method, 3) };
+    let config = |method| {
+        tiny(method, 3).with(|w| {
+            w.budget.epochs = 30;
+            w.budget.updates_per_epoch = 5;
+            w.budget.eval_every = 30;
+            w.budget.eval_episodes = 1;
+        })
+    };
     let bc = run(config(Method::Bc));
     let first: f32 = bc[..3].iter().map(|m| m.low.regularizer).sum::<f32>() / 3.0;
     let last: f32 = bc[bc.len() - 3..].iter().map(|m| m.low.regularizer).sum::<f32>() / 3.0;
@@ -149,10 +158,11 @@ fn bc_regresses_onto_the_demos_and_dac_trains_its_discriminator_on_them() {
 
 #[test]
 fn rates_outside_zero_one_are_refused_by_name() {
-    for (config, name) in
-        [(TrainConfig { subgoal_test_prob: 1.5, ..TrainConfig::default() }, "subgoal_test_prob"), (TrainConfig { random_eps: -0.1, ..TrainConfig::default() }, "random_eps")]
-    {
+    for (config, name) in [
+        (TrainConfig::default().with(|w| w.baselines.subgoal_test_prob = 1.5), "baselines.subgoal_test_prob"),
+        (TrainConfig::default().with(|w| w.protocol.random_eps = -0.1), "protocol.random_eps"),
+    ] {
         let err = Trainer::new(config).expect_err("invalid");
-        assert!(err.to_string().contains(&format!("{name} must be in [0, 1]")), "{err}");
+        assert!(err.to_string().contains(&format!("{name}: must be in [0, 1]")), "{err}");
     }
 }

@@ -348,10 +348,10 @@ fn train(
         let dir = crisp::checkpoint::resolve(out)?;
         let mut config = crisp::checkpoint::read_config(&dir)?;
         if let Some(e) = epochs {
-            config.epochs = e;
+            config.budget.epochs = e;
         }
-        if (config.task, config.method, config.seed) != (task, method, seed) && (method, seed) != (crisp::config::Method::CrispIrl, 0) {
-            bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task, config.seed);
+        if (config.task.name, config.method, config.seed) != (task, method, seed) && (method, seed) != (crisp::config::Method::CrispIrl, 0) {
+            bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task.name, config.seed);
         }
         let trainer = crisp::trainer::Trainer::from_checkpoint_with(&dir, config.clone())?;
         out!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
@@ -365,17 +365,17 @@ fn train(
             }
             None => preset,
         };
-        config.task = task;
+        config.task.name = task;
         config.method = method;
         config.seed = seed;
         if let Some(e) = epochs {
-            config.epochs = e;
+            config.budget.epochs = e;
         }
         // Trainer::new validates the config (both paths build one).
         (crisp::trainer::Trainer::new(config.clone())?, config)
     };
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let resolved = toml::to_string_pretty(&config).context("cannot encode the config")?;
+    let resolved = config.to_toml()?;
     crisp_expert::write_atomically(&out.join("config.toml"), resolved.as_bytes()).with_context(|| format!("{}", out.display()))?;
     tracing::info!("resolved config:\n{resolved}");
 
@@ -392,7 +392,7 @@ fn train(
     };
     let run_options = crisp::run::RunOptions { out_dir: Some(out.to_path_buf()), checkpoint_every: options.checkpoint_every, ..Default::default() };
     let mut handle = crisp::run::TrainerHandle::spawn(&format!("{method}-{seed}"), trainer, run_options)?;
-    let progress = bar(config.epochs as u64, method.name());
+    let progress = bar(config.budget.epochs as u64, method.name());
     progress.set_position(start_epoch as u64);
     let mut last_success = None;
     let mut failure = None;
@@ -439,7 +439,14 @@ fn train(
     if let Some(why) = failure {
         bail!("{method} on {task} (seed {seed}) failed: {why}");
     }
-    out!("{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}", method, task, config.epochs, last_success.map_or("-".into(), |s| format!("{s:.2}")), out.display());
+    out!(
+        "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
+        method,
+        task,
+        config.budget.epochs,
+        last_success.map_or("-".into(), |s| format!("{s:.2}")),
+        out.display()
+    );
     Ok(())
 }
 
@@ -484,9 +491,9 @@ fn export_primitive(checkpoint: &Path, out: &Path) -> Result<()> {
 fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Option<crisp::pip::PipVariant>, attempts: bool, rrd: Option<&std::path::Path>) -> Result<()> {
     let dir = crisp::checkpoint::resolve(checkpoint)?;
     let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
-    let env = trainer.config().task.make();
+    let env = trainer.config().task.name.make();
     let demos = DemoSet::load(demos_path, Some(env.spec()))?;
-    let mut pip = trainer.config().pip.clone();
+    let mut pip = trainer.config().pip.parser(crisp::method::Parsing::Pip);
     if let Some(v) = variant {
         pip.variant = v;
     }

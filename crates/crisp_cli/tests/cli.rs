@@ -71,7 +71,7 @@ fn a_partial_config_changes_its_fields_of_the_task_preset_and_a_bad_one_is_named
         .expect("runs");
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let resolved = std::fs::read_to_string(out.join("config.toml")).expect("resolved config");
-    for line in ["task = \"rope\"", "eval_episodes = 2", "psi = 0.005", "reach_budget = 5", "pip_period = 100", "grid_scale = 0.03", "hidden = [16]"] {
+    for line in ["name = \"rope\"", "eval_episodes = 2", "psi = 0.005", "reach_budget = 5", "period = 100", "grid_scale = 0.03", "hidden = [16]"] {
         assert!(resolved.contains(line), "{line:?} missing from\n{resolved}");
     }
     let bad = dir.path().join("bad.toml");

@@ -87,7 +87,7 @@ impl Trainer {
         }
         a.write_dir(dir)?;
         // The resolved config beside the arrays, as `crisp train` writes it.
-        let toml = toml::to_string_pretty(&self.config).map_err(|e| TrainError::Config(format!("cannot encode the config: {e}")))?;
+        let toml = self.config.to_toml().map_err(|e| TrainError::Config(e.to_string()))?;
         let path = dir.join(CONFIG);
         crisp_expert::write_atomically(&path, toml.as_bytes()).map_err(|source| CheckpointError::Io { path, source })?;
         Ok(())

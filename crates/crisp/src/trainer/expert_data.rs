@@ -8,7 +8,7 @@ use crisp_learn::replay::ReplayEpisode;
 use super::level::GoalBox;
 use super::{ExpertRow, TrainError, Trainer};
 use crate::method::{ExpertData, Parsing};
-use crate::pip::{self, Parsed, PipConfig, PipVariant};
+use crate::pip::{self, Parsed};
 
 impl Trainer {
     /// The demo states update the normalizers first, so expert rows are on the policy's scale.
@@ -39,16 +39,13 @@ impl Trainer {
         match self.method.parsing {
             Parsing::None => false,
             Parsing::Window => self.epoch == 0,
-            Parsing::Pip => self.epoch == 0 || self.epoch.is_multiple_of(self.config.pip_period),
+            Parsing::Pip => self.epoch == 0 || self.epoch.is_multiple_of(self.config.pip.period),
         }
     }
 
     /// Rebuilds `D_g` (and the low level's expert rows) from the demos.
     pub(super) fn rebuild_d_g(&mut self) -> Result<Vec<Parsed>, TrainError> {
-        let config = match self.method.parsing {
-            Parsing::Pip => self.config.pip.clone(),
-            Parsing::Window | Parsing::None => PipConfig { variant: PipVariant::FixedWindow { k: self.config.rpl_window }, ..self.config.pip.clone() },
-        };
+        let config = self.config.pip.parser(self.method.parsing);
         let parsed = self.parse(&self.demos, &config)?;
         self.d_g.clear();
         self.d_g_layouts.clear();
@@ -59,7 +56,7 @@ impl Trainer {
             high.expert.clear();
         }
         // The expert replays feed only `expert_rl_rows` of each batch: none to build without.
-        let expert_replay = self.config.expert_rl_rows > 0;
+        let expert_replay = self.config.budget.expert_rl_rows > 0;
         for (p, demo) in parsed.iter().zip(&self.demos) {
             if expert_replay {
                 for chain in contiguous(&p.trace.segments) {
@@ -71,7 +68,7 @@ impl Trainer {
             }
             self.d_g.extend(p.transitions.iter().cloned());
             self.high_expert.extend(p.transitions.iter().map(|t| (t.observation.clone(), t.goal.clone(), self.goals.to_action(&t.subgoal))));
-            if self.config.relabel_expert_goals {
+            if self.config.diagnostics.relabel_expert_goals {
                 self.high_expert.extend(hindsight_expert_rows(demo, &p.transitions, &self.goals));
             }
             self.d_g_layouts.extend(p.transitions.iter().map(|_| demo.layout));
@@ -92,7 +89,7 @@ impl Trainer {
         self.high_expert.clear();
         let Some(high) = &self.high else { return };
         let (od, gd) = (high.obs_dim, high.goal_dim);
-        for ep in high.replay.recent(self.config.saga_recent_episodes) {
+        for ep in high.replay.recent(self.config.baselines.saga_recent_episodes) {
             for t in 0..ep.len {
                 let reached = &ep.achieved[(t + 1) * gd..(t + 2) * gd];
                 self.high_expert.push((ep.obs[t * od..(t + 1) * od].to_vec(), ep.goals[..gd].to_vec(), self.goals.to_action(reached)));

@@ -36,13 +36,13 @@ impl Level {
     /// the episode).
     pub(crate) fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, her_window: Option<usize>, seed: u64) -> Self {
         let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
-        let view = config.grid_view;
+        let view = config.diagnostics.grid_view;
         let view_dim = view.dim(spec);
         Self {
             sac: Sac::new(view_dim + goal_dim, action_dim, sac, seed),
-            obs_norm: Normalizer::new(view_dim, config.normalizer.clone()).with_scale(view.grid_dims(spec), config.grid_scale),
-            goal_norm: Normalizer::new(goal_dim, config.normalizer.clone()),
-            replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.replay_capacity, true).with_future_window(her_window),
+            obs_norm: Normalizer::new(view_dim, config.normalizer.learner()).with_scale(view.grid_dims(spec), config.normalizer.grid_scale),
+            goal_norm: Normalizer::new(goal_dim, config.normalizer.learner()),
+            replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.budget.replay_capacity, true).with_future_window(her_window),
             expert: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, usize::MAX, true).with_future_window(her_window),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
             obs_dim,
@@ -86,14 +86,14 @@ impl Level {
 
     /// Exploration: SAC's sample plus Gaussian noise, or a uniform action with `random_eps`.
     pub(crate) fn explore(&self, obs: &[f32], goal: &[f32], config: &TrainConfig, rng: &mut ChaCha8Rng) -> Vec<f32> {
-        if rng.random_bool(config.random_eps) {
+        if rng.random_bool(config.protocol.random_eps) {
             return (0..self.action_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
         }
         self.act(obs, goal, false, rng)
             .into_iter()
             .map(|a| {
                 let n: f32 = StandardNormal.sample(rng);
-                (a + config.noise_eps * n).clamp(-1.0, 1.0)
+                (a + config.protocol.noise_eps * n).clamp(-1.0, 1.0)
             })
             .collect()
     }

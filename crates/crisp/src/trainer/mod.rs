@@ -89,13 +89,13 @@ impl Trainer {
     /// Sets up a run: validates the config, loads the demos the method needs, builds the
     /// learners.
     pub fn new(config: TrainConfig) -> Result<Self, TrainError> {
-        config.validate().map_err(TrainError::Config)?;
+        config.validate().map_err(|e| TrainError::Config(e.to_string()))?;
         let method = config.method.spec();
-        let mut env = config.task.make();
-        if config.redraw_train_goals && env.reset_with_redrawn_goal(Split::Train.range().start, 0).is_none() {
-            return Err(cannot_redraw(config.task));
+        let mut env = config.task.name.make();
+        if config.diagnostics.redraw_train_goals && env.reset_with_redrawn_goal(Split::Train.range().start, 0).is_none() {
+            return Err(cannot_redraw(config.task.name));
         }
-        let scripted = match (method.primitive, config.task) {
+        let scripted = match (method.primitive, config.task.name) {
             (PrimitiveKind::Learned, _) => None,
             (PrimitiveKind::HandMade, TaskKind::Maze) => Some(StraightLine::maze()),
             (PrimitiveKind::HandMade, task) => {
@@ -103,15 +103,15 @@ impl Trainer {
             }
         };
         let spec = env.spec().clone();
-        config.grid_view.check(&spec).map_err(TrainError::Config)?;
+        config.diagnostics.grid_view.check(&spec).map_err(TrainError::Config)?;
         let demos = if method.uses_demos() {
-            let set = if let Some(path) = &config.demos {
+            let set = if let Some(path) = &config.task.demos {
                 DemoSet::load(path, Some(&spec))?
             } else {
-                let (name, bytes) = crate::bundled_demos(config.task);
+                let (name, bytes) = crate::bundled_demos(config.task.name);
                 DemoSet::from_npz_bytes(name, bytes, Some(&spec))?
             };
-            let n = config.demo_count.unwrap_or(set.episodes.len()).min(set.episodes.len());
+            let n = config.task.demo_count.unwrap_or(set.episodes.len()).min(set.episodes.len());
             set.episodes.into_iter().take(n).collect()
         } else {
             Vec::new()
@@ -119,12 +119,13 @@ impl Trainer {
         let seed = config.seed;
         // The primitive of a hierarchy relabels within its own reach (0: no window, which
         // `with_future_window` takes care of); a flat agent over the whole episode.
-        let low_window = method.hierarchical().then_some(config.low_her_window);
+        let low_window = method.hierarchical().then_some(config.diagnostics.low_her_window);
         let low = Level::new(&spec, spec.action_dim, config.low_sac(), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
         let high = (method.levels == Levels::Two).then(|| Level::new(&spec, spec.goal_dim, config.high_sac(), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
         let in_dim = low.in_dim();
-        let disc_low = (method.low == Regularizer::Lsgan).then(|| Discriminator::new(in_dim, spec.action_dim, config.discriminator.clone(), seed ^ 0xd15c_0001));
-        let disc_high = (method.high == Regularizer::Lsgan && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.discriminator.clone(), seed ^ 0xd15c_0002));
+        let disc_low = (method.low == Regularizer::Lsgan).then(|| Discriminator::new(in_dim, spec.action_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0001));
+        let disc_high =
+            (method.high == Regularizer::Lsgan && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0002));
         let goals = level::GoalBox { low: spec.goal_low.clone(), high: spec.goal_high.clone() };
         let mut trainer = Self {
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -162,7 +163,7 @@ impl Trainer {
 
     /// Whether every configured epoch is done.
     pub fn finished(&self) -> bool {
-        self.epoch >= self.config.epochs
+        self.epoch >= self.config.budget.epochs
     }
 
     /// The demos in use.
@@ -203,11 +204,11 @@ impl Trainer {
         m.disc_low = disc_low;
         m.disc_high = disc_high;
         m.env_steps_per_s = steps as f32 / rollout_s.max(1e-9);
-        let updates = self.config.updates_per_epoch * (1 + usize::from(self.high.is_some()));
+        let updates = self.config.budget.updates_per_epoch * (1 + usize::from(self.high.is_some()));
         m.updates_per_s = updates as f32 / update_s.max(1e-9);
-        if self.epoch.is_multiple_of(self.config.eval_every) || self.finished() || rebuild {
-            let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.eval_episodes, None)?;
-            if self.epoch.is_multiple_of(self.config.eval_every) || self.finished() {
+        if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() || rebuild {
+            let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.budget.eval_episodes, None)?;
+            if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() {
                 report.metrics.test_success = Some(success);
                 report.metrics.nonstationarity = nonstat;
             }
@@ -220,7 +221,7 @@ impl Trainer {
     pub fn primitive(&self) -> crate::primitive::TrainedPrimitive {
         let c = &self.config;
         crate::primitive::TrainedPrimitive::new(
-            c.task,
+            c.task.name,
             crate::primitive::run_label(c, self.epoch),
             self.epoch,
             self.low.sac.policy_snapshot(),
@@ -233,7 +234,7 @@ impl Trainer {
     /// Runs PIP over `demos` with the current primitive (deterministic low-level actions) and
     /// `config`, without touching the run's `D_g`: what `crisp parse` and the PIP stepper show.
     pub fn parse(&self, demos: &[Episode], config: &PipConfig) -> Result<Vec<Parsed>, TrainError> {
-        let task = self.config.task;
+        let task = self.config.task.name;
         let make = move || task.make();
         Ok(pip::parse_all(demos, &make, &self.primitive(), config)?)
     }
@@ -249,7 +250,12 @@ mod tests {
 
     #[test]
     fn sagas_discriminator_learns_from_what_the_primitive_reached_in_the_newest_episodes() {
-        let mut saga = Trainer::new(TrainConfig { method: Method::Saga, saga_recent_episodes: 2, epochs: 3, ..TrainConfig::smoke() }).expect("saga");
+        let mut saga = Trainer::new(TrainConfig::smoke().with(|w| {
+            w.method = Method::Saga;
+            w.baselines.saga_recent_episodes = 2;
+            w.budget.epochs = 3;
+        }))
+        .expect("saga");
         let mut reached = Vec::new();
         for _ in 0..3 {
             let report = saga.step_epoch().expect("epoch");
@@ -270,21 +276,34 @@ mod tests {
 
     #[test]
     fn only_a_hierarchys_primitive_relabels_within_its_window() {
-        let config = |method| TrainConfig { method, low_her_window: 15, ..TrainConfig::smoke() };
+        let config = |method| {
+            TrainConfig::smoke().with(|w| {
+                w.method = method;
+                w.diagnostics.low_her_window = 15;
+            })
+        };
         let hier = Trainer::new(config(Method::Hier)).expect("hier");
         assert_eq!(hier.low.replay.future_window(), Some(15));
         assert_eq!(hier.high.as_ref().expect("high level").replay.future_window(), None);
         let flat = Trainer::new(config(Method::Flat)).expect("flat");
         assert_eq!(flat.low.replay.future_window(), None, "the flat agent pursues the goal for the whole episode");
-        let off = Trainer::new(TrainConfig { low_her_window: 0, ..config(Method::Hier) }).expect("hier");
+        let off = Trainer::new(config(Method::Hier).with(|w| w.diagnostics.low_her_window = 0)).expect("hier");
         assert_eq!(off.low.replay.future_window(), None);
     }
 
     #[test]
     fn grid_scale_multiplies_the_maze_grid_inputs_of_both_levels_only() {
-        let trainer = Trainer::new(TrainConfig { method: Method::Hier, grid_scale: 0.1, ..TrainConfig::smoke() }).expect("hier");
+        let trainer = Trainer::new(TrainConfig::smoke().with(|w| {
+            w.method = Method::Hier;
+            w.normalizer.grid_scale = 0.1;
+        }))
+        .expect("hier");
         let obs = trainer.env.observe();
-        let unscaled = Trainer::new(TrainConfig { method: Method::Hier, grid_scale: 1.0, ..TrainConfig::smoke() }).expect("hier");
+        let unscaled = Trainer::new(TrainConfig::smoke().with(|w| {
+            w.method = Method::Hier;
+            w.normalizer.grid_scale = 1.0;
+        }))
+        .expect("hier");
         for (level, plain) in [(&trainer.low, &unscaled.low), (trainer.high.as_ref().expect("high"), unscaled.high.as_ref().expect("high"))] {
             let (a, b) = (level.input(&obs.observation, &obs.desired_goal), plain.input(&obs.observation, &obs.desired_goal));
             assert_eq!(a[..3], b[..3], "the gripper position is untouched");
@@ -294,17 +313,22 @@ mod tests {
             }
             assert!(b[3..124].iter().any(|v| v.abs() > 0.1), "the grid inputs are not all zero");
         }
-        assert_eq!((TrainConfig::default().grid_scale, TrainConfig::paper().grid_scale), (0.03, 1.0), "the CPU preset scales, the paper's does not");
-        let toml = toml::to_string(&TrainConfig::default()).expect("serializes").replace("grid_scale = 0.03\n", "");
-        assert!(!toml.contains("grid_scale"));
-        assert_eq!(toml::from_str::<TrainConfig>(&toml).expect("parses").grid_scale, 1.0, "a config from before the field keeps the grid as it was");
+        assert_eq!((TrainConfig::default().normalizer.grid_scale, TrainConfig::paper().normalizer.grid_scale), (0.03, 1.0), "the CPU preset scales, the paper's does not");
     }
 
     #[test]
     fn the_egocentric_view_feeds_every_network_and_its_primitive_round_trips() {
-        let pick = TrainConfig { task: TaskKind::Pick, method: Method::Hier, grid_view: GridView::Egocentric, ..TrainConfig::smoke() };
+        let pick = TrainConfig::smoke().with(|w| {
+            w.task.name = TaskKind::Pick;
+            w.method = Method::Hier;
+            w.diagnostics.grid_view = GridView::Egocentric;
+        });
         assert!(matches!(Trainer::new(pick), Err(TrainError::Config(m)) if m.contains("egocentric")));
-        let config = TrainConfig { method: Method::CrispIrl, grid_view: GridView::Egocentric, epochs: 3, ..TrainConfig::smoke() };
+        let config = TrainConfig::smoke().with(|w| {
+            w.method = Method::CrispIrl;
+            w.diagnostics.grid_view = GridView::Egocentric;
+            w.budget.epochs = 3;
+        });
         let mut trainer = Trainer::new(config).expect("maze");
         let ego = crisp_env::maze::EGO_OBS_DIM;
         let obs = trainer.env.reset(5);

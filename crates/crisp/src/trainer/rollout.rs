@@ -37,7 +37,7 @@ impl Trainer {
     /// that training and evaluation run exactly the same hierarchy.
     pub(super) fn rollout(&mut self, layout: u64, goal_seed: Option<u64>, explore: bool) -> Result<Rollout, TrainError> {
         let mut obs = match goal_seed {
-            Some(g) => self.env.reset_with_redrawn_goal(layout, g).ok_or_else(|| cannot_redraw(self.config.task))?,
+            Some(g) => self.env.reset_with_redrawn_goal(layout, g).ok_or_else(|| cannot_redraw(self.config.task.name))?,
             None => self.env.reset(layout),
         };
         let hierarchical = self.high.is_some();
@@ -51,7 +51,7 @@ impl Trainer {
         for _ in 0..h_steps {
             // HAC's subgoal testing: this subgoal is tried with the primitive acting as in
             // evaluation, and a miss is penalized.
-            let testing = method.subgoal_testing && explore && rng.random_bool(self.config.subgoal_test_prob);
+            let testing = method.subgoal_testing && explore && rng.random_bool(self.config.baselines.subgoal_test_prob);
             let start = testing.then(|| (obs.observation.clone(), obs.achieved_goal.clone()));
             let (subgoal, high_action) = match &self.high {
                 Some(high) => {
@@ -88,12 +88,12 @@ impl Trainer {
                 r.high.goals.extend_from_slice(&obs.desired_goal);
                 // Hindsight action (HAC): the transition says the high level asked for what the
                 // primitive reached, so it stays true whatever the primitive becomes.
-                if (self.config.high_hindsight_action || method.hindsight_actions) && !reached {
+                if (self.config.diagnostics.high_hindsight_action || method.hindsight_actions) && !reached {
                     r.high.actions.extend(self.goals.to_action(&obs.achieved_goal));
                 } else {
                     r.high.actions.extend_from_slice(&high_action);
                 }
-                let miss = if method.miss_penalty && !reached { self.config.miss_penalty } else { 0.0 };
+                let miss = if method.miss_penalty && !reached { self.config.baselines.miss_penalty } else { 0.0 };
                 r.high.penalties.push(miss);
                 r.high.len += 1;
                 push_state(&mut r.high, &obs);
@@ -122,8 +122,8 @@ impl Trainer {
     /// fraction of subgoals reached).
     pub(super) fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
         // The same draw as `random_range(Split::Train.range())` for the paper's 100.
-        let layout = Split::Train.instance(self.rng.random_range(0..self.config.train_instances as u64));
-        let goal_seed = self.config.redraw_train_goals.then(|| self.rng.random::<u64>());
+        let layout = Split::Train.instance(self.rng.random_range(0..self.config.task.train_instances as u64));
+        let goal_seed = self.config.diagnostics.redraw_train_goals.then(|| self.rng.random::<u64>());
         let r = self.rollout(layout, goal_seed, true)?;
         let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);
         if let Some(high) = &mut self.high {
@@ -184,7 +184,12 @@ mod tests {
 
     #[test]
     fn hac_penalizes_each_tested_and_missed_subgoal_with_minus_h_and_no_bootstrap() {
-        let config = |method, p| TrainConfig { method, subgoal_test_prob: p, ..TrainConfig::smoke() };
+        let config = |method, p| {
+            TrainConfig::smoke().with(|w| {
+                w.method = method;
+                w.baselines.subgoal_test_prob = p;
+            })
+        };
         let mut hac = Trainer::new(config(Method::Hac, 1.0)).expect("hac");
         let r = hac.rollout(0, None, true).expect("rollout");
         let missed = r.subgoals.len() - r.reached_count;
@@ -211,9 +216,17 @@ mod tests {
 
     #[test]
     fn redrawn_training_goals_keep_the_maze_and_need_a_task_that_can_redraw() {
-        let pick = TrainConfig { task: TaskKind::Pick, method: Method::Hier, redraw_train_goals: true, ..TrainConfig::smoke() };
+        let pick = TrainConfig::smoke().with(|w| {
+            w.task.name = TaskKind::Pick;
+            w.method = Method::Hier;
+            w.diagnostics.redraw_train_goals = true;
+        });
         assert!(matches!(Trainer::new(pick), Err(TrainError::Config(m)) if m.contains("redraw_train_goals") && m.contains("pick")));
-        let mut trainer = Trainer::new(TrainConfig { method: Method::Hier, redraw_train_goals: true, ..TrainConfig::smoke() }).expect("maze");
+        let mut trainer = Trainer::new(TrainConfig::smoke().with(|w| {
+            w.method = Method::Hier;
+            w.diagnostics.redraw_train_goals = true;
+        }))
+        .expect("maze");
         let mut env = crisp_env::maze::MazeEnv::new();
         let own = env.reset(3);
         let (mut redrawn_goals, mut same_grid) = (std::collections::HashSet::new(), true);

@@ -49,10 +49,10 @@ impl Trainer {
         let low_job = LevelUpdate {
             rows: &self.low_expert,
             reward: if self.high.is_some() { &subgoal_reward } else { &goal_reward },
-            psi: config.low_psi.unwrap_or(config.psi),
+            psi: config.regularizer.low_psi.unwrap_or(config.regularizer.psi),
             regularizer: self.method.low,
         };
-        let high_job = LevelUpdate { rows: &self.high_expert, reward: &goal_reward, psi: config.psi, regularizer: self.method.high };
+        let high_job = LevelUpdate { rows: &self.high_expert, reward: &goal_reward, psi: config.regularizer.psi, regularizer: self.method.high };
         let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
         // The web has no threads: the levels update one after the other there.
         #[cfg(target_arch = "wasm32")]
@@ -82,19 +82,19 @@ impl Trainer {
 fn update_level(level: &mut Level, disc: &mut Option<Discriminator>, job: &LevelUpdate<'_>, config: &TrainConfig) -> Result<LevelStats, TrainError> {
     let mut sum = SacLosses::default();
     let mut dsum: Option<DiscriminatorStats> = None;
-    let p = if config.her_k > 0 { future_p(config.her_k) } else { 0.0 };
-    for _ in 0..config.updates_per_epoch {
+    let p = if config.protocol.her_k > 0 { future_p(config.protocol.her_k) } else { 0.0 };
+    for _ in 0..config.budget.updates_per_epoch {
         if level.replay.is_empty() {
             break;
         }
-        let from_expert = if level.expert.is_empty() { 0 } else { config.expert_rl_rows };
-        let mut s = level.replay.sample(config.batch_size - from_expert, p, &mut level.rng, job.reward);
+        let from_expert = if level.expert.is_empty() { 0 } else { config.budget.expert_rl_rows };
+        let mut s = level.replay.sample(config.budget.batch_size - from_expert, p, &mut level.rng, job.reward);
         if from_expert > 0 {
             s.append(level.expert.sample(from_expert, p, &mut level.rng, job.reward));
         }
         let batch = Batch { len: s.len, obs: level.input(&s.obs, &s.goals), actions: s.actions, rewards: s.rewards, next_obs: level.input(&s.next_obs, &s.goals), dones: s.dones };
         let losses = if job.regularizer.is_some() && !job.rows.is_empty() {
-            let n = config.expert_batch.min(job.rows.len()).max(1);
+            let n = config.budget.expert_batch.min(job.rows.len()).max(1);
             let mut eo = Vec::with_capacity(n * level.obs_dim);
             let mut eg = Vec::with_capacity(n * level.goal_dim);
             let mut ea = Vec::with_capacity(n * level.action_dim);
@@ -136,7 +136,7 @@ fn update_level(level: &mut Level, disc: &mut Option<Discriminator>, job: &Level
         sum.q_mean += losses.q_mean;
         sum.alpha = losses.alpha;
     }
-    let k = config.updates_per_epoch.max(1) as f32;
+    let k = config.budget.updates_per_epoch.max(1) as f32;
     for v in [&mut sum.critic, &mut sum.actor, &mut sum.regularizer, &mut sum.entropy, &mut sum.q_mean] {
         *v /= k;
     }

@@ -1,21 +1,27 @@
-//! Every hyperparameter of a training run, in one serde struct per component. Each field's
-//! doc gives the paper's or the authors' value (paper-settings.md); `TrainConfig::paper()` is the
-//! paper's table, `TrainConfig::default()` a smaller preset that fits two CPU cores.
+//! Version 1 of the config file, and its one migration to the grouped version 2.
+//!
+//! Version 1 (every `config.toml` written before the grouped tables, and the partial files
+//! made for it) had no `version` key and kept nearly every field at the top level. A file that
+//! holds every key a resolved version-1 file always held ([`RESOLVED_KEYS`]) is read as written,
+//! each field it lacks meaning what that field meant before it existed (`grid_scale` 1, 100
+//! training instances, the CPU preset's value otherwise); [`migrate`] then moves each key to its
+//! version-2 table. A partial version-1 file (`psi = 0.01`) is moved the same way and laid over
+//! its base.
 
 use crisp_env::TaskKind;
 use crisp_learn::discriminator::DiscriminatorConfig;
 use crisp_learn::normalizer::NormalizerConfig;
 use crisp_learn::sac::SacConfig;
 
-pub use crate::method::Method;
-use crate::method::Regularizer;
+use crate::method::Method;
 use crate::pip::{PipConfig, PipVariant};
-pub use crate::view::GridView;
+use crate::view::GridView;
 
-/// A training run.
+/// A training run as version 1 wrote it: every field at the top level but the learners,
+/// the discriminator, the normalizer and PIP. Kept to read those files; see the module doc.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct TrainConfig {
+pub(super) struct ConfigV1 {
     /// The task (maze, pick, bin, hollow).
     pub task: TaskKind,
     /// The algorithm.
@@ -58,7 +64,7 @@ pub struct TrainConfig {
     /// Gaussian noise added to explored actions (0.05).
     pub noise_eps: f32,
     /// Regularizer weight `psi` (paper-settings.md: 0.001 for the maze, 0.005 for pick, bin and
-    /// hollow; see [`TrainConfig::with_task`]).
+    /// hollow; see [`super::TrainConfig::with_task`]).
     pub psi: f32,
     /// The low level's own regularizer weight, when it should differ from the high level's
     /// `psi` (`None`: both use `psi`, as the paper).
@@ -85,9 +91,9 @@ pub struct TrainConfig {
     /// goal (6 values) in the first layer: a primitive trained alone on easy reaches gets 0.21
     /// of them after 1000 updates with the grid as it is, 1.00 with it at a tenth, and
     /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs with 0.1 and
-    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, the grid-scale runs). A config
+    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, session 8). A config
     /// written before the field (a resolved config without it) means 1, so those rerun as they
-    /// ran; a partial config without it takes its base's value ([`TrainConfig::from_toml`]).
+    /// ran; a partial config without it takes its base's value ([`super::TrainConfig::from_toml`]).
     #[serde(default = "unscaled")]
     pub grid_scale: f32,
     /// How every network sees the maze's wall grid: `absolute` (the paper's 11x11 grid as the
@@ -145,9 +151,7 @@ pub struct TrainConfig {
     pub demo_count: Option<usize>,
 }
 
-/// The top-level fields of every `config.toml` that `crisp train` has written since the first
-/// version; a file with all of them is a resolved config ([`TrainConfig::from_toml`]).
-pub const RESOLVED_KEYS: [&str; 23] = [
+pub(super) const RESOLVED_KEYS: [&str; 23] = [
     "task",
     "method",
     "seed",
@@ -173,20 +177,6 @@ pub const RESOLVED_KEYS: [&str; 23] = [
     "pip",
 ];
 
-/// Lays `over` onto `base`: nested tables merge key by key where `over`'s keys are all known to
-/// `base`'s table (a partial `[high]`), anything else replaces (values, and tables that name
-/// an enum variant `base` does not hold).
-fn overlay(base: &mut toml::Table, over: toml::Table) {
-    for (key, value) in over {
-        match (base.get_mut(&key), value) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) if o.keys().all(|k| b.contains_key(k)) => overlay(b, o),
-            (_, value) => {
-                base.insert(key, value);
-            }
-        }
-    }
-}
-
 /// The paper's 100 training instances.
 fn paper_train_instances() -> usize {
     100
@@ -197,7 +187,7 @@ fn unscaled() -> f32 {
     1.0
 }
 
-impl Default for TrainConfig {
+impl Default for ConfigV1 {
     fn default() -> Self {
         Self {
             task: TaskKind::Maze,
@@ -240,168 +230,84 @@ impl Default for TrainConfig {
     }
 }
 
-impl TrainConfig {
-    /// This config on `task`, with the task's settings from paper-settings.md: the regularizer
-    /// weight `psi` (maze and kitchen 0.001; pick, bin, hollow, rope 0.005), the epochs of the
-    /// published curves (maze and pick 2100, bin 2400, hollow 3500, rope 600, kitchen 1900), the
-    /// PIP period `p` (50; rope and kitchen 100) and the PIP reach budget (15; rope 5, kitchen 17).
-    #[must_use]
-    pub fn with_task(self, task: TaskKind) -> Self {
-        let (psi, epochs, pip_period, reach_budget) = match task {
-            TaskKind::Maze => (0.001, 2100, 50, 15),
-            TaskKind::Pick => (0.005, 2100, 50, 15),
-            TaskKind::Bin => (0.005, 2400, 50, 15),
-            TaskKind::Hollow => (0.005, 3500, 50, 15),
-            TaskKind::Rope => (0.005, 600, 100, 5),
-            TaskKind::Kitchen => (0.001, 1900, 100, 17),
-        };
-        Self { task, psi, epochs, pip_period, pip: PipConfig { reach_budget, ..self.pip }, ..self }
-    }
+/// Where each version-1 key lives in version 2: `(v1 key, v2 table, v2 key)`; a table of
+/// version 1 (`high`, `low`, `pip`, `normalizer`, `discriminator`) moves whole, or key by key
+/// into its version-2 table.
+const MOVES: [(&str, &str, &str); 32] = [
+    ("task", "task", "name"),
+    ("demos", "task", "demos"),
+    ("demo_count", "task", "demo_count"),
+    ("train_instances", "task", "train_instances"),
+    ("epochs", "budget", "epochs"),
+    ("updates_per_epoch", "budget", "updates_per_epoch"),
+    ("batch_size", "budget", "batch_size"),
+    ("expert_batch", "budget", "expert_batch"),
+    ("expert_rl_rows", "budget", "expert_rl_rows"),
+    ("replay_capacity", "budget", "replay_capacity"),
+    ("eval_every", "budget", "eval_every"),
+    ("eval_episodes", "budget", "eval_episodes"),
+    ("her_k", "protocol", "her_k"),
+    ("random_eps", "protocol", "random_eps"),
+    ("noise_eps", "protocol", "noise_eps"),
+    ("psi", "regularizer", "psi"),
+    ("low_psi", "regularizer", "low_psi"),
+    ("rl_weight", "regularizer", "rl_weight"),
+    ("discriminator", "regularizer", "discriminator"),
+    ("grid_scale", "normalizer", "grid_scale"),
+    ("pip_period", "pip", "period"),
+    ("rpl_window", "pip", "window"),
+    ("miss_penalty", "baselines", "miss_penalty"),
+    ("subgoal_test_prob", "baselines", "subgoal_test_prob"),
+    ("saga_recent_episodes", "baselines", "saga_recent_episodes"),
+    ("low_her_window", "diagnostics", "low_her_window"),
+    ("high_hindsight_action", "diagnostics", "high_hindsight_action"),
+    ("grid_view", "diagnostics", "grid_view"),
+    ("redraw_train_goals", "diagnostics", "redraw_train_goals"),
+    ("relabel_expert_goals", "diagnostics", "relabel_expert_goals"),
+    ("normalizer", "normalizer", ""),
+    ("pip", "pip", ""),
+];
 
-    /// The paper's table: 3 x 512 networks, batch 1024.
-    pub fn paper() -> Self {
-        Self { batch_size: 1024, expert_rl_rows: 128, grid_scale: 1.0, high: SacConfig { action_l2: 0.0, ..SacConfig::paper() }, low: SacConfig::paper(), ..Self::default() }
-    }
+/// Whether a version-1 table is a resolved file (one `crisp train` wrote).
+pub(super) fn is_resolved(table: &toml::Table) -> bool {
+    RESOLVED_KEYS.iter().all(|k| table.contains_key(*k))
+}
 
-    /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,
-    /// evaluations of 5 episodes every 5 epochs, `D_g` rebuilt every 10 epochs from 10 demos.
-    /// Checks that everything runs; it does not learn the task.
-    pub fn smoke() -> Self {
-        let net = SacConfig { hidden: vec![32, 32], ..SacConfig::default() };
-        Self {
-            epochs: 20,
-            updates_per_epoch: 2,
-            batch_size: 32,
-            expert_batch: 16,
-            expert_rl_rows: 8,
-            high: SacConfig { action_l2: 0.0, ..net.clone() },
-            low: net,
-            eval_every: 5,
-            eval_episodes: 5,
-            pip_period: 10,
-            demo_count: Some(10),
-            ..Self::default()
-        }
-    }
-
-    /// Reads a TOML config. A file that holds every field a resolved `config.toml` has always
-    /// held ([`RESOLVED_KEYS`]: one written by `crisp train`, from any version) is read as
-    /// written, a field it lacks meaning what it meant before that field existed (so every
-    /// committed run reruns as it ran: `grid_scale` 1). Any other file is a **partial** config
-    /// laid over `base` (the task's preset, or the config being edited), table by table: a file
-    /// with only `psi = 0.01` or only `[high] hidden = [64, 64]` changes just that and keeps
-    /// the rest of `base`, including its `grid_scale` and per-task values. Unknown fields are
-    /// errors either way.
-    pub fn from_toml(text: &str, base: &TrainConfig) -> Result<Self, String> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
-        if RESOLVED_KEYS.iter().all(|k| table.contains_key(*k)) {
-            return toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| e.to_string());
-        }
-        let toml::Value::Table(mut merged) = toml::Value::try_from(base).map_err(|e| e.to_string())? else {
-            return Err("a config encodes as a TOML table".into());
-        };
-        overlay(&mut merged, table);
-        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| e.to_string())
-    }
-
-    /// The low level's (or the flat policy's) learner: [`TrainConfig::low`] with the RL term's
-    /// weight its regularizer asks for ([`TrainConfig::rl_weight`] beside a regularizer, 0 for
-    /// pure imitation, 1 without one).
-    pub fn low_sac(&self) -> SacConfig {
-        self.level_sac(&self.low, self.method.spec().low)
-    }
-
-    /// The high level's learner, as [`TrainConfig::low_sac`] for the low one.
-    pub fn high_sac(&self) -> SacConfig {
-        self.level_sac(&self.high, self.method.spec().high)
-    }
-
-    fn level_sac(&self, base: &SacConfig, regularizer: Regularizer) -> SacConfig {
-        let rl_weight = match regularizer {
-            Regularizer::None => 1.0,
-            Regularizer::Lsgan | Regularizer::Bc => self.rl_weight,
-            Regularizer::Imitation => 0.0,
-        };
-        SacConfig { rl_weight, ..base.clone() }
-    }
-
-    /// Checks the values that would make a run meaningless or panic.
-    pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("epochs", self.epochs),
-            ("batch_size", self.batch_size),
-            ("pip_period", self.pip_period),
-            ("rpl_window", self.rpl_window),
-            ("eval_every", self.eval_every),
-            ("pip.reach_budget", self.pip.reach_budget),
-            ("train_instances", self.train_instances),
-            ("saga_recent_episodes", self.saga_recent_episodes),
-        ];
-        for (name, v) in positive {
-            if v == 0 {
-                return Err(format!("{name} must be at least 1"));
-            }
-        }
-        if self.expert_rl_rows >= self.batch_size {
-            return Err(format!("expert_rl_rows ({}) must be below batch_size ({})", self.expert_rl_rows, self.batch_size));
-        }
-        for (name, v) in [("random_eps", self.random_eps), ("subgoal_test_prob", self.subgoal_test_prob)] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(format!("{name} must be in [0, 1], got {v}"));
-            }
-        }
-        for (name, v) in
-            [("psi", self.psi), ("low_psi", self.low_psi.unwrap_or(0.0)), ("rl_weight", self.rl_weight), ("noise_eps", self.noise_eps), ("grid_scale", self.grid_scale)]
-        {
-            if !v.is_finite() || v < 0.0 {
-                return Err(format!("{name} must be finite and non-negative, got {v}"));
-            }
-        }
-        if self.high.hidden.is_empty() || self.low.hidden.is_empty() {
-            return Err("networks need at least one hidden layer".into());
-        }
-        Ok(())
+/// A resolved version-1 file, completed with what each field it lacks meant then.
+pub(super) fn complete(table: toml::Table) -> Result<toml::Table, String> {
+    let v1: ConfigV1 = toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| e.to_string())?;
+    match toml::Value::try_from(v1).map_err(|e| e.to_string())? {
+        toml::Value::Table(t) => Ok(t),
+        _ => Err("a config encodes as a TOML table".into()),
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_partial_config_changes_only_what_it_names_and_keeps_its_base() {
-        let pick = TrainConfig::default().with_task(TaskKind::Pick);
-        let c = TrainConfig::from_toml("psi = 0.01\n[high]\nhidden = [64, 64]\n[pip]\nvariant = \"authors\"\n", &pick).expect("parses");
-        assert_eq!(c.psi, 0.01);
-        assert_eq!(c.high.hidden, vec![64, 64]);
-        assert_eq!(c.high.action_l2, 0.0, "the rest of [high] is the preset's, not SacConfig::default()'s");
-        assert_eq!(c.pip.variant, PipVariant::Authors);
-        assert_eq!(c.pip.reach_budget, pick.pip.reach_budget);
-        assert_eq!(c.grid_scale, 0.03, "a partial file keeps the preset's grid scale");
-        assert_eq!(TrainConfig { psi: pick.psi, high: pick.high.clone(), pip: pick.pip.clone(), ..c }, pick);
-        let rope = TrainConfig::default().with_task(TaskKind::Rope);
-        assert_eq!(TrainConfig::from_toml("seed = 3\n", &rope).expect("parses"), TrainConfig { seed: 3, ..rope }, "rope keeps its own psi, epochs and PIP budget");
-    }
-
-    #[test]
-    fn a_config_without_train_instances_keeps_the_papers_100() {
-        let old = toml::to_string(&TrainConfig::default()).expect("encodes").replace("train_instances = 100\n", "");
-        assert!(!old.contains("train_instances"));
-        assert_eq!(toml::from_str::<TrainConfig>(&old).expect("parses").train_instances, 100);
-    }
-
-    #[test]
-    fn a_resolved_config_is_read_as_written_and_bad_fields_are_named() {
-        let base = TrainConfig::default();
-        let full = toml::to_string(&TrainConfig { seed: 9, ..TrainConfig::paper() }).expect("encodes");
-        assert_eq!(TrainConfig::from_toml(&full, &base).expect("parses"), TrainConfig { seed: 9, ..TrainConfig::paper() });
-        let old = full.replace("grid_scale = 1.0\n", "");
-        assert!(!old.contains("grid_scale"));
-        let from_before = TrainConfig { grid_scale: 0.5, ..TrainConfig::default() };
-        assert_eq!(TrainConfig::from_toml(&old, &from_before).expect("parses").grid_scale, 1.0, "a resolved config from before grid_scale keeps the grid unscaled");
-        for (text, named) in [("psy = 0.01\n", "psy"), ("[high]\nhiden = [8]\n", "hiden"), ("psi = \"much\"\n", "psi"), ("psi = 0.01\nepochs = \n", "epochs")] {
-            let e = TrainConfig::from_toml(text, &base).expect_err(text);
-            assert!(e.contains(named), "{text:?}: {e}");
+/// Moves every key of a version-1 table (resolved or partial) to its version-2 place. An
+/// unknown key is an error that names it.
+pub(super) fn migrate(table: toml::Table) -> Result<toml::Table, String> {
+    let mut out = toml::Table::new();
+    for (key, value) in table {
+        if matches!(key.as_str(), "method" | "seed" | "high" | "low") {
+            out.insert(key, value);
+            continue;
+        }
+        let Some(&(_, group, to)) = MOVES.iter().find(|(from, _, _)| *from == key) else {
+            return Err(format!("unknown field `{key}`"));
+        };
+        let entry = out.entry(group).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(target) = entry else { unreachable!("every group is a table") };
+        match (to, value) {
+            ("", toml::Value::Table(inner)) => {
+                if key == "pip" && matches!(inner.get("variant"), Some(toml::Value::Table(_))) {
+                    return Err("pip.variant: fixed windows are RPL's parser now; use method `rpl` or `crisp-rpl` and `[pip] window`".into());
+                }
+                target.extend(inner);
+            }
+            ("", _) => return Err(format!("`{key}` must be a table")),
+            (to, value) => {
+                target.insert(to.to_owned(), value);
+            }
         }
     }
+    Ok(out)
 }

@@ -1,0 +1,554 @@
+//! Every setting of a training run, grouped as the config file is: [`TrainConfig`].
+//!
+//! The file (`config.toml`, version 2):
+//!
+//! ```toml
+//! version = 2
+//! method = "crisp-irl"
+//! seed = 0
+//! [task]         # name, demos, demo_count, train_instances
+//! [budget]       # epochs, updates, batch rows, replay, evaluation
+//! [protocol]     # exploration and relabelling
+//! [pip]          # the parser, its reach budget and period, RPL's window
+//! [regularizer]  # psi, the RL term's weight, [regularizer.discriminator]
+//! [high]         # the high level's SAC
+//! [low]          # the low level's SAC
+//! [normalizer]   # observation normalization, the maze grid's factor
+//! [baselines]    # settings only a baseline reads (HIER-NEG, HAC, SAGA)
+//! [diagnostics]  # switches our own diagnostics added; off, none of them is the paper's
+//! ```
+//!
+//! [`TrainConfig::from_toml`] is the one reader (the CLI, the workbench's editor and
+//! checkpoints use it). A file `crisp train` writes says `resolved = true` and holds every field;
+//! it is read as written. Any other file is **partial**: laid over a base (the task's preset, or
+//! the config being edited), table by table, so `[regularizer] psi = 0.01` changes just that. A
+//! file without `version` is version 1, today's flat layout before the grouping: it is migrated
+//! ([`v1`]), so every committed `config.toml` reruns as it ran.
+//!
+//! Each field's doc says where its default comes from: the paper (with its section), the
+//! authors' code (`docs/paper-settings.md`), or our own measurement (with where it is written).
+
+use std::path::{Path, PathBuf};
+
+use crisp_env::TaskKind;
+use crisp_learn::discriminator::DiscriminatorConfig;
+use crisp_learn::normalizer::NormalizerConfig;
+use crisp_learn::sac::SacConfig;
+
+pub use crate::method::Method;
+use crate::method::{Parsing, Regularizer};
+use crate::pip::{PipConfig, PipVariant};
+pub use crate::view::GridView;
+
+mod v1;
+
+/// The version of the config file this build writes.
+pub const CONFIG_VERSION: i64 = 2;
+
+/// What is wrong with a config: the file (when it came from one), the field (when one is to
+/// blame) and the problem.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{}{}{problem}", file.as_ref().map(|f| format!("{}: ", f.display())).unwrap_or_default(), field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
+pub struct ConfigError {
+    /// The file the config came from.
+    pub file: Option<PathBuf>,
+    /// The field to blame, as a dotted path (`budget.batch_size`).
+    pub field: Option<String>,
+    /// What is wrong.
+    pub problem: String,
+}
+
+impl ConfigError {
+    /// An error about `field`.
+    pub fn field(field: impl Into<String>, problem: impl Into<String>) -> Self {
+        Self { file: None, field: Some(field.into()), problem: problem.into() }
+    }
+
+    /// An error about the file as a whole.
+    pub fn whole(problem: impl Into<String>) -> Self {
+        Self { file: None, field: None, problem: problem.into() }
+    }
+
+    /// The same error, naming the file it came from.
+    #[must_use]
+    pub fn in_file(self, file: &Path) -> Self {
+        Self { file: Some(file.to_path_buf()), ..self }
+    }
+}
+
+/// The task and its instances: `[task]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskSettings {
+    /// The task (maze, pick, bin, hollow, rope, kitchen).
+    pub name: TaskKind,
+    /// The demo file (the task's bundled demos when unset).
+    pub demos: Option<PathBuf>,
+    /// How many demos to use (all when unset; the paper uses 100, Section 5).
+    pub demo_count: Option<usize>,
+    /// How many training instances the training episodes draw from: the paper's 100 (layouts
+    /// `0..100`), or more, from the further blocks of the training split
+    /// ([`crisp_env::Split::instance`]: `300..400`, `600..700`, ...). More is our diagnostic of
+    /// how far the agents generalize from 100 mazes; `crisp demos --instances N` makes demos on
+    /// the same N instances.
+    pub train_instances: usize,
+}
+
+impl Default for TaskSettings {
+    fn default() -> Self {
+        Self { name: TaskKind::Maze, demos: None, demo_count: None, train_instances: 100 }
+    }
+}
+
+/// How much a run trains and evaluates: `[budget]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Budget {
+    /// Epochs; one epoch = one training episode, then the updates (the authors' code; the
+    /// published curves run 2100 on the maze, [`TrainConfig::with_task`]).
+    pub epochs: usize,
+    /// Gradient updates per level per epoch (10, the authors' code).
+    pub updates_per_epoch: usize,
+    /// Rows per update (the authors' code 1024; the CPU preset 256, to fit two cores).
+    pub batch_size: usize,
+    /// Rows of each batch's regularizer drawn from the expert data (128, the authors' code).
+    pub expert_batch: usize,
+    /// Rows of each RL batch (critic and actor) drawn from the expert replay, the rest from the
+    /// agent's own: the demos' transitions toward their `D_g` subgoals for the low level, the
+    /// `D_g` chains for the high level, relabeled like the agent's own. The authors' code draws
+    /// 128 of its 1024 rows there (the paper preset does too). The CPU preset keeps 0: 32 of 256
+    /// measured no gain on the maze (`docs/results/diagnostics/README.md`).
+    pub expert_rl_rows: usize,
+    /// Replay capacity in transitions per level (the authors' 1e7; 1e6 here, more than a
+    /// CPU run fills).
+    pub replay_capacity: usize,
+    /// Evaluate every this many epochs, and at the end (50, ours: the curves' resolution).
+    pub eval_every: usize,
+    /// Evaluation episodes on the test instances, deterministic actions (100: one per test
+    /// instance of the paper's split, Section 5).
+    pub eval_episodes: usize,
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Self { epochs: 2100, updates_per_epoch: 10, batch_size: 256, expert_batch: 128, expert_rl_rows: 0, replay_capacity: 1_000_000, eval_every: 50, eval_episodes: 100 }
+    }
+}
+
+/// How episodes are explored and relabeled: `[protocol]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Protocol {
+    /// Probability of a uniformly random action while exploring (0.2, the authors' arguments;
+    /// their sampler ignores it, `docs/paper-settings.md`).
+    pub random_eps: f64,
+    /// Gaussian noise added to explored actions (0.05, as `random_eps`).
+    pub noise_eps: f32,
+    /// HER relabeling: `k` future goals per real one (4, the authors' code); 0 turns HER off.
+    pub her_k: usize,
+}
+
+impl Default for Protocol {
+    fn default() -> Self {
+        Self { random_eps: 0.2, noise_eps: 0.05, her_k: 4 }
+    }
+}
+
+/// Which rule PIP parses the demos with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PipRule {
+    /// Algorithm 1 of the paper: the last reachable state is the subgoal.
+    #[default]
+    Paper,
+    /// The authors' code: the first unreachable state labels every state of the segment.
+    Authors,
+}
+
+/// The parsers: `[pip]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PipSettings {
+    /// PIP's rule (the paper's by default; Algorithm 1).
+    pub variant: PipRule,
+    /// Low-level steps the primitive gets per candidate (`c`, the authors' code: 15 on the maze;
+    /// [`TrainConfig::with_task`]).
+    pub reach_budget: usize,
+    /// `D_g` is rebuilt every `period` epochs (`p`, Algorithm 2: 50 on the maze, the authors'
+    /// code).
+    pub period: usize,
+    /// RPL's (and CRISP-RPL's) fixed window `k` in demo states (15, as `c`).
+    pub window: usize,
+}
+
+impl Default for PipSettings {
+    fn default() -> Self {
+        Self { variant: PipRule::Paper, reach_budget: 15, period: 50, window: 15 }
+    }
+}
+
+impl PipSettings {
+    /// The parser a method's parsing runs: PIP by `variant`, or RPL's fixed windows.
+    pub fn parser(&self, parsing: Parsing) -> PipConfig {
+        let variant = match (parsing, self.variant) {
+            (Parsing::Pip, PipRule::Paper) => PipVariant::Paper,
+            (Parsing::Pip, PipRule::Authors) => PipVariant::Authors,
+            (Parsing::Window | Parsing::None, _) => PipVariant::FixedWindow { k: self.window },
+        };
+        PipConfig { variant, reach_budget: self.reach_budget }
+    }
+}
+
+/// The regularizers of Eq. 3-6: `[regularizer]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegularizerSettings {
+    /// The regularizer's weight `psi` (the authors' code: 0.001 on the maze and the kitchen,
+    /// 0.005 elsewhere; [`TrainConfig::with_task`]).
+    pub psi: f32,
+    /// The low level's own weight, where it should differ from `psi` (unset: both use `psi`, as
+    /// the paper).
+    pub low_psi: Option<f32>,
+    /// Weight of the RL term in the actor loss beside a regularizer (0.001, the authors' code).
+    pub rl_weight: f32,
+    /// The discriminators of the LSGAN regularizer (Eq. 1-2).
+    pub discriminator: DiscriminatorConfig,
+}
+
+impl Default for RegularizerSettings {
+    fn default() -> Self {
+        Self { psi: 0.001, low_psi: None, rl_weight: 0.001, discriminator: DiscriminatorConfig::default() }
+    }
+}
+
+/// Observation normalization: `[normalizer]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NormalizerSettings {
+    /// Floor of the standard deviation (0.01, the authors' code).
+    pub eps: f32,
+    /// Normalized values are clipped to `[-clip, clip]` (5, the authors' code).
+    pub clip: f32,
+    /// Raw values are clipped to `[-raw_clip, raw_clip]` first (200, the authors' code).
+    pub raw_clip: f32,
+    /// A factor on the normalized wall-grid inputs ([`crisp_env::EnvSpec::grid_dims`], the
+    /// maze's 121 cells) of every network. The paper (and the paper preset) has 1; the CPU
+    /// preset 0.03, our measurement: normalized, the grid drowns the gripper position and goal
+    /// in the first layer, and crisp-irl on the maze goes from 0.29 to 0.57 test success at 300
+    /// epochs with 0.03 (3 seeds; `docs/results/diagnostics/README.md`).
+    pub grid_scale: f32,
+}
+
+impl Default for NormalizerSettings {
+    fn default() -> Self {
+        let n = NormalizerConfig::default();
+        Self { eps: n.eps, clip: n.clip, raw_clip: n.raw_clip, grid_scale: 0.03 }
+    }
+}
+
+impl NormalizerSettings {
+    /// The learners' normalizer settings.
+    pub fn learner(&self) -> NormalizerConfig {
+        NormalizerConfig { eps: self.eps, clip: self.clip, raw_clip: self.raw_clip }
+    }
+}
+
+/// Settings only a baseline reads: `[baselines]`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BaselineSettings {
+    /// HIER-NEG's extra reward when the primitive misses its subgoal (-1, the paper's
+    /// description of HIER-NEG).
+    pub miss_penalty: f32,
+    /// HAC's subgoal-testing rate `lambda` (0.3, Levy et al.).
+    pub subgoal_test_prob: f64,
+    /// SAGA's window: the discriminator's "achievable" subgoals are the states the primitive
+    /// reached in the newest this many high-level episodes (20, ours: the current primitive's
+    /// reach, as SAGA relabels from recent low-level trajectories).
+    pub saga_recent_episodes: usize,
+}
+
+impl Default for BaselineSettings {
+    fn default() -> Self {
+        Self { miss_penalty: -1.0, subgoal_test_prob: 0.3, saga_recent_episodes: 20 }
+    }
+}
+
+/// Switches our own diagnostics added, each off by default and none of them the paper's:
+/// `[diagnostics]`. Their results are in `docs/results/diagnostics/README.md`; none of them
+/// closed the gap, and committed runs use each of them, so they stay.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Diagnostics {
+    /// The primitive's relabeled goals come from at most this many steps ahead in its episode
+    /// (0: HER's whole rest of the episode). Only hierarchies use it.
+    pub low_her_window: usize,
+    /// Store each high-level transition with the subgoal the primitive reached as its action
+    /// (HAC's hindsight actions) where the primitive missed, for any method.
+    pub high_hindsight_action: bool,
+    /// How every network sees the maze's wall grid: `absolute` (the paper's 11x11 grid) or
+    /// `egocentric` (the same walls on a 21x21 map centred on the gripper's cell,
+    /// [`crisp_env::maze::egocentric_observation`]; maze only).
+    pub grid_view: GridView,
+    /// Training episodes redraw the goal of their training instance
+    /// ([`crisp_env::Env::reset_with_redrawn_goal`]; maze only), so the agent trains on the
+    /// training mazes toward any goal. Evaluation keeps the held-out instances as they are.
+    pub redraw_train_goals: bool,
+    /// Hindsight goals for the high level's expert rows: every `D_g` transition `(s, s_g)` is
+    /// also an expert row toward each later state of its demo.
+    pub relabel_expert_goals: bool,
+}
+
+/// A training run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The algorithm.
+    pub method: Method,
+    /// Seed of everything random in the run.
+    pub seed: u64,
+    /// The task and its instances.
+    pub task: TaskSettings,
+    /// How much the run trains and evaluates.
+    pub budget: Budget,
+    /// Exploration and relabelling.
+    pub protocol: Protocol,
+    /// PIP and RPL's parser.
+    pub pip: PipSettings,
+    /// The regularizers' weights and the discriminator.
+    pub regularizer: RegularizerSettings,
+    /// The high-level learner. Its `action_l2` is 0 in every preset: the high level's actions
+    /// are subgoal positions (the goal box mapped to `[-1, 1]`), and the authors' penalty of 1.0
+    /// pulls every subgoal toward the workspace's centre; without it crisp-irl went from 0.21
+    /// to 0.27 test success at 300 epochs on the maze (our measurement,
+    /// `docs/results/diagnostics/README.md`). The low level keeps the penalty (1.0).
+    pub high: SacConfig,
+    /// The low-level learner (the primitive), or the flat agent.
+    pub low: SacConfig,
+    /// Observation normalization.
+    pub normalizer: NormalizerSettings,
+    /// Settings only a baseline reads.
+    pub baselines: BaselineSettings,
+    /// Our diagnostic switches.
+    pub diagnostics: Diagnostics,
+}
+
+impl Default for TrainConfig {
+    /// The CPU preset: the authors' settings on 3x256 networks and batch 256, to fit two cores.
+    fn default() -> Self {
+        Self {
+            method: Method::CrispIrl,
+            seed: 0,
+            task: TaskSettings::default(),
+            budget: Budget::default(),
+            protocol: Protocol::default(),
+            pip: PipSettings::default(),
+            regularizer: RegularizerSettings::default(),
+            high: SacConfig { action_l2: 0.0, ..SacConfig::default() },
+            low: SacConfig::default(),
+            normalizer: NormalizerSettings::default(),
+            baselines: BaselineSettings::default(),
+            diagnostics: Diagnostics::default(),
+        }
+    }
+}
+
+/// Lays `over` onto `base`: nested tables merge key by key (a partial `[high]`, or a `[task]`
+/// that sets `demos`, which the base leaves unset), anything else replaces: values, and a table
+/// that names another variant of an enum than the one `base` holds (both one key, not the same).
+fn overlay(base: &mut toml::Table, over: toml::Table) {
+    let other_variant = |b: &toml::Table, o: &toml::Table| b.len() == 1 && o.len() == 1 && b.keys().ne(o.keys());
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) if !other_variant(b, &o) => overlay(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+/// A TOML decoding error as a [`ConfigError`], naming the field where serde says which.
+fn decode_error(e: &toml::de::Error) -> ConfigError {
+    let message = e.message().to_owned();
+    // serde names an unknown field in backticks: "unknown field `psy`, expected ...".
+    let field = message.strip_prefix("unknown field `").and_then(|rest| rest.split('`').next()).map(str::to_owned);
+    ConfigError { file: None, field, problem: e.to_string().trim().to_owned() }
+}
+
+impl TrainConfig {
+    /// This config on `task`, with the task's settings from the authors' code
+    /// (`docs/paper-settings.md`): the regularizer weight `psi` (maze and kitchen 0.001; pick,
+    /// bin, hollow, rope 0.005), the epochs of the published curves (maze and pick 2100, bin
+    /// 2400, hollow 3500, rope 600, kitchen 1900), the PIP period `p` (50; rope and kitchen 100)
+    /// and the PIP reach budget (15; rope 5, kitchen 17).
+    #[must_use]
+    pub fn with_task(self, task: TaskKind) -> Self {
+        let (psi, epochs, period, reach_budget) = match task {
+            TaskKind::Maze => (0.001, 2100, 50, 15),
+            TaskKind::Pick => (0.005, 2100, 50, 15),
+            TaskKind::Bin => (0.005, 2400, 50, 15),
+            TaskKind::Hollow => (0.005, 3500, 50, 15),
+            TaskKind::Rope => (0.005, 600, 100, 5),
+            TaskKind::Kitchen => (0.001, 1900, 100, 17),
+        };
+        Self {
+            task: TaskSettings { name: task, ..self.task },
+            regularizer: RegularizerSettings { psi, ..self.regularizer },
+            budget: Budget { epochs, ..self.budget },
+            pip: PipSettings { period, reach_budget, ..self.pip },
+            ..self
+        }
+    }
+
+    /// The paper's table (Appendix; the authors' code): 3 x 512 networks, batch 1024 with 128
+    /// expert rows in the RL batch, the grid unscaled.
+    pub fn paper() -> Self {
+        let base = Self::default();
+        Self {
+            budget: Budget { batch_size: 1024, expert_rl_rows: 128, ..base.budget.clone() },
+            normalizer: NormalizerSettings { grid_scale: 1.0, ..base.normalizer.clone() },
+            high: SacConfig { action_l2: 0.0, ..SacConfig::paper() },
+            low: SacConfig::paper(),
+            ..base
+        }
+    }
+
+    /// A smoke test of the whole loop: 2 x 32 networks, 20 epochs, 2 updates per epoch,
+    /// evaluations of 5 episodes every 5 epochs, `D_g` rebuilt every 10 epochs from 10 demos.
+    /// Checks that everything runs; it does not learn the task.
+    pub fn smoke() -> Self {
+        let net = SacConfig { hidden: vec![32, 32], ..SacConfig::default() };
+        let base = Self::default();
+        Self {
+            budget: Budget { epochs: 20, updates_per_epoch: 2, batch_size: 32, expert_batch: 16, expert_rl_rows: 8, eval_every: 5, eval_episodes: 5, ..base.budget.clone() },
+            task: TaskSettings { demo_count: Some(10), ..base.task.clone() },
+            pip: PipSettings { period: 10, ..base.pip.clone() },
+            high: SacConfig { action_l2: 0.0, ..net.clone() },
+            low: net,
+            ..base
+        }
+    }
+
+    /// This config with `f` applied: `TrainConfig::smoke().with(|c| c.budget.epochs = 3)`.
+    #[must_use]
+    pub fn with(mut self, f: impl FnOnce(&mut Self)) -> Self {
+        f(&mut self);
+        self
+    }
+
+    /// Reads a config file's text. A file that says `resolved = true` (one `crisp train`
+    /// wrote) is read as written. Any other file is partial, laid over `base` table by table. A
+    /// file without `version` is version 1 and is migrated first ([`v1`]). Unknown fields are
+    /// errors that name them.
+    pub fn from_toml(text: &str, base: &TrainConfig) -> Result<Self, ConfigError> {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| decode_error(&e))?;
+        let version = match table.remove("version") {
+            None => 1,
+            Some(toml::Value::Integer(v)) => v,
+            Some(other) => return Err(ConfigError::field("version", format!("must be an integer, got {other}"))),
+        };
+        let resolved = match table.remove("resolved") {
+            None => false,
+            Some(toml::Value::Boolean(b)) => b,
+            Some(other) => return Err(ConfigError::field("resolved", format!("must be true or false, got {other}"))),
+        };
+        let (table, resolved) = match version {
+            1 if v1::is_resolved(&table) => (v1::migrate(v1::complete(table).map_err(ConfigError::whole)?).map_err(ConfigError::whole)?, true),
+            1 => (v1::migrate(table).map_err(ConfigError::whole)?, resolved),
+            CONFIG_VERSION => (table, resolved),
+            v => return Err(ConfigError::field("version", format!("version {v} is newer than this build reads ({CONFIG_VERSION})"))),
+        };
+        if resolved {
+            return toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| decode_error(&e));
+        }
+        let toml::Value::Table(mut merged) = toml::Value::try_from(base).map_err(|e| ConfigError::whole(e.to_string()))? else {
+            return Err(ConfigError::whole("a config encodes as a TOML table"));
+        };
+        overlay(&mut merged, table);
+        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| decode_error(&e))
+    }
+
+    /// Reads a config file: [`TrainConfig::from_toml`] with errors that name the file.
+    pub fn from_file(path: &Path, base: &TrainConfig) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::whole(format!("cannot read: {e}")).in_file(path))?;
+        Self::from_toml(&text, base).map_err(|e| e.in_file(path))
+    }
+
+    /// The config as a resolved file (`version = 2`, `resolved = true`, every field): what
+    /// `crisp train` writes beside a run and into each checkpoint.
+    pub fn to_toml(&self) -> Result<String, ConfigError> {
+        let body = toml::to_string_pretty(self).map_err(|e| ConfigError::whole(format!("cannot encode the config: {e}")))?;
+        Ok(format!("version = {CONFIG_VERSION}\nresolved = true\n{body}"))
+    }
+
+    /// The low level's (or the flat policy's) learner: [`TrainConfig::low`] with the RL term's
+    /// weight its regularizer asks for (`rl_weight` beside a regularizer, 0 for pure imitation,
+    /// 1 without one).
+    pub fn low_sac(&self) -> SacConfig {
+        self.level_sac(&self.low, self.method.spec().low)
+    }
+
+    /// The high level's learner, as [`TrainConfig::low_sac`] for the low one.
+    pub fn high_sac(&self) -> SacConfig {
+        self.level_sac(&self.high, self.method.spec().high)
+    }
+
+    fn level_sac(&self, base: &SacConfig, regularizer: Regularizer) -> SacConfig {
+        let rl_weight = match regularizer {
+            Regularizer::None => 1.0,
+            Regularizer::Lsgan | Regularizer::Bc => self.regularizer.rl_weight,
+            Regularizer::Imitation => 0.0,
+        };
+        SacConfig { rl_weight, ..base.clone() }
+    }
+
+    /// Checks the values that would make a run meaningless or panic; the error names the field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let (b, p) = (&self.budget, &self.pip);
+        let positive = [
+            ("budget.epochs", b.epochs),
+            ("budget.batch_size", b.batch_size),
+            ("budget.eval_every", b.eval_every),
+            ("pip.period", p.period),
+            ("pip.window", p.window),
+            ("pip.reach_budget", p.reach_budget),
+            ("task.train_instances", self.task.train_instances),
+            ("baselines.saga_recent_episodes", self.baselines.saga_recent_episodes),
+        ];
+        for (name, v) in positive {
+            if v == 0 {
+                return Err(ConfigError::field(name, "must be at least 1"));
+            }
+        }
+        if b.expert_rl_rows >= b.batch_size {
+            return Err(ConfigError::field("budget.expert_rl_rows", format!("({}) must be below budget.batch_size ({})", b.expert_rl_rows, b.batch_size)));
+        }
+        for (name, v) in [("protocol.random_eps", self.protocol.random_eps), ("baselines.subgoal_test_prob", self.baselines.subgoal_test_prob)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(ConfigError::field(name, format!("must be in [0, 1], got {v}")));
+            }
+        }
+        let r = &self.regularizer;
+        for (name, v) in [
+            ("regularizer.psi", r.psi),
+            ("regularizer.low_psi", r.low_psi.unwrap_or(0.0)),
+            ("regularizer.rl_weight", r.rl_weight),
+            ("protocol.noise_eps", self.protocol.noise_eps),
+            ("normalizer.grid_scale", self.normalizer.grid_scale),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(ConfigError::field(name, format!("must be finite and non-negative, got {v}")));
+            }
+        }
+        for (name, level) in [("high.hidden", &self.high), ("low.hidden", &self.low)] {
+            if level.hidden.is_empty() {
+                return Err(ConfigError::field(name, "networks need at least one hidden layer"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,142 @@
+use super::*;
+
+#[test]
+fn a_partial_config_changes_only_what_it_names_and_keeps_its_base() {
+    let pick = TrainConfig::default().with_task(TaskKind::Pick);
+    let text = "version = 2\n[regularizer]\npsi = 0.01\n[high]\nhidden = [64, 64]\n[pip]\nvariant = \"authors\"\n[task]\ndemos = \"x.npz\"\n";
+    let c = TrainConfig::from_toml(text, &pick).expect("parses");
+    assert_eq!(c.regularizer.psi, 0.01);
+    assert_eq!(c.high.hidden, vec![64, 64]);
+    assert_eq!(c.high.action_l2, 0.0, "the rest of [high] is the preset's, not SacConfig::default()'s");
+    assert_eq!(c.pip.variant, PipRule::Authors);
+    assert_eq!(c.pip.reach_budget, pick.pip.reach_budget);
+    assert_eq!(c.task.demos.as_deref(), Some(Path::new("x.npz")));
+    assert_eq!(c.task.name, TaskKind::Pick, "a [task] that sets an unset field keeps the rest of the base's");
+    assert_eq!(c.normalizer.grid_scale, 0.03, "a partial file keeps the preset's grid scale");
+    let back = TrainConfig { regularizer: pick.regularizer.clone(), high: pick.high.clone(), pip: pick.pip.clone(), task: pick.task.clone(), ..c };
+    assert_eq!(back, pick);
+    let rope = TrainConfig::default().with_task(TaskKind::Rope);
+    assert_eq!(TrainConfig::from_toml("seed = 3\n", &rope).expect("parses"), TrainConfig { seed: 3, ..rope.clone() }, "rope keeps its own psi, epochs and PIP budget");
+}
+
+#[test]
+fn a_written_config_reads_back_as_itself_whatever_the_base() {
+    for config in [TrainConfig::paper(), TrainConfig::smoke().with(|c| c.regularizer.low_psi = Some(0.5)), TrainConfig::default().with_task(TaskKind::Kitchen)] {
+        let text = config.to_toml().expect("encodes");
+        assert!(text.starts_with("version = 2\nresolved = true\n"), "{text}");
+        // The smoke base sets demo_count; a written file without it means unset.
+        assert_eq!(TrainConfig::from_toml(&text, &TrainConfig::smoke()).expect("parses"), config);
+    }
+}
+
+#[test]
+fn version_1_files_migrate_resolved_and_partial() {
+    // A partial version-1 file moves each key to its table.
+    let base = TrainConfig::default();
+    let c = TrainConfig::from_toml("psi = 0.01\npip_period = 7\nhigh_hindsight_action = true\ndemos = \"d.npz\"\n[pip]\nvariant = \"authors\"\n", &base).expect("parses");
+    assert_eq!((c.regularizer.psi, c.pip.period, c.pip.variant), (0.01, 7, PipRule::Authors));
+    assert!(c.diagnostics.high_hindsight_action);
+    assert_eq!(c.task.demos.as_deref(), Some(Path::new("d.npz")));
+    assert_eq!(TrainConfig { regularizer: base.regularizer.clone(), pip: base.pip.clone(), diagnostics: base.diagnostics.clone(), task: base.task.clone(), ..c }, base);
+    // A resolved version-1 file from before `grid_scale` keeps the grid unscaled, and from
+    // before `train_instances` the paper's 100.
+    let mut v1 = toml::Table::new();
+    for (k, v) in [
+        ("task", "\"pick\""),
+        ("method", "\"hier\""),
+        ("seed", "5"),
+        ("epochs", "30"),
+        ("updates_per_epoch", "10"),
+        ("batch_size", "64"),
+        ("expert_batch", "16"),
+        ("replay_capacity", "1000"),
+        ("her_k", "4"),
+        ("random_eps", "0.2"),
+        ("noise_eps", "0.05"),
+        ("psi", "0.005"),
+        ("rl_weight", "0.001"),
+        ("pip_period", "50"),
+        ("rpl_window", "9"),
+        ("miss_penalty", "-1.0"),
+        ("eval_every", "10"),
+        ("eval_episodes", "20"),
+    ] {
+        v1.insert(k.into(), toml::from_str::<toml::Table>(&format!("x = {v}")).expect("value")["x"].clone());
+    }
+    let tables = "[high]\nhidden = [8]\n[low]\nhidden = [16]\n[discriminator]\nlr = 0.002\n[normalizer]\nclip = 4.0\n[pip]\nvariant = \"paper\"\nreach_budget = 7\n";
+    let text = format!("{}{tables}", toml::to_string(&v1).expect("encodes"));
+    let c = TrainConfig::from_toml(&text, &TrainConfig::smoke()).expect("a resolved v1 file");
+    assert_eq!((c.task.name, c.method, c.seed, c.budget.epochs, c.budget.batch_size), (TaskKind::Pick, Method::Hier, 5, 30, 64));
+    assert_eq!((c.pip.window, c.pip.reach_budget, c.normalizer.clip, c.regularizer.discriminator.lr), (9, 7, 4.0, 0.002));
+    assert_eq!((c.normalizer.grid_scale, c.task.train_instances, c.task.demo_count), (1.0, 100, None), "not the smoke base's");
+    assert_eq!(c.high.hidden, vec![8]);
+    assert_eq!(c.high.action_l2, SacConfig::default().action_l2, "a resolved v1 [high] is read as written, over SacConfig's defaults");
+}
+
+#[test]
+fn bad_fields_and_versions_are_named() {
+    let base = TrainConfig::default();
+    for (text, named) in [
+        ("psy = 0.01\n", "psy"),
+        ("version = 2\n[high]\nhiden = [8]\n", "hiden"),
+        ("version = 2\n[regularizer]\npsi = \"much\"\n", "psi"),
+        ("psi = 0.01\nepochs = \n", "epochs"),
+        ("version = 3\n", "version"),
+        ("version = \"two\"\n", "version"),
+        ("version = 2\nbatch_size = 8\n", "batch_size"),
+    ] {
+        let e = TrainConfig::from_toml(text, &base).expect_err(text);
+        assert!(e.to_string().contains(named), "{text:?}: {e}");
+    }
+    let e = TrainConfig::from_toml("psy = 1\n", &base).expect_err("unknown").in_file(Path::new("runs/a.toml"));
+    assert!(e.to_string().starts_with("runs/a.toml: "), "{e}");
+    let bad = TrainConfig::default().with(|c| c.budget.batch_size = 0);
+    assert_eq!(bad.validate().expect_err("zero batch").field.as_deref(), Some("budget.batch_size"));
+    let bad = TrainConfig::default().with(|c| c.regularizer.psi = f32::NAN);
+    assert!(bad.validate().expect_err("nan").to_string().starts_with("regularizer.psi: "));
+}
+
+/// Every `config.toml` the repository holds (each run's resolved config, version 1) loads, and
+/// every value it states lands where the migration puts it.
+#[test]
+fn every_committed_config_loads_with_each_value_in_its_new_place() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut files = Vec::new();
+    let mut stack = vec![root.join("docs"), root.join("assets")];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("a folder").flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.file_name().is_some_and(|n| n == "config.toml") {
+                files.push(path);
+            }
+        }
+    }
+    assert!(files.len() > 100, "the committed runs' configs: {}", files.len());
+    for path in files {
+        let text = std::fs::read_to_string(&path).expect("reads");
+        let c = TrainConfig::from_file(&path, &TrainConfig::smoke()).unwrap_or_else(|e| panic!("{e}"));
+        let written: toml::Table = toml::from_str(&c.to_toml().expect("encodes")).expect("parses");
+        let raw: toml::Table = toml::from_str(&text).expect("parses");
+        let migrated = if raw.contains_key("version") { raw } else { v1::migrate(raw).expect("migrates") };
+        assert_contained(&migrated, &written, &path.display().to_string());
+        assert_eq!(TrainConfig::from_toml(&c.to_toml().expect("encodes"), &TrainConfig::default()).expect("reads back"), c);
+    }
+}
+
+/// Every value of `part` is in `whole` at the same path.
+fn assert_contained(part: &toml::Table, whole: &toml::Table, file: &str) {
+    for (k, v) in part {
+        match (v, whole.get(k)) {
+            (toml::Value::Table(p), Some(toml::Value::Table(w))) => assert_contained(p, w, file),
+            // Floats were read into f32 fields: compare them as the run saw them.
+            (toml::Value::Float(p), Some(toml::Value::Float(w))) => assert_eq!(*p as f32, *w as f32, "{file}: {k}"),
+            (toml::Value::Array(p), Some(toml::Value::Array(w))) if p.iter().chain(w).all(toml::Value::is_float) => {
+                let f32s = |a: &toml::value::Array| a.iter().filter_map(toml::Value::as_float).map(|x| x as f32).collect::<Vec<_>>();
+                assert_eq!(f32s(p), f32s(w), "{file}: {k}");
+            }
+            (v, w) => assert_eq!(Some(v), w, "{file}: {k}"),
+        }
+    }
+}
