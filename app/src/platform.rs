@@ -65,9 +65,10 @@ impl<T: Send + 'static> BackgroundJob<T> {
     /// Work made of small steps, for a job the web must spread over frames: `step(budget)`
     /// works for about `budget` and returns the answer once it has one. Natively the steps run
     /// back to back on a thread named `name`.
-    pub fn stepwise(name: &'static str, mut step: impl FnMut(Duration) -> Option<T> + Send + 'static) -> Self {
+    pub fn stepwise(name: &'static str, step: impl FnMut(Duration) -> Option<T> + Send + 'static) -> Self {
         #[cfg(not(target_arch = "wasm32"))]
         {
+            let mut step = step;
             Self::spawn(name, move || {
                 loop {
                     if let Some(answer) = step(Duration::from_millis(100)) {

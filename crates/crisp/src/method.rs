@@ -261,6 +261,7 @@ impl std::str::FromStr for Method {
 /// The spec of every method as a Markdown table, one row a method: what `docs/methods.md`
 /// holds.
 pub fn spec_table() -> String {
+    use std::fmt::Write as _;
     let mut out = String::from(
         "| method | levels | parsing | high regularizer | low regularizer | primitive | expert data | subgoal testing | hindsight actions | miss penalty |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -272,8 +273,9 @@ pub fn spec_table() -> String {
             Levels::Two => "2",
         };
         let high = if s.hierarchical() { format!("{:?}", s.high) } else { "-".into() };
-        out.push_str(&format!(
-            "| {m} | {levels} | {:?} | {high} | {:?} | {:?} | {:?} | {} | {} | {} |\n",
+        let _ = writeln!(
+            out,
+            "| {m} | {levels} | {:?} | {high} | {:?} | {:?} | {:?} | {} | {} | {} |",
             s.parsing,
             s.low,
             s.primitive,
@@ -281,7 +283,7 @@ pub fn spec_table() -> String {
             yes(s.subgoal_testing),
             yes(s.hindsight_actions),
             yes(s.miss_penalty)
-        ));
+        );
     }
     out
 }

@@ -232,7 +232,6 @@ mod tests {
     use super::*;
     use crate::config::{Method, TrainConfig};
     use crate::trainer::Trainer;
-    use crisp_env::Env as _;
 
     fn tiny() -> Trainer {
         let config = TrainConfig::default().with(|w| {
