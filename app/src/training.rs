@@ -10,9 +10,11 @@ use egui_plot::{Legend, Line, Plot};
 
 use crate::WorkbenchApp;
 
-/// The training form (persisted).
+/// The training form (persisted as its config's TOML, so a state saved by an older build, whose
+/// config had another layout, is migrated by [`TrainConfig::from_toml`] instead of failing the
+/// whole saved state).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(from = "SavedForm", into = "SavedForm")]
 pub struct TrainForm {
     /// The configuration the next run starts with.
     pub config: TrainConfig,
@@ -28,6 +30,30 @@ impl Default for TrainForm {
             w.budget.eval_episodes = 50;
         });
         Self { toml: config.to_toml().unwrap_or_default(), config }
+    }
+}
+
+/// What the saved state holds of the form: the config as TOML. Any other field (an older
+/// build's `config` struct) is ignored.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+struct SavedForm {
+    toml: String,
+}
+
+impl From<SavedForm> for TrainForm {
+    fn from(saved: SavedForm) -> Self {
+        let fallback = TrainForm::default();
+        match TrainConfig::from_toml(&saved.toml, &fallback.config) {
+            Ok(config) => Self { toml: config.to_toml().unwrap_or_default(), config },
+            Err(_) => fallback,
+        }
+    }
+}
+
+impl From<TrainForm> for SavedForm {
+    fn from(form: TrainForm) -> Self {
+        Self { toml: form.config.to_toml().unwrap_or(form.toml) }
     }
 }
 
@@ -411,4 +437,21 @@ fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], va
             p.line(Line::new(r.name.clone(), r.history.curve(&value)));
         }
     });
+}
+
+#[cfg(test)]
+mod form_tests {
+    use super::*;
+
+    #[test]
+    fn a_saved_form_reads_back_and_an_older_layout_is_migrated() {
+        let form = TrainForm::default();
+        let json = serde_json::to_string(&form).expect("encodes");
+        let back: TrainForm = serde_json::from_str(&json).expect("decodes");
+        assert_eq!(back.config, form.config);
+        // An older build saved the config struct beside a version-1 TOML text.
+        let old = r#"{"config": {"epochs": 300, "psi": 0.5}, "toml": "psi = 0.5\nepochs = 40\n"}"#;
+        let migrated: TrainForm = serde_json::from_str(old).expect("an older form still loads");
+        assert_eq!((migrated.config.regularizer.psi, migrated.config.budget.epochs), (0.5, 40));
+    }
 }
