@@ -40,7 +40,7 @@ impl Tab {
     }
 }
 
-/// What persists between sessions (eframe storage).
+/// What persists from one start of the app to the next (eframe storage).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct AppState {

@@ -90,6 +90,6 @@ fn main() -> anyhow::Result<()> {
     .map_err(|e| anyhow::anyhow!("the workbench window failed: {e}"))
 }
 
-// The web build starts from the library (see the web issue); the binary is native only.
+// The web build starts from the library (a web entry point is not built yet); the binary is native only.
 #[cfg(target_arch = "wasm32")]
 fn main() {}

@@ -76,7 +76,7 @@ pub enum RunStatus {
 
 /// A run in the Training tab.
 pub struct Run {
-    /// Its name (unique in the session; threads are `crisp-train-<name>`).
+    /// Its name (unique among this start's runs; threads are `crisp-train-<name>`).
     pub name: String,
     /// Its configuration.
     pub config: TrainConfig,
@@ -106,7 +106,7 @@ impl Run {
     }
 }
 
-/// Every run of the session.
+/// Every run started since the app started.
 #[derive(Default)]
 pub struct Runs {
     /// The runs, in start order.

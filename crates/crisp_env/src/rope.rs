@@ -27,7 +27,7 @@ use rapier3d::prelude::*;
 
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
-/// Physical and task parameters of the rope. Defaults follow paper-settings.md and the issue.
+/// Physical and task parameters of the rope. Defaults follow docs/paper-settings.md.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RopeConfig {

@@ -91,7 +91,7 @@ pub(super) struct ConfigV1 {
     /// goal (6 values) in the first layer: a primitive trained alone on easy reaches gets 0.21
     /// of them after 1000 updates with the grid as it is, 1.00 with it at a tenth, and
     /// crisp-irl on the maze goes from 0.29 to 0.51 test success at 300 epochs with 0.1 and
-    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, session 8). A config
+    /// to 0.57 with 0.03 (3 seeds; docs/results/diagnostics/README.md, the grid-scale runs). A config
     /// written before the field (a resolved config without it) means 1, so those rerun as they
     /// ran; a partial config without it takes its base's value ([`super::TrainConfig::from_toml`]).
     #[serde(default = "unscaled")]

@@ -214,7 +214,7 @@ impl TabletopConfig {
     /// The default configuration of `task`.
     ///
     /// Thresholds: bin 0.04 and hollow 0.06 as paper-settings.md; pick and place 0.05, tighter than
-    /// the authors' 0.1 (the issue allows it while the task stays solvable; it is the Fetch
+    /// the authors' 0.1 (our choice, kept while the task stays solvable: it is the Fetch
     /// tasks' value and the experts reach it). With the hollow block's sizes, a centre within
     /// 0.06 of the goal at table height means the pole goes through the hole: with the pole
     /// outside the hole the ring's centre is at least `outer_half + radius` = 0.065 m away.
