@@ -65,17 +65,20 @@ enum Command {
     /// metrics (metrics.csv), checkpoints (checkpoints/epoch-N, latest) and a rerun recording
     /// (recording.rrd).
     Train {
-        /// The task (maze, pick, bin, hollow, rope, kitchen).
-        #[arg(long, default_value = "maze")]
-        task: TaskKind,
-        /// crisp-irl, crisp-bc, crisp-rpl, rpl, hier, hier-neg, hac, saga, raps (maze only), flat, dac or bc.
-        #[arg(long, default_value = "crisp-irl")]
-        method: crisp::config::Method,
-        /// Seed of the run.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// The task (maze, pick, bin, hollow, rope, kitchen); without the flag, the --config
+        /// file's, else maze.
+        #[arg(long)]
+        task: Option<TaskKind>,
+        /// crisp-irl, crisp-bc, crisp-rpl, rpl, hier, hier-neg, hac, saga, raps (maze only), flat,
+        /// dac or bc; without the flag, the --config file's, else crisp-irl.
+        #[arg(long)]
+        method: Option<crisp::config::Method>,
+        /// Seed of the run; without the flag, the --config file's, else 0.
+        #[arg(long)]
+        seed: Option<u64>,
         /// A TOML file with any `TrainConfig` fields, laid over the task's preset (a resolved
-        /// config.toml of a run is read as written); task, method and seed flags override it.
+        /// config.toml of a run is read as written); task, method and seed flags given override
+        /// it, flags not given never do.
         #[arg(long)]
         config: Option<PathBuf>,
         /// Start from the paper's table (3x512 networks, batch 1024) instead of the CPU preset.
@@ -331,9 +334,9 @@ fn open_log(path: &Path, resume: bool, epochs: usize, header: Option<&str>) -> R
 
 #[allow(clippy::too_many_arguments)]
 fn train(
-    task: TaskKind,
-    method: crisp::config::Method,
-    seed: u64,
+    task: Option<TaskKind>,
+    method: Option<crisp::config::Method>,
+    seed: Option<u64>,
     config_file: Option<&std::path::Path>,
     paper: bool,
     epochs: Option<usize>,
@@ -350,24 +353,35 @@ fn train(
         if let Some(e) = epochs {
             config.budget.epochs = e;
         }
-        if (config.task.name, config.method, config.seed) != (task, method, seed) && (method, seed) != (crisp::config::Method::CrispIrl, 0) {
+        if task.is_some_and(|t| t != config.task.name) || method.is_some_and(|m| m != config.method) || seed.is_some_and(|s| s != config.seed) {
             bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task.name, config.seed);
         }
         let trainer = crisp::trainer::Trainer::from_checkpoint_with(&dir, config.clone())?;
         out!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
         (trainer, config)
     } else {
-        let preset = if paper { crisp::config::TrainConfig::paper() } else { crisp::config::TrainConfig::default() }.with_task(task);
+        let preset_for = |t: TaskKind| if paper { crisp::config::TrainConfig::paper() } else { crisp::config::TrainConfig::default() }.with_task(t);
+        let first_task = task.unwrap_or(TaskKind::Maze);
         let mut config = match config_file {
             Some(path) => {
                 let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-                crisp::config::TrainConfig::from_toml(&text, &preset).map_err(|e| anyhow::anyhow!("{}: invalid config: {e}", path.display()))?
+                let read =
+                    |base: &crisp::config::TrainConfig| crisp::config::TrainConfig::from_toml(&text, base).map_err(|e| anyhow::anyhow!("{}: invalid config: {e}", path.display()));
+                let first = read(&preset_for(first_task))?;
+                // A file that names its task is laid over that task's preset.
+                if task.is_none() && first.task.name != first_task { read(&preset_for(first.task.name))? } else { first }
             }
-            None => preset,
+            None => preset_for(first_task),
         };
-        config.task.name = task;
-        config.method = method;
-        config.seed = seed;
+        if let Some(t) = task {
+            config.task.name = t;
+        }
+        if let Some(m) = method {
+            config.method = m;
+        }
+        if let Some(s) = seed {
+            config.seed = s;
+        }
         if let Some(e) = epochs {
             config.budget.epochs = e;
         }
@@ -379,6 +393,7 @@ fn train(
     crisp_expert::write_atomically(&out.join("config.toml"), resolved.as_bytes()).with_context(|| format!("{}", out.display()))?;
     tracing::info!("resolved config:\n{resolved}");
 
+    let (task, method, seed) = (config.task.name, config.method, config.seed);
     let start_epoch = trainer.epoch();
     // metrics.csv (a header and a row per epoch) and history.jsonl (a line per epoch, with the
     // curriculum snapshots the workbench shows). On resume both are cut back to the checkpoint.

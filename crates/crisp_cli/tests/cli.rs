@@ -79,3 +79,24 @@ fn a_partial_config_changes_its_fields_of_the_task_preset_and_a_bad_one_is_named
     let p = bad.display().to_string();
     assert_one_line_error(&["train", "--config", &p, "--out", &dir.path().join("x").display().to_string()], 1, "bad.toml: invalid config: unknown field `psy`");
 }
+
+/// A run's own config.toml reruns that run: flags not given never override the file, flags given
+/// always do.
+#[test]
+fn a_config_file_keeps_its_task_method_and_seed_unless_a_flag_is_given() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let train = |args: &[&str], out: &std::path::Path| {
+        let run = crisp().args(["train", "--epochs", "1", "--no-recording", "--checkpoint-every", "0"]).args(args).arg("--out").arg(out).output().expect("runs");
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        std::fs::read_to_string(out.join("config.toml")).expect("resolved config")
+    };
+    let first = dir.path().join("first");
+    train(&["--task", "pick", "--method", "hier", "--seed", "5"], &first);
+    let config = first.join("config.toml").display().to_string();
+    let again = train(&["--config", &config], &dir.path().join("again"));
+    for line in ["name = \"pick\"", "method = \"hier\"", "seed = 5"] {
+        assert!(again.contains(line), "{line:?} missing from\n{again}");
+    }
+    let overridden = train(&["--config", &config, "--seed", "6"], &dir.path().join("overridden"));
+    assert!(overridden.contains("seed = 6") && overridden.contains("method = \"hier\""), "{overridden}");
+}
