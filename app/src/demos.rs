@@ -7,7 +7,7 @@ use crisp_env::{Scene, Split, TaskKind};
 use crisp_expert::{DemoSet, Episode};
 
 use crate::WorkbenchApp;
-use crate::platform::{BackgroundJob, Poll};
+use crate::platform::BackgroundJob;
 use crate::scene_view::{Layer, colors, xyz};
 
 /// Where the loaded demos came from.
@@ -61,10 +61,7 @@ impl Generation {
 
     /// The demos once they are there (on the web, first works for `budget`).
     fn poll(&mut self, budget: web_time::Duration) -> Option<Result<DemoSet, String>> {
-        match self.job.poll(budget) {
-            Poll::Pending => None,
-            Poll::Done(answer) => Some(answer),
-        }
+        self.job.poll(budget)
     }
 }
 

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use crate::platform::{BackgroundJob, Poll};
+use crate::platform::BackgroundJob;
 
 /// An open dialog: poll it each frame until it answers.
 #[derive(Debug)]
@@ -48,9 +48,9 @@ impl PendingDialog {
     /// Whether the dialog has answered.
     pub fn poll(&mut self) -> DialogAnswer {
         match self.job.poll(web_time::Duration::ZERO) {
-            Poll::Done(Ok(Some(path))) => DialogAnswer::Picked(path),
-            Poll::Done(Ok(None) | Err(_)) => DialogAnswer::Nothing,
-            Poll::Pending => DialogAnswer::Waiting,
+            Some(Ok(Some(path))) => DialogAnswer::Picked(path),
+            Some(Ok(None) | Err(_)) => DialogAnswer::Nothing,
+            None => DialogAnswer::Waiting,
         }
     }
 }

@@ -9,7 +9,7 @@ use crisp::primitive::TrainedPrimitive;
 use crisp_env::{Env, TaskKind};
 
 use crate::WorkbenchApp;
-use crate::platform::{BackgroundJob, Poll};
+use crate::platform::BackgroundJob;
 use crate::scene_view::{self, Layer, SceneView, colors, xyz};
 
 /// Which primitive the stepper parses with.
@@ -149,11 +149,8 @@ impl ParseJob {
 
     /// The results once they are there; a failed job is one error for the demo.
     fn poll(&mut self) -> Option<ParseResults> {
-        match self.job.poll(web_time::Duration::ZERO) {
-            Poll::Pending => None,
-            Poll::Done(Ok(results)) => Some(results),
-            Poll::Done(Err(e)) => Some(vec![Err(format!("demo {}: {e}", self.demo))]),
-        }
+        let demo = self.demo;
+        self.job.poll(web_time::Duration::ZERO).map(|answer| answer.unwrap_or_else(|e| vec![Err(format!("demo {demo}: {e}"))]))
     }
 }
 

@@ -23,15 +23,6 @@ impl<T> std::fmt::Debug for BackgroundJob<T> {
     }
 }
 
-/// What a poll found.
-#[derive(Debug, PartialEq)]
-pub enum Poll<T> {
-    /// Still working.
-    Pending,
-    /// Done: the answer, or why there is none (a panic, a thread that could not start).
-    Done(Result<T, String>),
-}
-
 /// A panic's message.
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     payload.downcast_ref::<&str>().map(|s| (*s).to_owned()).or_else(|| payload.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
@@ -99,41 +90,31 @@ impl<T: Send + 'static> BackgroundJob<T> {
         }
     }
 
-    /// The answer once there is one; on the web, first works for up to `budget`.
-    pub fn poll(&mut self, budget: Duration) -> Poll<T> {
+    /// `Some` once the job is done: its answer, or why there is none (a panic, a thread that
+    /// could not start). On the web, first works for up to `budget`.
+    pub fn poll(&mut self, budget: Duration) -> Option<Result<T, String>> {
         #[cfg(not(target_arch = "wasm32"))]
         {
             let _ = budget;
             match self.answer.try_recv() {
-                Ok(answer) => Poll::Done(answer),
-                Err(std::sync::mpsc::TryRecvError::Empty) => Poll::Pending,
-                Err(std::sync::mpsc::TryRecvError::Disconnected) => Poll::Done(Err(format!("the {} thread stopped without an answer", self.name))),
+                Ok(answer) => Some(answer),
+                Err(std::sync::mpsc::TryRecvError::Empty) => None,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => Some(Err(format!("the {} thread stopped without an answer", self.name))),
             }
         }
         #[cfg(target_arch = "wasm32")]
         {
-            let Some(step) = self.step.as_mut() else { return Poll::Done(Err(format!("{} already answered", self.name))) };
+            let Some(step) = self.step.as_mut() else { return Some(Err(format!("{} already answered", self.name))) };
             match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| step(budget))) {
                 Ok(Some(answer)) => {
                     self.step = None;
-                    Poll::Done(Ok(answer))
+                    Some(Ok(answer))
                 }
-                Ok(None) => Poll::Pending,
+                Ok(None) => None,
                 Err(p) => {
                     self.step = None;
-                    Poll::Done(Err(format!("{} panicked: {}", self.name, panic_message(p.as_ref()))))
+                    Some(Err(format!("{} panicked: {}", self.name, panic_message(p.as_ref()))))
                 }
-            }
-        }
-    }
-
-    /// Polls the job in `slot`, if any: `Some` once it has answered (the slot is then cleared).
-    pub fn settle(slot: &mut Option<Self>, budget: Duration) -> Option<Result<T, String>> {
-        match slot.as_mut()?.poll(budget) {
-            Poll::Pending => None,
-            Poll::Done(answer) => {
-                *slot = None;
-                Some(answer)
             }
         }
     }
@@ -146,7 +127,7 @@ mod tests {
     fn wait<T: Send + 'static>(mut job: BackgroundJob<T>) -> Result<T, String> {
         let start = web_time::Instant::now();
         loop {
-            if let Poll::Done(answer) = job.poll(Duration::from_millis(5)) {
+            if let Some(answer) = job.poll(Duration::from_millis(5)) {
                 return answer;
             }
             assert!(start.elapsed() < Duration::from_secs(30), "the job never answered");
@@ -169,13 +150,5 @@ mod tests {
             (n == 5).then_some(n)
         });
         assert_eq!(wait(job), Ok(5));
-        let mut slot = Some(BackgroundJob::spawn("crisp-test-slot", || "done"));
-        let answer = loop {
-            if let Some(a) = BackgroundJob::settle(&mut slot, Duration::from_millis(5)) {
-                break a;
-            }
-        };
-        assert_eq!(answer, Ok("done"));
-        assert!(slot.is_none(), "a settled job leaves its slot");
     }
 }

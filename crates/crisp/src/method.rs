@@ -229,16 +229,6 @@ impl Method {
             Method::Bc => "bc",
         }
     }
-
-    /// Whether the method uses the demos.
-    pub fn uses_demos(self) -> bool {
-        self.spec().uses_demos()
-    }
-
-    /// Whether the agent is hierarchical.
-    pub fn hierarchical(self) -> bool {
-        self.spec().hierarchical()
-    }
 }
 
 impl std::fmt::Display for Method {

@@ -365,8 +365,7 @@ fn train(
         let mut config = match config_file {
             Some(path) => {
                 let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-                let read =
-                    |base: &crisp::config::TrainConfig| crisp::config::TrainConfig::from_toml(&text, base).map_err(|e| anyhow::anyhow!("{}: invalid config: {e}", path.display()));
+                let read = |base: &crisp::config::TrainConfig| crisp::config::TrainConfig::from_toml(&text, base).map_err(|e| e.in_file(path));
                 let first = read(&preset_for(first_task))?;
                 // A file that names its task is laid over that task's preset.
                 if task.is_none() && first.task.name != first_task { read(&preset_for(first.task.name))? } else { first }

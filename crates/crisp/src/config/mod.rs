@@ -46,9 +46,9 @@ pub use groups::{BaselineSettings, Budget, Diagnostics, NormalizerSettings, PipR
 pub const CONFIG_VERSION: i64 = 2;
 
 /// What is wrong with a config: the file (when it came from one), the field (when one is to
-/// blame) and the problem.
+/// blame) and the problem. Shown as `FILE: invalid config: FIELD: PROBLEM`.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{}{}{problem}", file.as_ref().map(|f| format!("{}: ", f.display())).unwrap_or_default(), field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
+#[error("{}{}{problem}", file.as_ref().map(|f| format!("{}: invalid config: ", f.display())).unwrap_or_default(), field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
 pub struct ConfigError {
     /// The file the config came from.
     pub file: Option<PathBuf>,

@@ -22,7 +22,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::TrainConfig;
-use crate::method::{Levels, MethodSpec, PrimitiveKind, Regularizer};
+use crate::method::{MethodSpec, PrimitiveKind, Regularizer};
 use crate::pip::{self, Parsed, PipConfig, SubgoalTransition};
 use crate::primitive::StraightLine;
 
@@ -121,7 +121,7 @@ impl Trainer {
         // `with_future_window` takes care of); a flat agent over the whole episode.
         let low_window = method.hierarchical().then_some(config.diagnostics.low_her_window);
         let low = Level::new(&spec, spec.action_dim, config.low_sac(), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
-        let high = (method.levels == Levels::Two).then(|| Level::new(&spec, spec.goal_dim, config.high_sac(), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
+        let high = method.hierarchical().then(|| Level::new(&spec, spec.goal_dim, config.high_sac(), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
         let in_dim = low.in_dim();
         let disc_low = (method.low == Regularizer::Lsgan).then(|| Discriminator::new(in_dim, spec.action_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0001));
         let disc_high =
