@@ -53,7 +53,8 @@ fn main() {
         table[rel][0] += 1;
         table[rel][1] += usize::from(ok);
         for (k, t) in trainers.iter_mut().enumerate() {
-            let (rate, _, proposed) = t.evaluate(layout..layout + 1, 1, None).expect("eval");
+            let evaluation = t.evaluate(layout..layout + 1, 1, None).expect("eval");
+            let (rate, proposed) = (evaluation.success(), evaluation.proposed);
             table[rel][2 + k] += usize::from(rate > 0.5);
             if std::env::var("SHOW").is_ok() && rate < 0.5 && k == 0 {
                 let l = env.layout();

@@ -21,7 +21,7 @@ use crisp_learn::sac::Policy;
 use crate::config::TrainConfig;
 use crate::error::TrainError;
 use crate::pip::Primitive;
-use crate::view::GridView;
+use crate::view::{GridView, ObservationView, View};
 
 /// A frozen low-level policy with its normalizers: deterministic actions `tanh(mu)` on
 /// `[norm(observation), norm(subgoal)]`.
@@ -36,8 +36,8 @@ pub struct TrainedPrimitive {
     policy: Policy,
     obs_norm: Normalizer,
     goal_norm: Normalizer,
-    /// What the policy sees of an observation (the run's `grid_view`).
-    view: GridView,
+    /// What the policy sees of an observation (the run's `grid_view` and `observation`).
+    view: View,
 }
 
 /// How a run's primitive is labelled: "crisp-irl seed 0, epoch 150".
@@ -57,13 +57,16 @@ struct Meta {
     /// Absent from files written before views: the absolute grid.
     #[serde(default)]
     view: GridView,
+    /// Absent from files written before the table-top views: the full observation.
+    #[serde(default)]
+    observation: ObservationView,
 }
 
 const FORMAT: u32 = 1;
 const PREFIX: &str = "low";
 
 impl TrainedPrimitive {
-    pub(crate) fn new(task: TaskKind, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer, view: GridView) -> Self {
+    pub(crate) fn new(task: TaskKind, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer, view: View) -> Self {
         Self { task, label, epoch, policy, obs_norm, goal_norm, view }
     }
 
@@ -81,7 +84,8 @@ impl TrainedPrimitive {
                 epoch: self.epoch,
                 obs_norm: self.obs_norm.clone(),
                 goal_norm: self.goal_norm.clone(),
-                view: self.view,
+                view: self.view.grid,
+                observation: self.view.observation,
             },
         );
         archive.to_single_file()
@@ -100,8 +104,9 @@ impl TrainedPrimitive {
             return Err(archive.state_error(format!("normalizers cover {o} + {g} inputs but the network takes {}", policy.obs_dim())));
         }
         let spec = meta.task.make().spec().clone();
-        meta.view.check(&spec).map_err(|e| archive.state_error(e))?;
-        let viewed = meta.view.dim(&spec);
+        let view = View { grid: meta.view, observation: meta.observation };
+        view.check(&spec).map_err(|e| archive.state_error(e))?;
+        let viewed = view.dim(&spec);
         if (o, g, policy.action_dim()) != (viewed, spec.goal_dim, spec.action_dim) {
             return Err(archive.state_error(format!(
                 "a primitive of {o}-D observations, {g}-D goals and {}-D actions does not fit task {:?} ({viewed}, {}, {})",
@@ -111,7 +116,7 @@ impl TrainedPrimitive {
                 spec.action_dim
             )));
         }
-        Ok(Self { task: meta.task, label: meta.label, epoch: meta.epoch, policy, obs_norm: meta.obs_norm, goal_norm: meta.goal_norm, view: meta.view })
+        Ok(Self { task: meta.task, label: meta.label, epoch: meta.epoch, policy, obs_norm: meta.obs_norm, goal_norm: meta.goal_norm, view })
     }
 
     /// Writes the policy file atomically (a temporary file, then a rename).
@@ -129,8 +134,8 @@ impl TrainedPrimitive {
         let config = crate::checkpoint::read_config(&dir)?;
         let archive = Archive::read_weights_and_state(&dir)?;
         let spec = config.task.name.make().spec().clone();
-        config.diagnostics.grid_view.check(&spec).map_err(|e| archive.state_error(e))?;
-        let obs_dim = config.diagnostics.grid_view.dim(&spec);
+        config.view().check(&spec).map_err(|e| archive.state_error(e))?;
+        let obs_dim = config.view().dim(&spec);
         let policy = Policy::from_learner(PREFIX, config.low_sac(), obs_dim + spec.goal_dim, spec.action_dim, &archive)?;
         let obs_norm: Normalizer = archive.state(&format!("{PREFIX}.obs_norm"))?;
         let goal_norm: Normalizer = archive.state(&format!("{PREFIX}.goal_norm"))?;
@@ -138,7 +143,7 @@ impl TrainedPrimitive {
             return Err(archive.state_error(format!("{PREFIX}: normalizer dimensions do not match the task")).into());
         }
         let epoch: usize = archive.state("epoch")?;
-        let primitive = Self::new(config.task.name, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.diagnostics.grid_view);
+        let primitive = Self::new(config.task.name, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.view());
         Ok((dir, primitive))
     }
 

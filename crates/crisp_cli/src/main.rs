@@ -84,6 +84,13 @@ enum Command {
         /// Start from the paper's table (3x512 networks, batch 1024) instead of the CPU preset.
         #[arg(long)]
         paper: bool,
+        /// Presets laid over the base, in order, before the --config file: cpu (ours), paper (as
+        /// --paper), authors (the authors' scoring and training choices: success at the last
+        /// step, the low level running all c steps, the BC term summed, the discriminator on
+        /// replay states, no exploration noise, the 9-value table-top observation; networks and
+        /// batch stay the base's). Repeatable: `--paper --preset authors`.
+        #[arg(long, value_name = "NAME")]
+        preset: Vec<crisp::config::Preset>,
         /// Number of epochs (one training episode each).
         #[arg(long)]
         epochs: Option<usize>,
@@ -100,15 +107,17 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Evaluate a checkpoint (deterministic actions) on a range of layouts, e.g. 100..200 (the
-    /// test split) or 0..100 (training).
+    /// Evaluate a checkpoint (deterministic actions) on a range of instances and report its
+    /// success under both rules: at any step (ever) and at the episode's last step (final).
     Eval {
         /// A checkpoint directory, or a run directory (its latest checkpoint).
         #[arg(long)]
         checkpoint: PathBuf,
-        /// Layouts `A..B` (end excluded).
-        #[arg(long, default_value = "100..200")]
-        layouts: String,
+        /// The instances: train (0..100, the training instances and the demos', where the
+        /// authors' code scores), test (100..200), val (200..300), or a range `A..B` (end
+        /// excluded).
+        #[arg(long, alias = "layouts", default_value = "test")]
+        instances: String,
         /// Episodes (default: one per layout).
         #[arg(long)]
         episodes: Option<usize>,
@@ -117,6 +126,9 @@ enum Command {
         /// new goals in the training mazes or learned their fixed goals (maze only).
         #[arg(long, value_name = "SEED")]
         redraw_goals: Option<u64>,
+        /// Print one JSON object (`success_ever`, `success_final`, ...) instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Run PIP alone with a checkpoint's primitive over a demo file and summarize its trace.
     Parse {
@@ -216,11 +228,12 @@ fn run(command: Command) -> Result<()> {
         Command::Inspect { file, episodes } => inspect(&file, episodes),
         Command::Bench { updates, out } => bench(updates, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
-        Command::Train { task, method, seed, config, paper, epochs, checkpoint_every, resume, no_recording, out } => {
+        Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, no_recording, out } => {
             let options = TrainOptions { checkpoint_every, resume, recording: !no_recording };
-            train(task, method, seed, config.as_deref(), paper, epochs, &options, &out)
+            let base = Base { paper, presets: preset };
+            train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
         }
-        Command::Eval { checkpoint, layouts, episodes, redraw_goals } => eval(&checkpoint, &layouts, episodes, redraw_goals),
+        Command::Eval { checkpoint, instances, episodes, redraw_goals, json } => eval(&checkpoint, &instances, episodes, redraw_goals, json),
         Command::Parse { demos, checkpoint, variant, attempts, rrd } => parse(&demos, &checkpoint, variant, attempts, rrd.as_deref()),
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
     }
@@ -332,21 +345,35 @@ fn open_log(path: &Path, resume: bool, epochs: usize, header: Option<&str>) -> R
     Ok(f)
 }
 
+/// What a run's config starts from: the CPU or the paper's table, then the presets in order.
+struct Base {
+    paper: bool,
+    presets: Vec<crisp::config::Preset>,
+}
+
+impl Base {
+    /// The base config of `task`.
+    fn of(&self, task: TaskKind) -> crisp::config::TrainConfig {
+        let table = if self.paper { crisp::config::TrainConfig::paper() } else { crisp::config::TrainConfig::default() }.with_task(task);
+        self.presets.iter().fold(table, |c, &p| c.with_preset(p))
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn train(
     task: Option<TaskKind>,
     method: Option<crisp::config::Method>,
     seed: Option<u64>,
     config_file: Option<&std::path::Path>,
-    paper: bool,
+    base: &Base,
     epochs: Option<usize>,
     options: &TrainOptions,
     out: &std::path::Path,
 ) -> Result<()> {
     use std::io::Write as _;
     let (trainer, config) = if options.resume {
-        if config_file.is_some() || paper {
-            bail!("--resume takes the run's own config; drop --config/--paper");
+        if config_file.is_some() || base.paper || !base.presets.is_empty() {
+            bail!("--resume takes the run's own config; drop --config/--paper/--preset");
         }
         let dir = crisp::checkpoint::resolve(out)?;
         let mut config = crisp::checkpoint::read_config(&dir)?;
@@ -360,7 +387,7 @@ fn train(
         out!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
         (trainer, config)
     } else {
-        let preset_for = |t: TaskKind| if paper { crisp::config::TrainConfig::paper() } else { crisp::config::TrainConfig::default() }.with_task(t);
+        let preset_for = |t: TaskKind| base.of(t);
         let first_task = task.unwrap_or(TaskKind::Maze);
         let mut config = match config_file {
             Some(path) => {
@@ -464,32 +491,86 @@ fn train(
     Ok(())
 }
 
-/// `A..B` as a layout range.
-fn layout_range(text: &str) -> Result<std::ops::Range<u64>> {
-    let (a, b) = text.split_once("..").with_context(|| format!("--layouts {text:?}: expected A..B, e.g. 100..200"))?;
+/// `train`, `test`, `val` (or `validation`) or `A..B` as a range of instances.
+fn instance_range(text: &str) -> Result<std::ops::Range<u64>> {
+    match text.trim() {
+        "train" => return Ok(crisp_env::Split::Train.range()),
+        "test" => return Ok(crisp_env::Split::Test.range()),
+        "val" | "validation" => return Ok(crisp_env::Split::Validation.range()),
+        _ => {}
+    }
+    let (a, b) = text.split_once("..").with_context(|| format!("--instances {text:?}: expected train, test, val or A..B, e.g. 100..200"))?;
     let (a, b): (u64, u64) =
-        (a.trim().parse().with_context(|| format!("--layouts {text:?}: bad start"))?, b.trim().parse().with_context(|| format!("--layouts {text:?}: bad end"))?);
+        (a.trim().parse().with_context(|| format!("--instances {text:?}: bad start"))?, b.trim().parse().with_context(|| format!("--instances {text:?}: bad end"))?);
     if b <= a {
-        bail!("--layouts {text:?}: the range is empty");
+        bail!("--instances {text:?}: the range is empty");
     }
     Ok(a..b)
 }
 
-fn eval(checkpoint: &std::path::Path, layouts: &str, episodes: Option<usize>, redraw_goals: Option<u64>) -> Result<()> {
-    let range = layout_range(layouts)?;
+/// What `crisp eval --json` prints.
+#[derive(serde::Serialize)]
+struct EvalReport {
+    checkpoint: String,
+    task: String,
+    method: String,
+    seed: u64,
+    epoch: usize,
+    /// `[start, end)` of the instances.
+    instances: [u64; 2],
+    /// train, test, validation, or mixed splits.
+    split: String,
+    episodes: usize,
+    /// The run's own rule, which `success` reports.
+    success_rule: crisp::config::SuccessRule,
+    success: f32,
+    success_ever: f32,
+    success_final: f32,
+    nonstationarity: Option<f32>,
+    redraw_goals: Option<u64>,
+}
+
+fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, redraw_goals: Option<u64>, json: bool) -> Result<()> {
+    let range = instance_range(instances)?;
     let dir = crisp::checkpoint::resolve(checkpoint)?;
     let mut trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
     let n = episodes.unwrap_or((range.end - range.start) as usize);
-    let (success, nonstat, _) = trainer.evaluate(range.clone(), n, redraw_goals)?;
+    if n == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let evaluation = trainer.evaluate(range.clone(), n, redraw_goals)?;
     let splits = [crisp_env::Split::Train, crisp_env::Split::Test, crisp_env::Split::Validation];
-    let split = splits.iter().find(|s| s.range().start <= range.start && range.end <= s.range().end).map_or("mixed splits".to_owned(), |s| format!("{s:?} split").to_lowercase());
-    out!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
-    out!("layouts     {}..{} ({split}), {n} episodes, deterministic actions", range.start, range.end);
+    let split = splits.iter().find(|s| s.range().start <= range.start && range.end <= s.range().end).map_or("mixed splits".to_owned(), |s| format!("{s:?}").to_lowercase());
+    let config = trainer.config();
+    if json {
+        let report = EvalReport {
+            checkpoint: dir.display().to_string(),
+            task: config.task.name.to_string(),
+            method: config.method.to_string(),
+            seed: config.seed,
+            epoch: trainer.epoch(),
+            instances: [range.start, range.end],
+            split,
+            episodes: n,
+            success_rule: evaluation.rule,
+            success: evaluation.success(),
+            success_ever: evaluation.success_ever,
+            success_final: evaluation.success_final,
+            nonstationarity: evaluation.nonstationarity,
+            redraw_goals,
+        };
+        out!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    out!("checkpoint  {} ({} at epoch {})", dir.display(), config.method, trainer.epoch());
+    out!("instances   {}..{} ({split} split), {n} episodes, deterministic actions, each run to T", range.start, range.end);
     if let Some(g) = redraw_goals {
         out!("goals       redrawn (goal seeds {g}..{}), the instances' own goals replaced", g.wrapping_add(n as u64));
     }
-    out!("success     {success:.3}");
-    if let Some(d) = nonstat {
+    out!("success     {:.3} (the run's rule, {})", evaluation.success(), evaluation.rule.name());
+    out!("ever        {:.3} (the goal reached at any step)", evaluation.success_ever);
+    out!("final       {:.3} (the goal held at the last step)", evaluation.success_final);
+    if let Some(d) = evaluation.nonstationarity {
         out!("non-stationarity distance  {d:.4} (mean distance from each subgoal to where the primitive got)");
     }
     Ok(())

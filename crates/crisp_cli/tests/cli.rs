@@ -100,3 +100,46 @@ fn a_config_file_keeps_its_task_method_and_seed_unless_a_flag_is_given() {
     let overridden = train(&["--config", &config, "--seed", "6"], &dir.path().join("overridden"));
     assert!(overridden.contains("seed = 6") && overridden.contains("method = \"hier\""), "{overridden}");
 }
+
+/// `--preset authors` trains under the authors' protocol, and `crisp eval --json` reports both
+/// success rules on any instances.
+#[test]
+fn the_authors_preset_trains_and_eval_json_reports_both_rules() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let small = dir.path().join("small.toml");
+    std::fs::write(&small, "version = 2\n[budget]\neval_episodes = 2\n[high]\nhidden = [16]\n[low]\nhidden = [16]\n").expect("write");
+    let out = dir.path().join("run");
+    let run = crisp()
+        .args(["train", "--task", "pick", "--method", "hier", "--preset", "authors", "--epochs", "1", "--no-recording", "--checkpoint-every", "0", "--config"])
+        .arg(&small)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let resolved = std::fs::read_to_string(out.join("config.toml")).expect("resolved config");
+    for line in ["success_rule = \"final\"", "low_stop_on_reach = false", "observation = \"authors9\"", "random_eps = 0.0", "noise_eps = 0.0", "bc_reduction = \"sum\"", "disc_policy_states = \"replay\"", "hidden = [16]"] {
+        assert!(resolved.contains(line), "{line:?} missing from\n{resolved}");
+    }
+    let header = std::fs::read_to_string(out.join("metrics.csv")).expect("metrics");
+    assert!(header.lines().next().expect("header").ends_with(",success_ever,success_final"), "{header}");
+    for (instances, range) in [("train", [0, 100]), ("test", [100, 200]), ("val", [200, 300]), ("5..8", [5, 8])] {
+        let eval = crisp().args(["eval", "--json", "--episodes", "3", "--instances", instances, "--checkpoint"]).arg(&out).output().expect("runs");
+        assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+        let report: serde_json::Value = serde_json::from_slice(&eval.stdout).expect("one JSON object");
+        assert_eq!(report["instances"], serde_json::json!(range), "{report}");
+        assert_eq!(report["success_rule"], "final");
+        for key in ["success_ever", "success_final", "success"] {
+            let v = report[key].as_f64().unwrap_or(-1.0);
+            assert!((0.0..=1.0).contains(&v), "{key}: {report}");
+        }
+        assert!(report["success_final"].as_f64() <= report["success_ever"].as_f64(), "held at the end implies reached: {report}");
+    }
+    let p = out.display().to_string();
+    assert_one_line_error(&["eval", "--checkpoint", &p, "--instances", "training"], 1, "--instances \"training\"");
+    assert_one_line_error(&["eval", "--checkpoint", &p, "--instances", "9..3"], 1, "the range is empty");
+    assert_one_line_error(&["train", "--preset", "theirs", "--out", &dir.path().join("x").display().to_string()], 2, "unknown preset \"theirs\"");
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "version = 2\n[protocol]\nsuccess_rule = \"sometimes\"\n").expect("write");
+    assert_one_line_error(&["train", "--config", &bad.display().to_string(), "--out", &dir.path().join("y").display().to_string()], 1, "success_rule");
+}

@@ -70,6 +70,24 @@ struct Net {
     mlp: Mlp,
 }
 
+/// One discriminator batch: expert rows and policy rows, each `[rows, obs_dim]` observations
+/// (with goal) and `[rows, action_dim]` actions.
+#[derive(Clone, Copy, Debug)]
+pub struct ExpertAndPolicy<'a> {
+    /// The expert rows' observations.
+    pub expert_obs: &'a [f32],
+    /// The expert's actions.
+    pub expert_actions: &'a [f32],
+    /// Expert rows.
+    pub expert_rows: usize,
+    /// The observations the policy acted on.
+    pub policy_obs: &'a [f32],
+    /// The policy's actions there.
+    pub policy_actions: &'a [f32],
+    /// Policy rows.
+    pub policy_rows: usize,
+}
+
 /// The discriminator `D(s, g, a)` and its optimizer.
 pub struct Discriminator {
     config: DiscriminatorConfig,
@@ -109,10 +127,16 @@ impl Discriminator {
     /// One step on `J_D`: expert `(obs, actions)` against the policy's `policy_actions` on the
     /// same observations.
     pub fn update(&mut self, obs: &[f32], expert_actions: &[f32], policy_actions: &[f32], rows: usize) -> Result<DiscriminatorStats, NonFinite> {
+        self.update_on(&ExpertAndPolicy { expert_obs: obs, expert_actions, expert_rows: rows, policy_obs: obs, policy_actions, policy_rows: rows })
+    }
+
+    /// One step on `J_D` with the expert and the policy rows on states of their own (the
+    /// authors' code: the policy acts on the agent's replay states); each side's mean is over
+    /// its own rows.
+    pub fn update_on(&mut self, rows: &ExpertAndPolicy<'_>) -> Result<DiscriminatorStats, NonFinite> {
         let d = &self.device;
-        let o = matrix(obs, rows, self.obs_dim, d);
-        let d_expert = self.forward(o.clone(), matrix(expert_actions, rows, self.action_dim, d));
-        let d_policy = self.forward(o, matrix(policy_actions, rows, self.action_dim, d));
+        let d_expert = self.forward(matrix(rows.expert_obs, rows.expert_rows, self.obs_dim, d), matrix(rows.expert_actions, rows.expert_rows, self.action_dim, d));
+        let d_policy = self.forward(matrix(rows.policy_obs, rows.policy_rows, self.obs_dim, d), matrix(rows.policy_actions, rows.policy_rows, self.action_dim, d));
         let expert_mean = values(d_expert.clone().mean().detach())[0];
         let policy_mean = values(d_policy.clone().mean().detach())[0];
         let loss = lsgan_discriminator_loss(d_expert, d_policy);

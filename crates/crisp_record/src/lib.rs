@@ -119,6 +119,8 @@ impl Recording {
         self.scalar("train_success", f32::from(u8::from(m.train_success)))?;
         for (name, v) in [
             ("test_success", m.test_success),
+            ("success_ever", m.success_ever),
+            ("success_final", m.success_final),
             ("nonstationarity", m.nonstationarity),
             ("subgoal_reach", m.subgoal_reach),
             ("low/critic", Some(m.low.critic)),

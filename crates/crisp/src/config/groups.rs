@@ -3,12 +3,13 @@
 use std::path::PathBuf;
 
 use crisp_env::TaskKind;
+use crisp_learn::bc::Reduction;
 use crisp_learn::discriminator::DiscriminatorConfig;
 use crisp_learn::normalizer::NormalizerConfig;
 
 use crate::method::Parsing;
 use crate::pip::{PipConfig, PipVariant};
-use crate::view::GridView;
+use crate::view::{GridView, ObservationView};
 
 /// The task and its instances: `[task]`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -69,14 +70,49 @@ impl Default for Budget {
     }
 }
 
-/// How episodes are explored and relabeled: `[protocol]`.
+/// When an episode counts as a success.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SuccessRule {
+    /// The goal is reached at any step; a training episode ends there (ours, and the paper's
+    /// text: "reaches the goal").
+    #[default]
+    Ever,
+    /// The goal is held at the episode's last step: every episode runs to `T`, the low level
+    /// runs all `c` steps of every subgoal (the authors' code, `docs/paper-settings.md`).
+    Final,
+}
+
+impl SuccessRule {
+    /// The name in files and output: `ever` or `final`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SuccessRule::Ever => "ever",
+            SuccessRule::Final => "final",
+        }
+    }
+}
+
+/// How episodes are run, scored, explored and relabeled: `[protocol]`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Protocol {
+    /// Which success training episodes and the headline `test_success` use (`ever`, ours;
+    /// `final` in the authors' preset). Evaluation always runs its episodes to `T` and reports
+    /// both (`success_ever`, `success_final` in `metrics.csv`).
+    pub success_rule: SuccessRule,
+    /// Under `ever`, the low level stops a subgoal once it reaches it (true, ours); false runs
+    /// all `c` steps of every subgoal, as the authors' code does. Under `final` the low level
+    /// always runs its `c` steps.
+    pub low_stop_on_reach: bool,
+    /// What the networks see of a pick, bin or hollow observation (`full`, ours; `authors9` in
+    /// the authors' preset). Every other task has `full` only.
+    pub observation: ObservationView,
     /// Probability of a uniformly random action while exploring (0.2, the authors' arguments;
-    /// their sampler ignores it, `docs/paper-settings.md`).
+    /// their sampler ignores it, so the authors' preset has 0, `docs/paper-settings.md`).
     pub random_eps: f64,
-    /// Gaussian noise added to explored actions (0.05, as `random_eps`).
+    /// Gaussian noise added to explored actions (0.05, as `random_eps`; 0 in the authors'
+    /// preset). With both at 0 an explored action is the policy's own sample.
     pub noise_eps: f32,
     /// HER relabeling: `k` future goals per real one (4, the authors' code); 0 turns HER off.
     pub her_k: usize,
@@ -84,7 +120,14 @@ pub struct Protocol {
 
 impl Default for Protocol {
     fn default() -> Self {
-        Self { random_eps: 0.2, noise_eps: 0.05, her_k: 4 }
+        Self { success_rule: SuccessRule::Ever, low_stop_on_reach: true, observation: ObservationView::Full, random_eps: 0.2, noise_eps: 0.05, her_k: 4 }
+    }
+}
+
+impl Protocol {
+    /// Whether the low level of a hierarchy ends a subgoal early once it reaches it.
+    pub fn low_stops_on_reach(&self) -> bool {
+        self.low_stop_on_reach && self.success_rule == SuccessRule::Ever
     }
 }
 
@@ -145,14 +188,35 @@ pub struct RegularizerSettings {
     pub low_psi: Option<f32>,
     /// Weight of the RL term in the actor loss beside a regularizer (0.001, the authors' code).
     pub rl_weight: f32,
+    /// How the BC term of Eq. 5-6 reduces over its expert rows: `mean` (ours, the paper's
+    /// `1/N`) or `sum` (the authors' code and preset: at the same `psi`, 128 rows make it 128x
+    /// stronger). Pure imitation (the BC baseline) always takes the mean: it has no RL term to
+    /// weigh against, and Adam's steps do not depend on the scale.
+    pub bc_reduction: Reduction,
+    /// Which states the discriminator of Eq. 1-2 sees the policy act on: `expert` (ours: the
+    /// expert rows' own states) or `replay` (the authors' code and preset: the agent's own
+    /// replay rows of the RL batch, `batch_size - expert_rl_rows` of them, against
+    /// `expert_batch` expert rows; the actor's adversarial term runs over both).
+    pub disc_policy_states: DiscPolicyStates,
     /// The discriminators of the LSGAN regularizer (Eq. 1-2).
     pub discriminator: DiscriminatorConfig,
 }
 
 impl Default for RegularizerSettings {
     fn default() -> Self {
-        Self { psi: 0.001, low_psi: None, rl_weight: 0.001, discriminator: DiscriminatorConfig::default() }
+        Self { psi: 0.001, low_psi: None, rl_weight: 0.001, bc_reduction: Reduction::Mean, disc_policy_states: DiscPolicyStates::Expert, discriminator: DiscriminatorConfig::default() }
     }
+}
+
+/// Which states the discriminator sees the policy act on ([`RegularizerSettings::disc_policy_states`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DiscPolicyStates {
+    /// The expert rows' states.
+    #[default]
+    Expert,
+    /// The agent's own replay states of the RL batch.
+    Replay,
 }
 
 /// Observation normalization: `[normalizer]`.

@@ -35,12 +35,13 @@ use crisp_learn::sac::SacConfig;
 
 pub use crate::method::Method;
 use crate::method::Regularizer;
-pub use crate::view::GridView;
+pub use crate::view::{GridView, ObservationView, View};
 
 mod groups;
 mod v1;
 
-pub use groups::{BaselineSettings, Budget, Diagnostics, NormalizerSettings, PipRule, PipSettings, Protocol, RegularizerSettings, TaskSettings};
+pub use groups::{BaselineSettings, Budget, Diagnostics, DiscPolicyStates, NormalizerSettings, PipRule, PipSettings, Protocol, RegularizerSettings, SuccessRule, TaskSettings};
+pub use crisp_learn::bc::Reduction;
 
 /// The version of the config file this build writes.
 pub const CONFIG_VERSION: i64 = 2;
@@ -73,6 +74,47 @@ impl ConfigError {
     #[must_use]
     pub fn in_file(self, file: &Path) -> Self {
         Self { file: Some(file.to_path_buf()), ..self }
+    }
+}
+
+/// A named set of choices a config starts from (`--preset NAME`, or `preset = "NAME"` in a
+/// partial config file).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Ours: [`TrainConfig::default`], the authors' settings on 3x256 networks and batch 256.
+    #[default]
+    Cpu,
+    /// The paper's table: [`TrainConfig::paper`] (3x512, batch 1024).
+    Paper,
+    /// The authors' scoring and training choices over the base: [`TrainConfig::authors`].
+    Authors,
+}
+
+impl Preset {
+    /// Every preset, in the order `--help` lists them.
+    pub const ALL: [Preset; 3] = [Preset::Cpu, Preset::Paper, Preset::Authors];
+
+    /// The name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Cpu => "cpu",
+            Preset::Paper => "paper",
+            Preset::Authors => "authors",
+        }
+    }
+}
+
+impl std::fmt::Display for Preset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| format!("unknown preset {s:?}; expected one of cpu, paper, authors"))
     }
 }
 
@@ -148,9 +190,18 @@ fn overlay(base: &mut toml::Table, over: toml::Table) {
 /// A TOML decoding error as a [`ConfigError`], naming the field where serde says which.
 fn decode_error(e: &toml::de::Error) -> ConfigError {
     let message = e.message().to_owned();
+    // A bad value's message ends in the key's path on a line of its own: "unknown variant `x`,
+    // expected ...\nin `protocol.success_rule`"; that path is the field, the first line the problem.
+    let text = e.to_string();
+    let mut lines = text.trim().lines();
+    let first = lines.next().unwrap_or_default().to_owned();
+    let path = lines.find_map(|l| l.trim().strip_prefix("in `").and_then(|rest| rest.strip_suffix('`')).map(str::to_owned));
+    if let Some(path) = path {
+        return ConfigError { file: None, field: Some(path), problem: first };
+    }
     // serde names an unknown field in backticks: "unknown field `psy`, expected ...".
     let field = message.strip_prefix("unknown field `").and_then(|rest| rest.split('`').next()).map(str::to_owned);
-    ConfigError { file: None, field, problem: e.to_string().trim().to_owned() }
+    ConfigError { file: None, field, problem: text.trim().to_owned() }
 }
 
 impl TrainConfig {
@@ -207,6 +258,58 @@ impl TrainConfig {
         }
     }
 
+    /// The authors' preset laid over this config (`--preset authors`, `preset = "authors"`):
+    /// every scoring and training choice of the authors' code (`docs/paper-settings.md`, "How
+    /// the authors' code scores"), and nothing else: network sizes, batch, budget and the task's
+    /// settings stay this config's (the CPU preset's, or the paper's 3x512 with `--paper`).
+    /// Success at the last step with the low level running all `c` steps, the BC term summed
+    /// over its rows, the discriminator on the agent's replay states, no exploration but SAC's
+    /// own sampling, and on pick, bin and hollow the 9-value observation.
+    #[must_use]
+    pub fn authors(self) -> Self {
+        let tabletop = matches!(self.task.name, TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow);
+        self.with(|c| {
+            c.protocol.success_rule = SuccessRule::Final;
+            c.protocol.low_stop_on_reach = false;
+            c.protocol.random_eps = 0.0;
+            c.protocol.noise_eps = 0.0;
+            c.protocol.observation = if tabletop { ObservationView::Authors9 } else { ObservationView::Full };
+            c.regularizer.bc_reduction = Reduction::Sum;
+            c.regularizer.disc_policy_states = DiscPolicyStates::Replay;
+        })
+    }
+
+    /// `preset` laid over this config: [`Preset::Cpu`] and [`Preset::Paper`] set the tables the
+    /// two differ in (networks, batch, expert RL rows, grid scale), [`Preset::Authors`] the
+    /// authors' scoring and training choices ([`TrainConfig::authors`]); so `paper` then
+    /// `authors` is the authors' protocol on the paper's networks.
+    #[must_use]
+    pub fn with_preset(self, preset: Preset) -> Self {
+        match preset {
+            Preset::Cpu => self.with_tables_of(&Self::default()),
+            Preset::Paper => self.with_tables_of(&Self::paper()),
+            Preset::Authors => self.authors(),
+        }
+    }
+
+    /// This config with the tables the CPU and paper presets differ in (the networks, the batch,
+    /// its expert RL rows, the grid scale) taken from `preset`.
+    fn with_tables_of(self, preset: &TrainConfig) -> Self {
+        Self {
+            budget: Budget { batch_size: preset.budget.batch_size, expert_rl_rows: preset.budget.expert_rl_rows, ..self.budget },
+            normalizer: NormalizerSettings { grid_scale: preset.normalizer.grid_scale, ..self.normalizer },
+            high: preset.high.clone(),
+            low: preset.low.clone(),
+            ..self
+        }
+    }
+
+    /// What the networks see of an observation: `diagnostics.grid_view` on the maze,
+    /// `protocol.observation` on the table-top tasks.
+    pub fn view(&self) -> View {
+        View { grid: self.diagnostics.grid_view, observation: self.protocol.observation }
+    }
+
     /// This config with `f` applied: `TrainConfig::smoke().with(|c| c.budget.epochs = 3)`.
     #[must_use]
     pub fn with(mut self, f: impl FnOnce(&mut Self)) -> Self {
@@ -230,6 +333,15 @@ impl TrainConfig {
             Some(toml::Value::Boolean(b)) => b,
             Some(other) => return Err(ConfigError::field("resolved", format!("must be true or false, got {other}"))),
         };
+        // `preset = "authors"` (or a list, `["paper", "authors"]`) in a partial file is laid over
+        // the base before the file's own fields; a resolved file holds every field as written.
+        let presets = match table.remove("preset") {
+            None => Vec::new(),
+            Some(toml::Value::String(p)) => vec![p],
+            Some(toml::Value::Array(list)) => list.into_iter().map(|v| v.as_str().map(str::to_owned).ok_or_else(|| ConfigError::field("preset", format!("expected preset names, got {v}")))).collect::<Result<_, _>>()?,
+            Some(other) => return Err(ConfigError::field("preset", format!("expected a preset name (cpu, paper, authors), got {other}"))),
+        };
+        let presets: Vec<Preset> = presets.iter().map(|p| p.parse().map_err(|e: String| ConfigError::field("preset", e))).collect::<Result<_, _>>()?;
         let (table, resolved) = match version {
             1 if v1::is_resolved(&table) => (v1::migrate(v1::complete(table).map_err(ConfigError::whole)?).map_err(ConfigError::whole)?, true),
             1 => (v1::migrate(table).map_err(ConfigError::whole)?, resolved),
@@ -239,7 +351,8 @@ impl TrainConfig {
         if resolved {
             return toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| decode_error(&e));
         }
-        let toml::Value::Table(mut merged) = toml::Value::try_from(base).map_err(|e| ConfigError::whole(e.to_string()))? else {
+        let base = presets.into_iter().fold(base.clone(), Self::with_preset);
+        let toml::Value::Table(mut merged) = toml::Value::try_from(&base).map_err(|e| ConfigError::whole(e.to_string()))? else {
             return Err(ConfigError::whole("a config encodes as a TOML table"));
         };
         overlay(&mut merged, table);

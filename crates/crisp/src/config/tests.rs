@@ -140,3 +140,64 @@ fn assert_contained(part: &toml::Table, whole: &toml::Table, file: &str) {
         }
     }
 }
+
+#[test]
+fn the_authors_preset_sets_scoring_and_training_choices_only() {
+    for (base, task) in [(TrainConfig::default(), TaskKind::Maze), (TrainConfig::paper(), TaskKind::Pick)] {
+        let base = base.with_task(task);
+        let authors = base.clone().with_preset(Preset::Authors);
+        let p = &authors.protocol;
+        assert_eq!((p.success_rule, p.low_stop_on_reach, p.random_eps, p.noise_eps), (SuccessRule::Final, false, 0.0, 0.0));
+        assert_eq!(p.observation, if task == TaskKind::Pick { ObservationView::Authors9 } else { ObservationView::Full });
+        assert_eq!((authors.regularizer.bc_reduction, authors.regularizer.disc_policy_states), (Reduction::Sum, DiscPolicyStates::Replay));
+        // Everything else is the base's: networks, batch, budget, the task's settings.
+        let undone = TrainConfig {
+            protocol: base.protocol.clone(),
+            regularizer: RegularizerSettings { bc_reduction: base.regularizer.bc_reduction, disc_policy_states: base.regularizer.disc_policy_states, ..authors.regularizer.clone() },
+            ..authors.clone()
+        };
+        assert_eq!(undone, base);
+        assert_eq!(authors.validate(), Ok(()));
+    }
+    // Our protocol is the default.
+    let ours = TrainConfig::default();
+    assert_eq!((ours.protocol.success_rule, ours.protocol.low_stop_on_reach, ours.regularizer.bc_reduction, ours.regularizer.disc_policy_states), (SuccessRule::Ever, true, Reduction::Mean, DiscPolicyStates::Expert));
+    assert_eq!(TrainConfig::default().with_preset(Preset::Cpu), TrainConfig::default());
+    assert_eq!(TrainConfig::default().with_preset(Preset::Paper), TrainConfig::paper());
+}
+
+#[test]
+fn a_file_names_its_preset_and_its_own_fields_win() {
+    let pick = TrainConfig::default().with_task(TaskKind::Pick);
+    let c = TrainConfig::from_toml("version = 2
+preset = \"authors\"
+[protocol]
+noise_eps = 0.1
+", &pick).expect("parses");
+    assert_eq!(c, pick.clone().authors().with(|w| w.protocol.noise_eps = 0.1));
+    let both = TrainConfig::from_toml("preset = [\"paper\", \"authors\"]\n", &pick).expect("parses");
+    assert_eq!(both, TrainConfig::paper().with_task(TaskKind::Pick).authors());
+    // A resolved file is read as written, whatever preset it names.
+    let written = pick.to_toml().expect("encodes").replace("resolved = true\n", "resolved = true\npreset = \"authors\"\n");
+    assert_eq!(TrainConfig::from_toml(&written, &TrainConfig::default()).expect("parses"), pick);
+}
+
+#[test]
+fn bad_values_of_the_protocol_fields_are_refused_by_name() {
+    for (text, field) in [
+        ("preset = \"theirs\"\n", "preset"),
+        ("preset = 3\n", "preset"),
+        ("[protocol]\nsuccess_rule = \"sometimes\"\n", "success_rule"),
+        ("[protocol]\nobservation = \"authors10\"\n", "observation"),
+        ("[protocol]\nlow_stop_on_reach = \"yes\"\n", "low_stop_on_reach"),
+        ("[regularizer]\nbc_reduction = \"max\"\n", "bc_reduction"),
+        ("[regularizer]\ndisc_policy_states = \"agent\"\n", "disc_policy_states"),
+    ] {
+        let text = format!("version = 2\n{text}");
+        let err = TrainConfig::from_toml(&text, &TrainConfig::default()).expect_err(&text).in_file(Path::new("run.toml")).to_string();
+        assert!(err.starts_with("run.toml: invalid config: ") && err.contains(field), "{text}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    let err = TrainConfig::default().with(|w| w.protocol.noise_eps = f32::NAN).validate().expect_err("NaN");
+    assert_eq!(err.field.as_deref(), Some("protocol.noise_eps"));
+}

@@ -9,7 +9,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::config::{GridView, TrainConfig};
+use crate::config::TrainConfig;
+use crate::view::View;
 
 /// A learner of one level with its normalizers and replay.
 pub(crate) struct Level {
@@ -25,8 +26,8 @@ pub(crate) struct Level {
     pub(crate) obs_dim: usize,
     pub(crate) goal_dim: usize,
     pub(crate) action_dim: usize,
-    /// What the networks and `obs_norm` see of an observation ([`TrainConfig::grid_view`]).
-    pub(crate) view: GridView,
+    /// What the networks and `obs_norm` see of an observation ([`TrainConfig::view`]).
+    pub(crate) view: View,
     /// Length of the viewed observation (`obs_norm`'s).
     pub(crate) view_dim: usize,
 }
@@ -36,7 +37,7 @@ impl Level {
     /// the episode).
     pub(crate) fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, her_window: Option<usize>, seed: u64) -> Self {
         let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
-        let view = config.diagnostics.grid_view;
+        let view = config.view();
         let view_dim = view.dim(spec);
         Self {
             sac: Sac::new(view_dim + goal_dim, action_dim, sac, seed),
@@ -85,15 +86,22 @@ impl Level {
     }
 
     /// Exploration: SAC's sample plus Gaussian noise, or a uniform action with `random_eps`.
+    /// Where a rate is 0 it draws nothing, so with both at 0 (the authors' sampler) an explored
+    /// action is exactly the policy's own sample.
     pub(crate) fn explore(&self, obs: &[f32], goal: &[f32], config: &TrainConfig, rng: &mut ChaCha8Rng) -> Vec<f32> {
-        if rng.random_bool(config.protocol.random_eps) {
+        let (random_eps, noise_eps) = (config.protocol.random_eps, config.protocol.noise_eps);
+        if random_eps > 0.0 && rng.random_bool(random_eps) {
             return (0..self.action_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
         }
-        self.act(obs, goal, false, rng)
+        let sample = self.act(obs, goal, false, rng);
+        if noise_eps == 0.0 {
+            return sample;
+        }
+        sample
             .into_iter()
             .map(|a| {
                 let n: f32 = StandardNormal.sample(rng);
-                (a + config.protocol.noise_eps * n).clamp(-1.0, 1.0)
+                (a + noise_eps * n).clamp(-1.0, 1.0)
             })
             .collect()
     }
@@ -113,5 +121,34 @@ impl GoalBox {
 
     pub(crate) fn to_action(&self, goal: &[f32]) -> Vec<f32> {
         goal.iter().zip(self.low.iter().zip(&self.high)).map(|(g, (l, h))| if h > l { (2.0 * (g - l) / (h - l) - 1.0).clamp(-1.0, 1.0) } else { 0.0 }).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    #[test]
+    fn with_both_rates_at_0_an_explored_action_is_the_policy_s_own_sample() {
+        let spec = crisp_env::TaskKind::Pick.make().spec().clone();
+        let quiet = TrainConfig::smoke().with(|w| {
+            w.protocol.random_eps = 0.0;
+            w.protocol.noise_eps = 0.0;
+        });
+        let level = Level::new(&spec, spec.action_dim, quiet.low_sac(), &quiet, None, 3);
+        let obs: Vec<f32> = (0..spec.obs_dim).map(|i| (i as f32 * 0.37).sin()).collect();
+        let goal = vec![0.1, -0.1, 0.3];
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(9), ChaCha8Rng::seed_from_u64(9));
+        for _ in 0..20 {
+            assert_eq!(level.explore(&obs, &goal, &quiet, &mut a), level.act(&obs, &goal, false, &mut b));
+        }
+        // Our default perturbs the samples.
+        let ours = TrainConfig::smoke();
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(9), ChaCha8Rng::seed_from_u64(9));
+        let differ = (0..20).filter(|_| level.explore(&obs, &goal, &ours, &mut a) != level.act(&obs, &goal, false, &mut b)).count();
+        assert!(differ > 0);
     }
 }

@@ -18,8 +18,15 @@ pub struct EpochMetrics {
     /// Fraction of the training episode's subgoals the primitive reached within `c` steps
     /// (`None` for the flat agent): is the primitive learning?
     pub subgoal_reach: Option<f32>,
-    /// Success rate on the test layouts (deterministic), when evaluated this epoch.
+    /// Success rate on the test layouts (deterministic), when evaluated this epoch, under the
+    /// run's success rule (`protocol.success_rule`).
     pub test_success: Option<f32>,
+    /// The same evaluation's success at any step (`ever`).
+    #[serde(default)]
+    pub success_ever: Option<f32>,
+    /// The same evaluation's success at the last step (`final`).
+    #[serde(default)]
+    pub success_final: Option<f32>,
     /// Mean distance between each subgoal and the state the primitive reached (the paper's
     /// non-stationarity metric, Q3), over the evaluation episodes.
     pub nonstationarity: Option<f32>,
@@ -41,7 +48,7 @@ pub struct EpochMetrics {
 
 impl EpochMetrics {
     /// The columns of [`EpochMetrics::csv_row`] (`metrics.csv`).
-    pub const CSV_HEADER: &'static str = "epoch,env_steps,train_success,subgoal_reach,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s";
+    pub const CSV_HEADER: &'static str = "epoch,env_steps,train_success,subgoal_reach,test_success,nonstationarity,low_critic,low_actor,low_regularizer,low_entropy,high_critic,high_actor,high_regularizer,high_entropy,disc_low_expert,disc_low_policy,disc_high_expert,disc_high_policy,pip_segments_per_demo,pip_mean_subgoal_distance,pip_failed_fraction,env_steps_per_s,updates_per_s,success_ever,success_final";
 
     /// One `metrics.csv` row; values that were not measured this epoch are empty.
     pub fn csv_row(&self) -> String {
@@ -71,6 +78,8 @@ impl EpochMetrics {
             opt(self.pip.as_ref().map(|p| p.failed_fraction)),
             self.env_steps_per_s.to_string(),
             self.updates_per_s.to_string(),
+            opt(self.success_ever),
+            opt(self.success_final),
         ]
         .join(",")
     }

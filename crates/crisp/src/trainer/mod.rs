@@ -36,6 +36,7 @@ mod update;
 pub use crate::error::TrainError;
 pub(crate) use level::Level;
 pub use metrics::{CurriculumSnapshot, EpochMetrics, EpochReport, ProposedSubgoals};
+pub use rollout::Evaluation;
 
 /// An expert row of a regularizer: observation, goal, action.
 pub(crate) type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
@@ -54,8 +55,9 @@ pub struct Trainer {
     pub(crate) disc_high: Option<Discriminator>,
     pub(crate) disc_low: Option<Discriminator>,
     goals: level::GoalBox,
-    /// RAPS's hand-designed primitive, acting in place of the low-level learner.
-    scripted: Option<StraightLine>,
+    /// RAPS's hand-designed primitive, acting in place of the low-level learner (or the flat
+    /// agent, in tests that script an episode).
+    scripted: Option<std::sync::Arc<dyn pip::Primitive + Send + Sync>>,
     pub(crate) d_g: Vec<SubgoalTransition>,
     pub(crate) d_g_layouts: Vec<u64>,
     /// Low-level expert rows: observation, subgoal, action (Eq. 2's `D_g^L`).
@@ -97,13 +99,13 @@ impl Trainer {
         }
         let scripted = match (method.primitive, config.task.name) {
             (PrimitiveKind::Learned, _) => None,
-            (PrimitiveKind::HandMade, TaskKind::Maze) => Some(StraightLine::maze()),
+            (PrimitiveKind::HandMade, TaskKind::Maze) => Some(std::sync::Arc::new(StraightLine::maze()) as std::sync::Arc<dyn pip::Primitive + Send + Sync>),
             (PrimitiveKind::HandMade, task) => {
                 return Err(TrainError::Config(format!("{} needs a hand-designed primitive, and the {task} task has none (only the maze has one)", config.method)));
             }
         };
         let spec = env.spec().clone();
-        config.diagnostics.grid_view.check(&spec).map_err(TrainError::Config)?;
+        config.view().check(&spec).map_err(TrainError::Config)?;
         let demos = if method.uses_demos() {
             let set = if let Some(path) = &config.task.demos {
                 DemoSet::load(path, Some(&spec))?
@@ -207,12 +209,15 @@ impl Trainer {
         let updates = self.config.budget.updates_per_epoch * (1 + usize::from(self.high.is_some()));
         m.updates_per_s = updates as f32 / update_s.max(1e-9);
         if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() || rebuild {
-            let (success, nonstat, proposed) = self.evaluate(Split::Test.range(), self.config.budget.eval_episodes, None)?;
+            let evaluation = self.evaluate(Split::Test.range(), self.config.budget.eval_episodes, None)?;
             if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() {
-                report.metrics.test_success = Some(success);
-                report.metrics.nonstationarity = nonstat;
+                let m = &mut report.metrics;
+                m.test_success = Some(evaluation.success());
+                m.success_ever = Some(evaluation.success_ever);
+                m.success_final = Some(evaluation.success_final);
+                m.nonstationarity = evaluation.nonstationarity;
             }
-            report.snapshot = Some(CurriculumSnapshot { epoch: self.epoch, proposed, d_g: self.d_g.iter().zip(&self.d_g_layouts).map(|(t, &l)| (l, t.subgoal.clone())).collect() });
+            report.snapshot = Some(CurriculumSnapshot { epoch: self.epoch, proposed: evaluation.proposed, d_g: self.d_g.iter().zip(&self.d_g_layouts).map(|(t, &l)| (l, t.subgoal.clone())).collect() });
         }
         Ok(report)
     }
@@ -272,6 +277,31 @@ mod tests {
             assert_eq!(row.2, saga.goals.to_action(w));
         }
         assert!(saga.low_expert.is_empty() && saga.disc_low.is_none(), "SAGA's primitive is plain SAC");
+    }
+
+    #[test]
+    fn an_authors9_network_sees_9_inputs_and_pip_resets_from_the_full_state() {
+        use crate::pip::Primitive as _;
+        let config = TrainConfig::smoke().with_task(TaskKind::Pick).authors().with(|w| {
+            w.budget.epochs = 2;
+            w.budget.eval_episodes = 2;
+        });
+        assert_eq!(config.protocol.observation, crate::config::ObservationView::Authors9);
+        let mut trainer = Trainer::new(config.clone()).expect("pick with the authors' observation");
+        let high = trainer.high.as_ref().expect("a hierarchy");
+        for level in [&trainer.low, high] {
+            assert_eq!((level.obs_dim, level.view_dim, level.obs_norm.dim(), level.in_dim()), (20, 9, 9, 12), "the replay keeps 20 values, the networks see 9 and the goal");
+        }
+        // PIP runs over the demos' full 20-D states, and the levels train.
+        let report = trainer.step_epoch().expect("an epoch");
+        assert!(report.pip.is_some() && !trainer.d_g.is_empty(), "PIP built D_g");
+        let primitive = trainer.primitive();
+        let back = crate::primitive::TrainedPrimitive::from_bytes("authors9", &primitive.to_bytes().expect("bytes")).expect("reads back");
+        let obs = trainer.env.reset(0);
+        assert_eq!(back.act(&obs.observation, &obs.desired_goal), primitive.act(&obs.observation, &obs.desired_goal));
+        let maze = Trainer::new(TrainConfig::smoke().with(|w| w.protocol.observation = crate::config::ObservationView::Authors9));
+        assert!(matches!(maze, Err(TrainError::Config(m)) if m.contains("protocol.observation")));
+        assert_eq!(TrainConfig::smoke().authors().protocol.observation, crate::config::ObservationView::Full, "the maze keeps its observation under the authors' preset");
     }
 
     #[test]

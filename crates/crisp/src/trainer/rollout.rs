@@ -1,9 +1,15 @@
 //! One episode of the hierarchy (the problem formulation of Section 3): every `c` steps the
 //! high level proposes a subgoal `s_g` in achieved-goal space, the low level acts toward it for
-//! at most `c` steps (stopping once it is reached) with the sparse reward
-//! `r_in = -1(||s_t - s_g|| > delta)`, and the high level's transition ends in the state the
-//! low level reached, with `r_ex = -1(||s_t - g|| > delta)`. Training and evaluation run this
-//! same loop; training explores and stores the episode, evaluation acts deterministically.
+//! at most `c` steps (stopping once it is reached, unless `protocol.low_stop_on_reach` is off or
+//! the success rule is `final`) with the sparse reward `r_in = -1(||s_t - s_g|| > delta)`, and
+//! the high level's transition ends in the state the low level reached, with
+//! `r_ex = -1(||s_t - g|| > delta)`. Training and evaluation run this same loop; training
+//! explores and stores the episode, evaluation acts deterministically.
+//!
+//! Success is counted both ways ([`crate::config::SuccessRule`]): `ever`, the goal reached at
+//! any step, and `final`, the goal held at the episode's last step. A training episode under
+//! `ever` ends once the goal is reached; evaluation episodes, and every episode under `final`,
+//! run to the horizon `T`, so one evaluation yields both numbers.
 
 use crisp_env::{Observation, Split};
 use crisp_learn::replay::ReplayEpisode;
@@ -11,7 +17,7 @@ use rand::Rng;
 
 use super::metrics::ProposedSubgoals;
 use super::{TrainError, Trainer, cannot_redraw};
-use crate::pip::Primitive;
+use crate::config::SuccessRule;
 
 /// One episode of the hierarchy, as [`Trainer::rollout`] ran it.
 #[derive(Default)]
@@ -28,13 +34,29 @@ pub(super) struct Rollout {
     /// How many subgoals the primitive reached.
     pub(super) reached_count: usize,
     pub(super) steps: usize,
-    pub(super) success: bool,
+    /// The goal was reached at some step.
+    pub(super) success_ever: bool,
+    /// The goal was held at the episode's last step.
+    pub(super) success_final: bool,
+    /// How many subgoals the high level had proposed when the goal was first reached.
+    pub(super) subgoals_at_success: Option<usize>,
+}
+
+impl Rollout {
+    /// The episode's success under `rule`.
+    pub(super) fn success(&self, rule: SuccessRule) -> bool {
+        match rule {
+            SuccessRule::Ever => self.success_ever,
+            SuccessRule::Final => self.success_final,
+        }
+    }
 }
 
 impl Trainer {
     /// One episode on instance `layout`, its goal redrawn by `goal_seed` if one is given:
     /// exploring (training) or with deterministic actions (evaluation). Both share this loop so
-    /// that training and evaluation run exactly the same hierarchy.
+    /// that training and evaluation run exactly the same hierarchy. A training episode under the
+    /// `ever` rule ends when it reaches the goal; every other episode runs to `T`.
     pub(super) fn rollout(&mut self, layout: u64, goal_seed: Option<u64>, explore: bool) -> Result<Rollout, TrainError> {
         let mut obs = match goal_seed {
             Some(g) => self.env.reset_with_redrawn_goal(layout, g).ok_or_else(|| cannot_redraw(self.config.task.name))?,
@@ -42,6 +64,9 @@ impl Trainer {
         };
         let hierarchical = self.high.is_some();
         let (h_steps, low_budget) = if hierarchical { (self.spec.high_level_horizon, self.spec.low_level_horizon) } else { (1, self.spec.max_episode_steps) };
+        let protocol = &self.config.protocol;
+        let stop_on_goal = explore && protocol.success_rule == SuccessRule::Ever;
+        let stop_on_subgoal = hierarchical && protocol.low_stops_on_reach();
         let mut r = Rollout::default();
         push_state(&mut r.low, &obs);
         push_state(&mut r.high, &obs);
@@ -61,6 +86,7 @@ impl Trainer {
                 None => (obs.desired_goal.clone(), Vec::new()),
             };
             let mut reached = false;
+            let mut truncated = false;
             for _ in 0..low_budget {
                 let a = if let Some(primitive) = &self.scripted {
                     primitive.act(&obs.observation, &subgoal)
@@ -77,9 +103,11 @@ impl Trainer {
                 r.low.len += 1;
                 push_state(&mut r.low, &step.obs);
                 obs = step.obs;
-                r.success |= step.success;
+                r.success_ever |= step.success;
+                r.success_final = step.success;
+                truncated = step.truncated;
                 reached = if hierarchical { self.env.subgoal_reached(&obs.achieved_goal, &subgoal) } else { step.success };
-                if reached || step.success || step.truncated {
+                if (stop_on_subgoal && reached) || (stop_on_goal && step.success) || truncated {
                     break;
                 }
             }
@@ -110,22 +138,26 @@ impl Trainer {
                 }
                 r.subgoals.push(subgoal);
                 r.reached_states.push(obs.achieved_goal.clone());
+                if r.success_ever && r.subgoals_at_success.is_none() {
+                    r.subgoals_at_success = Some(r.subgoals.len());
+                }
             }
-            if r.success {
+            if (stop_on_goal && r.success_ever) || truncated {
                 break;
             }
         }
         Ok(r)
     }
 
-    /// Collects one exploring training episode into the replays. Returns (steps, success,
-    /// fraction of subgoals reached).
+    /// Collects one exploring training episode into the replays. Returns (steps, success under
+    /// the run's success rule, fraction of subgoals reached).
     pub(super) fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
         // The same draw as `random_range(Split::Train.range())` for the paper's 100.
         let layout = Split::Train.instance(self.rng.random_range(0..self.config.task.train_instances as u64));
         let goal_seed = self.config.diagnostics.redraw_train_goals.then(|| self.rng.random::<u64>());
         let r = self.rollout(layout, goal_seed, true)?;
         let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);
+        let (steps, success) = (r.steps, r.success(self.config.protocol.success_rule));
         if let Some(high) = &mut self.high {
             high.update_obs_norm(&r.high.obs);
             high.goal_norm.update(&r.high.goals);
@@ -140,33 +172,68 @@ impl Trainer {
             self.low.goal_norm.update(&r.low.goals);
             self.low.replay.push(r.low);
         }
-        Ok((r.steps, r.success, reach))
+        Ok((steps, success, reach))
     }
 
-    /// Deterministic evaluation on `episodes` layouts of `range`: success rate, the
-    /// non-stationarity distance, and the proposed subgoals of the first episodes. With
+    /// Deterministic evaluation on `episodes` layouts of `range`: success under both rules, the
+    /// non-stationarity distance, and the proposed subgoals of the first episodes. Under the
+    /// `ever` rule the distance and the proposed subgoals stop where an episode first reaches its
+    /// goal (where a training episode ends); the rest of it only scores `final`. With
     /// `redraw_goals`, episode `i` runs its instance toward the goal redrawn by seed
     /// `redraw_goals + i` (a diagnostic: the training mazes toward goals never trained on).
-    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize, redraw_goals: Option<u64>) -> Result<(f32, Option<f32>, Vec<ProposedSubgoals>), TrainError> {
-        let mut successes = 0;
+    pub fn evaluate(&mut self, range: std::ops::Range<u64>, episodes: usize, redraw_goals: Option<u64>) -> Result<Evaluation, TrainError> {
+        let rule = self.config.protocol.success_rule;
+        let (mut ever, mut last) = (0usize, 0usize);
         let mut dist_sum = 0.0f32;
         let mut dist_n = 0usize;
         let mut proposed = Vec::new();
         let span = (range.end - range.start).max(1);
         for i in 0..episodes {
             let layout = range.start + i as u64 % span;
-            let r = self.rollout(layout, redraw_goals.map(|g| g.wrapping_add(i as u64)), false)?;
+            let mut r = self.rollout(layout, redraw_goals.map(|g| g.wrapping_add(i as u64)), false)?;
+            if rule == SuccessRule::Ever
+                && let Some(n) = r.subgoals_at_success
+            {
+                r.subgoals.truncate(n);
+                r.reached_states.truncate(n);
+            }
             for (subgoal, reached) in r.subgoals.iter().zip(&r.reached_states) {
                 dist_sum += self.env.distance_to_subgoal(reached, subgoal);
                 dist_n += 1;
             }
-            successes += usize::from(r.success);
+            ever += usize::from(r.success_ever);
+            last += usize::from(r.success_final);
             if proposed.len() < 10 {
                 proposed.push((layout, r.subgoals, r.reached_states));
             }
         }
-        let rate = successes as f32 / episodes.max(1) as f32;
-        Ok((rate, (dist_n > 0).then(|| dist_sum / dist_n as f32), proposed))
+        let rate = |n: usize| n as f32 / episodes.max(1) as f32;
+        Ok(Evaluation { rule, success_ever: rate(ever), success_final: rate(last), nonstationarity: (dist_n > 0).then(|| dist_sum / dist_n as f32), proposed })
+    }
+}
+
+/// What [`Trainer::evaluate`] measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The run's success rule, which [`Evaluation::success`] reports.
+    pub rule: SuccessRule,
+    /// Fraction of episodes that reached the goal at some step.
+    pub success_ever: f32,
+    /// Fraction of episodes that held the goal at their last step.
+    pub success_final: f32,
+    /// Mean distance from each subgoal to the state the primitive reached for it.
+    pub nonstationarity: Option<f32>,
+    /// The first episodes' layouts, subgoals and reached states.
+    pub proposed: Vec<ProposedSubgoals>,
+}
+
+impl Evaluation {
+    /// The success rate under the run's rule.
+    pub fn success(&self) -> f32 {
+        match self.rule {
+            SuccessRule::Ever => self.success_ever,
+            SuccessRule::Final => self.success_final,
+        }
     }
 }
 
@@ -179,8 +246,103 @@ fn push_state(ep: &mut ReplayEpisode, obs: &Observation) {
 mod tests {
     use crisp_env::{Env, TaskKind};
 
-    use crate::config::{Method, TrainConfig};
+    use std::sync::Mutex;
+
+    use crate::config::{Method, SuccessRule, TrainConfig};
     use crate::trainer::{TrainError, Trainer};
+
+    /// A flat episode scripted from a maze demo: its actions to the goal, then the same actions
+    /// reversed, back to the start, then standing still until `T`.
+    struct ThereAndBack {
+        actions: Vec<Vec<f32>>,
+        next: Mutex<usize>,
+    }
+
+    impl crate::pip::Primitive for ThereAndBack {
+        fn act(&self, _observation: &[f32], _subgoal: &[f32]) -> Vec<f32> {
+            let mut next = self.next.lock().expect("not poisoned");
+            let n = self.actions.len();
+            let a = match *next {
+                i if i < n => self.actions[i].clone(),
+                i if i < 2 * n => self.actions[2 * n - 1 - i].iter().map(|v| -v).collect(),
+                _ => vec![0.0; self.actions[0].len()],
+            };
+            *next += 1;
+            a
+        }
+    }
+
+    #[test]
+    fn an_episode_that_passes_through_the_goal_and_leaves_scores_ever_1_and_final_0() {
+        let (name, bytes) = crate::bundled_demos(TaskKind::Maze);
+        let demos = crisp_expert::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
+        let demo = &demos.episodes[0];
+        for rule in [SuccessRule::Ever, SuccessRule::Final] {
+            let mut flat = Trainer::new(TrainConfig::smoke().with(|w| {
+                w.method = Method::Flat;
+                w.protocol.success_rule = rule;
+            }))
+            .expect("flat");
+            flat.scripted = Some(std::sync::Arc::new(ThereAndBack { actions: demo.actions.clone(), next: Mutex::new(0) }));
+            let r = flat.rollout(demo.layout, None, false).expect("rollout");
+            assert!(r.success_ever, "the demo's actions reach the goal");
+            assert!(!r.success_final, "and the episode ends away from it");
+            assert_eq!(r.steps, flat.spec.max_episode_steps, "an evaluation runs to T under either rule");
+            assert_eq!((r.success(SuccessRule::Ever), r.success(SuccessRule::Final)), (true, false));
+            // A training episode under `ever` ends at the goal; under `final` it runs on.
+            flat.scripted = Some(std::sync::Arc::new(ThereAndBack { actions: demo.actions.clone(), next: Mutex::new(0) }));
+            let trained = flat.rollout(demo.layout, None, true).expect("rollout");
+            if rule == SuccessRule::Ever {
+                assert!(trained.steps <= demo.actions.len() && trained.success_final, "ends on the step that reaches the goal: {}", trained.steps);
+            } else {
+                assert_eq!((trained.steps, trained.success_final), (flat.spec.max_episode_steps, false));
+            }
+        }
+    }
+
+    #[test]
+    fn under_final_the_low_level_takes_exactly_c_steps_per_subgoal() {
+        for (rule, stop) in [(SuccessRule::Final, true), (SuccessRule::Final, false), (SuccessRule::Ever, false)] {
+            let mut hier = Trainer::new(TrainConfig::smoke().with(|w| {
+                w.method = Method::Hier;
+                w.protocol.success_rule = rule;
+                w.protocol.low_stop_on_reach = stop;
+            }))
+            .expect("hier");
+            let (c, h, gd) = (hier.spec.low_level_horizon, hier.spec.high_level_horizon, hier.spec.goal_dim);
+            for explore in [true, false] {
+                let r = hier.rollout(5, None, explore).expect("rollout");
+                if rule == SuccessRule::Ever && r.success_ever {
+                    continue;
+                }
+                assert_eq!((r.subgoals.len(), r.steps, r.low.len), (h, h * c, h * c), "{rule:?} stop {stop} explore {explore}");
+                // Each subgoal is the low level's goal for exactly c consecutive steps.
+                for (k, subgoal) in r.subgoals.iter().enumerate() {
+                    for step in k * c..(k + 1) * c {
+                        assert_eq!(&r.low.goals[step * gd..(step + 1) * gd], subgoal.as_slice(), "step {step} pursues subgoal {k}");
+                    }
+                }
+            }
+        }
+        // RAPS's straight-line primitive reaches many of its subgoals: under our protocol it
+        // stops there, so some segment is shorter than c; under `final` none is.
+        let raps = |rule| Trainer::new(TrainConfig::smoke().with(|w| {
+            w.method = Method::Raps;
+            w.protocol.success_rule = rule;
+        }))
+        .expect("raps");
+        let (mut ours, mut authors) = (raps(SuccessRule::Ever), raps(SuccessRule::Final));
+        let c = ours.spec.low_level_horizon;
+        let shorter = (0..20).any(|layout| {
+            let r = ours.rollout(layout, None, false).expect("rollout");
+            r.reached_count > 0 && r.steps < r.subgoals.len() * c
+        });
+        assert!(shorter, "with low_stop_on_reach a reached subgoal ends its segment");
+        for layout in 0..20 {
+            let r = authors.rollout(layout, None, false).expect("rollout");
+            assert_eq!(r.steps, r.subgoals.len() * c, "layout {layout}: {} subgoals, {} reached", r.subgoals.len(), r.reached_count);
+        }
+    }
 
     #[test]
     fn hac_penalizes_each_tested_and_missed_subgoal_with_minus_h_and_no_bootstrap() {

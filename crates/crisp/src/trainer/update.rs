@@ -4,15 +4,15 @@
 //! actor's regularized loss (Eq. 3-4 adversarial, Eq. 5-6 BC). The two levels update at the
 //! same time, the high level on a named scoped thread.
 
-use crisp_learn::bc::Bc;
-use crisp_learn::discriminator::{Discriminator, DiscriminatorStats};
+use crisp_learn::bc::{Bc, Reduction};
+use crisp_learn::discriminator::{Discriminator, DiscriminatorStats, ExpertAndPolicy};
 use crisp_learn::replay::future_p;
 use crisp_learn::sac::{ActorRegularizer, Batch, SacLosses};
 use rand::Rng;
 
 use super::level::Level;
 use super::{ExpertRow, TrainError, Trainer, sparse_reward};
-use crate::config::TrainConfig;
+use crate::config::{DiscPolicyStates, TrainConfig};
 use crate::method::Regularizer;
 
 /// A reward on (achieved, goal) pairs, shared by the update threads.
@@ -78,51 +78,114 @@ impl Trainer {
     }
 }
 
+/// One RL batch of a level: `batch_size - expert_rl_rows` rows of its own replay first, then
+/// `expert_rl_rows` of its expert replay (where it has one), HER-relabeled. Returns the batch
+/// and how many of its rows are the agent's own.
+fn sample_batch(level: &mut Level, config: &TrainConfig, reward: Reward<'_>) -> (Batch, usize) {
+    let p = if config.protocol.her_k > 0 { future_p(config.protocol.her_k) } else { 0.0 };
+    let from_expert = if level.expert.is_empty() { 0 } else { config.budget.expert_rl_rows };
+    let mut s = level.replay.sample(config.budget.batch_size - from_expert, p, &mut level.rng, reward);
+    let own = s.len;
+    if from_expert > 0 {
+        s.append(level.expert.sample(from_expert, p, &mut level.rng, reward));
+    }
+    (Batch { len: s.len, obs: level.input(&s.obs, &s.goals), actions: s.actions, rewards: s.rewards, next_obs: level.input(&s.next_obs, &s.goals), dones: s.dones }, own)
+}
+
+/// The rows one update's regularizer sees.
+pub(super) struct RegularizerRows {
+    /// `expert_batch` expert rows drawn from the level's expert data: network inputs
+    /// (`[norm(view(s)), norm(g)]`) and actions.
+    pub(super) expert_input: Vec<f32>,
+    pub(super) expert_actions: Vec<f32>,
+    pub(super) expert_rows: usize,
+    /// The inputs the discriminator sees the policy act on: the expert rows' own
+    /// (`disc_policy_states = "expert"`) or the RL batch's replay rows (`"replay"`).
+    pub(super) policy_input: Vec<f32>,
+    pub(super) policy_rows: usize,
+}
+
+impl RegularizerRows {
+    /// The inputs of the actor's adversarial term (Eq. 3-4): the expert rows' states, or with
+    /// replay states every row the discriminator saw, the replay rows and then the expert's.
+    pub(super) fn adversarial_input(&self, mode: DiscPolicyStates) -> (Vec<f32>, usize) {
+        match mode {
+            DiscPolicyStates::Expert => (self.expert_input.clone(), self.expert_rows),
+            DiscPolicyStates::Replay => ([self.policy_input.as_slice(), &self.expert_input].concat(), self.policy_rows + self.expert_rows),
+        }
+    }
+}
+
+/// Draws a level's regularizer rows for one update: `expert_batch` rows of `rows` (with
+/// replacement), and the policy's states as `disc_policy_states` says, from `batch`'s first `own`
+/// rows (the agent's replay rows) under `"replay"`.
+pub(super) fn regularizer_rows(level: &mut Level, rows: &[ExpertRow], config: &TrainConfig, batch: &Batch, own: usize) -> RegularizerRows {
+    let n = config.budget.expert_batch.min(rows.len()).max(1);
+    let mut eo = Vec::with_capacity(n * level.obs_dim);
+    let mut eg = Vec::with_capacity(n * level.goal_dim);
+    let mut ea = Vec::with_capacity(n * level.action_dim);
+    for _ in 0..n {
+        let (o, g, a) = &rows[level.rng.random_range(0..rows.len())];
+        eo.extend_from_slice(o);
+        eg.extend_from_slice(g);
+        ea.extend_from_slice(a);
+    }
+    let expert_input = level.input(&eo, &eg);
+    let (policy_input, policy_rows) = match config.regularizer.disc_policy_states {
+        DiscPolicyStates::Expert => (expert_input.clone(), n),
+        DiscPolicyStates::Replay => (batch.obs[..own * level.in_dim()].to_vec(), own),
+    };
+    RegularizerRows { expert_input, expert_actions: ea, expert_rows: n, policy_input, policy_rows }
+}
+
 /// `updates_per_epoch` updates of one level; returns the mean losses (and discriminator stats).
 fn update_level(level: &mut Level, disc: &mut Option<Discriminator>, job: &LevelUpdate<'_>, config: &TrainConfig) -> Result<LevelStats, TrainError> {
     let mut sum = SacLosses::default();
     let mut dsum: Option<DiscriminatorStats> = None;
-    let p = if config.protocol.her_k > 0 { future_p(config.protocol.her_k) } else { 0.0 };
     for _ in 0..config.budget.updates_per_epoch {
         if level.replay.is_empty() {
             break;
         }
-        let from_expert = if level.expert.is_empty() { 0 } else { config.budget.expert_rl_rows };
-        let mut s = level.replay.sample(config.budget.batch_size - from_expert, p, &mut level.rng, job.reward);
-        if from_expert > 0 {
-            s.append(level.expert.sample(from_expert, p, &mut level.rng, job.reward));
-        }
-        let batch = Batch { len: s.len, obs: level.input(&s.obs, &s.goals), actions: s.actions, rewards: s.rewards, next_obs: level.input(&s.next_obs, &s.goals), dones: s.dones };
+        let (batch, own) = sample_batch(level, config, job.reward);
         let losses = if job.regularizer.is_some() && !job.rows.is_empty() {
-            let n = config.budget.expert_batch.min(job.rows.len()).max(1);
-            let mut eo = Vec::with_capacity(n * level.obs_dim);
-            let mut eg = Vec::with_capacity(n * level.goal_dim);
-            let mut ea = Vec::with_capacity(n * level.action_dim);
-            for _ in 0..n {
-                let (o, g, a) = &job.rows[level.rng.random_range(0..job.rows.len())];
-                eo.extend_from_slice(o);
-                eg.extend_from_slice(g);
-                ea.extend_from_slice(a);
-            }
-            let input = level.input(&eo, &eg);
+            let rows = regularizer_rows(level, job.rows, config, &batch, own);
             match job.regularizer {
                 Regularizer::Lsgan => {
                     let d = disc.as_mut().ok_or_else(|| TrainError::Config("an LSGAN regularizer without its discriminator".into()))?;
-                    let policy = level.sac.act(&input, n, false, &mut level.rng);
-                    let stats = d.update(&input, &ea, &policy, n)?;
+                    let policy = level.sac.act(&rows.policy_input, rows.policy_rows, false, &mut level.rng);
+                    let stats = d.update_on(&ExpertAndPolicy {
+                        expert_obs: &rows.expert_input,
+                        expert_actions: &rows.expert_actions,
+                        expert_rows: rows.expert_rows,
+                        policy_obs: &rows.policy_input,
+                        policy_actions: &policy,
+                        policy_rows: rows.policy_rows,
+                    })?;
                     let acc = dsum.get_or_insert_with(DiscriminatorStats::default);
                     acc.loss += stats.loss;
                     acc.expert_mean += stats.expert_mean;
                     acc.policy_mean += stats.policy_mean;
+                    let (input, n) = rows.adversarial_input(config.regularizer.disc_policy_states);
                     let reg = d.regularizer(&input, n, job.psi);
                     level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                 }
                 Regularizer::Bc | Regularizer::Imitation | Regularizer::None => {
                     let device = level.sac.device().clone();
-                    // Pure imitation regresses onto the expert everywhere, at unit weight.
+                    // Pure imitation regresses onto the expert everywhere, at unit weight and
+                    // by the mean.
                     let pure = job.regularizer == Regularizer::Imitation;
-                    let weight = if pure { 1.0 } else { job.psi };
-                    let reg = Bc { obs: &input, actions: &ea, rows: n, obs_dim: level.in_dim(), action_dim: level.action_dim, weight, q_filter: !pure, device: &device };
+                    let (weight, reduction) = if pure { (1.0, Reduction::Mean) } else { (job.psi, config.regularizer.bc_reduction) };
+                    let reg = Bc {
+                        obs: &rows.expert_input,
+                        actions: &rows.expert_actions,
+                        rows: rows.expert_rows,
+                        obs_dim: level.in_dim(),
+                        action_dim: level.action_dim,
+                        weight,
+                        q_filter: !pure,
+                        reduction,
+                        device: &device,
+                    };
                     level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
                 }
             }
@@ -146,4 +209,57 @@ fn update_level(level: &mut Level, disc: &mut Option<Discriminator>, job: &Level
         d.policy_mean /= k;
     }
     Ok((sum, dsum))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{DiscPolicyStates, Method};
+
+    /// A crisp-irl trainer at the paper's batch shape (1024 rows, 128 of them from the expert
+    /// replay, 128 expert rows for the regularizer) on small networks, after one epoch.
+    fn trained_one_epoch(mode: DiscPolicyStates) -> Trainer {
+        let mut trainer = Trainer::new(TrainConfig::smoke().with(|w| {
+            w.method = Method::CrispIrl;
+            w.budget.batch_size = 1024;
+            w.budget.expert_rl_rows = 128;
+            w.budget.expert_batch = 128;
+            w.regularizer.disc_policy_states = mode;
+        }))
+        .expect("crisp-irl");
+        trainer.step_epoch().expect("an epoch");
+        trainer
+    }
+
+    #[test]
+    fn on_replay_states_the_discriminator_sees_896_replay_rows_against_128_expert_rows() {
+        let mut trainer = trained_one_epoch(DiscPolicyStates::Replay);
+        let reward = sparse_reward(&trainer.spec.subgoal_metric, trainer.spec.distance_threshold);
+        let config = trainer.config.clone();
+        assert!(!trainer.low.expert.is_empty() && trainer.low_expert.len() >= 2, "D_g gave the primitive expert rows");
+        let (batch, own) = sample_batch(&mut trainer.low, &config, &reward);
+        assert_eq!((batch.len, own), (1024, 896));
+        let rows = regularizer_rows(&mut trainer.low, &trainer.low_expert, &config, &batch, own);
+        let width = trainer.low.in_dim();
+        assert_eq!((rows.policy_rows, rows.expert_rows), (896, 128));
+        assert_eq!(rows.policy_input, batch.obs[..896 * width], "the policy rows are the batch's own replay rows");
+        let (adversarial, n) = rows.adversarial_input(DiscPolicyStates::Replay);
+        assert_eq!(n, 1024, "the actor's adversarial term runs over every row the discriminator saw");
+        assert_eq!(adversarial.len(), 1024 * width);
+        assert_eq!(adversarial[896 * width..], rows.expert_input[..]);
+        // The update itself runs on those rows.
+        trainer.step_epoch().expect("an epoch on replay states");
+    }
+
+    #[test]
+    fn on_expert_states_the_discriminator_judges_the_policy_on_the_expert_rows_own_states() {
+        let mut trainer = trained_one_epoch(DiscPolicyStates::Expert);
+        let reward = sparse_reward(&trainer.spec.subgoal_metric, trainer.spec.distance_threshold);
+        let config = trainer.config.clone();
+        let (batch, own) = sample_batch(&mut trainer.low, &config, &reward);
+        let rows = regularizer_rows(&mut trainer.low, &trainer.low_expert, &config, &batch, own);
+        assert_eq!((rows.policy_rows, rows.expert_rows), (128, 128));
+        assert_eq!(rows.policy_input, rows.expert_input);
+        assert_eq!(rows.adversarial_input(DiscPolicyStates::Expert), (rows.expert_input.clone(), 128));
+    }
 }

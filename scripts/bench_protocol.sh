@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Our protocol next to the authors': every method of the table under `--preset cpu` (ours) and
+# `--preset authors` (the authors' scoring and training choices on the same networks), then each
+# final checkpoint scored on the training instances 0..100 and the test instances 100..200 under
+# both success rules, and docs/results/protocol.md written from the runs:
+#   bash scripts/bench_protocol.sh [JOBS]
+# TASKS ("maze:300 pick:500", task:epochs), PRESETS ("authors cpu"), METHODS and SEEDS override
+# the lists; CRISP_BIN uses an already built `crisp` binary. A run whose folder already holds its
+# eval_test.json is kept, so the command resumes where it stopped. Each run's config.toml,
+# metrics.csv, wall_seconds and eval_{train,test}.json (`crisp eval --json`) land in
+# docs/results/protocol/<task>-<preset>/<method>-seed<k>/; checkpoints stay in
+# target/bench-protocol/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs="${1:-2}"
+tasks="${TASKS:-maze:300 pick:500}"
+presets="${PRESETS:-authors cpu}"
+methods="${METHODS:-crisp-irl crisp-bc rpl hier flat dac bc}"
+seeds="${SEEDS:-0 1 2}"
+if [ -z "${CRISP_BIN:-}" ]; then
+  cargo build --release -p crisp_cli
+  CRISP_BIN="${CARGO_TARGET_DIR:-target}/release/crisp"
+fi
+run() {
+  local task=${1%%:*} epochs=${1##*:} preset=$2 method=$3 seed=$4
+  local results="docs/results/protocol/$task-$preset/$method-seed$seed" dir="target/bench-protocol/$task-$preset/$method-seed$seed"
+  [ -f "$results/eval_test.json" ] && return 0
+  mkdir -p "$results" "$(dirname "$dir")"
+  local start; start=$(date +%s)
+  "$CRISP_BIN" train --task "$task" --method "$method" --seed "$seed" --epochs "$epochs" --preset "$preset" --checkpoint-every 0 --no-recording --out "$dir" > "$dir.log" 2>&1
+  echo $(( $(date +%s) - start )) > "$dir.wall"
+  for split in train test; do
+    "$CRISP_BIN" eval --checkpoint "$dir" --instances "$split" --json > "$dir.eval_$split.json"
+  done
+  cp "$dir/config.toml" "$dir/metrics.csv" "$results/"
+  cp "$dir.wall" "$results/wall_seconds"
+  cp "$dir.eval_train.json" "$results/eval_train.json"
+  # Last: its presence marks the run done.
+  cp "$dir.eval_test.json" "$results/eval_test.json"
+  echo "$task $preset $method seed $seed: $(cat "$dir.wall")s; $(tail -1 "$dir.log")"
+}
+export -f run
+export CRISP_BIN
+for t in $tasks; do for p in $presets; do for m in $methods; do for s in $seeds; do echo "$t $p $m $s"; done; done; done; done |
+  xargs -P "$jobs" -n 4 bash -c 'run "$0" "$1" "$2" "$3"'
+python3 scripts/protocol_report.py docs/results/protocol "$jobs"
