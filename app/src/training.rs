@@ -144,6 +144,11 @@ impl WorkbenchApp {
         &self.runs.list
     }
 
+    /// The config the Training tab's form holds (tests read it).
+    pub fn train_config(&self) -> &TrainConfig {
+        &self.state.train.config
+    }
+
     /// The Training tab's last error.
     pub fn training_error(&self) -> Option<&str> {
         self.runs.error.as_deref()
@@ -323,6 +328,14 @@ impl WorkbenchApp {
                     w.method = keep.0;
                     w.seed = keep.1;
                 });
+                changed = true;
+            }
+            if ui
+                .button("Authors' protocol")
+                .on_hover_text("over the current networks: success at the last step, the low level running all c steps, the BC term summed, the discriminator on replay states, no exploration noise, the 9-value table-top observation")
+                .clicked()
+            {
+                *c = c.clone().authors();
                 changed = true;
             }
             if ui.button("Smoke").on_hover_text("tiny networks, 20 epochs: checks that everything runs").clicked() {

@@ -88,6 +88,16 @@ fn a_tiny_training_starts_shows_epochs_shares_its_primitive_and_stops() {
     h.run_ok();
     h.get_by_label("Smoke").click();
     h.run_ok();
+    // The authors' protocol lays its choices over the smoke networks.
+    h.get_by_label("Authors' protocol").click();
+    h.run_ok();
+    let config = h.state().train_config().clone();
+    let smoke = crisp::config::TrainConfig::smoke().with(|w| {
+        w.method = config.method;
+        w.seed = config.seed;
+        w.task.name = config.task.name;
+    });
+    assert_eq!(config, smoke.authors());
     let before = h.state().runs().len();
     h.get_by_label("Start run").click();
     h.run_ok();

@@ -8,8 +8,8 @@ use std::borrow::Cow;
 use std::ops::Range;
 
 use crisp_env::EnvSpec;
-use crisp_env::tabletop::OBS_DIM as TABLETOP_OBS_DIM;
 use crisp_env::maze::{EGO_OBS_DIM, OBS_DIM, egocentric_observation};
+use crisp_env::tabletop::OBS_DIM as TABLETOP_OBS_DIM;
 
 /// How the networks see the maze's wall grid.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -96,7 +96,9 @@ impl View {
         match self.observation {
             ObservationView::Full => Ok(()),
             ObservationView::Authors9 if AUTHORS9_TASKS.contains(&spec.name) && spec.obs_dim == TABLETOP_OBS_DIM => Ok(()),
-            ObservationView::Authors9 => Err(format!("protocol.observation: \"authors9\" is the 9 values of pick, bin and hollow; task {} has its own {}-D observation only", spec.name, spec.obs_dim)),
+            ObservationView::Authors9 => {
+                Err(format!("protocol.observation: \"authors9\" is the 9 values of pick, bin and hollow; task {} has its own {}-D observation only", spec.name, spec.obs_dim))
+            }
         }
     }
 

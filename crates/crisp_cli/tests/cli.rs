@@ -118,7 +118,16 @@ fn the_authors_preset_trains_and_eval_json_reports_both_rules() {
         .expect("runs");
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let resolved = std::fs::read_to_string(out.join("config.toml")).expect("resolved config");
-    for line in ["success_rule = \"final\"", "low_stop_on_reach = false", "observation = \"authors9\"", "random_eps = 0.0", "noise_eps = 0.0", "bc_reduction = \"sum\"", "disc_policy_states = \"replay\"", "hidden = [16]"] {
+    for line in [
+        "success_rule = \"final\"",
+        "low_stop_on_reach = false",
+        "observation = \"authors9\"",
+        "random_eps = 0.0",
+        "noise_eps = 0.0",
+        "bc_reduction = \"sum\"",
+        "disc_policy_states = \"replay\"",
+        "hidden = [16]",
+    ] {
         assert!(resolved.contains(line), "{line:?} missing from\n{resolved}");
     }
     let header = std::fs::read_to_string(out.join("metrics.csv")).expect("metrics");

@@ -204,7 +204,14 @@ pub struct RegularizerSettings {
 
 impl Default for RegularizerSettings {
     fn default() -> Self {
-        Self { psi: 0.001, low_psi: None, rl_weight: 0.001, bc_reduction: Reduction::Mean, disc_policy_states: DiscPolicyStates::Expert, discriminator: DiscriminatorConfig::default() }
+        Self {
+            psi: 0.001,
+            low_psi: None,
+            rl_weight: 0.001,
+            bc_reduction: Reduction::Mean,
+            disc_policy_states: DiscPolicyStates::Expert,
+            discriminator: DiscriminatorConfig::default(),
+        }
     }
 }
 

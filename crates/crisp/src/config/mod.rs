@@ -4,13 +4,14 @@
 //!
 //! ```toml
 //! version = 2
+//! preset = "authors"   # optional, partial files only: cpu, paper, authors, or a list
 //! method = "crisp-irl"
 //! seed = 0
 //! [task]         # name, demos, demo_count, train_instances
 //! [budget]       # epochs, updates, batch rows, replay, evaluation
-//! [protocol]     # exploration and relabelling
+//! [protocol]     # success rule, the low level's stop, the table-top view, exploration, relabelling
 //! [pip]          # the parser, its reach budget and period, RPL's window
-//! [regularizer]  # psi, the RL term's weight, [regularizer.discriminator]
+//! [regularizer]  # psi, the RL term's weight, the BC reduction, the discriminator's rows, [regularizer.discriminator]
 //! [high]         # the high level's SAC
 //! [low]          # the low level's SAC
 //! [normalizer]   # observation normalization, the maze grid's factor
@@ -40,8 +41,8 @@ pub use crate::view::{GridView, ObservationView, View};
 mod groups;
 mod v1;
 
-pub use groups::{BaselineSettings, Budget, Diagnostics, DiscPolicyStates, NormalizerSettings, PipRule, PipSettings, Protocol, RegularizerSettings, SuccessRule, TaskSettings};
 pub use crisp_learn::bc::Reduction;
+pub use groups::{BaselineSettings, Budget, Diagnostics, DiscPolicyStates, NormalizerSettings, PipRule, PipSettings, Protocol, RegularizerSettings, SuccessRule, TaskSettings};
 
 /// The version of the config file this build writes.
 pub const CONFIG_VERSION: i64 = 2;
@@ -338,7 +339,10 @@ impl TrainConfig {
         let presets = match table.remove("preset") {
             None => Vec::new(),
             Some(toml::Value::String(p)) => vec![p],
-            Some(toml::Value::Array(list)) => list.into_iter().map(|v| v.as_str().map(str::to_owned).ok_or_else(|| ConfigError::field("preset", format!("expected preset names, got {v}")))).collect::<Result<_, _>>()?,
+            Some(toml::Value::Array(list)) => list
+                .into_iter()
+                .map(|v| v.as_str().map(str::to_owned).ok_or_else(|| ConfigError::field("preset", format!("expected preset names, got {v}"))))
+                .collect::<Result<_, _>>()?,
             Some(other) => return Err(ConfigError::field("preset", format!("expected a preset name (cpu, paper, authors), got {other}"))),
         };
         let presets: Vec<Preset> = presets.iter().map(|p| p.parse().map_err(|e: String| ConfigError::field("preset", e))).collect::<Result<_, _>>()?;

@@ -153,7 +153,11 @@ fn the_authors_preset_sets_scoring_and_training_choices_only() {
         // Everything else is the base's: networks, batch, budget, the task's settings.
         let undone = TrainConfig {
             protocol: base.protocol.clone(),
-            regularizer: RegularizerSettings { bc_reduction: base.regularizer.bc_reduction, disc_policy_states: base.regularizer.disc_policy_states, ..authors.regularizer.clone() },
+            regularizer: RegularizerSettings {
+                bc_reduction: base.regularizer.bc_reduction,
+                disc_policy_states: base.regularizer.disc_policy_states,
+                ..authors.regularizer.clone()
+            },
             ..authors.clone()
         };
         assert_eq!(undone, base);
@@ -161,7 +165,10 @@ fn the_authors_preset_sets_scoring_and_training_choices_only() {
     }
     // Our protocol is the default.
     let ours = TrainConfig::default();
-    assert_eq!((ours.protocol.success_rule, ours.protocol.low_stop_on_reach, ours.regularizer.bc_reduction, ours.regularizer.disc_policy_states), (SuccessRule::Ever, true, Reduction::Mean, DiscPolicyStates::Expert));
+    assert_eq!(
+        (ours.protocol.success_rule, ours.protocol.low_stop_on_reach, ours.regularizer.bc_reduction, ours.regularizer.disc_policy_states),
+        (SuccessRule::Ever, true, Reduction::Mean, DiscPolicyStates::Expert)
+    );
     assert_eq!(TrainConfig::default().with_preset(Preset::Cpu), TrainConfig::default());
     assert_eq!(TrainConfig::default().with_preset(Preset::Paper), TrainConfig::paper());
 }
@@ -169,11 +176,15 @@ fn the_authors_preset_sets_scoring_and_training_choices_only() {
 #[test]
 fn a_file_names_its_preset_and_its_own_fields_win() {
     let pick = TrainConfig::default().with_task(TaskKind::Pick);
-    let c = TrainConfig::from_toml("version = 2
+    let c = TrainConfig::from_toml(
+        "version = 2
 preset = \"authors\"
 [protocol]
 noise_eps = 0.1
-", &pick).expect("parses");
+",
+        &pick,
+    )
+    .expect("parses");
     assert_eq!(c, pick.clone().authors().with(|w| w.protocol.noise_eps = 0.1));
     let both = TrainConfig::from_toml("preset = [\"paper\", \"authors\"]\n", &pick).expect("parses");
     assert_eq!(both, TrainConfig::paper().with_task(TaskKind::Pick).authors());

@@ -217,7 +217,11 @@ impl Trainer {
                 m.success_final = Some(evaluation.success_final);
                 m.nonstationarity = evaluation.nonstationarity;
             }
-            report.snapshot = Some(CurriculumSnapshot { epoch: self.epoch, proposed: evaluation.proposed, d_g: self.d_g.iter().zip(&self.d_g_layouts).map(|(t, &l)| (l, t.subgoal.clone())).collect() });
+            report.snapshot = Some(CurriculumSnapshot {
+                epoch: self.epoch,
+                proposed: evaluation.proposed,
+                d_g: self.d_g.iter().zip(&self.d_g_layouts).map(|(t, &l)| (l, t.subgoal.clone())).collect(),
+            });
         }
         Ok(report)
     }

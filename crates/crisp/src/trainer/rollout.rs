@@ -326,11 +326,13 @@ mod tests {
         }
         // RAPS's straight-line primitive reaches many of its subgoals: under our protocol it
         // stops there, so some segment is shorter than c; under `final` none is.
-        let raps = |rule| Trainer::new(TrainConfig::smoke().with(|w| {
-            w.method = Method::Raps;
-            w.protocol.success_rule = rule;
-        }))
-        .expect("raps");
+        let raps = |rule| {
+            Trainer::new(TrainConfig::smoke().with(|w| {
+                w.method = Method::Raps;
+                w.protocol.success_rule = rule;
+            }))
+            .expect("raps")
+        };
         let (mut ours, mut authors) = (raps(SuccessRule::Ever), raps(SuccessRule::Final));
         let c = ours.spec.low_level_horizon;
         let shorter = (0..20).any(|layout| {
