@@ -4,7 +4,7 @@
 # final checkpoint scored on the training instances 0..100 and the test instances 100..200 under
 # both success rules, and docs/results/protocol.md written from the runs:
 #   bash scripts/bench_protocol.sh [JOBS]
-# TASKS ("maze:300 pick:500", task:epochs), PRESETS ("authors cpu"), METHODS and SEEDS override
+# TASKS ("maze:300 pick:500", task:epochs), PRESETS ("cpu authors"), METHODS and SEEDS override
 # the lists; CRISP_BIN uses an already built `crisp` binary. A run whose folder already holds its
 # eval_test.json is kept, so the command resumes where it stopped. Each run's config.toml,
 # metrics.csv, wall_seconds and eval_{train,test}.json (`crisp eval --json`) land in
@@ -14,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="${1:-2}"
 tasks="${TASKS:-maze:300 pick:500}"
-presets="${PRESETS:-authors cpu}"
+presets="${PRESETS:-cpu authors}"
 methods="${METHODS:-crisp-irl crisp-bc rpl hier flat dac bc}"
 seeds="${SEEDS:-0 1 2}"
 if [ -z "${CRISP_BIN:-}" ]; then

@@ -253,6 +253,14 @@ fn demos(task: TaskKind, count: usize, seed: u64, instances: usize, out: &std::p
     if instances == 0 {
         bail!("--instances must be at least 1");
     }
+    // A file that cannot be written is reported before the demos are generated, not after.
+    let dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        bail!("--out {}: the folder {} does not exist", out.display(), dir.display());
+    }
+    if out.is_dir() {
+        bail!("--out {}: is a folder; give the demo file's path", out.display());
+    }
     tracing::info!(%task, count, seed, instances, out = %out.display(), "generating demos");
     let progress = bar(count as u64, "demos");
     let generated = crisp_expert::generate_over(task, count, seed, instances, &|_attempts, kept| {
@@ -508,6 +516,9 @@ fn instance_range(text: &str) -> Result<std::ops::Range<u64>> {
     Ok(a..b)
 }
 
+/// The most episodes `crisp eval` runs without an explicit `--episodes` (one per instance).
+const MAX_DEFAULT_EPISODES: u64 = 100_000;
+
 /// What `crisp eval --json` prints.
 #[derive(serde::Serialize)]
 struct EvalReport {
@@ -534,7 +545,11 @@ fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, 
     let range = instance_range(instances)?;
     let dir = crisp::checkpoint::resolve(checkpoint)?;
     let mut trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
-    let n = episodes.unwrap_or((range.end - range.start) as usize);
+    let span = range.end - range.start;
+    if episodes.is_none() && span > MAX_DEFAULT_EPISODES {
+        bail!("--instances {instances}: {span} instances, one episode each, is more than {MAX_DEFAULT_EPISODES}; give --episodes");
+    }
+    let n = episodes.unwrap_or(span as usize);
     if n == 0 {
         bail!("--episodes must be at least 1");
     }

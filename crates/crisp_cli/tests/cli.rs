@@ -44,6 +44,9 @@ fn wrong_arguments_and_bad_files_exit_non_zero_with_one_line() {
     assert_one_line_error(&["frobnicate"], 2, "frobnicate");
     assert_one_line_error(&["demos", "--task", "maze", "--count", "0", "--out", "x.npz"], 1, "--count must be at least 1");
     assert_one_line_error(&["inspect", "/no/such/file.npz"], 1, "/no/such/file.npz");
+    // A demo file that cannot be written is refused before any demo is generated.
+    assert_one_line_error(&["demos", "--task", "maze", "--out", "/no/such/folder/maze.npz"], 1, "the folder /no/such/folder does not exist");
+    assert_one_line_error(&["demos", "--task", "maze", "--out", "/tmp"], 1, "is a folder");
 
     let dir = tempfile::tempdir().expect("tempdir");
     let empty = dir.path().join("empty.npz");
@@ -147,6 +150,8 @@ fn the_authors_preset_trains_and_eval_json_reports_both_rules() {
     let p = out.display().to_string();
     assert_one_line_error(&["eval", "--checkpoint", &p, "--instances", "training"], 1, "--instances \"training\"");
     assert_one_line_error(&["eval", "--checkpoint", &p, "--instances", "9..3"], 1, "the range is empty");
+    assert_one_line_error(&["eval", "--checkpoint", &p, "--instances", "0..18446744073709551615"], 1, "give --episodes");
+    assert_one_line_error(&["eval", "--checkpoint", &p, "--episodes", "0"], 1, "--episodes must be at least 1");
     assert_one_line_error(&["train", "--preset", "theirs", "--out", &dir.path().join("x").display().to_string()], 2, "unknown preset \"theirs\"");
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, "version = 2\n[protocol]\nsuccess_rule = \"sometimes\"\n").expect("write");
