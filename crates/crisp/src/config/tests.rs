@@ -212,3 +212,37 @@ fn bad_values_of_the_protocol_fields_are_refused_by_name() {
     let err = TrainConfig::default().with(|w| w.protocol.noise_eps = f32::NAN).validate().expect_err("NaN");
     assert_eq!(err.field.as_deref(), Some("protocol.noise_eps"));
 }
+
+#[test]
+fn validation_bounds_every_learner_and_normalizer_field_by_name() {
+    assert_eq!(TrainConfig::default().validate(), Ok(()));
+    assert_eq!(TrainConfig::paper().validate(), Ok(()));
+    assert_eq!(TrainConfig::smoke().validate(), Ok(()));
+    let cases: Vec<(&str, Box<dyn Fn(&mut TrainConfig)>)> = vec![
+        ("low.hidden", Box::new(|c| c.low.hidden = vec![0])),
+        ("high.hidden", Box::new(|c| c.high.hidden = vec![100_000, 100_000])),
+        ("low.hidden", Box::new(|c| c.low.hidden = vec![8; 40])),
+        ("regularizer.discriminator.hidden", Box::new(|c| c.regularizer.discriminator.hidden = vec![])),
+        ("regularizer.discriminator.lr", Box::new(|c| c.regularizer.discriminator.lr = 0.0)),
+        ("low.actor_lr", Box::new(|c| c.low.actor_lr = 1e30)),
+        ("high.critic_lr", Box::new(|c| c.high.critic_lr = f64::NAN)),
+        ("low.gamma", Box::new(|c| c.low.gamma = 1.0)),
+        ("high.tau", Box::new(|c| c.high.tau = 0.0)),
+        ("low.betas", Box::new(|c| c.low.betas = (0.9, 1.5))),
+        ("low.alpha", Box::new(|c| c.low.alpha = -0.1)),
+        ("high.target_entropy", Box::new(|c| c.high.target_entropy = Some(f32::INFINITY))),
+        ("normalizer.raw_clip", Box::new(|c| c.normalizer.raw_clip = -1.0)),
+        ("normalizer.clip", Box::new(|c| c.normalizer.clip = f32::NAN)),
+        ("normalizer.eps", Box::new(|c| c.normalizer.eps = 0.0)),
+        ("budget.batch_size", Box::new(|c| c.budget.batch_size = 10_000_000)),
+        ("budget.expert_batch", Box::new(|c| c.budget.expert_batch = 0)),
+        ("task.train_instances", Box::new(|c| c.task.train_instances = usize::MAX)),
+        ("budget.eval_episodes", Box::new(|c| c.budget.eval_episodes = 0)),
+    ];
+    for (field, change) in cases {
+        let mut c = TrainConfig::default();
+        change(&mut c);
+        let err = c.validate().expect_err(field);
+        assert_eq!(err.field.as_deref(), Some(field), "{err}");
+    }
+}

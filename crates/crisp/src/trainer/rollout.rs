@@ -38,8 +38,10 @@ pub(super) struct Rollout {
     pub(super) success_ever: bool,
     /// The goal was held at the episode's last step.
     pub(super) success_final: bool,
-    /// How many subgoals the high level had proposed when the goal was first reached.
+    /// How many subgoals the high level had proposed when the goal was first reached, and the
+    /// achieved goal at that step (where an episode under `ever` ends).
     pub(super) subgoals_at_success: Option<usize>,
+    pub(super) achieved_at_success: Option<Vec<f32>>,
 }
 
 impl Rollout {
@@ -103,6 +105,9 @@ impl Trainer {
                 r.low.len += 1;
                 push_state(&mut r.low, &step.obs);
                 obs = step.obs;
+                if step.success && !r.success_ever {
+                    r.achieved_at_success = Some(obs.achieved_goal.clone());
+                }
                 r.success_ever |= step.success;
                 r.success_final = step.success;
                 truncated = step.truncated;
@@ -196,6 +201,10 @@ impl Trainer {
             {
                 r.subgoals.truncate(n);
                 r.reached_states.truncate(n);
+                // The subgoal in force when the goal was reached ends there, as in training.
+                if let (Some(last), Some(at)) = (r.reached_states.last_mut(), r.achieved_at_success.take()) {
+                    *last = at;
+                }
             }
             for (subgoal, reached) in r.subgoals.iter().zip(&r.reached_states) {
                 dist_sum += self.env.distance_to_subgoal(reached, subgoal);
