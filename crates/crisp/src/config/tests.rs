@@ -213,12 +213,15 @@ fn bad_values_of_the_protocol_fields_are_refused_by_name() {
     assert_eq!(err.field.as_deref(), Some("protocol.noise_eps"));
 }
 
+/// A change to a config that validation must refuse.
+type Change = Box<dyn Fn(&mut TrainConfig)>;
+
 #[test]
 fn validation_bounds_every_learner_and_normalizer_field_by_name() {
     assert_eq!(TrainConfig::default().validate(), Ok(()));
     assert_eq!(TrainConfig::paper().validate(), Ok(()));
     assert_eq!(TrainConfig::smoke().validate(), Ok(()));
-    let cases: Vec<(&str, Box<dyn Fn(&mut TrainConfig)>)> = vec![
+    let cases: Vec<(&str, Change)> = vec![
         ("low.hidden", Box::new(|c| c.low.hidden = vec![0])),
         ("high.hidden", Box::new(|c| c.high.hidden = vec![100_000, 100_000])),
         ("low.hidden", Box::new(|c| c.low.hidden = vec![8; 40])),
