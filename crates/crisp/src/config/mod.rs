@@ -491,9 +491,11 @@ fn check_widths(name: &str, hidden: &[usize]) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// A learning rate is finite and positive. A large one is not refused: it costs no memory, and a
+/// run it makes diverge stops with an error naming the non-finite loss.
 fn check_rate(name: &str, lr: f64) -> Result<(), ConfigError> {
-    if !lr.is_finite() || lr <= 0.0 || lr > 1.0 {
-        return Err(ConfigError::field(name, format!("a learning rate in (0, 1], got {lr}")));
+    if !lr.is_finite() || lr <= 0.0 {
+        return Err(ConfigError::field(name, format!("a learning rate is finite and positive, got {lr}")));
     }
     Ok(())
 }
