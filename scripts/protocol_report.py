@@ -43,7 +43,8 @@ for folder in sorted(os.listdir(results)) if os.path.isdir(results) else []:
         rec["config"] = run_preset.describe(run_preset.load(os.path.join(path, "config.toml")))
         runs.setdefault((task, preset, method), []).append(rec)
 
-tasks = [t for t in ["maze", "pick"] if t in tasks] + [t for t in tasks if t not in ("maze", "pick")]
+# The benchmark's tasks are listed whether or not any of their runs is done yet.
+tasks = list(PAPER) + [t for t in tasks if t not in PAPER]
 
 
 def mean(task, preset, method, split, key):
@@ -74,7 +75,8 @@ with open(out + ".tmp", "w") as f:
         configs = sorted({r["config"] for (t, _, _), rs in runs.items() if t == task for r in rs})
         epochs = sorted({r["epochs"] for (t, _, _), rs in runs.items() if t == task for r in rs})
         f.write(f"## {task}\n\n")
-        f.write(f"{', '.join(map(str, epochs))} epochs; {'; '.join(configs)}. Mean over the seeds done (the `seeds` columns); `-`: not run yet.\n\n")
+        budget = f"{', '.join(map(str, epochs))} epochs; {'; '.join(configs)}" if epochs else "No run done yet"
+        f.write(f"{budget}. Mean over the seeds done (the `seeds` columns); `-`: not run yet.\n\n")
         f.write("| method | paper | cpu seeds | cpu test ever | cpu test final | cpu train ever | cpu train final | authors seeds | authors test ever | authors test final | authors train ever | **authors train final** |\n")
         f.write("|---|---|---|---|---|---|---|---|---|---|---|---|\n")
         for m in methods:
