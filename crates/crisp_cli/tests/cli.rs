@@ -59,20 +59,29 @@ fn wrong_arguments_and_bad_files_exit_non_zero_with_one_line() {
     assert_one_line_error(&["inspect", &p], 1, "not a valid .npz archive");
 }
 
-#[test]
-fn a_partial_config_changes_its_fields_of_the_task_preset_and_a_bad_one_is_named() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let partial = dir.path().join("partial.toml");
-    std::fs::write(&partial, "eval_episodes = 2\n[high]\nhidden = [16]\n[low]\nhidden = [16]\n").expect("write");
-    let out = dir.path().join("run");
+/// Trains one epoch of small networks (`[high]` and `[low]` of 16 units after `head`, the config
+/// file's first lines) with `args` into `dir/run`, and returns that folder.
+fn train_small(dir: &std::path::Path, head: &str, args: &[&str]) -> std::path::PathBuf {
+    let config = dir.join("small.toml");
+    std::fs::write(&config, format!("{head}[high]\nhidden = [16]\n[low]\nhidden = [16]\n")).expect("write");
+    let out = dir.join("run");
     let run = crisp()
-        .args(["train", "--task", "rope", "--method", "flat", "--epochs", "1", "--no-recording", "--checkpoint-every", "0", "--config"])
-        .arg(&partial)
+        .arg("train")
+        .args(args)
+        .args(["--epochs", "1", "--no-recording", "--checkpoint-every", "0", "--config"])
+        .arg(&config)
         .arg("--out")
         .arg(&out)
         .output()
         .expect("runs");
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    out
+}
+
+#[test]
+fn a_partial_config_changes_its_fields_of_the_task_preset_and_a_bad_one_is_named() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = train_small(dir.path(), "eval_episodes = 2\n", &["--task", "rope", "--method", "flat"]);
     let resolved = std::fs::read_to_string(out.join("config.toml")).expect("resolved config");
     for line in ["name = \"rope\"", "eval_episodes = 2", "psi = 0.005", "reach_budget = 5", "period = 100", "grid_scale = 0.03", "hidden = [16]"] {
         assert!(resolved.contains(line), "{line:?} missing from\n{resolved}");
@@ -109,17 +118,7 @@ fn a_config_file_keeps_its_task_method_and_seed_unless_a_flag_is_given() {
 #[test]
 fn the_authors_preset_trains_and_eval_json_reports_both_rules() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let small = dir.path().join("small.toml");
-    std::fs::write(&small, "version = 2\n[budget]\neval_episodes = 2\n[high]\nhidden = [16]\n[low]\nhidden = [16]\n").expect("write");
-    let out = dir.path().join("run");
-    let run = crisp()
-        .args(["train", "--task", "pick", "--method", "hier", "--preset", "authors", "--epochs", "1", "--no-recording", "--checkpoint-every", "0", "--config"])
-        .arg(&small)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("runs");
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let out = train_small(dir.path(), "version = 2\n[budget]\neval_episodes = 2\n", &["--task", "pick", "--method", "hier", "--preset", "authors"]);
     let resolved = std::fs::read_to_string(out.join("config.toml")).expect("resolved config");
     for line in [
         "success_rule = \"final\"",
