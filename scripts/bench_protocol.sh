@@ -22,6 +22,8 @@ if [ -z "${CRISP_BIN:-}" ]; then
   CRISP_BIN="${CARGO_TARGET_DIR:-target}/release/crisp"
 fi
 run() {
+  # A failed or killed step fails the run: nothing of it is copied, so it reruns next time.
+  set -euo pipefail
   local task=${1%%:*} epochs=${1##*:} preset=$2 method=$3 seed=$4
   local results="docs/results/protocol/$task-$preset/$method-seed$seed" dir="target/bench-protocol/$task-$preset/$method-seed$seed"
   [ -f "$results/eval_test.json" ] && return 0
