@@ -4,8 +4,9 @@
 # final checkpoint scored on the training instances 0..100 and the test instances 100..200 under
 # both success rules, and docs/results/protocol.md written from the runs:
 #   bash scripts/bench_protocol.sh [JOBS]
-# TASKS ("maze:300 pick:500", task:epochs), PRESETS ("cpu authors"), METHODS and SEEDS override
-# the lists; CRISP_BIN uses an already built `crisp` binary. A run whose folder already holds its
+# TASKS ("maze-easy:300 pick-easy:500", task:epochs), PRESETS ("cpu authors"), METHODS and SEEDS override
+# the lists; CRISP_BIN uses an already built `crisp` binary; ROOT (docs/results/protocol) is where
+# the run folders go and REPORT (scripts/protocol_report.py; empty: none) what writes the tables. A run whose folder already holds its
 # eval_test.json is kept, so the command resumes where it stopped. Each run's config.toml,
 # metrics.csv, wall_seconds and eval_{train,test}.json (`crisp eval --json`) land in
 # docs/results/protocol/<task>-<preset>/<method>-seed<k>/; checkpoints stay in
@@ -13,10 +14,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="${1:-2}"
-tasks="${TASKS:-maze:300 pick:500}"
+tasks="${TASKS:-maze-easy:300 pick-easy:500}"
 presets="${PRESETS:-cpu authors}"
 methods="${METHODS:-crisp-irl crisp-bc rpl hier flat dac bc}"
 seeds="${SEEDS:-0 1 2}"
+export ROOT="${ROOT:-docs/results/protocol}"
+report="${REPORT-scripts/protocol_report.py}"
 if [ -z "${CRISP_BIN:-}" ]; then
   cargo build --release -p crisp_cli
   CRISP_BIN="${CARGO_TARGET_DIR:-target}/release/crisp"
@@ -25,7 +28,7 @@ run() {
   # A failed or killed step fails the run: nothing of it is copied, so it reruns next time.
   set -euo pipefail
   local task=${1%%:*} epochs=${1##*:} preset=$2 method=$3 seed=$4
-  local results="docs/results/protocol/$task-$preset/$method-seed$seed" dir="target/bench-protocol/$task-$preset/$method-seed$seed"
+  local results="$ROOT/$task-$preset/$method-seed$seed" dir="target/bench-${ROOT#docs/results/}/$task-$preset/$method-seed$seed"
   [ -f "$results/eval_test.json" ] && return 0
   mkdir -p "$results" "$(dirname "$dir")"
   local start; start=$(date +%s)
@@ -43,6 +46,7 @@ run() {
 }
 export -f run
 export CRISP_BIN
-for t in $tasks; do for p in $presets; do for m in $methods; do for s in $seeds; do echo "$t $p $m $s"; done; done; done; done |
+# Seed outermost: a whole one-seed table lands before the second seed starts.
+for s in $seeds; do for t in $tasks; do for p in $presets; do for m in $methods; do echo "$t $p $m $s"; done; done; done; done |
   xargs -P "$jobs" -n 4 bash -c 'run "$0" "$1" "$2" "$3"'
-python3 scripts/protocol_report.py docs/results/protocol "$jobs"
+if [ -n "$report" ]; then python3 "$report" "$ROOT" "$jobs"; fi

@@ -16,9 +16,11 @@ results, jobs = sys.argv[1], sys.argv[2]
 out = os.path.join(os.path.dirname(results.rstrip("/")), "protocol.md")
 # The paper's final values (docs/paper-settings.md, "Published success rates"; read by eye from
 # the authors' curves, which score on the training instances at the last step).
+# The benchmark runs on the -easy variants (named `maze` and `pick` when it started); the paper's
+# column is the paper's maze and pick.
 PAPER = {
-    "maze": {"crisp-irl": "0.80", "crisp-bc": "0.57", "rpl": "0.51", "hier": "~0", "flat": "~0", "dac": "~0", "bc": "~0"},
-    "pick": {"crisp-irl": "0.93", "crisp-bc": "0.82", "rpl": "0.02", "hier": "0", "flat": "0", "dac": "peak 0.10, then 0", "bc": "0"},
+    "maze-easy": {"crisp-irl": "0.80", "crisp-bc": "0.57", "rpl": "0.51", "hier": "~0", "flat": "~0", "dac": "~0", "bc": "~0"},
+    "pick-easy": {"crisp-irl": "0.93", "crisp-bc": "0.82", "rpl": "0.02", "hier": "0", "flat": "0", "dac": "peak 0.10, then 0", "bc": "0"},
 }
 PRESETS = ["cpu", "authors"]
 COLUMNS = [("test", "success_ever"), ("test", "success_final"), ("train", "success_ever"), ("train", "success_final")]
@@ -68,6 +70,7 @@ with open(out + ".tmp", "w") as f:
     f.write("Each run: `crisp train --task T --method M --seed S --epochs E --preset P`, seeds 0, 1, 2, then `crisp eval --checkpoint RUN --instances train|test --json` on its final checkpoint (deterministic actions, every episode run to `T`, both rules from the same episodes). Per-run folders: `protocol/<task>-<preset>/<method>-seed<k>/` (`config.toml`, `metrics.csv`, `eval_train.json`, `eval_test.json`, `wall_seconds`).\n\n")
     f.write("- **cpu** (ours): success at any step (`ever`), the low level stops a subgoal it reaches, exploration 20 % random and 0.05 Gaussian noise, the BC term a mean, the discriminator on the expert rows' states, the 20-D table-top observation.\n")
     f.write("- **authors** (`--preset authors`, the authors' code, `../paper-settings.md`): success at the last step (`final`) for training and `test_success`, the low level running all `c` steps, no exploration but SAC's own sampling, the BC term summed over its rows, the discriminator on the agent's replay states, the 9-value table-top observation. Networks, batch and budget are the cpu preset's in both.\n")
+    f.write("- **Tasks**: `maze-easy` and `pick-easy`, the tasks with exact motion and full-speed experts, whose demos fill 7-22 % of `T` (named `maze` and `pick` when the first runs were made; their `config.toml` and `eval_*.json` say so). The faithful tasks are in `fidelity.md`.\n")
     f.write("- **Instances**: train = `0..100`, the instances training draws from and the demos were made on (where the authors' evaluator scores); test = `100..200`, held out (the paper's text).\n")
     f.write("- **Rules**: ever = the goal reached at some step; final = the goal held at the episode's last step. **The authors' protocol number is the authors preset, train instances, final**; the paper's column is on that protocol.\n\n")
     for task in tasks:

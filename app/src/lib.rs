@@ -25,9 +25,13 @@ pub mod training;
 
 pub use app::{AppState, Tab, WorkbenchApp};
 
-/// A trained maze primitive (`assets/primitives/maze-crisp-irl.safetensors`, see the README
-/// next to it), so the PIP stepper has a trained primitive from the first start.
-pub const BUNDLED_MAZE_PRIMITIVE: &[u8] = include_bytes!("../../assets/primitives/maze-crisp-irl.safetensors");
+/// A trained `maze-easy` primitive (`assets/primitives/maze-easy-crisp-irl.safetensors`, see the
+/// README next to it), so the PIP stepper has a trained primitive on that task from the first
+/// start. The faithful tasks have none bundled yet: the stepper starts with the hand-made one.
+pub const BUNDLED_PRIMITIVE: &[u8] = include_bytes!("../../assets/primitives/maze-easy-crisp-irl.safetensors");
+
+/// The task [`BUNDLED_PRIMITIVE`] was trained on.
+pub const BUNDLED_PRIMITIVE_TASK: crisp_env::TaskKind = crisp_env::TaskKind::MazeEasy;
 
 /// The history of a finished crisp-irl run (`assets/runs/maze-crisp-irl-seed0.jsonl`), so the
 /// curriculum tab has something to show before any training.

@@ -206,10 +206,10 @@ impl WorkbenchApp {
                 let (p, label) = crisp::primitive::reference(self.state.task);
                 self.pip_set(p, label.to_owned());
             }
-            PrimitiveChoice::Bundled if self.state.task != TaskKind::Maze => {
+            PrimitiveChoice::Bundled if self.state.task != crate::BUNDLED_PRIMITIVE_TASK => {
                 self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task));
             }
-            PrimitiveChoice::Bundled => self.pip_load_policy_bytes("bundled maze primitive", crate::BUNDLED_MAZE_PRIMITIVE),
+            PrimitiveChoice::Bundled => self.pip_load_policy_bytes("bundled maze-easy primitive", crate::BUNDLED_PRIMITIVE),
             PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path) {
                 Ok(p) => {
                     let label = format!("{} ({})", p.label, path.display());

@@ -132,8 +132,10 @@ impl Runs {
         if let Ok(history) = RunHistory::from_jsonl("bundled run", crate::BUNDLED_MAZE_RUN)
             && !history.metrics.is_empty()
         {
-            let run = Run::loaded(String::new(), history);
-            self.list.push(Run { name: format!("example crisp-irl seed 0 ({} epochs)", run.config.budget.epochs), ..run });
+            let mut run = Run::loaded(String::new(), history);
+            // It was trained on the maze with exact motion (assets/runs/README.md).
+            run.config.task.name = crisp_env::TaskKind::MazeEasy;
+            self.list.push(Run { name: format!("example crisp-irl maze-easy seed 0 ({} epochs)", run.config.budget.epochs), ..run });
         }
     }
 }

@@ -36,7 +36,8 @@ fn parsed(h: &mut Harness<'static, WorkbenchApp>, k: usize) -> std::sync::Arc<cr
 
 #[test]
 fn the_pip_stepper_parses_with_the_bundled_primitive_and_steps_through_attempts() {
-    let mut h = harness();
+    // The bundled trained primitive is maze-easy's.
+    let mut h = harness_with(AppState { task: crisp_env::TaskKind::MazeEasy, ..AppState::default() });
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("crisp-irl"), "bundled trained primitive: {}", h.state().pip().primitive_label());
@@ -66,7 +67,7 @@ fn the_pip_stepper_parses_with_the_bundled_primitive_and_steps_through_attempts(
 
 #[test]
 fn two_variants_side_by_side_and_the_straight_line_primitive() {
-    let mut h = harness();
+    let mut h = harness_with(AppState { task: crisp_env::TaskKind::MazeEasy, ..AppState::default() });
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
     h.get_by_label("Compare two variants").click();
@@ -228,6 +229,8 @@ fn a_bad_policy_or_history_file_shows_an_error_and_keeps_the_old_one() {
 fn snapshots_of_the_scene_and_pip_tabs() {
     let mut h = harness();
     h.state_mut().set_show_frame_time(false);
+    // The demo list shows the replay check's progress: snapshot once it is done.
+    step_until(&mut h, Duration::from_mins(2), "the demos' replay check", |app| !app.demos_checking());
     h.run_ok();
     h.snapshot("scene");
     h.get_by_label(Tab::Pip.label()).click();

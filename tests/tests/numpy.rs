@@ -82,10 +82,10 @@ import sys
 import numpy as np
 f = np.load(sys.argv[1])
 obs, act, lengths = f["observations"], f["actions"], f["lengths"]
-assert str(f["task"]) == "maze" and obs.shape[0] == 100 and obs.shape[2] == 124 and act.shape[2] == 4
+assert str(f["task"]) == "maze" and obs.shape[0] == 100 and obs.shape[2] == 126 and act.shape[2] == 4
 # The wall grid is binary, the gripper stays at its fixed height, every demo ends at its goal.
 for i, n in enumerate(lengths):
-    grid = obs[i, : n + 1, 3:]
+    grid = obs[i, : n + 1, 3:124]
     assert set(np.unique(grid)) <= {0.0, 1.0}
     assert np.allclose(obs[i, : n + 1, 2], 0.05)
     final = f["achieved_goals"][i, n]

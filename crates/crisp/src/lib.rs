@@ -28,7 +28,7 @@ pub mod trainer;
 pub mod view;
 
 /// The bundled demos of a task (`assets/demos/<task>.npz`, 100 demos each, made by
-/// `crisp demos`; the kitchen's 28, the paper's count): its file name and bytes, compiled in so a run, a test or the web workbench
+/// `crisp demos`; the kitchen's 28, the paper's count; the `-easy` variants' too): its file name and bytes, compiled in so a run, a test or the web workbench
 /// has data with no file at hand.
 pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8]) {
     use crisp_env::TaskKind;
@@ -39,5 +39,9 @@ pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8])
         TaskKind::Hollow => ("bundled hollow.npz", include_bytes!("../../../assets/demos/hollow.npz")),
         TaskKind::Rope => ("bundled rope.npz", include_bytes!("../../../assets/demos/rope.npz")),
         TaskKind::Kitchen => ("bundled kitchen.npz", include_bytes!("../../../assets/demos/kitchen.npz")),
+        TaskKind::MazeEasy => ("bundled maze-easy.npz", include_bytes!("../../../assets/demos/maze-easy.npz")),
+        TaskKind::PickEasy => ("bundled pick-easy.npz", include_bytes!("../../../assets/demos/pick-easy.npz")),
+        TaskKind::BinEasy => ("bundled bin-easy.npz", include_bytes!("../../../assets/demos/bin-easy.npz")),
+        TaskKind::HollowEasy => ("bundled hollow-easy.npz", include_bytes!("../../../assets/demos/hollow-easy.npz")),
     }
 }

@@ -165,21 +165,30 @@ impl Primitive for TrainedPrimitive {
     }
 }
 
-/// RAPS's maze primitive: move straight toward the subgoal at full speed. Assumes the
-/// observation starts with the gripper position in goal space (true of the maze) and that an
-/// action of 1 moves `step` metres (0.05 in the maze).
+/// RAPS's maze primitive: move straight toward the subgoal. Assumes the observation starts
+/// with the gripper position in goal space (true of the maze) and that an action of 1 moves
+/// `step` metres (0.05 in the maze). On `maze-easy` it goes at full speed (the action that
+/// closes the error in one step, clipped); on the faithful `maze`, whose gripper lags, it is
+/// the expert's proportional controller (`gain` times the error, clipped).
 #[derive(Clone, Copy, Debug)]
 pub struct StraightLine {
     /// Metres per unit action.
     pub step: f32,
     /// Action width (the dimensions past the goal's stay 0).
     pub action_dim: usize,
+    /// Action per metre of error; `None`: `1 / step` (deadbeat).
+    pub gain: Option<f32>,
 }
 
 impl StraightLine {
-    /// The maze's: 0.05 m per unit action, 4-D actions.
+    /// `maze-easy`'s: 0.05 m per unit action, 4-D actions, deadbeat.
     pub const fn maze() -> Self {
-        Self { step: 0.05, action_dim: 4 }
+        Self { step: 0.05, action_dim: 4, gain: None }
+    }
+
+    /// The maze variant's: deadbeat on `maze-easy`, the maze expert's gain on `maze`.
+    pub fn for_task(task: TaskKind) -> Self {
+        if task.is_easy() { Self::maze() } else { Self { gain: crisp_expert::maze::MazeExpertConfig::proportional().gain, ..Self::maze() } }
     }
 }
 
@@ -203,8 +212,9 @@ impl Primitive for crisp_expert::kitchen::KitchenExpert {
 pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>, &'static str) {
     match (task, task.tabletop()) {
         (_, Some(t)) => {
-            let config = crisp_env::tabletop::TabletopConfig::new(t);
-            let expert = crisp_expert::tabletop::TabletopExpert::new(config, crisp_expert::tabletop::TabletopExpertConfig::default());
+            let config = if task.is_easy() { crisp_env::tabletop::TabletopConfig::easy(t) } else { crisp_env::tabletop::TabletopConfig::new(t) };
+            let expert = crisp_expert::tabletop::TabletopExpertConfig::for_task(&config);
+            let expert = crisp_expert::tabletop::TabletopExpert::new(config, expert);
             (std::sync::Arc::new(expert), "scripted expert (pursues the subgoal)")
         }
         (TaskKind::Rope, None) => {
@@ -218,7 +228,7 @@ pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>
             let expert = crisp_expert::kitchen::KitchenExpert::new(kitchen, crisp_expert::kitchen::KitchenExpertConfig::default());
             (std::sync::Arc::new(expert), "scripted expert (drives the microwave and the knob to the subgoal)")
         }
-        _ => (std::sync::Arc::new(StraightLine::maze()), "straight line (RAPS maze primitive)"),
+        _ => (std::sync::Arc::new(StraightLine::for_task(task)), "straight line (RAPS maze primitive)"),
     }
 }
 
@@ -226,7 +236,10 @@ impl Primitive for StraightLine {
     fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
         let mut a = vec![0.0; self.action_dim];
         for (i, (g, x)) in subgoal.iter().zip(observation).enumerate().take(self.action_dim) {
-            a[i] = ((g - x) / self.step).clamp(-1.0, 1.0);
+            a[i] = match self.gain {
+                Some(gain) => (gain * (g - x)).clamp(-1.0, 1.0),
+                None => ((g - x) / self.step).clamp(-1.0, 1.0),
+            };
         }
         a
     }
@@ -253,7 +266,7 @@ mod tests {
         let p = trainer.primitive();
         let bytes = p.to_bytes().expect("bytes");
         let q = TrainedPrimitive::from_bytes("mem", &bytes).expect("read back");
-        let obs: Vec<f32> = (0..124).map(|i| (i as f32 * 0.37).sin()).collect();
+        let obs: Vec<f32> = (0..trainer.env.spec().obs_dim).map(|i| (i as f32 * 0.37).sin()).collect();
         let goal = [0.3, 0.4, 0.42];
         assert_eq!(p.act(&obs, &goal), q.act(&obs, &goal));
         assert_eq!(q.epoch, 0);

@@ -19,7 +19,8 @@ pub enum GridView {
     #[default]
     Absolute,
     /// The grid centred on the gripper ([`crisp_env::maze::egocentric_observation`]): the
-    /// gripper position, then a 21x21 map of the walls around its cell.
+    /// gripper position, then a 21x21 map of the walls around its cell (then the faithful
+    /// maze's velocity).
     Egocentric,
 }
 
@@ -29,7 +30,7 @@ impl GridView {
     pub fn check(self, spec: &EnvSpec) -> Result<(), String> {
         match self {
             GridView::Absolute => Ok(()),
-            GridView::Egocentric if spec.obs_dim == OBS_DIM && spec.grid_dims == (3..OBS_DIM) => Ok(()),
+            GridView::Egocentric if spec.obs_dim >= OBS_DIM && spec.grid_dims == (3..OBS_DIM) => Ok(()),
             GridView::Egocentric => Err(format!("grid_view = \"egocentric\" needs the maze's wall grid, and this task's {}-D observation has none", spec.obs_dim)),
         }
     }
@@ -38,7 +39,7 @@ impl GridView {
     pub fn dim(self, spec: &EnvSpec) -> usize {
         match self {
             GridView::Absolute => spec.obs_dim,
-            GridView::Egocentric => EGO_OBS_DIM,
+            GridView::Egocentric => EGO_OBS_DIM + (spec.obs_dim - OBS_DIM),
         }
     }
 
@@ -74,7 +75,7 @@ pub enum ObservationView {
 }
 
 /// The tasks whose observation the authors' 9 values are taken from.
-const AUTHORS9_TASKS: [&str; 3] = ["pick", "bin", "hollow"];
+const AUTHORS9_TASKS: [&str; 6] = ["pick", "bin", "hollow", "pick-easy", "bin-easy", "hollow-easy"];
 
 /// Length of the authors' table-top observation.
 pub const AUTHORS9_DIM: usize = 9;
@@ -136,7 +137,10 @@ mod tests {
     fn the_egocentric_view_is_the_maze_s_only() {
         let maze = TaskKind::Maze.make().spec().clone();
         assert_eq!(GridView::Egocentric.check(&maze), Ok(()));
-        assert_eq!(GridView::Egocentric.dim(&maze), 3 + 21 * 21);
+        assert_eq!(GridView::Egocentric.dim(&maze), 3 + 21 * 21 + 2, "the velocity follows the map");
+        let easy = TaskKind::MazeEasy.make().spec().clone();
+        assert_eq!(GridView::Egocentric.check(&easy), Ok(()));
+        assert_eq!(GridView::Egocentric.dim(&easy), 3 + 21 * 21);
         let pick = TaskKind::Pick.make().spec().clone();
         let err = GridView::Egocentric.check(&pick).expect_err("pick has no grid");
         assert!(err.contains("egocentric") && err.contains(&format!("{}-D", pick.obs_dim)), "{err}");
@@ -150,9 +154,10 @@ mod tests {
         let (a, b) = (env.reset(3).observation, env.reset(150).observation);
         let both = [a.clone(), b.clone()].concat();
         let viewed = GridView::Egocentric.rows(&both, spec.obs_dim);
-        assert_eq!(viewed.len(), 2 * EGO_OBS_DIM);
-        assert_eq!(&viewed[..EGO_OBS_DIM], egocentric_observation(&a).as_slice());
-        assert_eq!(&viewed[EGO_OBS_DIM..], egocentric_observation(&b).as_slice());
+        let dim = GridView::Egocentric.dim(&spec);
+        assert_eq!(viewed.len(), 2 * dim);
+        assert_eq!(&viewed[..dim], egocentric_observation(&a).as_slice());
+        assert_eq!(&viewed[dim..], egocentric_observation(&b).as_slice());
         assert!(matches!(GridView::Absolute.rows(&both, spec.obs_dim), Cow::Borrowed(_)));
     }
 

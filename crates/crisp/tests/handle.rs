@@ -60,7 +60,7 @@ fn a_threaded_run_pauses_resumes_checkpoints_and_stops() {
     let seen = wait_for(&mut h, "primitive", |e| matches!(e, Event::Primitive(_)));
     let Some(Event::Primitive(p)) = seen.last() else { unreachable!() };
     assert!(p.epoch >= 1, "the shared primitive is the trained one, epoch {}", p.epoch);
-    let a = crisp::pip::Primitive::act(p.as_ref(), &[0.0; 124], &[0.1, 0.1, 0.42]);
+    let a = crisp::pip::Primitive::act(p.as_ref(), &[0.0; 126], &[0.1, 0.1, 0.42]);
     assert_eq!(a.len(), 4);
     h.resume();
     wait_for(&mut h, "resumed", |e| matches!(e, Event::Resumed));

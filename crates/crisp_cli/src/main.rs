@@ -43,7 +43,7 @@ struct Cli {
 enum Command {
     /// Generate expert demonstrations and write them to an .npz demo file.
     Demos {
-        /// The task (maze, pick, bin, hollow, rope, kitchen).
+        /// The task (maze, pick, bin, hollow, rope, kitchen; maze-easy, pick-easy, bin-easy, hollow-easy).
         #[arg(long)]
         task: TaskKind,
         /// How many successful demos to keep.
@@ -65,7 +65,7 @@ enum Command {
     /// metrics (metrics.csv), checkpoints (checkpoints/epoch-N, latest) and a rerun recording
     /// (recording.rrd).
     Train {
-        /// The task (maze, pick, bin, hollow, rope, kitchen); without the flag, the --config
+        /// The task (maze, pick, bin, hollow, rope, kitchen; maze-easy, pick-easy, bin-easy, hollow-easy); without the flag, the --config
         /// file's, else maze.
         #[arg(long)]
         task: Option<TaskKind>,
@@ -136,8 +136,13 @@ enum Command {
         #[arg(long)]
         demos: PathBuf,
         /// A checkpoint directory, or a run directory (its latest checkpoint).
+        #[arg(long, required_unless_present = "hand_made", conflicts_with = "hand_made")]
+        checkpoint: Option<PathBuf>,
+        /// Parse with the task's hand-made primitive (the scripted expert pursuing the subgoal;
+        /// the maze's straight line) and the task's default PIP settings, instead of a
+        /// checkpoint's learned primitive. The task is the demo file's.
         #[arg(long)]
-        checkpoint: PathBuf,
+        hand_made: bool,
         /// paper, authors or window:K (default: the run's own).
         #[arg(long)]
         variant: Option<crisp::pip::PipVariant>,
@@ -234,7 +239,7 @@ fn run(command: Command) -> Result<()> {
             train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
         }
         Command::Eval { checkpoint, instances, episodes, redraw_goals, json } => eval(&checkpoint, &instances, episodes, redraw_goals, json),
-        Command::Parse { demos, checkpoint, variant, attempts, rrd } => parse(&demos, &checkpoint, variant, attempts, rrd.as_deref()),
+        Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd } => parse(&demos, checkpoint.as_deref(), variant, attempts, rrd.as_deref()),
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
     }
 }
@@ -300,6 +305,10 @@ fn inspect(file: &std::path::Path, per_episode: bool) -> Result<()> {
         total
     );
     out!("dims        observation {} / goal {} / action {}", demos.obs_dim, demos.goal_dim, demos.action_dim);
+    let spec = env.spec();
+    for line in crisp_expert::LengthReport::of(&demos, spec.max_episode_steps, spec.low_level_horizon).lines() {
+        out!("{line}");
+    }
     let progress = bar(demos.episodes.len() as u64, "replay");
     let mut ok = 0;
     let mut worst_error = 0.0f32;
@@ -598,20 +607,39 @@ fn export_primitive(checkpoint: &Path, out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn parse(demos_path: &std::path::Path, checkpoint: &std::path::Path, variant: Option<crisp::pip::PipVariant>, attempts: bool, rrd: Option<&std::path::Path>) -> Result<()> {
-    let dir = crisp::checkpoint::resolve(checkpoint)?;
-    let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
-    let env = trainer.config().task.name.make();
-    let demos = DemoSet::load(demos_path, Some(env.spec()))?;
-    let mut pip = trainer.config().pip.parser(crisp::method::Parsing::Pip);
-    if let Some(v) = variant {
-        pip.variant = v;
-    }
-    let progress = bar(1, "parse");
-    let parsed = trainer.parse(&demos.episodes, &pip)?;
-    progress.finish_and_clear();
+/// `crisp parse`: with a checkpoint's primitive, or (`checkpoint` = None) the hand-made one of
+/// the demo file's task.
+fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, variant: Option<crisp::pip::PipVariant>, attempts: bool, rrd: Option<&std::path::Path>) -> Result<()> {
+    let (task, pip, parsed_with, demos, parsed) = if let Some(checkpoint) = checkpoint {
+        let dir = crisp::checkpoint::resolve(checkpoint)?;
+        let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
+        let task = trainer.config().task.name;
+        let demos = DemoSet::load(demos_path, Some(task.make().spec()))?;
+        let mut pip = trainer.config().pip.parser(crisp::method::Parsing::Pip);
+        if let Some(v) = variant {
+            pip.variant = v;
+        }
+        let progress = bar(1, "parse");
+        let parsed = trainer.parse(&demos.episodes, &pip)?;
+        progress.finish_and_clear();
+        (task, pip, format!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch()), demos, parsed)
+    } else {
+        let task: TaskKind = DemoSet::load(demos_path, None)?.task.parse().with_context(|| format!("{}", demos_path.display()))?;
+        let demos = DemoSet::load(demos_path, Some(task.make().spec()))?;
+        let mut pip = crisp::config::TrainConfig::default().with_task(task).pip.parser(crisp::method::Parsing::Pip);
+        if let Some(v) = variant {
+            pip.variant = v;
+        }
+        let (primitive, label) = crisp::primitive::reference(task);
+        let progress = bar(1, "parse");
+        let make = move || task.make();
+        let parsed = crisp::pip::parse_all(&demos.episodes, &make, primitive.as_ref(), &pip)?;
+        progress.finish_and_clear();
+        (task, pip, format!("primitive   hand-made: {label}"), demos, parsed)
+    };
+    let env = task.make();
     let stats = crisp::pip::stats(&demos.episodes, &parsed, &env.spec().subgoal_metric);
-    out!("checkpoint  {} ({} at epoch {})", dir.display(), trainer.config().method, trainer.epoch());
+    out!("{parsed_with}");
     out!("demos       {} ({} episodes)", demos_path.display(), demos.episodes.len());
     out!("variant     {} (reach budget {} steps)", pip.variant, pip.reach_budget);
     out!("segments    {:.2} per demo, mean subgoal distance {:.3}", stats.segments_per_demo, stats.mean_subgoal_distance);

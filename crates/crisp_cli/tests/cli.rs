@@ -24,7 +24,7 @@ fn demos_then_inspect() {
     let text = String::from_utf8_lossy(&inspect.stdout);
     assert!(inspect.status.success(), "{text}");
     assert!(text.contains("episodes    8"), "{text}");
-    assert!(text.contains("observation 124 / goal 3 / action 4"), "{text}");
+    assert!(text.contains("observation 126 / goal 3 / action 4"), "{text}");
     assert!(text.contains("replay      8/8 reach the goal"), "{text}");
     assert_eq!(text.matches(" success ").count(), 8, "{text}");
 }

@@ -22,6 +22,7 @@
 mod env;
 pub mod kitchen;
 pub mod maze;
+pub mod motion;
 pub mod rope;
 mod scene;
 pub mod tabletop;

@@ -5,13 +5,20 @@ use std::str::FromStr;
 
 use crate::Env;
 use crate::kitchen::KitchenEnv;
-use crate::maze::MazeEnv;
+use crate::maze::{MazeConfig, MazeEnv};
 use crate::rope::RopeEnv;
-use crate::tabletop::{TabletopEnv, TabletopTask};
+use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 
-/// The tasks this crate provides.
+/// The tasks this crate provides: the paper's six, and the `-easy` variants of the four
+/// gripper tasks.
+///
+/// The paper's names are the faithful tasks: a gripper that tracks its command with lag
+/// ([`crate::motion::Motion::Tracking`]) and experts that are proportional controllers, so
+/// that demos fill most of the horizon, as the authors' do. The `-easy` variants are the
+/// earlier tasks, kept with their demos: the gripper moves exactly `0.05 * a` per step and
+/// the experts go at full speed until they land, so demos fill 7-22 % of the horizon.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum TaskKind {
     /// Four-room maze navigation (appendix "Maze navigation task").
     Maze,
@@ -25,11 +32,33 @@ pub enum TaskKind {
     Rope,
     /// Kitchen: open the microwave and turn the bottom burner knob.
     Kitchen,
+    /// The maze with exact motion and a full-speed expert.
+    MazeEasy,
+    /// Pick and place with exact motion and a full-speed expert.
+    PickEasy,
+    /// Bin with exact motion and a full-speed expert.
+    BinEasy,
+    /// Hollow with exact motion and a full-speed expert.
+    HollowEasy,
 }
 
 impl TaskKind {
-    /// All tasks.
-    pub const ALL: [TaskKind; 6] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope, TaskKind::Kitchen];
+    /// All tasks: the paper's six, then the `-easy` variants.
+    pub const ALL: [TaskKind; 10] = [
+        TaskKind::Maze,
+        TaskKind::Pick,
+        TaskKind::Bin,
+        TaskKind::Hollow,
+        TaskKind::Rope,
+        TaskKind::Kitchen,
+        TaskKind::MazeEasy,
+        TaskKind::PickEasy,
+        TaskKind::BinEasy,
+        TaskKind::HollowEasy,
+    ];
+
+    /// The paper's six tasks.
+    pub const PAPER: [TaskKind; 6] = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope, TaskKind::Kitchen];
 
     /// The name used on the command line and in demo files.
     pub fn name(self) -> &'static str {
@@ -40,26 +69,55 @@ impl TaskKind {
             TaskKind::Hollow => "hollow",
             TaskKind::Rope => "rope",
             TaskKind::Kitchen => "kitchen",
+            TaskKind::MazeEasy => "maze-easy",
+            TaskKind::PickEasy => "pick-easy",
+            TaskKind::BinEasy => "bin-easy",
+            TaskKind::HollowEasy => "hollow-easy",
         }
+    }
+
+    /// The paper's task this is a variant of (itself for the paper's six): the settings of
+    /// paper-settings.md (`c`, `T`, `psi`, thresholds) are the paper task's.
+    #[must_use]
+    pub fn paper_task(self) -> TaskKind {
+        match self {
+            TaskKind::MazeEasy => TaskKind::Maze,
+            TaskKind::PickEasy => TaskKind::Pick,
+            TaskKind::BinEasy => TaskKind::Bin,
+            TaskKind::HollowEasy => TaskKind::Hollow,
+            other => other,
+        }
+    }
+
+    /// Whether this is an `-easy` variant.
+    pub fn is_easy(self) -> bool {
+        self != self.paper_task()
+    }
+
+    /// Whether this is a maze (faithful or easy).
+    pub fn is_maze(self) -> bool {
+        self.paper_task() == TaskKind::Maze
     }
 
     /// A fresh environment of this task with its default configuration.
     pub fn make(self) -> Box<dyn Env> {
         match (self, self.tabletop()) {
+            (_, Some(task)) if self.is_easy() => Box::new(TabletopEnv::with_config(TabletopConfig::easy(task))),
             (_, Some(task)) => Box::new(TabletopEnv::new(task)),
             (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
             (TaskKind::Kitchen, None) => Box::new(KitchenEnv::new()),
+            (TaskKind::MazeEasy, None) => Box::new(MazeEnv::with_config(MazeConfig::easy())),
             _ => Box::new(MazeEnv::new()),
         }
     }
 
-    /// The table-top task this is, if it is one.
+    /// The table-top task this is, if it is one (faithful or easy).
     pub fn tabletop(self) -> Option<TabletopTask> {
-        match self {
-            TaskKind::Maze | TaskKind::Rope | TaskKind::Kitchen => None,
+        match self.paper_task() {
             TaskKind::Pick => Some(TabletopTask::Pick),
             TaskKind::Bin => Some(TabletopTask::Bin),
             TaskKind::Hollow => Some(TabletopTask::Hollow),
+            _ => None,
         }
     }
 }
@@ -72,7 +130,7 @@ impl fmt::Display for TaskKind {
 
 /// A task name that is not one of [`TaskKind::ALL`].
 #[derive(Debug, thiserror::Error)]
-#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen)")]
+#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen, maze-easy, pick-easy, bin-easy, hollow-easy)")]
 pub struct UnknownTask(pub String);
 
 impl FromStr for TaskKind {

@@ -82,6 +82,93 @@ impl Episode {
     pub fn is_empty(&self) -> bool {
         self.actions.is_empty()
     }
+
+    /// The active length: the number of steps up to and including the last one that moves
+    /// something by more than `threshold` metres (2 mm in docs/results/fidelity.md), where a
+    /// step's motion is the larger of the achieved goal's change and the change of the first
+    /// three observation values (the gripper's position on the gripper tasks). A demo that
+    /// holds still after reaching the goal is shorter than its [`Episode::len`].
+    pub fn active_length(&self, threshold: f32) -> usize {
+        let change = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt();
+        (1..self.observations.len())
+            .rev()
+            .find(|&t| {
+                let gripper = change(&self.observations[t][..3.min(self.observations[t].len())], &self.observations[t - 1]);
+                gripper.max(change(&self.achieved_goals[t], &self.achieved_goals[t - 1])) > threshold
+            })
+            .unwrap_or(0)
+    }
+}
+
+/// How long the demos of a set are: [`Episode::len`] and [`Episode::active_length`] at 2 mm,
+/// and the active length in windows of the task's `c` (`low_level_horizon`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LengthReport {
+    /// Steps recorded per demo, sorted.
+    pub steps: Vec<usize>,
+    /// Active lengths at 2 mm, sorted.
+    pub active: Vec<usize>,
+    /// The task's horizon `T`.
+    pub horizon: usize,
+    /// The task's `c`.
+    pub window: usize,
+}
+
+/// The motion threshold of [`LengthReport`] (2 mm).
+pub const MOTION_THRESHOLD: f32 = 0.002;
+
+impl LengthReport {
+    /// The report of `demos` for a task of horizon `horizon` and `c` = `window`.
+    pub fn of(demos: &DemoSet, horizon: usize, window: usize) -> Self {
+        let mut steps: Vec<usize> = demos.episodes.iter().map(Episode::len).collect();
+        let mut active: Vec<usize> = demos.episodes.iter().map(|e| e.active_length(MOTION_THRESHOLD)).collect();
+        steps.sort_unstable();
+        active.sort_unstable();
+        Self { steps, active, horizon, window: window.max(1) }
+    }
+
+    /// The value at fraction `q` (0 = min, 0.5 = median, 1 = max) of sorted `values`.
+    pub fn quantile(values: &[usize], q: f64) -> usize {
+        if values.is_empty() {
+            return 0;
+        }
+        values[((values.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize]
+    }
+
+    /// The median active length as a fraction of the horizon.
+    pub fn median_fill(&self) -> f64 {
+        Self::quantile(&self.active, 0.5) as f64 / self.horizon.max(1) as f64
+    }
+
+    /// The fewest windows of `c` any demo's active length spans.
+    pub fn min_windows(&self) -> f64 {
+        Self::quantile(&self.active, 0.0) as f64 / self.window as f64
+    }
+
+    /// One line per measure, as `crisp inspect` prints them.
+    pub fn lines(&self) -> Vec<String> {
+        let q = |v: &[usize]| {
+            format!(
+                "min {} / p10 {} / median {} / p90 {} / max {}",
+                Self::quantile(v, 0.0),
+                Self::quantile(v, 0.1),
+                Self::quantile(v, 0.5),
+                Self::quantile(v, 0.9),
+                Self::quantile(v, 1.0)
+            )
+        };
+        vec![
+            format!("steps       {}  (T = {})", q(&self.steps), self.horizon),
+            format!("active      {}  (up to the last motion above 2 mm)", q(&self.active)),
+            format!(
+                "fill        median {:.0} % of T; {:.1} to {:.1} windows of c = {}",
+                100.0 * self.median_fill(),
+                self.min_windows(),
+                Self::quantile(&self.active, 1.0) as f64 / self.window as f64,
+                self.window
+            ),
+        ]
+    }
 }
 
 /// A set of demonstrations of one task.

@@ -15,9 +15,10 @@ pub mod rope;
 pub mod rrt;
 pub mod tabletop;
 
-use crisp_env::tabletop::TabletopEnv;
-use crisp_env::{Env, EnvError, TaskKind, maze::MazeEnv};
-pub use demo::{DemoError, DemoErrorKind, DemoSet, Episode, FORMAT_VERSION, write_atomically};
+use crisp_env::maze::{MazeConfig, MazeEnv};
+use crisp_env::tabletop::{TabletopConfig, TabletopEnv};
+use crisp_env::{Env, EnvError, TaskKind};
+pub use demo::{DemoError, DemoErrorKind, DemoSet, Episode, FORMAT_VERSION, LengthReport, MOTION_THRESHOLD, write_atomically};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -61,10 +62,10 @@ pub struct Generated {
 
 /// The name of a task's demo generator, as recorded in demo files.
 pub fn generator_name(task: TaskKind) -> &'static str {
-    match task {
-        TaskKind::Maze => "rrt",
-        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow | TaskKind::Kitchen => "scripted",
+    match task.paper_task() {
         TaskKind::Rope => "poke",
+        TaskKind::Maze => "rrt",
+        _ => "scripted",
     }
 }
 
@@ -92,13 +93,16 @@ pub fn attempt_over(task: TaskKind, seed: u64, k: u64, instances: usize) -> Resu
     rng.set_stream(k);
     let layout = instance_of(k, instances);
     match task {
-        TaskKind::Maze => {
-            let mut env = MazeEnv::new();
-            maze::demo(&mut env, layout, &maze::MazeExpertConfig::default(), &mut rng).map(|(e, _)| e)
+        TaskKind::Maze | TaskKind::MazeEasy => {
+            let mut env = MazeEnv::with_config(if task.is_easy() { MazeConfig::easy() } else { MazeConfig::default() });
+            let expert = maze::MazeExpertConfig::for_task(env.config());
+            maze::demo(&mut env, layout, &expert, &mut rng).map(|(e, _)| e)
         }
-        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow => {
-            let mut env = TabletopEnv::new(task.tabletop().expect("a table-top task"));
-            tabletop::demo(&mut env, layout, &tabletop::TabletopExpertConfig::default(), &mut rng)
+        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow | TaskKind::PickEasy | TaskKind::BinEasy | TaskKind::HollowEasy => {
+            let table = task.tabletop().expect("a table-top task");
+            let mut env = TabletopEnv::with_config(if task.is_easy() { TabletopConfig::easy(table) } else { TabletopConfig::new(table) });
+            let expert = tabletop::TabletopExpertConfig::for_task(env.config());
+            tabletop::demo(&mut env, layout, &expert, &mut rng)
         }
         TaskKind::Rope => rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default()),
         TaskKind::Kitchen => kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), layout, &kitchen::KitchenExpertConfig::default(), &mut rng),
@@ -183,6 +187,30 @@ pub fn rollout(
         let action = act(&obs);
         obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
         episode.record(action, &obs);
+    }
+}
+
+/// Steps `env` from `first` with `act` for exactly `horizon` actions, the expert holding or
+/// refining once there: the demo succeeds when its last state is within the goal threshold
+/// (the authors' experts and scoring).
+pub fn rollout_to_horizon(
+    env: &mut dyn Env,
+    instance: u64,
+    first: crisp_env::Observation,
+    horizon: usize,
+    mut act: impl FnMut(&crisp_env::Observation) -> Vec<f32>,
+) -> Result<Episode, DemoFailure> {
+    let mut episode = Episode::starting_at(instance, &first);
+    let mut obs = first;
+    for _ in 0..horizon {
+        let action = act(&obs);
+        obs = env.step(&action).map_err(|e| DemoFailure::Env(e.to_string()))?.obs;
+        episode.record(action, &obs);
+    }
+    if env.is_success(&obs.achieved_goal, &obs.desired_goal) {
+        Ok(episode)
+    } else {
+        Err(DemoFailure::MissedGoal { distance: env.distance_to_goal(&obs.achieved_goal, &obs.desired_goal) })
     }
 }
 

@@ -1,5 +1,16 @@
 //! The maze expert: an RRT path from the start to the goal, followed by really stepping the
 //! task (appendix "Generating expert demonstrations", maze navigation).
+//!
+//! Two followers ([`MazeExpertConfig::gain`]):
+//! - the faithful `maze`'s, as the authors' expert: the path cut into `waypoints` equal pieces,
+//!   each end approached by a proportional controller (about 6x the error in metres, clipped)
+//!   until within `waypoint_tolerance`, so each waypoint is reached with decaying steps; at the
+//!   goal it holds until the horizon `T`, and the demo succeeds when its last step is within
+//!   the threshold. A fixed number of waypoints (rather than a fixed spacing) makes the time a
+//!   demo takes grow only with the logarithm of its path's length, so short and long paths
+//!   alike fill most of the horizon (docs/results/fidelity.md).
+//! - `maze-easy`'s: the path covered at constant speed, one point of it per step, ending when
+//!   the path is covered.
 
 use crisp_env::Env;
 use crisp_env::maze::{GRID, MazeEnv, distance_to_goal};
@@ -15,13 +26,39 @@ pub struct MazeExpertConfig {
     /// The planner.
     pub rrt: RrtConfig,
     /// Path length covered per step, as a fraction of the action scale (0.96: the action stays
-    /// just inside `[-1, 1]` so it is never clipped).
+    /// just inside `[-1, 1]` so it is never clipped). `maze-easy` only.
     pub speed: f32,
+    /// The action per metre of error toward the current waypoint, clipped to `[-1, 1]`: 6 for
+    /// `maze` (the authors' experts' gain, docs/results/fidelity.md); `None` for `maze-easy`
+    /// (constant speed along the path).
+    pub gain: Option<f32>,
+    /// How many equal pieces the path is cut into (10: our choice, measured to give demos
+    /// that fill 60-100 % of the horizon, docs/results/fidelity.md).
+    pub waypoints: usize,
+    /// A waypoint counts as reached within this distance (m; 0.002, measured as `waypoints`).
+    pub waypoint_tolerance: f32,
 }
 
 impl Default for MazeExpertConfig {
+    /// `maze-easy`'s expert (constant speed).
     fn default() -> Self {
-        Self { rrt: RrtConfig::default(), speed: 0.96 }
+        Self { rrt: RrtConfig::default(), speed: 0.96, gain: None, waypoints: 10, waypoint_tolerance: 0.002 }
+    }
+}
+
+impl MazeExpertConfig {
+    /// The faithful maze's expert: waypoints followed with gain 6, on a path planned 0.025 m
+    /// clear of the walls (0.01 for `maze-easy`): the chords between waypoints cut the path's
+    /// bends, and a gripper that touches a wall stops there. With 0.02, 5 of the first 100
+    /// instances got stuck at a wall corner; with 0.025, 1 (docs/results/fidelity.md).
+    pub fn proportional() -> Self {
+        Self { rrt: RrtConfig { clearance_margin: 0.025, ..RrtConfig::default() }, gain: Some(6.0), ..Self::default() }
+    }
+
+    /// The expert of a maze configuration: proportional on `maze`, constant speed on
+    /// `maze-easy`.
+    pub fn for_task(maze: &crisp_env::maze::MazeConfig) -> Self {
+        if maze.easy { Self::default() } else { Self::proportional() }
     }
 }
 
@@ -40,6 +77,9 @@ pub fn demo(env: &mut MazeEnv, layout: u64, config: &MazeExpertConfig, rng: &mut
     let start = [first.achieved_goal[0], first.achieved_goal[1]];
     let goal = [first.desired_goal[0], first.desired_goal[1]];
     let path = rrt::plan(&checker(env, config.rrt.clearance_margin), start, goal, &config.rrt, rng).map_err(|e| DemoFailure::Planner(e.to_string()))?;
+    if let Some(gain) = config.gain {
+        return follow_waypoints(env, layout, first, &path, gain, config).map(|e| (e, path));
+    }
     let scale = env.config().action_scale;
     let step_len = config.speed * scale;
     let total = path_length(&path);
@@ -64,4 +104,24 @@ pub fn demo(env: &mut MazeEnv, layout: u64, config: &MazeExpertConfig, rng: &mut
         return Err(DemoFailure::MissedGoal { distance });
     }
     Ok((episode, path))
+}
+
+/// The faithful follower: `waypoints` equal pieces of `path`, each end approached with
+/// `a = clip(gain * (waypoint - p))` until within `waypoint_tolerance`, then the goal held to
+/// the horizon.
+fn follow_waypoints(env: &mut MazeEnv, layout: u64, first: crisp_env::Observation, path: &[[f32; 2]], gain: f32, config: &MazeExpertConfig) -> Result<Episode, DemoFailure> {
+    let total = path_length(path);
+    let pieces = config.waypoints.max(1);
+    let waypoints: Vec<[f32; 2]> = (1..=pieces).map(|k| point_at(path, total * k as f32 / pieces as f32)).collect();
+    let mut next = 0usize;
+    let horizon = env.spec().max_episode_steps;
+    crate::rollout_to_horizon(env, layout, first, horizon, |obs| {
+        let p = &obs.achieved_goal;
+        let off = |w: [f32; 2]| (w[0] - p[0]).hypot(w[1] - p[1]);
+        while next + 1 < waypoints.len() && off(waypoints[next]) < config.waypoint_tolerance {
+            next += 1;
+        }
+        let w = waypoints[next];
+        vec![(gain * (w[0] - p[0])).clamp(-1.0, 1.0), (gain * (w[1] - p[1])).clamp(-1.0, 1.0), 0.0, 0.0]
+    })
 }

@@ -5,6 +5,15 @@
 //!
 //! The expert reads only the observation (it is a state-feedback controller with no memory), so
 //! it recovers by itself when a grasp slips: it simply approaches again.
+//!
+//! Two controllers ([`TabletopExpertConfig::gain`]):
+//! - the faithful tasks': proportional, as the authors' experts are: the action is about 6x
+//!   the error in metres, clipped to the action box, so the command shrinks by about 0.8 per
+//!   step on the lagging gripper and each phase ends in decaying steps. The demo runs to the
+//!   horizon `T`, the expert holding or refining at the goal, and succeeds when the last step
+//!   is within the threshold.
+//! - the `-easy` tasks': deadbeat, the action that would close the error in one step at full
+//!   speed; the demo ends at the first step within the threshold.
 
 use crisp_env::Env;
 use crisp_env::tabletop::{Fixture, TabletopConfig, TabletopEnv, TabletopState, TabletopTask};
@@ -35,11 +44,42 @@ pub struct TabletopExpertConfig {
     pub speed: f32,
     /// See `speed`.
     pub speed_min: f32,
+    /// The action per metre of error, clipped to `speed`: 6 for the faithful tasks (the
+    /// authors' experts, REFERENCE facts in docs/results/fidelity.md); `None` for the `-easy`
+    /// tasks: the error over the action scale (deadbeat at full speed).
+    pub gain: Option<f32>,
+    /// Whether the demo runs to the horizon (faithful) or ends at the first success (`-easy`).
+    pub to_horizon: bool,
 }
 
 impl Default for TabletopExpertConfig {
+    /// The `-easy` tasks' expert (deadbeat).
     fn default() -> Self {
-        Self { approach_height: 0.08, align: 0.006, grasp_tolerance: 0.004, held_slack: 0.004, held_offset: 0.015, carry_clearance: 0.025, speed: 1.0, speed_min: 0.8 }
+        Self {
+            approach_height: 0.08,
+            align: 0.006,
+            grasp_tolerance: 0.004,
+            held_slack: 0.004,
+            held_offset: 0.015,
+            carry_clearance: 0.025,
+            speed: 1.0,
+            speed_min: 0.8,
+            gain: None,
+            to_horizon: false,
+        }
+    }
+}
+
+impl TabletopExpertConfig {
+    /// The faithful tasks' expert: proportional with gain 6, run to the horizon.
+    pub fn proportional() -> Self {
+        Self { gain: Some(6.0), to_horizon: true, ..Self::default() }
+    }
+
+    /// The expert of a task configuration: proportional on the faithful tasks, deadbeat on the
+    /// `-easy` ones.
+    pub fn for_task(task: &TabletopConfig) -> Self {
+        if task.easy { Self::default() } else { Self::proportional() }
     }
 }
 
@@ -89,7 +129,12 @@ impl TabletopExpert {
         let xy = |a: [f32; 3], b: [f32; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
         let toward = |target: [f32; 3], fingers: f32| {
             let limit = c.speed;
-            let d = (0..3).map(|i| ((target[i] - g[i]) / self.task.action_scale).clamp(-limit, limit)).collect::<Vec<_>>();
+            let d = (0..3)
+                .map(|i| match c.gain {
+                    Some(gain) => (gain * (target[i] - g[i])).clamp(-limit, limit),
+                    None => ((target[i] - g[i]) / self.task.action_scale).clamp(-limit, limit),
+                })
+                .collect::<Vec<_>>();
             [d[0], d[1], d[2], fingers]
         };
         let goal = [goal[0], goal[1], goal[2]];
@@ -109,7 +154,10 @@ impl TabletopExpert {
                         let target = if o[2] < carry_z - 0.01 { [o[0], o[1], carry_z] } else { [goal[0], goal[1], z] };
                         toward(grip_for(target), CLOSE)
                     } else if o[2] > release_z {
-                        toward(grip_for([goal[0], goal[1], release_z]), CLOSE)
+                        // The proportional expert aims 1 cm lower, or it would only approach the
+                        // release height and never cross it.
+                        let aim = if c.gain.is_some() { release_z - 0.01 } else { release_z };
+                        toward(grip_for([goal[0], goal[1], aim]), CLOSE)
                     } else {
                         toward(g, OPEN)
                     }
@@ -117,7 +165,12 @@ impl TabletopExpert {
             };
         }
         if self.at_fixture(goal) && xy(o, goal) < 0.02 {
-            // Released over the goal: open and back off upwards.
+            // Released over the goal: open and back off upwards (the proportional expert to a
+            // hover height, where it holds).
+            if c.gain.is_some() {
+                let (top, _, _) = self.release_plan();
+                return toward([g[0], g[1], top + c.approach_height + self.task.gripper.min_height()], OPEN);
+            }
             return toward([g[0], g[1], g[2] + self.task.action_scale], OPEN);
         }
         let offset = xy(g, o);
@@ -153,13 +206,15 @@ impl TabletopExpert {
     }
 }
 
-/// Runs the expert on instance `instance` of `env` until success or the task's horizon, with
-/// its speed and approach height drawn from `rng`.
+/// Runs the expert on instance `instance` of `env` with its speed and approach height drawn
+/// from `rng`: until success or the task's horizon (`-easy`), or to the horizon, succeeding at
+/// its last step (`to_horizon`).
 pub fn demo(env: &mut TabletopEnv, instance: u64, config: &TabletopExpertConfig, rng: &mut impl Rng) -> Result<Episode, DemoFailure> {
     let expert = TabletopExpert::drawn(env.config().clone(), config, rng);
     let first = env.reset(instance);
     let budget = env.spec().max_episode_steps;
-    crate::rollout(env, instance, first, budget, |obs| expert.act(&obs.observation, &obs.desired_goal).to_vec())
+    let act = |obs: &crisp_env::Observation| expert.act(&obs.observation, &obs.desired_goal).to_vec();
+    if config.to_horizon { crate::rollout_to_horizon(env, instance, first, budget, act) } else { crate::rollout(env, instance, first, budget, act) }
 }
 
 #[cfg(test)]

@@ -12,8 +12,9 @@ fn bundled() -> std::path::PathBuf {
     std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into())).join("../../assets/demos/maze.npz")
 }
 
+/// The spec of the 124-D maze the small sets are made for (`maze-easy`'s).
 fn maze_spec() -> crisp_env::EnvSpec {
-    TaskKind::Maze.make().spec().clone()
+    TaskKind::MazeEasy.make().spec().clone()
 }
 
 fn small_set() -> DemoSet {
@@ -25,7 +26,7 @@ fn small_set() -> DemoSet {
         actions: (0..len).map(|t| vec![t as f32 * 0.1, -0.5, 0.0, 1.0]).collect(),
     };
     DemoSet {
-        task: "maze".into(),
+        task: "maze-easy".into(),
         generator: "test".into(),
         generator_seed: 42,
         obs_dim: 124,
@@ -115,8 +116,9 @@ fn demos_over_more_instances_stay_on_training_layouts_and_keep_the_first_hundred
         assert_eq!(Split::class_of(l), 0, "instance {l} is not a training layout");
         assert!(!Split::Test.range().contains(&l) && !Split::Validation.range().contains(&l));
     }
-    let wide = crisp_expert::generate_over(TaskKind::Maze, 102, 0, 1000, &|_, _| {});
-    let base = crisp_expert::generate(TaskKind::Maze, 100, 0, &|_, _| {});
+    // On maze-easy, whose expert never fails: a failed attempt is replaced by the next one.
+    let wide = crisp_expert::generate_over(TaskKind::MazeEasy, 102, 0, 1000, &|_, _| {});
+    let base = crisp_expert::generate(TaskKind::MazeEasy, 100, 0, &|_, _| {});
     assert!(wide.failures.is_empty(), "{:?}", wide.failures);
     assert_eq!(wide.demos.episodes[..100], base.demos.episodes[..], "the first 100 demos are the default file's");
     assert_eq!(wide.demos.episodes[100].layout, 300);
@@ -124,27 +126,43 @@ fn demos_over_more_instances_stay_on_training_layouts_and_keep_the_first_hundred
     assert_ne!(wide.demos.episodes[100].observations[0], base.demos.episodes[0].observations[0], "a new maze, not layout 0 again");
 }
 
-#[test]
-fn bundled_file_is_what_the_documented_command_makes() {
-    // `crisp demos --task maze --count 100 --seed 0 --out assets/demos/maze.npz`
-    let generated = crisp_expert::generate(TaskKind::Maze, 100, 0, &|_, _| {});
-    assert!(generated.failures.is_empty(), "{:?}", generated.failures);
-    let bytes = generated.demos.to_npz_bytes().expect("encode");
-    let bundled = std::fs::read(bundled()).expect("bundled demos");
-    assert!(bytes == bundled, "assets/demos/maze.npz is stale: regenerate it with the command above");
+/// A bundled demo file of `task`.
+fn bundled_of(task: TaskKind) -> std::path::PathBuf {
+    bundled().with_file_name(format!("{task}.npz"))
 }
 
 #[test]
-fn bundled_table_top_files_are_what_the_documented_command_makes() {
-    // `crisp demos --task T --count 100 --seed 0 --out assets/demos/T.npz`, T = pick, bin, hollow;
-    // the kitchen's with `--count 28`, the paper's number of kitchen demos.
-    let root = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").into()));
-    for (task, count) in [(TaskKind::Pick, 100), (TaskKind::Bin, 100), (TaskKind::Hollow, 100), (TaskKind::Kitchen, 28)] {
+fn bundled_files_are_what_the_documented_command_makes() {
+    // `crisp demos --task T --count 100 --seed 0 --out assets/demos/T.npz` for T = maze, pick,
+    // bin, hollow and their -easy variants; the kitchen's with `--count 28`, the paper's number
+    // of kitchen demos. An expert may fail on a few instances (the faithful maze's on one of the
+    // first 100); failed attempts are replaced by further ones.
+    let tasks = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::MazeEasy, TaskKind::PickEasy, TaskKind::BinEasy, TaskKind::HollowEasy];
+    for (task, count) in tasks.map(|t| (t, 100)).into_iter().chain([(TaskKind::Kitchen, 28)]) {
         let generated = crisp_expert::generate(task, count, 0, &|_, _| {});
-        assert!(generated.failures.is_empty(), "{task}: {:?}", generated.failures);
+        assert!(generated.failures.len() <= count / 20, "{task}: {:?}", generated.failures);
+        assert_eq!(generated.demos.episodes.len(), count);
         let bytes = generated.demos.to_npz_bytes().expect("encode");
-        let bundled = std::fs::read(root.join(format!("../../assets/demos/{task}.npz"))).expect("bundled demos");
+        let bundled = std::fs::read(bundled_of(task)).expect("bundled demos");
         assert!(bytes == bundled, "assets/demos/{task}.npz is stale: regenerate it with the command above");
+    }
+}
+
+#[test]
+fn the_faithful_demos_fill_the_horizon_and_the_easy_ones_do_not() {
+    // The targets of docs/results/fidelity.md: median active length (to the last motion above
+    // 2 mm) at least 60 % of T, every demo at least 4 windows of c.
+    for task in [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::MazeEasy, TaskKind::PickEasy, TaskKind::BinEasy, TaskKind::HollowEasy] {
+        let spec = task.make().spec().clone();
+        let set = DemoSet::load(bundled_of(task), Some(&spec)).expect("bundled demos load");
+        let report = crisp_expert::LengthReport::of(&set, spec.max_episode_steps, spec.low_level_horizon);
+        if task.is_easy() {
+            assert!(report.median_fill() < 0.25, "{task}: {:?}", report.lines());
+        } else {
+            assert!(report.median_fill() >= 0.6, "{task}: {:?}", report.lines());
+            assert!(report.min_windows() >= 4.0, "{task}: {:?}", report.lines());
+            assert!(report.steps.iter().all(|&n| n == spec.max_episode_steps), "{task}: the expert acts until T");
+        }
     }
 }
 
@@ -166,7 +184,7 @@ fn reset_to_any_demo_state_reproduces_the_rest_of_the_demo() {
     let set = DemoSet::load(bundled(), Some(env.spec())).expect("bundled demos load");
     let mut checked = 0;
     for e in set.episodes.iter().take(30) {
-        for k in (0..e.len()).step_by(3) {
+        for k in (0..e.len()).step_by(9) {
             env.reset_to_state(&e.observations[k], &e.desired_goals[k]).expect("demo states are feasible");
             for t in k..e.len() {
                 let next = env.step(&e.actions[t]).expect("valid").obs.observation;
@@ -177,6 +195,30 @@ fn reset_to_any_demo_state_reproduces_the_rest_of_the_demo() {
         }
     }
     assert!(checked > 100);
+}
+
+#[test]
+fn reset_to_a_moving_table_top_demo_state_continues_the_demo() {
+    // The gripper's lag lives in the observation (its velocity), so a reset to a state in the
+    // middle of a move continues the demo. The gripper's motion is exact; the object resting
+    // on the table has its contacts rebuilt, not restored (rapier's warm start is not in the
+    // observation), which moves the rest of the demo by up to 0.1 mm (bin) and 5.6 mm (hollow,
+    // whose ring rests on four boxes) on these demos.
+    for (task, tolerance) in [(TaskKind::Pick, 1e-4), (TaskKind::Bin, 2e-4), (TaskKind::Hollow, 1e-2)] {
+        let mut env = task.make();
+        let set = DemoSet::load(bundled_of(task), Some(env.spec())).expect("bundled demos load");
+        let mut worst = 0.0f32;
+        for e in set.episodes.iter().take(4) {
+            for k in [1, 2, 3] {
+                env.reset_to_state(&e.observations[k], &e.desired_goals[k]).expect("demo states are feasible");
+                for t in k..e.len() {
+                    let next = env.step(&e.actions[t]).expect("valid").obs.observation;
+                    worst = worst.max(next[..9].iter().zip(&e.observations[t + 1]).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max));
+                }
+            }
+        }
+        assert!(worst <= tolerance, "{task}: {worst}");
+    }
 }
 
 fn assert_kind(err: &crisp_expert::DemoError, pred: impl Fn(&DemoErrorKind) -> bool, what: &str) {

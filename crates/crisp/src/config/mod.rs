@@ -213,11 +213,13 @@ impl TrainConfig {
     /// and the PIP reach budget (15; rope 5, kitchen 17).
     #[must_use]
     pub fn with_task(self, task: TaskKind) -> Self {
-        let (psi, epochs, period, reach_budget) = match task {
-            TaskKind::Maze => (0.001, 2100, 50, 15),
-            TaskKind::Pick => (0.005, 2100, 50, 15),
-            TaskKind::Bin => (0.005, 2400, 50, 15),
-            TaskKind::Hollow => (0.005, 3500, 50, 15),
+        // `paper_task` maps each variant to its paper task; the variants are listed for the
+        // match to be exhaustive.
+        let (psi, epochs, period, reach_budget) = match task.paper_task() {
+            TaskKind::Maze | TaskKind::MazeEasy => (0.001, 2100, 50, 15),
+            TaskKind::Pick | TaskKind::PickEasy => (0.005, 2100, 50, 15),
+            TaskKind::Bin | TaskKind::BinEasy => (0.005, 2400, 50, 15),
+            TaskKind::Hollow | TaskKind::HollowEasy => (0.005, 3500, 50, 15),
             TaskKind::Rope => (0.005, 600, 100, 5),
             TaskKind::Kitchen => (0.001, 1900, 100, 17),
         };
@@ -268,7 +270,7 @@ impl TrainConfig {
     /// own sampling, and on pick, bin and hollow the 9-value observation.
     #[must_use]
     pub fn authors(self) -> Self {
-        let tabletop = matches!(self.task.name, TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow);
+        let tabletop = self.task.name.tabletop().is_some();
         self.with(|c| {
             c.protocol.success_rule = SuccessRule::Final;
             c.protocol.low_stop_on_reach = false;

@@ -99,7 +99,7 @@ impl Trainer {
         }
         let scripted = match (method.primitive, config.task.name) {
             (PrimitiveKind::Learned, _) => None,
-            (PrimitiveKind::HandMade, TaskKind::Maze) => Some(std::sync::Arc::new(StraightLine::maze()) as std::sync::Arc<dyn pip::Primitive + Send + Sync>),
+            (PrimitiveKind::HandMade, task) if task.is_maze() => Some(std::sync::Arc::new(StraightLine::for_task(task)) as std::sync::Arc<dyn pip::Primitive + Send + Sync>),
             (PrimitiveKind::HandMade, task) => {
                 return Err(TrainError::Config(format!("{} needs a hand-designed primitive, and the {task} task has none (only the maze has one)", config.method)));
             }
@@ -364,10 +364,11 @@ mod tests {
             w.budget.epochs = 3;
         });
         let mut trainer = Trainer::new(config).expect("maze");
-        let ego = crisp_env::maze::EGO_OBS_DIM;
+        // The faithful maze's 126 values: the map, then the velocity.
+        let ego = crisp_env::maze::EGO_OBS_DIM + 2;
         let obs = trainer.env.reset(5);
         for level in [&trainer.low, trainer.high.as_ref().expect("high")] {
-            assert_eq!((level.obs_dim, level.view_dim, level.obs_norm.dim(), level.in_dim()), (124, ego, ego, ego + 3));
+            assert_eq!((level.obs_dim, level.view_dim, level.obs_norm.dim(), level.in_dim()), (126, ego, ego, ego + 3));
             assert_eq!(level.input(&obs.observation, &obs.desired_goal).len(), ego + 3);
         }
         while !trainer.finished() {

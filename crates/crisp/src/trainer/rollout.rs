@@ -283,11 +283,13 @@ mod tests {
 
     #[test]
     fn an_episode_that_passes_through_the_goal_and_leaves_scores_ever_1_and_final_0() {
-        let (name, bytes) = crate::bundled_demos(TaskKind::Maze);
+        // maze-easy's demos end at the goal, leaving time to walk back out before T.
+        let (name, bytes) = crate::bundled_demos(TaskKind::MazeEasy);
         let demos = crisp_expert::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
         let demo = &demos.episodes[0];
         for rule in [SuccessRule::Ever, SuccessRule::Final] {
             let mut flat = Trainer::new(TrainConfig::smoke().with(|w| {
+                w.task.name = TaskKind::MazeEasy;
                 w.method = Method::Flat;
                 w.protocol.success_rule = rule;
             }))

@@ -2,22 +2,29 @@
 //!
 //! A gripper, kept closed at a fixed height over the table, moves through an 11x11 grid
 //! maze to a goal cell. Physics is rapier3d: the walls are fixed cuboids, the gripper a
-//! kinematic ball moved by rapier's kinematic character controller on each of the 20 substeps,
-//! so that in free space one action moves it by exactly `0.05 m * action[..2]`, and at a wall
-//! the controller stops it and slides it along the face (the authors' gripper is likewise
-//! position-controlled at the end effector).
+//! kinematic ball moved by rapier's kinematic character controller on each of the 20 substeps.
+//! How an action moves it is [`MazeConfig::motion`]:
+//! - `maze` ([`MazeConfig::default`]): Fetch-like ([`Motion::Tracking`]): the action sets a
+//!   target `0.05 m * action[..2]` away and the gripper follows it with lag (about 33 mm per
+//!   step at full action, coasting a few steps after each command). A wall stops it: the axis
+//!   that meets the wall loses its velocity, and it does not slide along the face (the
+//!   authors' arm is stopped by contact; [`MazeConfig::slide_along_walls`] turns sliding on).
+//! - `maze-easy` ([`MazeConfig::easy`]): in free space one action moves it by exactly
+//!   `0.05 m * action[..2]`, and at a wall the controller stops it and slides it along the face.
 //!
-//! - **Action** (4-D, each in `[-1, 1]`): xyz offset scaled by 0.05 m per step (z is ignored:
+//! - **Action** (4-D, each in `[-1, 1]`): xy offset scaled by 0.05 m per step (z is ignored:
 //!   the height is fixed), and the gripper command, accepted and ignored.
-//! - **Observation** (124-D): gripper position (xyz, metres) then the wall grid, row-major,
-//!   1 for a wall cell (121 values).
+//! - **Observation**: gripper position (xyz, metres) then the wall grid, row-major, 1 for a
+//!   wall cell (121 values): 124 values, the paper's. Under tracking motion two more follow,
+//!   the gripper's xy velocity (m/s), which an exact reset needs: 126 values.
 //! - **Goal** (3-D): the xyz position of the goal cell's centre. Success within 0.05 m.
 //! - **Instances**: `reset(seed)` builds layout `seed` ([`MazeLayout::generate`]);
 //!   `reset_with_redrawn_goal(seed, g)` the same maze toward another goal
 //!   ([`MazeLayout::with_redrawn_goal`]).
 //! - **Reset to state**: the grid inside the observation vector rebuilds the walls, the first
-//!   three values place the gripper. The gripper is position-controlled, so its position is its
-//!   whole dynamic state: stepping after a reset reproduces the original trajectory exactly.
+//!   three values place the gripper and the last two (tracking motion) set its velocity: its
+//!   position and velocity are its whole dynamic state, so stepping after a reset reproduces
+//!   the original trajectory exactly.
 
 mod layout;
 
@@ -27,13 +34,27 @@ use rapier3d::parry::shape::Ball;
 use rapier3d::prelude::*;
 
 use crate::env::goal_distance;
+use crate::motion::{Motion, Tracking, Transition};
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
-/// Physical and task parameters of the maze. Defaults follow paper-settings.md.
+/// Physical and task parameters of the maze. Defaults follow paper-settings.md; the default is
+/// the faithful `maze`, [`MazeConfig::easy`] the `maze-easy` variant.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MazeConfig {
-    /// Side of one grid cell in metres (0.1: an 1.1 m square table).
+    /// Which task this configuration is: its name in specs and demo files (`maze` or
+    /// `maze-easy`).
+    pub easy: bool,
+    /// How an action moves the gripper: tracking with lag (the authors' arm, fitted in
+    /// [`crate::motion`]) or exact (`maze-easy`).
+    pub motion: Motion,
+    /// Whether a wall that stops the gripper lets it slide along its face (true for
+    /// `maze-easy`; false for `maze`: the authors' arm is stopped by contact).
+    pub slide_along_walls: bool,
+    /// Side of one grid cell in metres (0.1: an 1.1 m square table; our choice, for both
+    /// variants. The authors' maze has 0.05 m cells over 0.5 m: `cell_size = 0.045` with a
+    /// 0.01 m gripper gives it. With 0.1 m cells the faithful expert's demos fill the horizon
+    /// as the authors' do, docs/results/fidelity.md).
     pub cell_size: f32,
     /// Radius of the gripper's collision ball in metres (0.02).
     pub gripper_radius: f32,
@@ -58,6 +79,9 @@ pub struct MazeConfig {
 impl Default for MazeConfig {
     fn default() -> Self {
         Self {
+            easy: false,
+            motion: Motion::Tracking(Tracking::default()),
+            slide_along_walls: false,
             cell_size: 0.1,
             gripper_radius: 0.02,
             gripper_height: 0.05,
@@ -73,6 +97,24 @@ impl Default for MazeConfig {
 }
 
 impl MazeConfig {
+    /// The `maze-easy` variant: exact motion, sliding along walls, the 124-D observation.
+    pub fn easy() -> Self {
+        Self { easy: true, motion: Motion::Exact, slide_along_walls: true, ..Self::default() }
+    }
+
+    /// The task name of this configuration.
+    pub fn name(&self) -> &'static str {
+        if self.easy { "maze-easy" } else { "maze" }
+    }
+
+    /// Length of the observation: 124, plus the xy velocity under tracking motion.
+    pub fn obs_dim(&self) -> usize {
+        match self.motion {
+            Motion::Exact => OBS_DIM,
+            Motion::Tracking(_) => OBS_DIM + 2,
+        }
+    }
+
     /// World position of the centre of cell `(row, col)` at gripper height.
     pub fn cell_center(&self, (row, col): (usize, usize)) -> [f32; 3] {
         [(col as f32 + 0.5) * self.cell_size, (row as f32 + 0.5) * self.cell_size, self.gripper_height]
@@ -111,6 +153,10 @@ pub struct MazeEnv {
     world: PhysicsWorld,
     gripper: RigidBodyHandle,
     controller: KinematicCharacterController,
+    /// The gripper's xy velocity at the end of the last step (tracking motion; zero otherwise).
+    velocity: [f32; 2],
+    /// One substep of the tracking spring, if the motion tracks.
+    transition: Option<Transition>,
     steps: usize,
 }
 
@@ -126,7 +172,8 @@ impl Default for MazeEnv {
     }
 }
 
-/// Observation length: gripper xyz plus the 11x11 wall grid.
+/// Observation length of `maze-easy` (the paper's): gripper xyz plus the 11x11 wall grid. The
+/// faithful `maze` appends the gripper's xy velocity ([`MazeConfig::obs_dim`]).
 pub const OBS_DIM: usize = 3 + GRID * GRID;
 
 /// Radius of [`egocentric_observation`]'s map: 10 cells each way, so that from any cell the
@@ -146,8 +193,8 @@ pub const EGO_OBS_DIM: usize = 3 + EGO_SIDE * EGO_SIDE;
 /// east of the gripper" is the same input in every maze: an MLP trained on 100 mazes
 /// generalizes its wall reading better from it (`subgoal_regression` example,
 /// docs/results/diagnostics/README.md). Not the paper's input; an option of the trainer
-/// (`grid_view`). `observation` is a maze observation ([`OBS_DIM`] values) with the default
-/// cell size.
+/// (`grid_view`). `observation` is a maze observation with the default cell size; values past
+/// the grid (the faithful maze's velocity) follow the map unchanged.
 pub fn egocentric_observation(observation: &[f32]) -> Vec<f32> {
     egocentric_map(observation, EGO_RADIUS)
 }
@@ -168,6 +215,7 @@ pub fn egocentric_map(observation: &[f32], radius: usize) -> Vec<f32> {
             out.push(if on_grid { observation[3 + r as usize * GRID + c as usize] } else { 1.0 });
         }
     }
+    out.extend_from_slice(observation.get(OBS_DIM..).unwrap_or(&[]));
     out
 }
 
@@ -182,13 +230,24 @@ impl MazeEnv {
         let side = config.cell_size * GRID as f32;
         let inner_lo = config.cell_size + config.gripper_radius;
         let inner_hi = side - config.cell_size - config.gripper_radius;
-        let mut obs_low = vec![0.0; OBS_DIM];
-        let mut obs_high = vec![1.0; OBS_DIM];
+        let obs_dim = config.obs_dim();
+        let mut obs_low = vec![0.0; obs_dim];
+        let mut obs_high = vec![1.0; obs_dim];
         obs_low[..3].copy_from_slice(&[inner_lo, inner_lo, config.gripper_height]);
         obs_high[..3].copy_from_slice(&[inner_hi, inner_hi, config.gripper_height]);
+        // The velocity's range: twice the mean speed of a full action.
+        let vmax = 2.0 * config.action_scale / (config.substeps as f32 * config.substep_dt);
+        for i in OBS_DIM..obs_dim {
+            obs_low[i] = -vmax;
+            obs_high[i] = vmax;
+        }
+        let transition = match config.motion {
+            Motion::Exact => None,
+            Motion::Tracking(t) => Some(t.transition(config.substep_dt)),
+        };
         let spec = EnvSpec {
-            name: "maze",
-            obs_dim: OBS_DIM,
+            name: config.name(),
+            obs_dim,
             goal_dim: 3,
             action_dim: 4,
             action_low: vec![-1.0; 4],
@@ -210,7 +269,7 @@ impl MazeEnv {
         let goal = config.cell_center(layout.goal);
         let (world, gripper) = build_world(&config, &layout, start);
         let controller = gripper_controller(&config);
-        Self { config, spec, layout, goal, world, gripper, controller, steps: 0 }
+        Self { config, spec, layout, goal, world, gripper, controller, velocity: [0.0; 2], transition, steps: 0 }
     }
 
     /// The configuration.
@@ -247,7 +306,25 @@ impl MazeEnv {
         self.world = world;
         self.gripper = gripper;
         self.layout = layout;
+        self.velocity = [0.0; 2];
         self.steps = 0;
+    }
+
+    /// Moves the ball by `delta` over one substep, stopped (and, if configured, slid) by the
+    /// walls; returns the displacement made.
+    fn move_ball(&mut self, delta: Vector) -> Vector {
+        let ball = Ball::new(self.config.gripper_radius);
+        let pose = *self.world.bodies[self.gripper].position();
+        let movement = {
+            let filter = QueryFilter::default().exclude_rigid_body(self.gripper);
+            let queries = self.world.query_pipeline_with_filter(filter);
+            self.controller.move_shape(self.config.substep_dt, &queries, &ball, &pose, delta, |_| {})
+        };
+        let mut next = pose.translation + movement.translation;
+        next.z = self.config.gripper_height;
+        self.world.bodies[self.gripper].set_next_kinematic_translation(next);
+        self.world.step();
+        next - pose.translation
     }
 }
 
@@ -272,7 +349,7 @@ fn gripper_controller(config: &MazeConfig) -> KinematicCharacterController {
         up: Vector::Z,
         // Gap kept between the ball and a wall it slides along.
         offset: CharacterLength::Absolute(0.1 * config.gripper_radius),
-        slide: true,
+        slide: config.slide_along_walls,
         autostep: None,
         snap_to_ground: None,
         ..KinematicCharacterController::default()
@@ -311,22 +388,27 @@ impl Env for MazeEnv {
 
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
         EnvError::check_vector("action", action, self.spec.action_dim)?;
-        // The commanded xy offset, spread evenly over the substeps. Each substep shape-casts the
-        // ball against the walls and slides it along whatever it meets, so it never enters a wall.
-        let scale = self.config.action_scale / self.config.substeps as f32;
-        let delta = Vector::new(action[0].clamp(-1.0, 1.0) * scale, action[1].clamp(-1.0, 1.0) * scale, 0.0);
-        let ball = Ball::new(self.config.gripper_radius);
-        for _ in 0..self.config.substeps {
-            let pose = *self.world.bodies[self.gripper].position();
-            let movement = {
-                let filter = QueryFilter::default().exclude_rigid_body(self.gripper);
-                let queries = self.world.query_pipeline_with_filter(filter);
-                self.controller.move_shape(self.config.substep_dt, &queries, &ball, &pose, delta, |_| {})
-            };
-            let mut next = pose.translation + movement.translation;
-            next.z = self.config.gripper_height;
-            self.world.bodies[self.gripper].set_next_kinematic_translation(next);
-            self.world.step();
+        let [ax, ay] = [action[0].clamp(-1.0, 1.0), action[1].clamp(-1.0, 1.0)];
+        // Each substep shape-casts the ball against the walls, so it never enters one.
+        if let Some(transition) = self.transition {
+            // The target is set from where the step begins; the spring pulls the ball toward it.
+            let start = self.gripper_position();
+            let target = [start[0] + ax * self.config.action_scale, start[1] + ay * self.config.action_scale];
+            for _ in 0..self.config.substeps {
+                let p = self.gripper_position();
+                let (dx, vx) = transition.advance(p[0] - target[0], self.velocity[0]);
+                let (dy, vy) = transition.advance(p[1] - target[1], self.velocity[1]);
+                let moved = self.move_ball(Vector::new(dx, dy, 0.0));
+                // An axis the wall stopped loses its velocity.
+                self.velocity = [if (moved.x - dx).abs() > 1e-7 { 0.0 } else { vx }, if (moved.y - dy).abs() > 1e-7 { 0.0 } else { vy }];
+            }
+        } else {
+            // The commanded xy offset, spread evenly over the substeps.
+            let scale = self.config.action_scale / self.config.substeps as f32;
+            let delta = Vector::new(ax * scale, ay * scale, 0.0);
+            for _ in 0..self.config.substeps {
+                self.move_ball(delta);
+            }
         }
         self.steps += 1;
         Ok(Step::scored(self, self.observe(), self.steps))
@@ -336,7 +418,7 @@ impl Env for MazeEnv {
         EnvError::check_vector("observation", observation, self.spec.obs_dim)?;
         EnvError::check_vector("desired goal", desired_goal, self.spec.goal_dim)?;
         let mut walls = [[false; GRID]; GRID];
-        for (i, &v) in observation[3..].iter().enumerate() {
+        for (i, &v) in observation[3..OBS_DIM].iter().enumerate() {
             walls[i / GRID][i % GRID] = match v {
                 0.0 => false,
                 1.0 => true,
@@ -362,14 +444,20 @@ impl Env for MazeEnv {
         }
         self.goal = [desired_goal[0], desired_goal[1], desired_goal[2]];
         self.set_layout(layout, p);
+        if self.transition.is_some() {
+            self.velocity = [observation[OBS_DIM], observation[OBS_DIM + 1]];
+        }
         Ok(self.observe())
     }
 
     fn observe(&self) -> Observation {
         let p = self.gripper_position();
-        let mut observation = Vec::with_capacity(OBS_DIM);
+        let mut observation = Vec::with_capacity(self.spec.obs_dim);
         observation.extend_from_slice(&p);
         observation.extend(self.layout.wall_vector());
+        if self.transition.is_some() {
+            observation.extend_from_slice(&self.velocity);
+        }
         Observation { observation, achieved_goal: p.to_vec(), desired_goal: self.goal.to_vec() }
     }
 
@@ -424,17 +512,77 @@ mod tests {
 
     #[test]
     fn dimensions_match_the_paper() {
+        for (mut env, dim, name) in [(MazeEnv::with_config(MazeConfig::easy()), 124, "maze-easy"), (MazeEnv::new(), 126, "maze")] {
+            let obs = env.reset(3);
+            assert_eq!(obs.observation.len(), dim);
+            assert_eq!(env.spec().obs_dim, dim);
+            assert_eq!(env.spec().name, name);
+            assert_eq!(obs.achieved_goal.len(), 3);
+            assert_eq!(obs.desired_goal.len(), 3);
+            assert_eq!(env.spec().max_episode_steps, 225);
+        }
+    }
+
+    #[test]
+    fn tracking_motion_lags_the_command_and_coasts_after_it() {
         let mut env = MazeEnv::new();
-        let obs = env.reset(3);
-        assert_eq!(obs.observation.len(), 124);
-        assert_eq!(obs.achieved_goal.len(), 3);
-        assert_eq!(obs.desired_goal.len(), 3);
-        assert_eq!(env.spec().max_episode_steps, 225);
+        let start = env.reset(0).achieved_goal;
+        let mut x = start[0];
+        let mut moved = Vec::new();
+        for a in [1.0, 1.0, 1.0, 0.0, 0.0] {
+            let obs = env.step(&[a, 0.0, 0.0, 0.0]).expect("valid action").obs;
+            moved.push(obs.achieved_goal[0] - x);
+            x = obs.achieved_goal[0];
+            assert_eq!(obs.achieved_goal[1], start[1], "no motion across the command");
+            assert_eq!(obs.observation[OBS_DIM + 1], 0.0);
+        }
+        // 28 mm on the first step from rest, 33 mm once moving, a few mm of coasting after.
+        assert!((0.027..0.030).contains(&moved[0]), "{moved:?}");
+        assert!((0.032..0.035).contains(&moved[2]), "{moved:?}");
+        assert!((0.002..0.008).contains(&moved[3]), "{moved:?}");
+        assert!(moved[4].abs() < 0.002, "{moved:?}");
+    }
+
+    #[test]
+    fn a_wall_stops_the_tracking_gripper_and_only_the_easy_one_slides() {
+        // Layout 0's start cell (1, 3) has the border wall one row down: push down and sideways.
+        let slid = |config: MazeConfig| {
+            let mut env = MazeEnv::with_config(config);
+            let start = env.reset(0).achieved_goal;
+            let mut obs = None;
+            for _ in 0..6 {
+                obs = Some(env.step(&[0.5, -1.0, 0.0, 0.0]).expect("valid action").obs);
+            }
+            let p = obs.expect("stepped").achieved_goal;
+            assert!(p[1] > start[1] - 0.05, "never into the wall row: {p:?}");
+            p[0] - start[0]
+        };
+        let easy = slid(MazeConfig::easy());
+        let faithful = slid(MazeConfig::default());
+        assert!(easy > 0.1, "the easy gripper slides along the wall: {easy}");
+        assert!(faithful < 0.06, "the faithful gripper stops at the wall: {faithful}");
+    }
+
+    #[test]
+    fn reset_to_a_moving_state_continues_the_trajectory_exactly() {
+        let mut env = MazeEnv::new();
+        env.reset(4);
+        for _ in 0..3 {
+            env.step(&[1.0, 0.6, 0.0, 0.0]).expect("valid action");
+        }
+        let mid = env.observe();
+        assert!(mid.observation[OBS_DIM] > 0.1, "moving: {:?}", &mid.observation[OBS_DIM..]);
+        let mut other = MazeEnv::new();
+        assert_eq!(other.reset_to_state(&mid.observation, &mid.desired_goal).expect("feasible"), mid);
+        for a in [[0.0, 0.0], [-1.0, 0.3], [0.2, 0.2]] {
+            let action = [a[0], a[1], 0.0, 0.0];
+            assert_eq!(env.step(&action).expect("valid").obs, other.step(&action).expect("valid").obs);
+        }
     }
 
     #[test]
     fn one_action_moves_exactly_the_action_scale_in_free_space() {
-        let mut env = MazeEnv::new();
+        let mut env = MazeEnv::with_config(MazeConfig::easy());
         let before = env.reset(0).achieved_goal;
         let after = env.step(&[0.5, 0.0, 1.0, -1.0]).expect("valid action").obs.achieved_goal;
         assert!((after[0] - before[0] - 0.025).abs() < 1e-5, "{before:?} -> {after:?}");
@@ -528,7 +676,12 @@ mod tests {
     }
     #[test]
     fn egocentric_observation_centres_the_grid_on_the_gripper() {
-        let mut env = MazeEnv::new();
+        let mut faithful = MazeEnv::new();
+        let with_velocity = faithful.reset(7).observation;
+        let ego = egocentric_observation(&with_velocity);
+        assert_eq!(ego.len(), EGO_OBS_DIM + 2);
+        assert_eq!(&ego[EGO_OBS_DIM..], &with_velocity[OBS_DIM..], "the velocity follows the map");
+        let mut env = MazeEnv::with_config(MazeConfig::easy());
         let obs = env.reset(7).observation;
         let ego = egocentric_observation(&obs);
         assert_eq!(ego.len(), EGO_OBS_DIM);

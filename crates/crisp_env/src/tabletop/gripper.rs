@@ -304,6 +304,46 @@ impl Drive {
         (gripper.position(world) - before) / duration
     }
 
+    /// One action under tracking motion ([`crate::motion::Motion::Tracking`]): the target is `d`
+    /// from where the step begins, and on each of `substeps` substeps the grip point moves as
+    /// the spring `transition` says from its velocity, stopped by the scenery and the bounds (a
+    /// stopped axis loses its velocity). Calls `before_substep` before each physics substep
+    /// (after the finger linkage). Returns the grip point's velocity at the step's end.
+    #[allow(clippy::too_many_arguments)]
+    pub fn track(
+        &self,
+        world: &mut PhysicsWorld,
+        gripper: &Gripper,
+        config: &GripperConfig,
+        transition: &crate::motion::Transition,
+        velocity: Vector,
+        d: Vector,
+        substeps: usize,
+        mut before_substep: impl FnMut(&mut PhysicsWorld),
+    ) -> Vector {
+        let dt = world.integration_parameters.dt;
+        let target = gripper.position(world) + d;
+        let mut v = velocity.to_array();
+        for _ in 0..substeps {
+            let p = gripper.position(world).to_array();
+            let t = target.to_array();
+            let mut wanted = [0.0f32; 3];
+            let mut next_v = [0.0f32; 3];
+            for axis in 0..3 {
+                (wanted[axis], next_v[axis]) = transition.advance(p[axis] - t[axis], v[axis]);
+            }
+            let wanted = Vector::from_array(wanted);
+            let moved = self.move_grip(world, gripper, config, wanted, dt);
+            for axis in 0..3 {
+                v[axis] = if (moved[axis] - wanted[axis]).abs() > 1e-7 { 0.0 } else { next_v[axis] };
+            }
+            gripper.center(world, config);
+            before_substep(world);
+            world.step();
+        }
+        Vector::from_array(v)
+    }
+
     /// Moves the grip point by `delta` over one substep: stopped by the scenery (the swept
     /// palm and fingers) and kept inside the bounds. Returns the displacement made.
     fn move_grip(&self, world: &mut PhysicsWorld, gripper: &Gripper, config: &GripperConfig, delta: Vector, dt: f32) -> Vector {

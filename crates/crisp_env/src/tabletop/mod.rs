@@ -7,12 +7,15 @@
 //! object; there is no grasp aid.
 //!
 //! - **Action** (4-D, each in `[-1, 1]`): xyz offset of the grip point scaled by 0.05 m per step,
-//!   and the finger command: the motors drive the opening to `(a[3] + 1) / 2 * max_opening`
+//!   realized as [`TabletopConfig::motion`] says (the faithful tasks: a target that the grip
+//!   point tracks with lag, [`crate::motion`]; the `-easy` variants: exactly), and the finger
+//!   command: the motors drive the opening to `(a[3] + 1) / 2 * max_opening`
 //!   (`-1` closes fully, `1` opens fully). The gripper stops at fixed scenery (bin walls, the
 //!   pole) as the maze's does at walls, and never goes below [`GripperConfig::min_height`].
 //! - **Observation** (20-D, the appendix's `[dx, o, q, e]` with sizes 3, 3, 3, 11):
 //!   `0..3` grip point, `3..6` object position, `6..9` object minus grip point, and `e` =
-//!   `9..12` gripper linear velocity, `12..15` object linear velocity, `15..18` object angular
+//!   `9..12` gripper linear velocity (at the step's end under tracking motion; the step's mean
+//!   under exact motion), `12..15` object linear velocity, `15..18` object angular
 //!   velocity (m/s, rad/s), `18` finger opening (m), `19` its rate (m/s).
 //! - **Goal** (3-D): where the object's centre should be. Success within
 //!   [`TabletopConfig::distance_threshold`] (L2).
@@ -36,6 +39,7 @@ use rapier3d::prelude::*;
 
 pub use gripper::{Drive, Gripper, GripperConfig};
 
+use crate::motion::{Motion, Tracking, Transition};
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
 /// Half side of the table top (m). Wide enough that the gripper, confined to its workspace
@@ -171,6 +175,11 @@ impl Fixture {
 pub struct TabletopConfig {
     /// Which task.
     pub task: TabletopTask,
+    /// Whether this is the `-easy` variant (its name in specs and demo files).
+    pub easy: bool,
+    /// How an action moves the grip point: tracking with lag (the authors' arm, fitted in
+    /// [`crate::motion`]) or exact (`-easy`).
+    pub motion: Motion,
     /// The gripper.
     pub gripper: GripperConfig,
     /// The object.
@@ -243,6 +252,8 @@ impl TabletopConfig {
         };
         Self {
             task,
+            easy: false,
+            motion: Motion::Tracking(Tracking::default()),
             gripper: GripperConfig::default(),
             object,
             object_mass: 0.1,
@@ -261,6 +272,23 @@ impl TabletopConfig {
             distance_threshold: threshold,
             low_level_horizon: horizon,
             high_level_horizon: horizon,
+        }
+    }
+
+    /// The `-easy` variant of `task`: exact motion.
+    pub fn easy(task: TabletopTask) -> Self {
+        Self { easy: true, motion: Motion::Exact, ..Self::new(task) }
+    }
+
+    /// The task name of this configuration (`pick`, `pick-easy`, ...).
+    pub fn name(&self) -> &'static str {
+        match (self.task, self.easy) {
+            (TabletopTask::Pick, false) => "pick",
+            (TabletopTask::Bin, false) => "bin",
+            (TabletopTask::Hollow, false) => "hollow",
+            (TabletopTask::Pick, true) => "pick-easy",
+            (TabletopTask::Bin, true) => "bin-easy",
+            (TabletopTask::Hollow, true) => "hollow-easy",
         }
     }
 
@@ -349,6 +377,8 @@ pub struct TabletopEnv {
     goal: [f32; 3],
     /// Moves the gripper, stopping at the fixtures.
     drive: Drive,
+    /// One substep of the tracking spring, if the motion tracks.
+    transition: Option<Transition>,
     steps: usize,
 }
 
@@ -383,8 +413,12 @@ impl TabletopEnv {
         obs_high[18] = config.gripper.max_opening;
         let goal_low = config.workspace[0].to_vec();
         let goal_high = config.workspace[1].to_vec();
+        let transition = match config.motion {
+            Motion::Exact => None,
+            Motion::Tracking(t) => Some(t.transition(config.substep_dt)),
+        };
         let spec = EnvSpec {
-            name: config.task.name(),
+            name: config.name(),
             obs_dim: OBS_DIM,
             goal_dim: 3,
             action_dim: 4,
@@ -405,6 +439,7 @@ impl TabletopEnv {
         let drive = Drive::new(fixture_colliders(&config), config.workspace_min(), config.workspace_max());
         let mut env = Self {
             drive,
+            transition,
             world: PhysicsWorld::new(),
             table: ColliderHandle::invalid(),
             gripper: Gripper { palm: RigidBodyHandle::invalid(), fingers: [RigidBodyHandle::invalid(); 2], joints: [ImpulseJointHandle::invalid(); 2], commanded: 0.0 },
@@ -526,10 +561,14 @@ impl Env for TabletopEnv {
         let a: Vec<f32> = action.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
         let opening = 0.5 * (a[3] + 1.0) * self.config.gripper.max_opening;
         self.gripper.command_opening(&mut self.world, &self.config.gripper, opening);
-        // The grip point moves exactly `action_scale * a` this step (see [`Drive`]).
         let d = Vector::new(a[0], a[1], a[2]) * self.config.action_scale;
         let c = &self.config;
-        self.gripper_velocity = self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {});
+        self.gripper_velocity = match self.transition {
+            // The target is `d` from where the step begins; the grip point tracks it.
+            Some(transition) => self.drive.track(&mut self.world, &self.gripper, &c.gripper, &transition, self.gripper_velocity, d, c.substeps, |_| {}),
+            // The grip point moves exactly `d` this step (see [`Drive`]).
+            None => self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {}),
+        };
         self.steps += 1;
         Ok(Step::scored(self, self.observe(), self.steps))
     }
