@@ -22,7 +22,7 @@ SEEDS = 3
 
 runs = {}
 for folder in sorted(os.listdir(root)) if os.path.isdir(root) else []:
-    task = folder.rsplit("-", 1)[0]
+    task, preset = folder.rsplit("-", 1)
     for run_dir in sorted(os.listdir(os.path.join(root, folder))):
         path = os.path.join(root, folder, run_dir)
         if not os.path.isfile(os.path.join(path, "eval_test.json")):
@@ -32,28 +32,30 @@ for folder in sorted(os.listdir(root)) if os.path.isdir(root) else []:
         for split in ["train", "test"]:
             with open(os.path.join(path, f"eval_{split}.json")) as f:
                 rec[split] = json.load(f)
-        runs.setdefault((task, method), []).append(rec)
+        runs.setdefault((task, preset, method), []).append(rec)
 
 lines = [
     "# The fidelity ladder's learning rungs (generated)",
     "",
     "Made by `python3 scripts/fidelity_report.py` from the runs of `bash scripts/fidelity_ladder.sh s2|s3|hrl`",
-    "(our preset, `--preset cpu`; maze 300 epochs, pick, bin and hollow 500). Each cell is the mean",
+    "(our preset, `--preset cpu`, unless the preset column says `authors`; maze 300 epochs, pick, bin and hollow 500). Each cell is the mean",
     "final success over the seeds done; `train` is the authors' protocol (instances 0..100), `test`",
     "held out (100..200); `ever` is success at any step, `final` at the last step. The paper's",
     "numbers are the authors' protocol after 2100-3500 epochs. docs/results/fidelity.md reads them.",
     "",
 ]
 for task in PAPER:
-    lines += [f"## {task}", "", "| method | seeds | train final | train ever | test final | test ever | paper |", "|---|---|---|---|---|---|---|"]
-    for method in METHODS:
-        rs = runs.get((task, method), [])
+    lines += [f"## {task}", "", "| method | preset | seeds | train final | train ever | test final | test ever | paper |", "|---|---|---|---|---|---|---|---|"]
+    presets = sorted({p for (t, p, _) in runs if t == task} | {"cpu"})
+    for method, preset in [(m, p) for m in METHODS for p in presets]:
+        rs = runs.get((task, preset, method), [])
         if not rs:
-            lines.append(f"| {method} | 0 of {SEEDS} | - | - | - | - | {PAPER[task][method]} |")
+            if preset == "cpu":
+                lines.append(f"| {method} | {preset} | 0 of {SEEDS} | - | - | - | - | {PAPER[task][method]} |")
             continue
         m = lambda split, key: f"{statistics.mean(r[split][key] for r in rs):.3f}"
         lines.append(
-            f"| {method} | {len(rs)} of {SEEDS} | {m('train', 'success_final')} | {m('train', 'success_ever')} | "
+            f"| {method} | {preset} | {len(rs)} of {SEEDS} | {m('train', 'success_final')} | {m('train', 'success_ever')} | "
             f"{m('test', 'success_final')} | {m('test', 'success_ever')} | {PAPER[task][method]} |"
         )
     lines.append("")
