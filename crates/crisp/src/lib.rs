@@ -21,6 +21,7 @@ pub mod config;
 pub mod error;
 pub mod history;
 pub mod method;
+pub mod oracle;
 pub mod pip;
 pub mod primitive;
 pub mod run;

@@ -194,6 +194,15 @@ enum Command {
         #[arg(long)]
         episodes: bool,
     },
+    /// The oracle hierarchy of the fidelity ladder (S4a): the bundled demos' PIP subgoals as the
+    /// high level, the task's hand-made primitive as the low level, on each demo's training
+    /// instance; success at any step and at the last, with the low level stopping on reach and
+    /// running all `c` steps.
+    Oracle {
+        /// Tasks (repeatable; default: maze, pick, bin, hollow).
+        #[arg(long)]
+        task: Vec<TaskKind>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -231,6 +240,7 @@ fn run(command: Command) -> Result<()> {
     match command {
         Command::Demos { task, count, seed, instances, out } => demos(task, count, seed, instances, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
+        Command::Oracle { task } => oracle(&task),
         Command::Bench { updates, out } => bench(updates, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
         Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, no_recording, out } => {
@@ -665,6 +675,27 @@ fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, var
     if let Some(path) = rrd {
         crisp_record::record_pip(path, &demos.episodes, &parsed, &pip.variant.to_string())?;
         out!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `crisp oracle`: [`crisp::oracle::subgoal_oracle`] on each task's bundled demos.
+fn oracle(tasks: &[TaskKind]) -> Result<()> {
+    let tasks = if tasks.is_empty() { vec![TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] } else { tasks.to_vec() };
+    for task in tasks {
+        let (name, bytes) = crisp::bundled_demos(task);
+        let demos = DemoSet::from_npz_bytes(name, bytes, Some(task.make().spec()))?;
+        let (primitive, label) = crisp::primitive::reference(task);
+        let pip = crisp::config::TrainConfig::default().with_task(task).pip.parser(crisp::method::Parsing::Pip);
+        for s in crisp::oracle::subgoal_oracle(task, &demos.episodes, primitive.as_ref(), &pip)? {
+            out!(
+                "{task}: {label}, {:.2} PIP subgoals per demo, low level {}: training instances success ever {:.2}, final {:.2}",
+                s.subgoals_per_demo,
+                if s.stop_on_reach { "stops on reach" } else { "runs all c steps" },
+                s.success_ever,
+                s.success_final
+            );
+        }
     }
     Ok(())
 }
