@@ -30,6 +30,7 @@ check() {
   local task method seed
   task=${run%%/*}; task=${task%%-*}
   method=$(basename "$run"); seed=${method##*-seed}; method=${method%-seed*}
+  rm -rf "$dir"  # a fresh run: `crisp train` refuses a folder that holds one
   "$bin" train --task "$task" --method "$method" --seed "$seed" --config "$committed/config.toml" --epochs "$epochs" \
     --checkpoint-every 0 --no-recording --out "$dir" >"$dir.log" 2>&1 || { echo "FAILED     $run (see $dir.log)"; return 1; }
   # The success columns of the first EPOCHS-1 epochs (the last one evaluates because the run ends there).

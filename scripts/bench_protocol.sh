@@ -31,6 +31,9 @@ run() {
   local results="$ROOT/$task-$preset/$method-seed$seed" dir="target/bench-${ROOT#docs/results/}/$task-$preset/$method-seed$seed"
   [ -f "$results/eval_test.json" ] && return 0
   mkdir -p "$results" "$(dirname "$dir")"
+  # A run killed part way left its folder behind; `crisp train` refuses a folder that holds a
+  # run, so start it clean.
+  rm -rf "$dir"
   local start; start=$(date +%s)
   "$CRISP_BIN" train --task "$task" --method "$method" --seed "$seed" --epochs "$epochs" --preset "$preset" --checkpoint-every 0 --no-recording --out "$dir" > "$dir.log" 2>&1
   echo $(( $(date +%s) - start )) > "$dir.wall"

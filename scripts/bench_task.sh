@@ -34,6 +34,7 @@ mkdir -p "$results" "$work"
 run() {
   local method="$1" seed="$2" dir="$work/$1-seed$2"
   local start; start=$(date +%s)
+  rm -rf "$dir"  # a fresh run: `crisp train` refuses a folder that holds one
   "$CRISP_BIN" train --task "$task" --method "$method" --seed "$seed" --epochs "$epochs" --checkpoint-every 0 $CONFIG_ARGS --out "$dir" > "$dir.log" 2>&1
   local took=$(( $(date +%s) - start ))
   mkdir -p "$results/$method-seed$seed"

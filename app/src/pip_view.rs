@@ -200,7 +200,7 @@ impl WorkbenchApp {
 
     /// Switches the primitive.
     pub fn pip_choose(&mut self, choice: PrimitiveChoice) {
-        self.state.pip.primitive = choice.clone();
+        let previous = std::mem::replace(&mut self.state.pip.primitive, choice.clone());
         match choice {
             PrimitiveChoice::HandMade => {
                 let (p, label) = crisp::primitive::reference(self.state.task);
@@ -210,13 +210,23 @@ impl WorkbenchApp {
                 self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task));
             }
             PrimitiveChoice::Bundled => self.pip_load_policy_bytes("bundled maze-easy primitive", crate::BUNDLED_PRIMITIVE),
-            PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path) {
+            PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path).map_err(|e| e.to_string()).and_then(|p| self.pip_fits(&path.display().to_string(), p)) {
                 Ok(p) => {
                     let label = format!("{} ({})", p.label, path.display());
                     self.state.remember(path);
                     self.pip_set(Arc::new(p), label);
                 }
-                Err(e) => self.pip.error = Some(e.to_string()),
+                Err(e) => {
+                    // The choice goes back to what worked, so a bad file is not saved as the
+                    // choice (and a saved one that no longer loads is dropped at start).
+                    let restoring = previous == PrimitiveChoice::File(path);
+                    if restoring || self.pip.primitive.is_none() {
+                        self.pip_choose(PrimitiveChoice::HandMade);
+                    } else {
+                        self.state.pip.primitive = previous;
+                    }
+                    self.pip.error = Some(e);
+                }
             },
             PrimitiveChoice::Run(name) if self.runs_method(&name) == Some(crisp::config::Method::Raps) => {
                 // RAPS acts with the hand-made primitive; its low-level learner never trains,
@@ -236,14 +246,18 @@ impl WorkbenchApp {
 
     /// A policy file's bytes (dropped, bundled).
     pub(crate) fn pip_load_policy_bytes(&mut self, name: &str, bytes: &[u8]) {
-        match TrainedPrimitive::from_bytes(name, bytes) {
-            Ok(p) if p.task == self.state.task => {
+        match TrainedPrimitive::from_bytes(name, bytes).map_err(|e| e.to_string()).and_then(|p| self.pip_fits(name, p)) {
+            Ok(p) => {
                 let label = format!("{} ({name})", p.label);
                 self.pip_set(Arc::new(p), label);
             }
-            Ok(p) => self.pip.error = Some(format!("{name}: a primitive of task {} cannot parse {} demos", p.task.name(), self.state.task.name())),
-            Err(e) => self.pip.error = Some(e.to_string()),
+            Err(e) => self.pip.error = Some(e),
         }
+    }
+
+    /// The primitive if it is of the open task; every way of opening a policy checks this.
+    fn pip_fits(&self, name: &str, p: TrainedPrimitive) -> Result<TrainedPrimitive, String> {
+        if p.task == self.state.task { Ok(p) } else { Err(format!("{name}: a primitive of task {} cannot parse {} demos", p.task.name(), self.state.task.name())) }
     }
 
     /// A run's shared primitive arrived.

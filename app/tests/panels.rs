@@ -212,6 +212,21 @@ fn exports_write_rrd_and_mcap_files() {
 }
 
 #[test]
+fn a_saved_policy_file_of_another_task_is_dropped_at_start_with_a_message() {
+    // The bundled primitive is maze-easy's (124-D); the faithful maze's observation is 126-D.
+    let path = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/primitives/maze-easy-crisp-irl.safetensors"));
+    let mut state = AppState::default();
+    state.pip.primitive = crisp_workbench::pip_view::PrimitiveChoice::File(path);
+    let mut h = harness_with(state);
+    assert_eq!(h.state().state().pip.primitive, crisp_workbench::pip_view::PrimitiveChoice::HandMade, "the saved choice is dropped");
+    h.get_by_label(Tab::Pip.label()).click();
+    h.run_ok();
+    h.get_by_label_contains("a primitive of task maze-easy cannot parse maze demos");
+    let parsed = parsed(&mut h, 0);
+    assert!(!parsed.trace.segments.is_empty(), "the hand-made primitive parses instead");
+}
+
+#[test]
 fn a_bad_policy_or_history_file_shows_an_error_and_keeps_the_old_one() {
     let mut h = harness();
     let before = h.state().pip().primitive_label().to_owned();

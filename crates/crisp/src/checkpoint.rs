@@ -68,3 +68,94 @@ pub fn resolve(path: &Path) -> Result<PathBuf, TrainError> {
         }
     }
 }
+
+/// Whether run directory `run` already holds a run's checkpoints.
+pub fn holds_run(run: &Path) -> bool {
+    run.join("checkpoints").join("latest").exists()
+}
+
+/// Removes all but the newest `keep` checkpoints of run directory `run` (`--keep-last`); the
+/// one `latest` names always stays. Returns the directories removed.
+pub fn prune(run: &Path, keep: usize) -> Result<Vec<PathBuf>, TrainError> {
+    let root = run.join("checkpoints");
+    let latest = std::fs::read_to_string(root.join("latest")).map(|n| n.trim().to_owned()).unwrap_or_default();
+    let mut epochs: Vec<(usize, PathBuf)> = std::fs::read_dir(&root)
+        .map_err(|source| CheckpointError::Io { path: root.clone(), source })?
+        .filter_map(Result::ok)
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let epoch = name.strip_prefix("epoch-")?.parse::<usize>().ok()?;
+            e.path().is_dir().then_some((epoch, e.path()))
+        })
+        .collect();
+    epochs.sort();
+    let surplus = epochs.len().saturating_sub(keep.max(1));
+    let mut removed = Vec::new();
+    for (_, dir) in epochs.into_iter().take(surplus) {
+        if dir.file_name().is_some_and(|n| n.to_string_lossy() == latest) {
+            continue;
+        }
+        std::fs::remove_dir_all(&dir).map_err(|source| CheckpointError::Io { path: dir.clone(), source })?;
+        removed.push(dir);
+    }
+    Ok(removed)
+}
+
+/// The lock of a run directory: `.lock`, holding the writer's process id, made with
+/// create-new so that two writers cannot both hold it. Dropping the lock removes the file. A
+/// lock left by a process that no longer runs (killed with -9) is taken over; where process ids
+/// cannot be checked (not Linux), the file has to be removed by hand.
+#[derive(Debug)]
+pub struct RunLock {
+    path: PathBuf,
+}
+
+impl RunLock {
+    /// The lock file's name inside a run directory.
+    pub const FILE: &'static str = ".lock";
+
+    /// Takes the lock of run directory `run` (creating the directory), or says who holds it.
+    pub fn acquire(run: &Path) -> Result<Self, TrainError> {
+        use std::io::Write as _;
+        std::fs::create_dir_all(run).map_err(|source| CheckpointError::Io { path: run.to_path_buf(), source })?;
+        let path = run.join(Self::FILE);
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut file) => {
+                    writeln!(file, "{}", std::process::id()).and_then(|()| file.sync_all()).map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse::<u32>().ok());
+                    match holder {
+                        Some(pid) if !process_alive(pid) => {
+                            let _ = std::fs::remove_file(&path);
+                        }
+                        _ => {
+                            let who = holder.map_or_else(|| "another process".to_owned(), |pid| format!("process {pid}"));
+                            return Err(TrainError::Config(format!(
+                                "{} is in use by {who} (its {} file): wait for that run to end, or remove the file if no run is writing there",
+                                run.display(),
+                                Self::FILE
+                            )));
+                        }
+                    }
+                }
+                Err(source) => return Err(CheckpointError::Io { path, source }.into()),
+            }
+        }
+        Err(TrainError::Config(format!("{}: cannot take the lock {}", run.display(), path.display())))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether process `pid` still runs (Linux: `/proc/<pid>`); elsewhere every process counts
+/// as running, so a lock is never taken from a live writer.
+fn process_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") { Path::new(&format!("/proc/{pid}")).exists() } else { true }
+}

@@ -26,6 +26,27 @@ pub struct OracleScore {
     pub success_final: f64,
 }
 
+/// The hand-made PIP setup of a task: its reference primitive ([`crate::primitive::reference`])
+/// and the task's default PIP settings under Algorithm 1. What `crisp parse --hand-made`,
+/// `crisp oracle` and the ladder's S0 segment counts use.
+pub struct HandMade {
+    /// The primitive.
+    pub primitive: std::sync::Arc<dyn Primitive + Send + Sync>,
+    /// Its name, for display.
+    pub label: &'static str,
+    /// The task's PIP settings (Algorithm 1).
+    pub pip: PipConfig,
+}
+
+impl HandMade {
+    /// `task`'s hand-made setup.
+    pub fn for_task(task: TaskKind) -> Self {
+        let (primitive, label) = crate::primitive::reference(task);
+        let pip = crate::config::TrainConfig::default().with_task(task).pip.parser(crate::method::Parsing::Pip);
+        Self { primitive, label, pip }
+    }
+}
+
 /// The oracle of the module docs on `demos` of `task`, with `primitive` as both the parser's and
 /// the low level's primitive: one score for each low-level rule.
 pub fn subgoal_oracle(task: TaskKind, demos: &[Episode], primitive: &dyn Primitive, config: &PipConfig) -> Result<[OracleScore; 2], crisp_env::EnvError> {
@@ -72,9 +93,8 @@ mod tests {
         let task = TaskKind::Pick;
         let (name, bytes) = crate::bundled_demos(task);
         let demos = crisp_expert::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
-        let (primitive, _) = crate::primitive::reference(task);
-        let config = crate::config::TrainConfig::default().with_task(task).pip.parser(crate::method::Parsing::Pip);
-        let [stop, full] = subgoal_oracle(task, &demos.episodes[..10], primitive.as_ref(), &config).expect("oracle");
+        let hand_made = HandMade::for_task(task);
+        let [stop, full] = subgoal_oracle(task, &demos.episodes[..10], hand_made.primitive.as_ref(), &hand_made.pip).expect("oracle");
         assert!(stop.stop_on_reach && !full.stop_on_reach);
         assert!(stop.subgoals_per_demo >= 1.0, "PIP cuts each demo at least once: {stop:?}");
         // On pick the scripted expert carries the block through the demos' subgoals to the goal

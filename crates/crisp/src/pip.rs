@@ -31,6 +31,23 @@ use rayon::prelude::*;
 pub trait Primitive: Sync {
     /// The action for `observation` when pursuing `subgoal` (a point in achieved-goal space).
     fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32>;
+
+    /// The observation and subgoal lengths it takes, where they are fixed (a trained network's
+    /// inputs); `None` for controllers that read only what they need. [`check_fits`] compares
+    /// them with an env's before any rollout.
+    fn input_dims(&self) -> Option<(usize, usize)> {
+        None
+    }
+}
+
+/// An error unless `primitive` takes the observations and goals of `spec`'s task: a policy of
+/// one task handed another task's env is refused here, before it acts.
+pub fn check_fits(primitive: &dyn Primitive, spec: &crisp_env::EnvSpec) -> Result<(), EnvError> {
+    match primitive.input_dims() {
+        Some((o, _)) if o != spec.obs_dim => Err(EnvError::WrongDimension { what: "the task's observation (for this primitive)", got: spec.obs_dim, expected: o }),
+        Some((_, g)) if g != spec.goal_dim => Err(EnvError::WrongDimension { what: "the task's goal (for this primitive)", got: spec.goal_dim, expected: g }),
+        _ => Ok(()),
+    }
 }
 
 impl<F: Fn(&[f32], &[f32]) -> Vec<f32> + Sync> Primitive for F {
@@ -202,6 +219,7 @@ pub(crate) fn transition(demo: &Episode, from: usize, to: usize) -> SubgoalTrans
 
 /// Parses one demo (see the module docs for the variants).
 pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index: usize, config: &PipConfig) -> Result<Parsed, EnvError> {
+    check_fits(primitive, env.spec())?;
     let last = demo.observations.len().saturating_sub(1);
     let mut out = Parsed { transitions: Vec::new(), trace: PipTrace { demo: index, ..PipTrace::default() } };
     if last == 0 {

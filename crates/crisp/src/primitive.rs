@@ -38,6 +38,10 @@ pub struct TrainedPrimitive {
     goal_norm: Normalizer,
     /// What the policy sees of an observation (the run's `grid_view` and `observation`).
     view: View,
+    /// The length of the task's full observation, before the view.
+    obs_dim: usize,
+    /// The length of the task's goals.
+    goal_dim: usize,
 }
 
 /// How a run's primitive is labelled: "crisp-irl seed 0, epoch 150".
@@ -66,8 +70,9 @@ const FORMAT: u32 = 1;
 const PREFIX: &str = "low";
 
 impl TrainedPrimitive {
-    pub(crate) fn new(task: TaskKind, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer, view: View) -> Self {
-        Self { task, label, epoch, policy, obs_norm, goal_norm, view }
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(task: TaskKind, spec: &crisp_env::EnvSpec, label: String, epoch: usize, policy: Policy, obs_norm: Normalizer, goal_norm: Normalizer, view: View) -> Self {
+        Self { task, label, epoch, policy, obs_norm, goal_norm, view, obs_dim: spec.obs_dim, goal_dim: spec.goal_dim }
     }
 
     /// The file's bytes: a safetensors file of the actor's weights, with the normalizers,
@@ -116,7 +121,7 @@ impl TrainedPrimitive {
                 spec.action_dim
             )));
         }
-        Ok(Self { task: meta.task, label: meta.label, epoch: meta.epoch, policy, obs_norm: meta.obs_norm, goal_norm: meta.goal_norm, view })
+        Ok(Self::new(meta.task, &spec, meta.label, meta.epoch, policy, meta.obs_norm, meta.goal_norm, view))
     }
 
     /// Writes the policy file atomically (a temporary file, then a rename).
@@ -143,7 +148,7 @@ impl TrainedPrimitive {
             return Err(archive.state_error(format!("{PREFIX}: normalizer dimensions do not match the task")).into());
         }
         let epoch: usize = archive.state("epoch")?;
-        let primitive = Self::new(config.task.name, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.view());
+        let primitive = Self::new(config.task.name, &spec, run_label(&config, epoch), epoch, policy, obs_norm, goal_norm, config.view());
         Ok((dir, primitive))
     }
 
@@ -155,7 +160,16 @@ impl TrainedPrimitive {
 }
 
 impl Primitive for TrainedPrimitive {
+    fn input_dims(&self) -> Option<(usize, usize)> {
+        Some((self.obs_dim, self.goal_dim))
+    }
+
+    /// Callers check [`Primitive::input_dims`] first ([`crate::pip::check_fits`]); inputs of
+    /// other lengths give an action of NaNs, which every env refuses with an error.
     fn act(&self, observation: &[f32], subgoal: &[f32]) -> Vec<f32> {
+        if (observation.len(), subgoal.len()) != (self.obs_dim, self.goal_dim) {
+            return vec![f32::NAN; self.policy.action_dim()];
+        }
         let mut o = self.view.rows(observation, observation.len()).into_owned();
         let mut g = subgoal.to_vec();
         self.obs_norm.normalize(&mut o);
@@ -210,9 +224,8 @@ impl Primitive for crisp_expert::kitchen::KitchenExpert {
 /// The hand-made primitive of `task`, with a name for display: needs no training and shows
 /// how a demo segments under a primitive that reaches what it can.
 pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>, &'static str) {
-    match (task, task.tabletop()) {
-        (_, Some(t)) => {
-            let config = if task.is_easy() { crisp_env::tabletop::TabletopConfig::easy(t) } else { crisp_env::tabletop::TabletopConfig::new(t) };
+    match (task, task.tabletop_config()) {
+        (_, Some(config)) => {
             let expert = crisp_expert::tabletop::TabletopExpertConfig::for_task(&config);
             let expert = crisp_expert::tabletop::TabletopExpert::new(config, expert);
             (std::sync::Arc::new(expert), "scripted expert (pursues the subgoal)")
@@ -289,6 +302,54 @@ mod tests {
         assert!(e.to_string().contains("x.safetensors"), "{e}");
         let e = TrainedPrimitive::from_bytes("y.safetensors", b"not a file").expect_err("garbage");
         assert!(e.to_string().contains("y.safetensors"), "{e}");
+    }
+
+    /// A policy file of the tiny trainer whose stored state `key` was rewritten by `edit`.
+    fn tampered(key: &str, edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+        let bytes = tiny().primitive().to_bytes().expect("bytes");
+        let mut archive = Archive::from_single_file("mem", &bytes).expect("reads");
+        let mut value: serde_json::Value = archive.state(key).expect("stored");
+        edit(&mut value);
+        archive.put_state(key, &value);
+        archive.to_single_file().expect("bytes")
+    }
+
+    #[test]
+    fn policy_metadata_cannot_build_a_network_its_weights_do_not_hold() {
+        for (hidden, says) in
+            [(serde_json::json!([0]), "width"), (serde_json::json!([100_000, 100_000, 100_000]), "values, expected"), (serde_json::json!([256, 256]), "more layers")]
+        {
+            let bytes = tampered("low.policy", |v| v[0]["hidden"] = hidden.clone());
+            let e = TrainedPrimitive::from_bytes("p.safetensors", &bytes).expect_err("refused");
+            assert!(e.to_string().contains("p.safetensors") && e.to_string().contains(says), "hidden {hidden}: {e}");
+        }
+        let bytes = tampered("low.policy", |v| v[2] = serde_json::json!(usize::MAX));
+        let e = TrainedPrimitive::from_bytes("p.safetensors", &bytes).expect_err("refused");
+        assert!(e.to_string().contains("p.safetensors"), "{e}");
+        // A weight that is not finite (a diverged run) is refused on load, naming the weight.
+        let bytes = tiny().primitive().to_bytes().expect("bytes");
+        let mut archive = Archive::from_single_file("mem", &bytes).expect("reads");
+        if let Some(crisp_learn::checkpoint::Array::F32 { data, .. }) = archive.weights.get_mut("low.actor.1.weight") {
+            data[3] = f32::INFINITY;
+        }
+        let e = TrainedPrimitive::from_bytes("p.safetensors", &archive.to_single_file().expect("bytes")).expect_err("refused");
+        assert!(e.to_string().contains("low.actor.1.weight") && e.to_string().contains("non-finite"), "{e}");
+    }
+
+    #[test]
+    fn a_primitive_of_another_task_is_refused_before_it_acts() {
+        let p = tiny().primitive();
+        assert_eq!(p.input_dims(), Some((126, 3)));
+        let demos = crisp_expert::DemoSet::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demos/pick.npz"), None).expect("bundled");
+        let mut env = TaskKind::Pick.make();
+        let e = crate::pip::parse(env.as_mut(), &p, &demos.episodes[0], 0, &crate::pip::PipConfig::default()).expect_err("refused");
+        assert!(e.to_string().contains("observation"), "{e}");
+        // Called directly with a wrong length, it gives no panic, only an action every env refuses.
+        let a = p.act(&[0.0; 20], &[0.0; 3]);
+        assert!(a.iter().all(|v| v.is_nan()) && a.len() == 4, "{a:?}");
+        let pick = TaskKind::Pick.make();
+        let hand_made = reference(TaskKind::Pick).0;
+        assert!(crate::pip::check_fits(hand_made.as_ref(), pick.spec()).is_ok());
     }
 
     #[test]

@@ -65,8 +65,18 @@ pub enum Event {
     Failed(String),
 }
 
+/// Where a run writes each epoch's record (`crisp train`: `metrics.csv` and `history.jsonl`).
+/// It is called on the run's own thread, after the epoch and before the checkpoint that may
+/// follow it, so a checkpoint never holds an epoch its log lacks.
+pub trait EpochLog: Send {
+    /// Appends one epoch.
+    fn log(&mut self, report: &EpochReport) -> std::io::Result<()>;
+    /// Makes everything appended so far durable (flushed and synced); called before each
+    /// checkpoint is written and at the run's end.
+    fn sync(&mut self) -> std::io::Result<()>;
+}
+
 /// How a run is driven.
-#[derive(Clone, Debug)]
 pub struct RunOptions {
     /// Events the channel holds before the trainer waits for the reader (64).
     pub event_capacity: usize,
@@ -74,11 +84,27 @@ pub struct RunOptions {
     pub out_dir: Option<PathBuf>,
     /// Epochs between automatic checkpoints (0: only at the end; needs `out_dir`).
     pub checkpoint_every: usize,
+    /// Keep only the newest this many checkpoints in `out_dir` (`None`: all).
+    pub keep_last: Option<usize>,
+    /// Where each epoch is logged, on the run's thread.
+    pub log: Option<Box<dyn EpochLog>>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        Self { event_capacity: 64, out_dir: None, checkpoint_every: 0 }
+        Self { event_capacity: 64, out_dir: None, checkpoint_every: 0, keep_last: None, log: None }
+    }
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("event_capacity", &self.event_capacity)
+            .field("out_dir", &self.out_dir)
+            .field("checkpoint_every", &self.checkpoint_every)
+            .field("keep_last", &self.keep_last)
+            .field("log", &self.log.is_some())
+            .finish()
     }
 }
 
@@ -104,41 +130,104 @@ impl Driver {
             }
             Command::Stop => {
                 self.done = true;
-                self.checkpoint_at_end(out);
-                out(Event::Stopped { epochs: self.trainer.epoch() });
+                if self.checkpoint_at_end(out) {
+                    out(Event::Stopped { epochs: self.trainer.epoch() });
+                }
             }
-            Command::Checkpoint(dir) => self.save(&dir, out),
-            Command::SharePrimitive => out(Event::Primitive(std::sync::Arc::new(self.trainer.primitive()))),
+            Command::Checkpoint(dir) => {
+                self.save(&dir, out);
+            }
+            Command::SharePrimitive => {
+                let trainer = &self.trainer;
+                match caught(|| trainer.primitive()) {
+                    Ok(primitive) => out(Event::Primitive(std::sync::Arc::new(primitive))),
+                    Err(why) => self.fail(format!("sharing the primitive: {why}"), out),
+                }
+            }
             Command::Pause | Command::Resume => {}
         }
     }
 
-    /// Writes a checkpoint into run directory `dir` and reports it.
-    fn save(&self, dir: &std::path::Path, out: &mut dyn FnMut(Event)) {
-        match self.trainer.save_in_run(dir) {
-            Ok(path) => out(Event::Checkpointed(path)),
-            Err(e) => out(Event::Failed(format!("checkpoint: {e}"))),
+    /// Writes a checkpoint into run directory `dir` and reports it. A checkpoint that cannot
+    /// be written (a full disk, a panic while saving) ends the run: training on would record
+    /// nothing.
+    /// Returns whether it was written.
+    fn save(&mut self, dir: &std::path::Path, out: &mut dyn FnMut(Event)) -> bool {
+        if let Some(log) = self.options.log.as_mut()
+            && let Err(e) = log.sync()
+        {
+            self.fail(format!("the run's log: {e}"), out);
+            return false;
+        }
+        let trainer = &self.trainer;
+        match caught(|| trainer.save_in_run(dir)) {
+            Ok(Ok(path)) => {
+                if let Some(keep) = self.options.keep_last
+                    && let Err(e) = crate::checkpoint::prune(dir, keep)
+                {
+                    self.fail(format!("pruning old checkpoints: {e}"), out);
+                    return false;
+                }
+                out(Event::Checkpointed(path));
+                true
+            }
+            Ok(Err(e)) => {
+                self.fail(format!("checkpoint: {e}"), out);
+                false
+            }
+            Err(why) => {
+                self.fail(format!("checkpoint: {why}"), out);
+                false
+            }
         }
     }
 
-    fn checkpoint_at_end(&mut self, out: &mut dyn FnMut(Event)) {
-        if let Some(dir) = self.options.out_dir.clone() {
-            self.save(&dir, out);
+    /// Ends the run with `why`.
+    fn fail(&mut self, why: String, out: &mut dyn FnMut(Event)) {
+        self.done = true;
+        out(Event::Failed(why));
+    }
+
+    /// The last checkpoint, where the run has a directory, and the log synced; whether
+    /// nothing failed.
+    fn checkpoint_at_end(&mut self, out: &mut dyn FnMut(Event)) -> bool {
+        match self.options.out_dir.clone() {
+            Some(dir) => self.save(&dir, out),
+            None => match self.options.log.as_mut().map(|log| log.sync()) {
+                Some(Err(e)) => {
+                    self.fail(format!("the run's log: {e}"), out);
+                    false
+                }
+                _ => true,
+            },
         }
     }
 
     /// Runs one epoch (catching panics) and reports it.
     fn step(&mut self, out: &mut dyn FnMut(Event)) {
+        if self.trainer.finished() {
+            // A run resumed at its last epoch has nothing to train.
+            self.done = true;
+            out(Event::Finished { epochs: self.trainer.epoch() });
+            return;
+        }
         let trainer = &mut self.trainer;
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.step_epoch()));
         match result {
             Ok(Ok(report)) => {
+                if let Some(log) = self.options.log.as_mut()
+                    && let Err(e) = log.log(&report)
+                {
+                    self.fail(format!("the run's log: {e}"), out);
+                    return;
+                }
                 out(Event::Epoch(Box::new(report)));
                 let epoch = self.trainer.epoch();
                 if self.trainer.finished() {
                     self.done = true;
-                    self.checkpoint_at_end(out);
-                    out(Event::Finished { epochs: epoch });
+                    if self.checkpoint_at_end(out) {
+                        out(Event::Finished { epochs: epoch });
+                    }
                 } else if self.options.checkpoint_every > 0
                     && epoch.is_multiple_of(self.options.checkpoint_every)
                     && let Some(dir) = self.options.out_dir.clone()
@@ -152,11 +241,19 @@ impl Driver {
             }
             Err(panic) => {
                 self.done = true;
-                let why = panic.downcast_ref::<&str>().map(|s| (*s).to_owned()).or_else(|| panic.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into());
-                out(Event::Failed(format!("the trainer panicked: {why}")));
+                out(Event::Failed(format!("the trainer panicked: {}", panic_message(panic.as_ref()))));
             }
         }
     }
+}
+
+/// Runs `f`, turning a panic into its message ("panicked: ...").
+fn caught<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| format!("panicked: {}", panic_message(panic.as_ref())))
+}
+
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic.downcast_ref::<&str>().map(|s| (*s).to_owned()).or_else(|| panic.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
 }
 
 enum Mode {

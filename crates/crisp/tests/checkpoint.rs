@@ -67,3 +67,42 @@ fn a_damaged_checkpoint_is_a_clear_error() {
     let err = checkpoint::resolve(&dir.path().join("nothing-here")).expect_err("no checkpoint").to_string();
     assert!(err.contains("nothing-here"), "{err}");
 }
+
+/// A checkpoint whose state or buffers were edited is refused with the entry's name: no panic,
+/// no overflow, no allocation the files cannot back.
+#[test]
+fn a_tampered_checkpoint_is_a_clear_error_not_a_panic() {
+    use crisp_learn::checkpoint::{Archive, Array};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut t = Trainer::new(tiny(Method::CrispIrl)).expect("valid");
+    epoch(&mut t);
+    let ckpt = t.save_in_run(&dir.path().join("run")).expect("checkpoint");
+    let tamper = |name: &str, edit: &dyn Fn(&mut Archive)| -> String {
+        let mut a = Archive::read_dir(&ckpt).expect("reads");
+        edit(&mut a);
+        let out = dir.path().join(name);
+        a.write_dir(&out).expect("writes");
+        std::fs::copy(ckpt.join("config.toml"), out.join("config.toml")).expect("config");
+        Trainer::from_checkpoint(&out).expect_err("tampered").to_string()
+    };
+    let err = tamper("dg-len", &|a| a.put_state("d_g.len", &(usize::MAX / 2)));
+    assert!(err.contains("d_g.observation"), "{err}");
+    let err = tamper("std-short", &|a| {
+        let mut n: serde_json::Value = a.state("low.obs_norm").expect("stored");
+        n["std"].as_array_mut().expect("std").truncate(3);
+        a.put_state("low.obs_norm", &n);
+    });
+    assert!(err.contains("low.obs_norm") && err.contains("std has 3 values"), "{err}");
+    let err = tamper("raw-clip", &|a| {
+        let mut n: serde_json::Value = a.state("high.goal_norm").expect("stored");
+        n["config"]["raw_clip"] = serde_json::json!(-1.0);
+        a.put_state("high.goal_norm", &n);
+    });
+    assert!(err.contains("high.goal_norm") && err.contains("raw_clip"), "{err}");
+    for (what, lens) in [("overflow", vec![u64::MAX, 2]), ("zero", vec![0]), ("too long", vec![1 << 40])] {
+        let err = tamper(what, &|a| {
+            a.buffers.insert("low.replay.lens".into(), Array::U64 { shape: vec![lens.len()], data: lens.clone() });
+        });
+        assert!(err.contains("low.replay"), "{what}: {err}");
+    }
+}

@@ -122,3 +122,33 @@ fn a_diverging_run_reports_why_and_ends() {
     assert!(h.ended());
     h.join();
 }
+
+#[test]
+fn a_checkpoint_that_cannot_be_written_ends_the_run() {
+    // The run directory's place is taken by a plain file: every checkpoint write fails.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let blocked = dir.path().join("run");
+    std::fs::write(&blocked, b"not a directory").expect("file");
+    let trainer = Trainer::new(tiny(Method::Flat, 50)).expect("valid");
+    let options = RunOptions { out_dir: Some(blocked.clone()), checkpoint_every: 1, ..RunOptions::default() };
+    let mut h = TrainerHandle::spawn("blocked", trainer, options).expect("spawn");
+    let events = wait_for(&mut h, "failed", |e| matches!(e, Event::Failed(_)));
+    let epochs = events.iter().filter(|e| matches!(e, Event::Epoch(_))).count();
+    assert_eq!(epochs, 1, "the run stops at the first failed checkpoint: {events:?}");
+    let Some(Event::Failed(why)) = events.last() else { unreachable!() };
+    assert!(why.starts_with("checkpoint: ") && why.contains("run"), "{why}");
+    assert!(h.ended());
+    h.join();
+    assert_eq!(std::fs::read(&blocked).expect("still there"), b"not a directory", "nothing overwrote the file");
+}
+
+#[test]
+fn diverged_weights_are_never_written() {
+    let mut archive = crisp_learn::checkpoint::Archive::default();
+    archive.weights.insert("low.actor.0.weight".into(), crisp_learn::checkpoint::Array::F32 { shape: vec![2], data: vec![0.5, f32::NAN] });
+    let dir = tempfile::tempdir().expect("tempdir");
+    let target = dir.path().join("epoch-000001");
+    let e = archive.write_dir(&target).expect_err("refused");
+    assert!(e.to_string().contains("low.actor.0.weight") && e.to_string().contains("diverged"), "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0, "no directory, not even a temporary one, is left");
+}

@@ -98,8 +98,12 @@ enum Command {
         #[arg(long, default_value_t = 100)]
         checkpoint_every: usize,
         /// Go on from the latest checkpoint in --out (with --epochs: up to that many in all).
+        /// Without it, an --out that already holds a run is refused.
         #[arg(long)]
         resume: bool,
+        /// Keep only the newest N checkpoints in --out (default: all).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        keep_last: Option<u64>,
         /// Do not write recording.rrd.
         #[arg(long)]
         no_recording: bool,
@@ -243,8 +247,8 @@ fn run(command: Command) -> Result<()> {
         Command::Oracle { task } => oracle(&task),
         Command::Bench { updates, out } => bench(updates, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
-        Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, no_recording, out } => {
-            let options = TrainOptions { checkpoint_every, resume, recording: !no_recording };
+        Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, keep_last, no_recording, out } => {
+            let options = TrainOptions { checkpoint_every, resume, recording: !no_recording, keep_last: keep_last.map(|n| usize::try_from(n).unwrap_or(usize::MAX)) };
             let base = Base { paper, presets: preset };
             train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
         }
@@ -352,6 +356,29 @@ struct TrainOptions {
     checkpoint_every: usize,
     resume: bool,
     recording: bool,
+    keep_last: Option<usize>,
+}
+
+/// `metrics.csv` and `history.jsonl` of a run directory, written on the run's thread before
+/// each checkpoint ([`crisp::run::EpochLog`]).
+struct RunLogs {
+    csv: std::io::BufWriter<std::fs::File>,
+    history: std::io::BufWriter<std::fs::File>,
+}
+
+impl crisp::run::EpochLog for RunLogs {
+    fn log(&mut self, report: &crisp::trainer::EpochReport) -> std::io::Result<()> {
+        writeln!(self.csv, "{}", report.metrics.csv_row())?;
+        writeln!(self.history, "{}", crisp::history::HistoryLine::of(report))
+    }
+
+    fn sync(&mut self) -> std::io::Result<()> {
+        for f in [&mut self.csv, &mut self.history] {
+            f.flush()?;
+            f.get_ref().sync_all()?;
+        }
+        Ok(())
+    }
 }
 
 /// Opens a per-epoch log for appending. Resuming keeps the header (if any) and the first
@@ -397,7 +424,8 @@ fn train(
     options: &TrainOptions,
     out: &std::path::Path,
 ) -> Result<()> {
-    use std::io::Write as _;
+    // One writer per run directory; the lock goes when this function returns.
+    let _lock = crisp::checkpoint::RunLock::acquire(out)?;
     let (trainer, config) = if options.resume {
         if config_file.is_some() || base.paper || !base.presets.is_empty() {
             bail!("--resume takes the run's own config; drop --config/--paper/--preset");
@@ -411,9 +439,16 @@ fn train(
             bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task.name, config.seed);
         }
         let trainer = crisp::trainer::Trainer::from_checkpoint_with(&dir, config.clone())?;
+        if trainer.finished() {
+            out!("{} is at epoch {} of {}: nothing to train (raise --epochs to go on)", out.display(), trainer.epoch(), config.budget.epochs);
+            return Ok(());
+        }
         out!("resuming {} at epoch {} from {}", config.method, trainer.epoch(), dir.display());
         (trainer, config)
     } else {
+        if crisp::checkpoint::holds_run(out) {
+            bail!("{} already holds a run (checkpoints/latest): add --resume to go on with it, or choose another --out", out.display());
+        }
         let preset_for = |t: TaskKind| base.of(t);
         let first_task = task.unwrap_or(TaskKind::Maze);
         let mut config = match config_file {
@@ -450,15 +485,21 @@ fn train(
     let start_epoch = trainer.epoch();
     // metrics.csv (a header and a row per epoch) and history.jsonl (a line per epoch, with the
     // curriculum snapshots the workbench shows). On resume both are cut back to the checkpoint.
-    let mut csv = open_log(&out.join("metrics.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochMetrics::CSV_HEADER))?;
-    let mut history = open_log(&out.join("history.jsonl"), options.resume, start_epoch, None)?;
+    let csv = open_log(&out.join("metrics.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochMetrics::CSV_HEADER))?;
+    let history = open_log(&out.join("history.jsonl"), options.resume, start_epoch, None)?;
     let mut recorder = if options.recording {
         let path = out.join(if start_epoch > 0 { format!("recording-from-{start_epoch}.rrd") } else { "recording.rrd".into() });
         Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.demos().to_vec())?)
     } else {
         None
     };
-    let run_options = crisp::run::RunOptions { out_dir: Some(out.to_path_buf()), checkpoint_every: options.checkpoint_every, ..Default::default() };
+    let run_options = crisp::run::RunOptions {
+        out_dir: Some(out.to_path_buf()),
+        checkpoint_every: options.checkpoint_every,
+        keep_last: options.keep_last,
+        log: Some(Box::new(RunLogs { csv, history })),
+        ..Default::default()
+    };
     let mut handle = crisp::run::TrainerHandle::spawn(&format!("{method}-{seed}"), trainer, run_options)?;
     let progress = bar(config.budget.epochs as u64, method.name());
     progress.set_position(start_epoch as u64);
@@ -468,24 +509,16 @@ fn train(
         match event {
             crisp::run::Event::Epoch(report) => {
                 let m = &report.metrics;
-                writeln!(csv, "{}", m.csv_row())?;
-                writeln!(history, "{}", crisp::history::HistoryLine::of(&report))?;
                 if let Some(r) = recorder.as_mut() {
                     r.log_epoch(&report)?;
                 }
                 if let Some(s) = m.test_success {
-                    csv.flush()?;
-                    history.flush()?;
                     last_success = Some(s);
                 }
                 progress.set_message(format!("test success {}", last_success.map_or("-".into(), |s| format!("{s:.2}"))));
                 progress.inc(1);
             }
-            crisp::run::Event::Checkpointed(dir) => {
-                csv.flush()?;
-                history.flush()?;
-                tracing::info!(dir = %dir.display(), "checkpoint written");
-            }
+            crisp::run::Event::Checkpointed(dir) => tracing::info!(dir = %dir.display(), "checkpoint written"),
             crisp::run::Event::Failed(why) => failure = Some(why),
             crisp::run::Event::Finished { .. } | crisp::run::Event::Stopped { .. } | crisp::run::Event::Paused | crisp::run::Event::Resumed | crisp::run::Event::Primitive(_) => {}
         }
@@ -493,8 +526,6 @@ fn train(
             break;
         }
     }
-    csv.flush()?;
-    history.flush()?;
     if let Some(r) = recorder.take() {
         r.finish()?;
     }
@@ -636,11 +667,10 @@ fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, var
     } else {
         let task: TaskKind = DemoSet::load(demos_path, None)?.task.parse().with_context(|| format!("{}", demos_path.display()))?;
         let demos = DemoSet::load(demos_path, Some(task.make().spec()))?;
-        let mut pip = crisp::config::TrainConfig::default().with_task(task).pip.parser(crisp::method::Parsing::Pip);
+        let crisp::oracle::HandMade { primitive, label, mut pip } = crisp::oracle::HandMade::for_task(task);
         if let Some(v) = variant {
             pip.variant = v;
         }
-        let (primitive, label) = crisp::primitive::reference(task);
         let progress = bar(1, "parse");
         let make = move || task.make();
         let parsed = crisp::pip::parse_all(&demos.episodes, &make, primitive.as_ref(), &pip)?;
@@ -685,8 +715,7 @@ fn oracle(tasks: &[TaskKind]) -> Result<()> {
     for task in tasks {
         let (name, bytes) = crisp::bundled_demos(task);
         let demos = DemoSet::from_npz_bytes(name, bytes, Some(task.make().spec()))?;
-        let (primitive, label) = crisp::primitive::reference(task);
-        let pip = crisp::config::TrainConfig::default().with_task(task).pip.parser(crisp::method::Parsing::Pip);
+        let crisp::oracle::HandMade { primitive, label, pip } = crisp::oracle::HandMade::for_task(task);
         for s in crisp::oracle::subgoal_oracle(task, &demos.episodes, primitive.as_ref(), &pip)? {
             out!(
                 "{task}: {label}, {:.2} PIP subgoals per demo, low level {}: training instances success ever {:.2}, final {:.2}",

@@ -156,3 +156,59 @@ fn the_authors_preset_trains_and_eval_json_reports_both_rules() {
     std::fs::write(&bad, "version = 2\n[protocol]\nsuccess_rule = \"sometimes\"\n").expect("write");
     assert_one_line_error(&["train", "--config", &bad.display().to_string(), "--out", &dir.path().join("y").display().to_string()], 1, "success_rule");
 }
+
+/// A run folder has one writer, never mixes two runs, keeps its logs in step with its
+/// checkpoints, and keeps the newest checkpoints asked for.
+#[test]
+fn a_run_folder_is_locked_refuses_a_second_run_and_resumes_without_losing_or_doubling_epochs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = dir.path().join("small.toml");
+    std::fs::write(&config, "[high]\nhidden = [16]\n[low]\nhidden = [16]\n").expect("write");
+    let out = dir.path().join("run");
+    let train = |args: &[&str]| {
+        // A resumed run takes its own config.
+        let fresh: &[&std::ffi::OsStr] = if args.contains(&"--resume") { &[] } else { &["--method".as_ref(), "flat".as_ref(), "--config".as_ref(), config.as_os_str()] };
+        crisp().args(["train", "--no-recording", "--checkpoint-every", "1"]).args(fresh).args(args).arg("--out").arg(&out).output().expect("runs")
+    };
+    let rows = || std::fs::read_to_string(out.join("metrics.csv")).expect("metrics").lines().skip(1).map(|l| l.split(',').next().unwrap_or("").to_owned()).collect::<Vec<_>>();
+    let first = train(&["--epochs", "3", "--keep-last", "2"]);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    assert_eq!(rows(), ["1", "2", "3"]);
+    let kept: Vec<String> = std::fs::read_dir(out.join("checkpoints"))
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("epoch-"))
+        .collect();
+    let mut kept = kept;
+    kept.sort();
+    assert_eq!(kept, ["epoch-000002", "epoch-000003"], "--keep-last 2");
+    assert!(!out.join(".lock").exists(), "the lock goes with the run");
+
+    // A fresh run into the folder is refused; it would mix two runs.
+    let again = train(&["--epochs", "3"]);
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("already holds a run") && stderr.contains("--resume"), "{stderr}");
+    assert_eq!(rows(), ["1", "2", "3"], "nothing of the old run changed");
+
+    // Resuming a finished run trains nothing; raising --epochs goes on from the checkpoint.
+    let done = train(&["--resume"]);
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+    assert!(String::from_utf8_lossy(&done.stdout).contains("nothing to train"), "{}", String::from_utf8_lossy(&done.stdout));
+    assert_eq!(rows(), ["1", "2", "3"], "no extra epoch");
+    let more = train(&["--resume", "--epochs", "4"]);
+    assert!(more.status.success(), "{}", String::from_utf8_lossy(&more.stderr));
+    assert_eq!(rows(), ["1", "2", "3", "4"]);
+
+    // A second writer is refused while the lock's process runs (this test's own pid stands in
+    // for a live run); a lock whose process is gone is taken over.
+    std::fs::write(out.join(".lock"), format!("{}\n", std::process::id())).expect("lock");
+    let locked = train(&["--resume", "--epochs", "5"]);
+    let stderr = String::from_utf8_lossy(&locked.stderr);
+    assert_eq!(locked.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("is in use by process") && stderr.contains(".lock"), "{stderr}");
+    std::fs::write(out.join(".lock"), "4294967294\n").expect("stale lock");
+    let taken = train(&["--resume", "--epochs", "5"]);
+    assert!(taken.status.success(), "{}", String::from_utf8_lossy(&taken.stderr));
+    assert_eq!(rows(), ["1", "2", "3", "4", "5"]);
+}

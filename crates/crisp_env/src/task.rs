@@ -101,14 +101,32 @@ impl TaskKind {
 
     /// A fresh environment of this task with its default configuration.
     pub fn make(self) -> Box<dyn Env> {
-        match (self, self.tabletop()) {
-            (_, Some(task)) if self.is_easy() => Box::new(TabletopEnv::with_config(TabletopConfig::easy(task))),
-            (_, Some(task)) => Box::new(TabletopEnv::new(task)),
-            (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
-            (TaskKind::Kitchen, None) => Box::new(KitchenEnv::new()),
-            (TaskKind::MazeEasy, None) => Box::new(MazeEnv::with_config(MazeConfig::easy())),
-            _ => Box::new(MazeEnv::new()),
+        if let Some(config) = self.tabletop_config() {
+            return Box::new(TabletopEnv::with_config(config));
         }
+        match (self, self.maze_config()) {
+            (_, Some(config)) => Box::new(MazeEnv::with_config(config)),
+            (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
+            _ => Box::new(KitchenEnv::new()),
+        }
+    }
+
+    /// The maze configuration of a maze variant: [`MazeConfig::easy`] for `maze-easy`, the
+    /// faithful default for `maze`; `None` for the other tasks. The one place where a maze
+    /// variant's configuration is chosen (envs, experts, reference primitives).
+    pub fn maze_config(self) -> Option<MazeConfig> {
+        match self {
+            TaskKind::MazeEasy => Some(MazeConfig::easy()),
+            TaskKind::Maze => Some(MazeConfig::default()),
+            _ => None,
+        }
+    }
+
+    /// The table-top configuration of a table-top variant: [`TabletopConfig::easy`] for the
+    /// `-easy` ones, [`TabletopConfig::new`] for the faithful ones; `None` for the other tasks.
+    pub fn tabletop_config(self) -> Option<TabletopConfig> {
+        let task = self.tabletop()?;
+        Some(if self.is_easy() { TabletopConfig::easy(task) } else { TabletopConfig::new(task) })
     }
 
     /// The table-top task this is, if it is one (faithful or easy).

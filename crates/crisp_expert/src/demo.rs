@@ -308,10 +308,8 @@ impl DemoSet {
     pub fn task_of_npz_bytes(name: impl AsRef<Path>, bytes: &[u8]) -> Result<String, DemoError> {
         let named = Named(name.as_ref());
         let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| named.err(DemoErrorKind::NotAnArchive(e.to_string())))?;
-        let mut entry = zip.by_name("task.npy").map_err(|_| named.err(DemoErrorKind::MissingArray("task".to_owned())))?;
-        let mut data = Vec::new();
-        entry.read_to_end(&mut data).map_err(|e| named.err(DemoErrorKind::NotAnArchive(format!("`task.npy`: {e}"))))?;
-        let npy = npyz::NpyFile::new(Cursor::new(data)).map_err(|e| bad(&named, "task", format!("not a .npy array: {e}")))?;
+        let mut budget = UnpackBudget::for_archive(bytes.len());
+        let npy = read_npy(&named, &mut zip, "task", &mut budget)?;
         scalar(&named, "task", npy)
     }
 
@@ -322,18 +320,8 @@ impl DemoSet {
             return Err(named.err(DemoErrorKind::Empty("0 bytes")));
         }
         let mut zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| named.err(DemoErrorKind::NotAnArchive(e.to_string())))?;
-        let mut read = |name: &str| -> Result<npyz::NpyFile<Cursor<Vec<u8>>>, DemoError> {
-            let mut entry = match zip.by_name(&format!("{name}.npy")) {
-                Ok(entry) => entry,
-                Err(zip::result::ZipError::FileNotFound) => {
-                    return Err(named.err(DemoErrorKind::MissingArray(name.to_owned())));
-                }
-                Err(e) => return Err(named.err(DemoErrorKind::NotAnArchive(e.to_string()))),
-            };
-            let mut data = Vec::new();
-            entry.read_to_end(&mut data).map_err(|e| named.err(DemoErrorKind::NotAnArchive(format!("`{name}.npy`: {e}"))))?;
-            npyz::NpyFile::new(Cursor::new(data)).map_err(|e| bad(&named, name, format!("not a .npy array: {e}")))
-        };
+        let mut budget = UnpackBudget::for_archive(bytes.len());
+        let mut read = |name: &str| read_npy(&named, &mut zip, name, &mut budget);
 
         let version: i64 = scalar(&named, "format_version", read("format_version")?)?;
         if version != FORMAT_VERSION {
@@ -365,11 +353,14 @@ impl DemoSet {
         }
         let t = act_shape[1];
         let (obs_dim, goal_dim, action_dim) = (obs_shape[2], ag_shape[2], act_shape[2]);
+        // Each array's values were read and counted against its shape, so only `T + 1` can
+        // overflow here (an `actions` array with no values can claim any `T`).
+        let t_plus_1 = t.checked_add(1).ok_or_else(|| bad(&named, "actions", format!("shape {act_shape:?}: T is too large")))?;
         for (name, shape, want) in [
             ("layout", &layout_shape[..], vec![n]),
-            ("observations", &obs_shape[..], vec![n, t + 1, obs_dim]),
-            ("achieved_goals", &ag_shape[..], vec![n, t + 1, goal_dim]),
-            ("desired_goals", &dg_shape[..], vec![n, t + 1, goal_dim]),
+            ("observations", &obs_shape[..], vec![n, t_plus_1, obs_dim]),
+            ("achieved_goals", &ag_shape[..], vec![n, t_plus_1, goal_dim]),
+            ("desired_goals", &dg_shape[..], vec![n, t_plus_1, goal_dim]),
             ("actions", &act_shape[..], vec![n, t, action_dim]),
         ] {
             if shape != want.as_slice() {
@@ -521,6 +512,79 @@ fn zip_io(e: zip::result::ZipError) -> std::io::Error {
 
 fn bad(named: &Named<'_>, name: &str, problem: String) -> DemoError {
     named.err(DemoErrorKind::BadArray { name: name.to_owned(), problem })
+}
+
+/// How many bytes an archive may unpack to: at most [`UnpackBudget::FLOOR`] plus
+/// [`UnpackBudget::RATIO`] times its own size, so a small crafted archive (a "zip bomb") cannot
+/// take gigabytes of memory. The bundled demo files unpack to 1.5-44x their size (measured:
+/// the maze's mostly-empty egocentric maps compress best).
+struct UnpackBudget {
+    left: u64,
+}
+
+impl UnpackBudget {
+    /// Bytes any archive may unpack to, whatever its size.
+    const FLOOR: u64 = 64 << 20;
+    /// Further bytes per byte of archive.
+    const RATIO: u64 = 200;
+
+    fn for_archive(archive_bytes: usize) -> Self {
+        Self { left: Self::FLOOR.saturating_add((archive_bytes as u64).saturating_mul(Self::RATIO)) }
+    }
+}
+
+/// Unpacks `<name>.npy` from the archive within the budget and reads its header, after checking
+/// that the header's shape fits the bytes that follow it (so no shape can overflow or make a
+/// reader allocate more than the file holds).
+fn read_npy(named: &Named<'_>, zip: &mut zip::ZipArchive<Cursor<&[u8]>>, name: &str, budget: &mut UnpackBudget) -> Result<npyz::NpyFile<Cursor<Vec<u8>>>, DemoError> {
+    let entry = match zip.by_name(&format!("{name}.npy")) {
+        Ok(entry) => entry,
+        Err(zip::result::ZipError::FileNotFound) => return Err(named.err(DemoErrorKind::MissingArray(name.to_owned()))),
+        Err(e) => return Err(named.err(DemoErrorKind::NotAnArchive(e.to_string()))),
+    };
+    let mut data = Vec::new();
+    // One byte past the budget tells an entry that fits from one that does not.
+    entry.take(budget.left.saturating_add(1)).read_to_end(&mut data).map_err(|e| named.err(DemoErrorKind::NotAnArchive(format!("`{name}.npy`: {e}"))))?;
+    if data.len() as u64 > budget.left {
+        return Err(named.err(DemoErrorKind::NotAnArchive(format!("`{name}.npy` unpacks to more than {} bytes, more than an archive of this size may hold", budget.left))));
+    }
+    budget.left -= data.len() as u64;
+    let (shape, data_start) = npy_header_shape(&data).map_err(|problem| bad(named, name, format!("not a .npy array: {problem}")))?;
+    let mut nonzero = 1_u64;
+    for &d in shape.iter().filter(|&&d| d != 0) {
+        nonzero = nonzero.checked_mul(d).ok_or_else(|| bad(named, name, format!("shape {shape:?} overflows")))?;
+    }
+    let values = if shape.contains(&0) { 0 } else { nonzero };
+    let payload = (data.len() - data_start) as u64;
+    if values > payload {
+        return Err(bad(named, name, format!("shape {shape:?} needs {values} values, but only {payload} bytes follow the header")));
+    }
+    npyz::NpyFile::new(Cursor::new(data)).map_err(|e| bad(named, name, format!("not a .npy array: {e}")))
+}
+
+/// The `shape` of a `.npy` header and where its data starts; parsed here, before `npyz` sees
+/// the file, because `npyz` multiplies the dimensions unchecked.
+fn npy_header_shape(data: &[u8]) -> Result<(Vec<u64>, usize), String> {
+    if data.len() < 10 || &data[..6] != b"\x93NUMPY" {
+        return Err("no .npy magic".into());
+    }
+    let (len, start) = match data[6] {
+        1 => (usize::from(u16::from_le_bytes([data[8], data[9]])), 10_usize),
+        2 | 3 if data.len() >= 12 => (u32::from_le_bytes([data[8], data[9], data[10], data[11]]) as usize, 12),
+        v => return Err(format!("unsupported .npy version {v}")),
+    };
+    let end = start.checked_add(len).filter(|&e| e <= data.len()).ok_or("the header runs past the end of the array")?;
+    let header = std::str::from_utf8(&data[start..end]).map_err(|_| "the header is not text")?;
+    let after = header.find("'shape'").map(|i| &header[i + "'shape'".len()..]).ok_or("the header has no 'shape'")?;
+    let tuple = after.trim_start().strip_prefix(':').map(str::trim_start).and_then(|t| t.strip_prefix('(')).ok_or("'shape' is not a tuple")?;
+    let tuple = &tuple[..tuple.find(')').ok_or("'shape' is not a tuple")?];
+    let shape = tuple
+        .split(',')
+        .map(str::trim)
+        .filter(|d| !d.is_empty())
+        .map(|d| d.trim_end_matches('L').parse::<u64>().map_err(|_| format!("'shape' holds `{d}`, not a size")))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((shape, end))
 }
 
 fn expect_rank(named: &Named<'_>, name: &str, shape: &[usize], rank: usize) -> Result<(), DemoError> {

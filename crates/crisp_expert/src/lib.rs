@@ -15,8 +15,8 @@ pub mod rope;
 pub mod rrt;
 pub mod tabletop;
 
-use crisp_env::maze::{MazeConfig, MazeEnv};
-use crisp_env::tabletop::{TabletopConfig, TabletopEnv};
+use crisp_env::maze::MazeEnv;
+use crisp_env::tabletop::TabletopEnv;
 use crisp_env::{Env, EnvError, TaskKind};
 pub use demo::{DemoError, DemoErrorKind, DemoSet, Episode, FORMAT_VERSION, LengthReport, MOTION_THRESHOLD, write_atomically};
 use rand::SeedableRng;
@@ -92,20 +92,19 @@ pub fn attempt_over(task: TaskKind, seed: u64, k: u64, instances: usize) -> Resu
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(k);
     let layout = instance_of(k, instances);
+    if let Some(config) = task.maze_config() {
+        let mut env = MazeEnv::with_config(config);
+        let expert = maze::MazeExpertConfig::for_task(env.config());
+        return maze::demo(&mut env, layout, &expert, &mut rng).map(|(e, _)| e);
+    }
+    if let Some(config) = task.tabletop_config() {
+        let mut env = TabletopEnv::with_config(config);
+        let expert = tabletop::TabletopExpertConfig::for_task(env.config());
+        return tabletop::demo(&mut env, layout, &expert, &mut rng);
+    }
     match task {
-        TaskKind::Maze | TaskKind::MazeEasy => {
-            let mut env = MazeEnv::with_config(if task.is_easy() { MazeConfig::easy() } else { MazeConfig::default() });
-            let expert = maze::MazeExpertConfig::for_task(env.config());
-            maze::demo(&mut env, layout, &expert, &mut rng).map(|(e, _)| e)
-        }
-        TaskKind::Pick | TaskKind::Bin | TaskKind::Hollow | TaskKind::PickEasy | TaskKind::BinEasy | TaskKind::HollowEasy => {
-            let table = task.tabletop().expect("a table-top task");
-            let mut env = TabletopEnv::with_config(if task.is_easy() { TabletopConfig::easy(table) } else { TabletopConfig::new(table) });
-            let expert = tabletop::TabletopExpertConfig::for_task(env.config());
-            tabletop::demo(&mut env, layout, &expert, &mut rng)
-        }
         TaskKind::Rope => rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default()),
-        TaskKind::Kitchen => kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), layout, &kitchen::KitchenExpertConfig::default(), &mut rng),
+        _ => kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), layout, &kitchen::KitchenExpertConfig::default(), &mut rng),
     }
 }
 

@@ -307,3 +307,82 @@ fn the_task_of_a_file_is_read_without_its_arrays() {
     let err = crisp_expert::DemoSet::task_of_npz_bytes("junk.npz", b"not a zip").expect_err("junk");
     assert!(err.to_string().contains("junk.npz"), "{err}");
 }
+
+/// A `.npy` array with any header dictionary, as a crafted file would hold.
+fn npy_raw(dict: &str, payload: &[u8]) -> Vec<u8> {
+    let mut header = dict.to_owned();
+    while !(10 + header.len() + 1).is_multiple_of(64) {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend_from_slice(&u16::try_from(header.len()).expect("short header").to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+#[test]
+fn crafted_shapes_are_clear_errors_not_panics_or_huge_allocations() {
+    let good = small_set().to_npz_bytes().expect("encode");
+    // The header parser of the file must agree with the writer's on a well-formed array.
+    let plain = npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (3,), }", &[0; 12]);
+    let file = replace_array(&good, "lengths", Some(&plain));
+    assert_kind(&load_err(&file), |k| matches!(k, DemoErrorKind::BadArray { name, .. } if name == "lengths"), "f32 lengths");
+
+    let cases = [
+        // The product of the dimensions overflows 64 bits.
+        ("observations", "{'descr': '<f4', 'fortran_order': False, 'shape': (4294967296, 4294967296, 2), }", "overflows"),
+        // A zero dimension makes no values, but the others still must not overflow.
+        ("observations", "{'descr': '<f4', 'fortran_order': False, 'shape': (0, 9223372036854775808, 4), }", "overflows"),
+        // Plausible shapes with nothing behind them.
+        ("observations", "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000, 1000, 1000), }", "bytes follow"),
+        // No values, any T: T + 1 must not overflow.
+        ("actions", "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 18446744073709551615, 0), }", "too large"),
+        ("actions", "{'descr': '<f4', 'fortran_order': False, 'shape': (1, -1, 4), }", "not a size"),
+        ("actions", "{'descr': '<f4', 'fortran_order': False, }", "no 'shape'"),
+    ];
+    for (array, dict, says) in cases {
+        let file = replace_array(&good, array, Some(&npy_raw(dict, &[])));
+        let err = load_err(&file);
+        assert_kind(&err, |k| matches!(k, DemoErrorKind::BadArray { name, .. } if name == array), dict);
+        assert!(err.to_string().contains(says), "{dict}: {err}");
+    }
+    // An `actions` of shape (1, 2^64-1, 0) with lengths and every other array to match.
+    let mut file = good.clone();
+    for (name, npy) in [
+        ("lengths", npy_i64(&[1], &[1])),
+        ("layout", npy_i64(&[0], &[1])),
+        ("actions", npy_raw("{'descr': '<f4', 'fortran_order': False, 'shape': (1, 18446744073709551615, 0), }", &[])),
+    ] {
+        file = replace_array(&file, name, Some(&npy));
+    }
+    let err = load_err(&file);
+    assert!(err.to_string().contains("too large"), "{err}");
+}
+
+#[test]
+fn an_archive_that_unpacks_to_far_more_than_its_size_is_refused() {
+    // 300 MB of zeros deflate to well under 1 MB: a zip bomb in miniature.
+    let good = small_set().to_npz_bytes().expect("encode");
+    let zeros = vec![0_u8; 300 << 20];
+    let mut zout = zip::ZipWriter::new(Cursor::new(Vec::new()));
+    let mut zin = zip::ZipArchive::new(Cursor::new(&good[..])).expect("zip");
+    for i in 0..zin.len() {
+        let mut f = zin.by_index(i).expect("entry");
+        let name = f.name().to_owned();
+        let mut data = Vec::new();
+        f.read_to_end(&mut data).expect("read");
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        zout.start_file(name.as_str(), opts).expect("start");
+        zout.write_all(if name == "observations.npy" { &zeros } else { &data }).expect("write");
+    }
+    let bomb = zout.finish().expect("finish").into_inner();
+    drop(zeros);
+    assert!(bomb.len() < 2 << 20, "the bomb is small: {} bytes", bomb.len());
+    let err = load_err(&bomb);
+    assert_kind(&err, |k| matches!(k, DemoErrorKind::NotAnArchive(_)), "bomb");
+    assert!(err.to_string().contains("unpacks to more than"), "{err}");
+    // The bundled files unpack well within the budget.
+    assert!(DemoSet::load(bundled(), None).is_ok());
+}

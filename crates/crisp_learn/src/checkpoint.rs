@@ -61,6 +61,8 @@ pub struct Archive {
     pub param_ids: BTreeMap<String, u64>,
     /// Where it was read from (for error messages); empty for a new archive.
     pub source: PathBuf,
+    /// Read from one file ([`Archive::from_single_file`]): errors name that file alone.
+    single_file: bool,
 }
 
 const WEIGHTS: &str = "weights.safetensors";
@@ -115,14 +117,39 @@ fn from_safetensors(bytes: &[u8], path: &Path) -> Result<BTreeMap<String, Array>
     Ok(out)
 }
 
+/// Writes and syncs one file, so the rename that publishes its directory comes after its bytes.
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
-    std::fs::write(path, bytes).map_err(io(path))
+    use std::io::Write as _;
+    let mut file = std::fs::File::create(path).map_err(io(path))?;
+    file.write_all(bytes).map_err(io(path))?;
+    file.sync_all().map_err(io(path))
+}
+
+/// Syncs a directory's entries (the names written or renamed in it). Windows cannot open a
+/// directory as a file; there this is a no-op.
+fn sync_dir(dir: &Path) -> Result<(), CheckpointError> {
+    #[cfg(unix)]
+    std::fs::File::open(dir).and_then(|d| d.sync_all()).map_err(io(dir))?;
+    #[cfg(not(unix))]
+    let _ = dir;
+    Ok(())
 }
 
 impl Archive {
     /// Writes the archive as directory `dir`, atomically: everything goes into
     /// `.<name>.tmp` next to it, which is then renamed to `dir` (replacing an older one).
+    ///
+    /// Weights that are not all finite are refused (a diverged network is never saved), every
+    /// file and directory is synced before the rename, and a write that fails removes its
+    /// temporary directory.
     pub fn write_dir(&self, dir: &Path) -> Result<(), CheckpointError> {
+        for (name, array) in &self.weights {
+            if let Array::F32 { data, .. } = array
+                && let Some(v) = data.iter().find(|v| !v.is_finite())
+            {
+                return Err(format_error(dir, format!("{name} holds a non-finite weight ({v}): the network diverged, so it is not saved")));
+            }
+        }
         let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         std::fs::create_dir_all(parent).map_err(io(parent))?;
         let name = dir.file_name().map_or_else(|| "checkpoint".into(), |n| n.to_string_lossy().into_owned());
@@ -130,7 +157,27 @@ impl Archive {
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
         }
-        std::fs::create_dir_all(tmp.join(OPTIM)).map_err(io(&tmp))?;
+        if let Err(e) = self.write_contents(&tmp) {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+        if dir.exists() {
+            let old = parent.join(format!(".{name}.old"));
+            if old.exists() {
+                std::fs::remove_dir_all(&old).map_err(io(&old))?;
+            }
+            std::fs::rename(dir, &old).map_err(io(dir))?;
+            std::fs::rename(&tmp, dir).map_err(io(dir))?;
+            std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        } else {
+            std::fs::rename(&tmp, dir).map_err(io(dir))?;
+        }
+        sync_dir(parent)
+    }
+
+    /// Everything of [`Archive::write_dir`] into directory `tmp`, synced.
+    fn write_contents(&self, tmp: &Path) -> Result<(), CheckpointError> {
+        std::fs::create_dir_all(tmp.join(OPTIM)).map_err(io(tmp))?;
         let weights = tmp.join(WEIGHTS);
         write_file(&weights, &to_safetensors(&self.weights, &weights)?)?;
         let buffers = tmp.join(BUFFERS);
@@ -143,18 +190,8 @@ impl Archive {
         full.insert(PARAM_IDS.into(), serde_json::to_value(&self.param_ids).unwrap_or_default());
         let json = serde_json::to_vec_pretty(&full).map_err(|e| format_error(&state, e.to_string()))?;
         write_file(&state, &json)?;
-        if dir.exists() {
-            let old = parent.join(format!(".{name}.old"));
-            if old.exists() {
-                std::fs::remove_dir_all(&old).map_err(io(&old))?;
-            }
-            std::fs::rename(dir, &old).map_err(io(dir))?;
-            std::fs::rename(&tmp, dir).map_err(io(dir))?;
-            std::fs::remove_dir_all(&old).map_err(io(&old))?;
-        } else {
-            std::fs::rename(&tmp, dir).map_err(io(dir))?;
-        }
-        Ok(())
+        sync_dir(&tmp.join(OPTIM))?;
+        sync_dir(tmp)
     }
 
     /// The archive's weights and state as **one** safetensors file: the state JSON rides in the
@@ -181,7 +218,7 @@ impl Archive {
             None => BTreeMap::new(),
         };
         let weights = from_safetensors(bytes, &path)?;
-        Ok(Self { weights, buffers: BTreeMap::new(), blobs: BTreeMap::new(), state, param_ids, source: path })
+        Ok(Self { weights, buffers: BTreeMap::new(), blobs: BTreeMap::new(), state, param_ids, source: path, single_file: true })
     }
 
     /// Reads a directory written by [`Archive::write_dir`].
@@ -209,7 +246,7 @@ impl Archive {
         let weights = from_safetensors(&read(&weights_path)?, &weights_path)?;
         let mut blobs = BTreeMap::new();
         if !everything {
-            return Ok(Self { weights, buffers: BTreeMap::new(), blobs, state, param_ids, source: dir.to_path_buf() });
+            return Ok(Self { weights, buffers: BTreeMap::new(), blobs, state, param_ids, source: dir.to_path_buf(), single_file: false });
         }
         let buffers_path = dir.join(BUFFERS);
         let buffers = from_safetensors(&read(&buffers_path)?, &buffers_path)?;
@@ -220,11 +257,11 @@ impl Archive {
                 blobs.insert(name.to_owned(), read(&path)?);
             }
         }
-        Ok(Self { weights, buffers, blobs, state, param_ids, source: dir.to_path_buf() })
+        Ok(Self { weights, buffers, blobs, state, param_ids, source: dir.to_path_buf(), single_file: false })
     }
 
     fn file(&self, name: &str) -> PathBuf {
-        self.source.join(name)
+        if self.single_file { self.source.clone() } else { self.source.join(name) }
     }
 
     /// Stores a serializable value in `state.json`.

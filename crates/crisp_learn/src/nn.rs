@@ -122,6 +122,37 @@ impl Mlp {
         }
     }
 
+    /// Checks, before any network is built, that `archive` holds under `prefix` exactly the
+    /// layers of an `Mlp::new(d_in, hidden, d_out, ..)`: every width at least 1, each weight
+    /// `[d_in, d_out]` and bias `[d_out]` with that many finite values, and no further layer.
+    /// A file's metadata can then never make a network larger than the weights it stores.
+    pub fn check_stored(prefix: &str, archive: &Archive, d_in: usize, hidden: &[usize], d_out: usize) -> Result<(), CheckpointError> {
+        let mut dims = vec![d_in];
+        dims.extend_from_slice(hidden);
+        dims.push(d_out);
+        if let Some(i) = dims.iter().position(|&d| d == 0) {
+            return Err(archive.state_error(format!("{prefix}: layer width {i} is 0 (widths {dims:?})")));
+        }
+        let extra = format!("{prefix}.{}.weight", dims.len() - 1);
+        if archive.weights.contains_key(&extra) {
+            return Err(archive.state_error(format!("{extra}: more layers stored than the shape {dims:?} has")));
+        }
+        for (i, w) in dims.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            let n = a.checked_mul(b).ok_or_else(|| archive.state_error(format!("{prefix}.{i}: [{a}, {b}] is too large")))?;
+            for (name, shape, len) in [(format!("{prefix}.{i}.weight"), vec![a, b], n), (format!("{prefix}.{i}.bias"), vec![b], b)] {
+                let (found, data) = archive.f32s(true, &name, Some(len))?;
+                if found != shape {
+                    return Err(archive.state_error(format!("{name}: shape {found:?}, expected {shape:?}")));
+                }
+                if let Some(v) = data.iter().find(|v| !v.is_finite()) {
+                    return Err(archive.state_error(format!("{name}: holds a non-finite weight ({v})")));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Restores weights saved by [`Mlp::save`] into a network of the same shape. `trainable`
     /// networks get gradients back; targets stay detached.
     pub fn load(&mut self, prefix: &str, archive: &Archive, trainable: bool) -> Result<(), CheckpointError> {
@@ -133,11 +164,17 @@ impl Mlp {
             if shape != [d_in, d_out] {
                 return Err(archive.state_error(format!("{name}: shape {shape:?}, expected [{d_in}, {d_out}]")));
             }
+            if let Some(v) = data.iter().find(|v| !v.is_finite()) {
+                return Err(archive.state_error(format!("{name}: holds a non-finite weight ({v})")));
+            }
             let id = archive.param_ids.get(&name).copied().unwrap_or_else(|| ParamId::new().val());
             let w: Param<Tensor<2>> = restored_param(id, TensorData::new(data.to_vec(), [d_in, d_out]), &device);
             l.weight = if trainable { w } else { w.set_require_grad(false) };
             let name = format!("{prefix}.{i}.bias");
             let (_, data) = archive.f32s(true, &name, Some(d_out))?;
+            if let Some(v) = data.iter().find(|v| !v.is_finite()) {
+                return Err(archive.state_error(format!("{name}: holds a non-finite weight ({v})")));
+            }
             let id = archive.param_ids.get(&name).copied().unwrap_or_else(|| ParamId::new().val());
             let b: Param<Tensor<1>> = restored_param(id, TensorData::new(data.to_vec(), [d_out]), &device);
             l.bias = Some(if trainable { b } else { b.set_require_grad(false) });

@@ -19,8 +19,11 @@ impl Default for NormalizerConfig {
     }
 }
 
-/// Running mean and standard deviation per dimension.
+/// Running mean and standard deviation per dimension. A stored one (a checkpoint, a policy
+/// file) is checked as it is read: matching lengths, finite statistics, a positive `std`, and
+/// finite positive `eps`, `clip` and `raw_clip`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "Stored")]
 pub struct Normalizer {
     config: NormalizerConfig,
     sum: Vec<f64>,
@@ -32,6 +35,51 @@ pub struct Normalizer {
     /// before it existed load with none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     scale: Vec<f32>,
+}
+
+/// A [`Normalizer`] as stored, before it is checked.
+#[derive(serde::Deserialize)]
+struct Stored {
+    config: NormalizerConfig,
+    sum: Vec<f64>,
+    sum_sq: Vec<f64>,
+    count: f64,
+    mean: Vec<f32>,
+    std: Vec<f32>,
+    #[serde(default)]
+    scale: Vec<f32>,
+}
+
+impl TryFrom<Stored> for Normalizer {
+    type Error = String;
+
+    fn try_from(s: Stored) -> Result<Self, String> {
+        let c = &s.config;
+        for (name, v) in [("eps", c.eps), ("clip", c.clip), ("raw_clip", c.raw_clip)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("normalizer {name} = {v}: expected a finite value above 0"));
+            }
+        }
+        let d = s.mean.len();
+        for (name, len) in [("std", s.std.len()), ("sum", s.sum.len()), ("sum_sq", s.sum_sq.len())] {
+            if len != d {
+                return Err(format!("normalizer {name} has {len} values for a mean of {d}"));
+            }
+        }
+        if !s.scale.is_empty() && s.scale.len() != d {
+            return Err(format!("normalizer scale has {} values for a mean of {d}", s.scale.len()));
+        }
+        if !(s.count.is_finite() && s.count >= 0.0) {
+            return Err(format!("normalizer count = {}", s.count));
+        }
+        if s.mean.iter().chain(&s.scale).any(|v| !v.is_finite()) || s.sum.iter().chain(&s.sum_sq).any(|v| !v.is_finite()) {
+            return Err("normalizer statistics hold a non-finite value".into());
+        }
+        if let Some(v) = s.std.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(format!("normalizer std holds {v}: expected finite values above 0"));
+        }
+        Ok(Self { config: s.config, sum: s.sum, sum_sq: s.sum_sq, count: s.count, mean: s.mean, std: s.std, scale: s.scale })
+    }
 }
 
 impl Normalizer {

@@ -205,16 +205,29 @@ impl Replay {
     pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
         let Dims { obs: od, goal: gd, action: ad } = self.dims;
         let lens = archive.u64s(&format!("{prefix}.lens"))?;
-        let total: usize = lens.iter().map(|&l| l as usize).sum();
+        // Every episode has at least one step, and the stored arrays bound the lengths: with
+        // checked sums, a tampered `lens` is an error, not an overflow or a huge allocation.
+        if let Some(i) = lens.iter().position(|&l| l == 0) {
+            return Err(archive.state_error(format!("{prefix}.lens: episode {i} has length 0")));
+        }
         let per_step_goal = self.per_step_goal;
+        let too_long = || archive.state_error(format!("{prefix}.lens: the lengths add up to more than the stored arrays hold"));
+        let mut total = 0_usize;
+        let mut goal_total = 0_usize;
+        for &l in lens {
+            let l = usize::try_from(l).map_err(|_| too_long())?;
+            total = total.checked_add(l).ok_or_else(too_long)?;
+            goal_total = goal_total.checked_add(if per_step_goal { l } else { 1 }).ok_or_else(too_long)?;
+        }
         let goal_rows = |len: usize| if per_step_goal { len } else { 1 };
-        let goal_total: usize = lens.iter().map(|&l| goal_rows(l as usize)).sum();
         let n = lens.len();
+        let times = |rows: usize, width: usize| rows.checked_mul(width).ok_or_else(too_long);
         let get = |name: &str, len: usize| archive.f32s(false, &format!("{prefix}.{name}"), Some(len)).map(|(_, d)| d);
-        let obs = get("obs", (total + n) * od)?;
-        let achieved = get("achieved", (total + n) * gd)?;
-        let goals = get("goals", goal_total * gd)?;
-        let actions = get("actions", total * ad)?;
+        let states = total.checked_add(n).ok_or_else(too_long)?;
+        let obs = get("obs", times(states, od)?)?;
+        let achieved = get("achieved", times(states, gd)?)?;
+        let goals = get("goals", times(goal_total, gd)?)?;
+        let actions = get("actions", times(total, ad)?)?;
         let penalties = get("penalties", total)?;
         // Checkpoints from before terminal episodes existed hold none.
         let terminal_name = format!("{prefix}.terminal");

@@ -265,6 +265,8 @@ impl Policy {
         if config.hidden.is_empty() || obs_dim == 0 || action_dim == 0 {
             return Err(archive.state_error(format!("{prefix}.policy: empty network shape")));
         }
+        let outputs = action_dim.checked_mul(2).ok_or_else(|| archive.state_error(format!("{prefix}.policy: {action_dim} actions")))?;
+        Mlp::check_stored(&format!("{prefix}.actor"), archive, obs_dim, &config.hidden, outputs)?;
         let device = Device::flex();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let mut actor = Actor::new(obs_dim, action_dim, &config, &mut rng, &device);

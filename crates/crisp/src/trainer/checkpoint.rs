@@ -17,9 +17,15 @@ fn rows_to_array(rows: impl Iterator<Item = Vec<f32>>, width: usize) -> Array {
     Array::F32 { shape: vec![data.len() / width.max(1), width], data }
 }
 
+/// `rows` rows of `width` values from buffer `name`; a count the buffer does not hold (a
+/// tampered `*.len`) is an error before anything is allocated.
 fn array_rows(a: &Archive, name: &str, rows: usize, width: usize) -> Result<Vec<Vec<f32>>, CheckpointError> {
-    let (_, data) = a.f32s(false, name, Some(rows * width))?;
-    Ok(if width == 0 { vec![Vec::new(); rows] } else { data.chunks_exact(width).map(<[f32]>::to_vec).collect() })
+    if width == 0 {
+        return Err(a.state_error(format!("{name}: rows of width 0")));
+    }
+    let values = rows.checked_mul(width).ok_or_else(|| a.state_error(format!("{name}: {rows} rows of {width} values is more than any buffer holds")))?;
+    let (_, data) = a.f32s(false, name, Some(values))?;
+    Ok(data.chunks_exact(width).map(<[f32]>::to_vec).collect())
 }
 
 impl Level {

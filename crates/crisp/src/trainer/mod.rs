@@ -231,6 +231,7 @@ impl Trainer {
         let c = &self.config;
         crate::primitive::TrainedPrimitive::new(
             c.task.name,
+            &self.spec,
             crate::primitive::run_label(c, self.epoch),
             self.epoch,
             self.low.sac.policy_snapshot(),
