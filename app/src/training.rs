@@ -5,7 +5,6 @@ use crisp::config::{Method, TrainConfig};
 use crisp::history::RunHistory;
 use crisp::pip::Parsed;
 use crisp::run::{Command, Event, RunOptions, TrainerHandle};
-use crisp::trainer::Trainer;
 use egui_plot::{Legend, Line, Plot};
 
 use crate::WorkbenchApp;
@@ -167,20 +166,19 @@ impl WorkbenchApp {
             // Runs started here use the demos on screen when they came from a file.
             config.task.demos.clone_from(&self.state.demo_path);
         }
-        let trainer = Trainer::new(config.clone()).map_err(|e| e.to_string())?;
-        let demos = trainer.demos().to_vec();
+        // Checked here so that a bad form is an error at once; the trainer itself (demos,
+        // networks, the first PIP parse) is built on the run's thread, and whatever fails there
+        // arrives as the run's failure.
+        config.validate().map_err(|e| e.to_string())?;
         let options = RunOptions { event_capacity: 256, ..RunOptions::default() };
-        #[cfg(not(target_arch = "wasm32"))]
-        let handle = TrainerHandle::spawn(&name, trainer, options).map_err(|e| e.to_string())?;
-        #[cfg(target_arch = "wasm32")]
-        let handle = TrainerHandle::inline(&name, trainer, options);
+        let handle = TrainerHandle::build(&name, config.clone(), options).map_err(|e| e.to_string())?;
         self.runs.list.push(Run {
             name: name.clone(),
             config,
             history: RunHistory::default(),
             status: RunStatus::Running,
             last_pip: None,
-            demos,
+            demos: Vec::new(),
             visible: true,
             handle: Some(handle),
         });
@@ -233,6 +231,7 @@ impl WorkbenchApp {
             }
             for event in h.drain() {
                 match event {
+                    Event::Started { demos } => run.demos = demos,
                     Event::Epoch(report) => {
                         run.history.push(&report);
                         if let Some(p) = report.pip {

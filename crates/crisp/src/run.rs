@@ -41,6 +41,11 @@ pub enum Command {
 /// What a run reports.
 #[derive(Clone, Debug)]
 pub enum Event {
+    /// A run made by [`TrainerHandle::build`] has its trainer: the demos it trains on.
+    Started {
+        /// The demos, as loaded.
+        demos: Vec<crisp_expert::Episode>,
+    },
     /// One epoch finished: metrics, and the curriculum snapshot and PIP traces when there were.
     Epoch(Box<EpochReport>),
     /// A checkpoint was written to this directory.
@@ -290,40 +295,81 @@ impl TrainerHandle {
         #[cfg(not(target_arch = "wasm32"))]
         {
             let config = trainer.config().clone();
-            // Commands are few (a person clicking); 32 queued ones are far more than a run lags behind.
-            let (command_tx, command_rx) = mpsc::sync_channel::<Command>(32);
-            let (event_tx, event_rx) = mpsc::sync_channel::<Event>(options.event_capacity.max(1));
-            let mut driver = Driver { trainer, options, paused: false, done: false };
-            let thread = std::thread::Builder::new()
-                .name(format!("crisp-train-{name}"))
-                .spawn(move || {
-                    let alive = std::cell::Cell::new(true);
-                    let mut send = |e: Event| {
-                        // The reader hung up: nobody listens, end the run.
-                        if event_tx.send(e).is_err() {
-                            alive.set(false);
-                        }
-                    };
-                    while !driver.done && alive.get() {
-                        let next = if driver.paused { command_rx.recv().ok() } else { command_rx.try_recv().ok() };
-                        if let Some(c) = next {
-                            driver.command(c, &mut send);
-                            continue;
-                        }
-                        if driver.paused {
-                            // The sender is gone: nobody can resume us.
-                            break;
-                        }
-                        driver.step(&mut send);
-                    }
-                })
-                .map_err(|e| TrainError::Config(format!("cannot start the training thread: {e}")))?;
-            Ok(Self { name: name.to_owned(), config, mode: Mode::Thread { commands: command_tx, events: event_rx, thread: Some(thread) }, ended: false })
+            Self::spawn_with(name, config, options, false, move || Ok(trainer))
         }
         #[cfg(target_arch = "wasm32")]
         {
             Ok(Self::inline(name, trainer, options))
         }
+    }
+
+    /// Builds the trainer of `config` on the run's own thread and starts it there, so a caller
+    /// such as the workbench's UI thread never waits on loading demos, building networks or the
+    /// first PIP parse, and never dies of them: an invalid config, unreadable demos or a panic
+    /// while building arrive as [`Event::Failed`]. A trainer that builds sends
+    /// [`Event::Started`] first. On the web (no threads) it is built inline.
+    pub fn build(name: &str, config: TrainConfig, options: RunOptions) -> Result<Self, TrainError> {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let own = config.clone();
+            Self::spawn_with(name, config, options, true, move || Trainer::new(own))
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            let trainer = Trainer::new(config)?;
+            let demos = trainer.demos().to_vec();
+            let mut handle = Self::inline(name, trainer, options);
+            let Mode::Inline { events, .. } = &mut handle.mode;
+            events.push_back(Event::Started { demos });
+            Ok(handle)
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn spawn_with(
+        name: &str,
+        config: TrainConfig,
+        options: RunOptions,
+        announce: bool,
+        make: impl FnOnce() -> Result<Trainer, TrainError> + Send + 'static,
+    ) -> Result<Self, TrainError> {
+        // Commands are few (a person clicking); 32 queued ones are far more than a run lags behind.
+        let (command_tx, command_rx) = mpsc::sync_channel::<Command>(32);
+        let (event_tx, event_rx) = mpsc::sync_channel::<Event>(options.event_capacity.max(1));
+        let thread = std::thread::Builder::new()
+            .name(format!("crisp-train-{name}"))
+            .spawn(move || {
+                let alive = std::cell::Cell::new(true);
+                let mut send = |e: Event| {
+                    // The reader hung up: nobody listens, end the run.
+                    if event_tx.send(e).is_err() {
+                        alive.set(false);
+                    }
+                };
+                let trainer = match caught(make) {
+                    Ok(Ok(trainer)) => trainer,
+                    Ok(Err(e)) => return send(Event::Failed(e.to_string())),
+                    Err(why) => return send(Event::Failed(format!("building the trainer {why}"))),
+                };
+                if announce {
+                    send(Event::Started { demos: trainer.demos().to_vec() });
+                }
+                let mut driver = Driver { trainer, options, paused: false, done: false };
+                while !driver.done && alive.get() {
+                    let next = if driver.paused { command_rx.recv().ok() } else { command_rx.try_recv().ok() };
+                    if let Some(c) = next {
+                        driver.command(c, &mut send);
+                        continue;
+                    }
+                    if driver.paused {
+                        // The sender is gone: nobody can resume us.
+                        break;
+                    }
+                    driver.step(&mut send);
+                }
+            })
+            .map_err(|e| TrainError::Config(format!("cannot start the training thread: {e}")))?;
+        Ok(Self { name: name.to_owned(), config, mode: Mode::Thread { commands: command_tx, events: event_rx, thread: Some(thread) }, ended: false })
     }
 
     /// A run stepped by [`TrainerHandle::tick`] on the caller's thread (what the web build

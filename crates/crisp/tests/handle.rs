@@ -118,7 +118,7 @@ fn a_diverging_run_reports_why_and_ends() {
     let mut h = TrainerHandle::spawn("diverges", trainer, RunOptions::default()).expect("spawn");
     let events = wait_for(&mut h, "failed", |e| matches!(e, Event::Failed(_)));
     let Some(Event::Failed(why)) = events.last() else { unreachable!() };
-    assert!(why.contains("not finite"), "{why}");
+    assert!(why.contains("not finite") && why.contains("low level") && why.contains("epoch"), "{why}");
     assert!(h.ended());
     h.join();
 }
@@ -151,4 +151,25 @@ fn diverged_weights_are_never_written() {
     let e = archive.write_dir(&target).expect_err("refused");
     assert!(e.to_string().contains("low.actor.0.weight") && e.to_string().contains("diverged"), "{e}");
     assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0, "no directory, not even a temporary one, is left");
+}
+
+#[test]
+fn a_run_built_on_its_thread_announces_its_demos_or_reports_why_it_could_not_start() {
+    let mut h = TrainerHandle::build("built", tiny(Method::Bc, 2), RunOptions::default()).expect("spawn");
+    let events = wait_for(&mut h, "finished", |e| matches!(e, Event::Finished { .. }));
+    let Some(Event::Started { demos }) = events.first() else { panic!("Started comes first: {events:?}") };
+    assert_eq!(demos.len(), 3, "the config's demo_count");
+    h.join();
+    // Demos that cannot be read fail the run on its thread; the caller only sees the event.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let junk = dir.path().join("junk.npz");
+    std::fs::write(&junk, b"PK\x03\x04 not really").expect("write");
+    let mut config = tiny(Method::Bc, 2);
+    config.task.demos = Some(junk);
+    let mut h = TrainerHandle::build("junk", config, RunOptions::default()).expect("spawn");
+    let events = wait_for(&mut h, "failed", |e| matches!(e, Event::Failed(_)));
+    let Some(Event::Failed(why)) = events.last() else { unreachable!() };
+    assert!(why.contains("junk.npz"), "{why}");
+    assert!(h.ended());
+    h.join();
 }

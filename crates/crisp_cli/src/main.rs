@@ -520,7 +520,12 @@ fn train(
             }
             crisp::run::Event::Checkpointed(dir) => tracing::info!(dir = %dir.display(), "checkpoint written"),
             crisp::run::Event::Failed(why) => failure = Some(why),
-            crisp::run::Event::Finished { .. } | crisp::run::Event::Stopped { .. } | crisp::run::Event::Paused | crisp::run::Event::Resumed | crisp::run::Event::Primitive(_) => {}
+            crisp::run::Event::Finished { .. }
+            | crisp::run::Event::Stopped { .. }
+            | crisp::run::Event::Paused
+            | crisp::run::Event::Resumed
+            | crisp::run::Event::Primitive(_)
+            | crisp::run::Event::Started { .. } => {}
         }
         if handle.ended() {
             break;

@@ -69,8 +69,9 @@ impl Trainer {
             };
             (low_result, high_result)
         });
-        let (low_losses, disc_low_stats) = low_result?;
-        let (high_losses, disc_high_stats) = match high_result.transpose()? {
+        let epoch = self.epoch + 1;
+        let (low_losses, disc_low_stats) = low_result.map_err(|e| e.in_level("low", epoch))?;
+        let (high_losses, disc_high_stats) = match high_result.transpose().map_err(|e| e.in_level("high", epoch))? {
             Some((l, d)) => (Some(l), d),
             None => (None, None),
         };
