@@ -47,12 +47,15 @@ impl HandMade {
     }
 }
 
-/// The oracle of the module docs on `demos` of `task`, with `primitive` as both the parser's and
-/// the low level's primitive: one score for each low-level rule.
-pub fn subgoal_oracle(task: TaskKind, demos: &[Episode], primitive: &dyn Primitive, config: &PipConfig) -> Result<[OracleScore; 2], crisp_env::EnvError> {
+/// The oracle of the module docs on `demos` of `task`: the demos parsed with `parser` (PIP,
+/// `config`), and their subgoals pursued by `actor` as the low level; one score for each
+/// low-level rule. S4a passes the hand-made primitive as both; S4b the hand-made one as the
+/// parser and a run's learned primitive as the actor (the same subgoals, the learned low level).
+pub fn subgoal_oracle(task: TaskKind, demos: &[Episode], parser: &dyn Primitive, actor: &dyn Primitive, config: &PipConfig) -> Result<[OracleScore; 2], crisp_env::EnvError> {
     let make = move || task.make();
-    let parsed = pip::parse_all(demos, &make, primitive, config)?;
+    let parsed = pip::parse_all(demos, &make, parser, config)?;
     let mut env = task.make();
+    pip::check_fits(actor, env.spec())?;
     let (h, c) = (env.spec().high_level_horizon, env.spec().low_level_horizon);
     let score = |stop_on_reach: bool, env: &mut dyn Env| -> Result<OracleScore, crisp_env::EnvError> {
         let (mut ever, mut last, mut subgoals) = (0usize, 0usize, 0usize);
@@ -67,7 +70,7 @@ pub fn subgoal_oracle(task: TaskKind, demos: &[Episode], primitive: &dyn Primiti
                     next += 1;
                 }
                 for _ in 0..c {
-                    let step = env.step(&primitive.act(&obs.observation, &targets[next]))?;
+                    let step = env.step(&actor.act(&obs.observation, &targets[next]))?;
                     reached_goal |= step.success;
                     obs = step.obs;
                     if stop_on_reach && next + 1 < targets.len() && env.subgoal_reached(&obs.achieved_goal, &targets[next]) {
@@ -94,12 +97,33 @@ mod tests {
         let (name, bytes) = crate::bundled_demos(task);
         let demos = crisp_expert::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
         let hand_made = HandMade::for_task(task);
-        let [stop, full] = subgoal_oracle(task, &demos.episodes[..10], hand_made.primitive.as_ref(), &hand_made.pip).expect("oracle");
+        let p = hand_made.primitive.as_ref();
+        let [stop, full] = subgoal_oracle(task, &demos.episodes[..10], p, p, &hand_made.pip).expect("oracle");
         assert!(stop.stop_on_reach && !full.stop_on_reach);
         assert!(stop.subgoals_per_demo >= 1.0, "PIP cuts each demo at least once: {stop:?}");
         // On pick the scripted expert carries the block through the demos' subgoals to the goal
         // (1.00 on all 100 demos, docs/results/fidelity/s4a.txt).
         assert!(stop.success_final >= 0.9 && full.success_final >= 0.9, "{stop:?} {full:?}");
         assert!(full.success_final <= full.success_ever);
+    }
+
+    #[test]
+    fn a_learned_primitive_pursues_the_hand_made_parse_and_another_tasks_is_refused() {
+        let task = TaskKind::Maze;
+        let (name, bytes) = crate::bundled_demos(task);
+        let demos = crisp_expert::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
+        let hand_made = HandMade::for_task(task);
+        let trainer = crate::trainer::Trainer::new(crate::config::TrainConfig::smoke()).expect("trainer");
+        let learned = trainer.primitive();
+        let p = hand_made.primitive.as_ref();
+        let [with_hand_made, _] = subgoal_oracle(task, &demos.episodes[..3], p, p, &hand_made.pip).expect("oracle");
+        let [with_learned, _] = subgoal_oracle(task, &demos.episodes[..3], p, &learned, &hand_made.pip).expect("oracle");
+        assert_eq!(with_learned.subgoals_per_demo, with_hand_made.subgoals_per_demo, "the same parse, the same subgoals");
+        // A maze primitive cannot pursue pick subgoals.
+        let (name, bytes) = crate::bundled_demos(TaskKind::Pick);
+        let pick = crisp_expert::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
+        let pick_hand = HandMade::for_task(TaskKind::Pick);
+        let e = subgoal_oracle(TaskKind::Pick, &pick.episodes[..1], pick_hand.primitive.as_ref(), &learned, &pick_hand.pip).expect_err("refused");
+        assert!(e.to_string().contains("observation"), "{e}");
     }
 }

@@ -133,6 +133,10 @@ enum Command {
         /// Print one JSON object (`success_ever`, `success_final`, ...) instead of text.
         #[arg(long)]
         json: bool,
+        /// Score the run's high level over the task's hand-made primitive instead of its own
+        /// learned low level (the fidelity ladder's S4c; hierarchies only).
+        #[arg(long)]
+        hand_made_low: bool,
     },
     /// Run PIP alone with a checkpoint's primitive over a demo file and summarize its trace.
     Parse {
@@ -206,6 +210,10 @@ enum Command {
         /// Tasks (repeatable; default: maze, pick, bin, hollow).
         #[arg(long)]
         task: Vec<TaskKind>,
+        /// S4b: the same subgoals pursued by this run's (or checkpoint's) learned primitive
+        /// instead of the hand-made one; its task is the one scored.
+        #[arg(long, conflicts_with = "task")]
+        checkpoint: Option<PathBuf>,
     },
 }
 
@@ -244,7 +252,7 @@ fn run(command: Command) -> Result<()> {
     match command {
         Command::Demos { task, count, seed, instances, out } => demos(task, count, seed, instances, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
-        Command::Oracle { task } => oracle(&task),
+        Command::Oracle { task, checkpoint } => oracle(&task, checkpoint.as_deref()),
         Command::Bench { updates, out } => bench(updates, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
         Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, keep_last, no_recording, out } => {
@@ -252,7 +260,7 @@ fn run(command: Command) -> Result<()> {
             let base = Base { paper, presets: preset };
             train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
         }
-        Command::Eval { checkpoint, instances, episodes, redraw_goals, json } => eval(&checkpoint, &instances, episodes, redraw_goals, json),
+        Command::Eval { checkpoint, instances, episodes, redraw_goals, json, hand_made_low } => eval(&checkpoint, &instances, episodes, redraw_goals, json, hand_made_low),
         Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd } => parse(&demos, checkpoint.as_deref(), variant, attempts, rrd.as_deref()),
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
     }
@@ -594,12 +602,15 @@ struct EvalReport {
     success_final: f32,
     nonstationarity: Option<f32>,
     redraw_goals: Option<u64>,
+    /// `learned`, or `hand-made: <primitive>` under `--hand-made-low`.
+    low_level: String,
 }
 
-fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, redraw_goals: Option<u64>, json: bool) -> Result<()> {
+fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, redraw_goals: Option<u64>, json: bool, hand_made_low: bool) -> Result<()> {
     let range = instance_range(instances)?;
     let dir = crisp::checkpoint::resolve(checkpoint)?;
     let mut trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
+    let low_level = if hand_made_low { format!("hand-made: {}", trainer.use_hand_made_low_level()?) } else { "learned".to_owned() };
     let span = range.end - range.start;
     if episodes.is_none() && span > MAX_DEFAULT_EPISODES {
         bail!("--instances {instances}: {span} instances, one episode each, is more than {MAX_DEFAULT_EPISODES}; give --episodes");
@@ -628,11 +639,13 @@ fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, 
             success_final: evaluation.success_final,
             nonstationarity: evaluation.nonstationarity,
             redraw_goals,
+            low_level,
         };
         out!("{}", serde_json::to_string(&report)?);
         return Ok(());
     }
     out!("checkpoint  {} ({} at epoch {})", dir.display(), config.method, trainer.epoch());
+    out!("low level   {low_level}");
     out!("instances   {}..{} ({split} split), {n} episodes, deterministic actions, each run to T", range.start, range.end);
     if let Some(g) = redraw_goals {
         out!("goals       redrawn (goal seeds {g}..{}), the instances' own goals replaced", g.wrapping_add(n as u64));
@@ -714,14 +727,25 @@ fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, var
     Ok(())
 }
 
-/// `crisp oracle`: [`crisp::oracle::subgoal_oracle`] on each task's bundled demos.
-fn oracle(tasks: &[TaskKind]) -> Result<()> {
-    let tasks = if tasks.is_empty() { vec![TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow] } else { tasks.to_vec() };
+/// `crisp oracle`: [`crisp::oracle::subgoal_oracle`] on each task's bundled demos, the
+/// subgoals parsed with the hand-made primitive and pursued by it (S4a) or by a checkpoint's
+/// learned primitive (S4b).
+fn oracle(tasks: &[TaskKind], checkpoint: Option<&Path>) -> Result<()> {
+    let learned = checkpoint.map(crisp::primitive::TrainedPrimitive::from_checkpoint).transpose()?;
+    let tasks = match &learned {
+        Some((_, p)) => vec![p.task],
+        None if tasks.is_empty() => vec![TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow],
+        None => tasks.to_vec(),
+    };
     for task in tasks {
         let (name, bytes) = crisp::bundled_demos(task);
         let demos = DemoSet::from_npz_bytes(name, bytes, Some(task.make().spec()))?;
         let crisp::oracle::HandMade { primitive, label, pip } = crisp::oracle::HandMade::for_task(task);
-        for s in crisp::oracle::subgoal_oracle(task, &demos.episodes, primitive.as_ref(), &pip)? {
+        let (actor, label): (&dyn crisp::pip::Primitive, String) = match &learned {
+            Some((dir, p)) => (p, format!("subgoals parsed by the {label}, pursued by {} ({})", p.label, dir.display())),
+            None => (primitive.as_ref(), label.to_owned()),
+        };
+        for s in crisp::oracle::subgoal_oracle(task, &demos.episodes, primitive.as_ref(), actor, &pip)? {
             out!(
                 "{task}: {label}, {:.2} PIP subgoals per demo, low level {}: training instances success ever {:.2}, final {:.2}",
                 s.subgoals_per_demo,

@@ -212,3 +212,21 @@ fn a_run_folder_is_locked_refuses_a_second_run_and_resumes_without_losing_or_dou
     assert!(taken.status.success(), "{}", String::from_utf8_lossy(&taken.stderr));
     assert_eq!(rows(), ["1", "2", "3", "4", "5"]);
 }
+
+/// `crisp eval --hand-made-low` scores a hierarchy's high level over the task's hand-made
+/// primitive (the fidelity ladder's S4c) and says so; a flat run has no low level to replace.
+#[test]
+fn eval_can_put_the_hand_made_primitive_under_a_trained_high_level() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = train_small(dir.path(), "", &["--task", "maze", "--method", "hier"]);
+    let eval = crisp().args(["eval", "--instances", "0..2", "--hand-made-low", "--json", "--checkpoint"]).arg(&run).output().expect("runs");
+    let stdout = String::from_utf8_lossy(&eval.stdout);
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let report: serde_json::Value = serde_json::from_str(stdout.trim()).expect("json");
+    assert_eq!(report["low_level"], "hand-made: straight line (RAPS maze primitive)", "{report}");
+    assert_eq!(report["episodes"], 2);
+    let flat = tempfile::tempdir().expect("tempdir");
+    let run = train_small(flat.path(), "", &["--task", "maze", "--method", "flat"]);
+    let p = run.display().to_string();
+    assert_one_line_error(&["eval", "--instances", "0..2", "--hand-made-low", "--checkpoint", &p], 1, "flat: it has no low level to replace");
+}

@@ -226,6 +226,19 @@ impl Trainer {
         Ok(report)
     }
 
+    /// Replaces a hierarchy's learned low level by the task's hand-made primitive
+    /// ([`crate::primitive::reference`]) for every later episode, training and evaluation alike:
+    /// rung S4c of the fidelity ladder scores a trained high level over it (`crisp eval
+    /// --hand-made-low`). A flat method has no low level to replace.
+    pub fn use_hand_made_low_level(&mut self) -> Result<&'static str, TrainError> {
+        if self.high.is_none() {
+            return Err(TrainError::Config(format!("{} is flat: it has no low level to replace", self.config.method)));
+        }
+        let (primitive, label) = crate::primitive::reference(self.config.task.name);
+        self.scripted = Some(primitive);
+        Ok(label)
+    }
+
     /// A frozen copy of the current primitive (the low-level policy and its normalizers).
     pub fn primitive(&self) -> crate::primitive::TrainedPrimitive {
         let c = &self.config;
