@@ -20,6 +20,9 @@ use crate::config::TrainConfig;
 use crate::primitive::TrainedPrimitive;
 use crate::trainer::{EpochReport, TrainError, Trainer};
 
+mod driver;
+use driver::{Driver, caught};
+
 /// What a caller asks of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Command {
@@ -111,154 +114,6 @@ impl std::fmt::Debug for RunOptions {
             .field("log", &self.log.is_some())
             .finish()
     }
-}
-
-/// The state machine shared by the thread and the inline driver.
-struct Driver {
-    trainer: Trainer,
-    options: RunOptions,
-    paused: bool,
-    done: bool,
-}
-
-impl Driver {
-    /// Applies a command; returns the events it caused.
-    fn command(&mut self, c: Command, out: &mut dyn FnMut(Event)) {
-        match c {
-            Command::Pause if !self.paused => {
-                self.paused = true;
-                out(Event::Paused);
-            }
-            Command::Resume if self.paused => {
-                self.paused = false;
-                out(Event::Resumed);
-            }
-            Command::Stop => {
-                self.done = true;
-                if self.checkpoint_at_end(out) {
-                    out(Event::Stopped { epochs: self.trainer.epoch() });
-                }
-            }
-            Command::Checkpoint(dir) => {
-                self.save(&dir, out);
-            }
-            Command::SharePrimitive => {
-                let trainer = &self.trainer;
-                match caught(|| trainer.primitive()) {
-                    Ok(primitive) => out(Event::Primitive(std::sync::Arc::new(primitive))),
-                    Err(why) => self.fail(format!("sharing the primitive: {why}"), out),
-                }
-            }
-            Command::Pause | Command::Resume => {}
-        }
-    }
-
-    /// Writes a checkpoint into run directory `dir` and reports it. A checkpoint that cannot
-    /// be written (a full disk, a panic while saving) ends the run: training on would record
-    /// nothing.
-    /// Returns whether it was written.
-    fn save(&mut self, dir: &std::path::Path, out: &mut dyn FnMut(Event)) -> bool {
-        if let Some(log) = self.options.log.as_mut()
-            && let Err(e) = log.sync()
-        {
-            self.fail(format!("the run's log: {e}"), out);
-            return false;
-        }
-        let trainer = &self.trainer;
-        match caught(|| trainer.save_in_run(dir)) {
-            Ok(Ok(path)) => {
-                if let Some(keep) = self.options.keep_last
-                    && let Err(e) = crate::checkpoint::prune(dir, keep)
-                {
-                    self.fail(format!("pruning old checkpoints: {e}"), out);
-                    return false;
-                }
-                out(Event::Checkpointed(path));
-                true
-            }
-            Ok(Err(e)) => {
-                self.fail(format!("checkpoint: {e}"), out);
-                false
-            }
-            Err(why) => {
-                self.fail(format!("checkpoint: {why}"), out);
-                false
-            }
-        }
-    }
-
-    /// Ends the run with `why`.
-    fn fail(&mut self, why: String, out: &mut dyn FnMut(Event)) {
-        self.done = true;
-        out(Event::Failed(why));
-    }
-
-    /// The last checkpoint, where the run has a directory, and the log synced; whether
-    /// nothing failed.
-    fn checkpoint_at_end(&mut self, out: &mut dyn FnMut(Event)) -> bool {
-        match self.options.out_dir.clone() {
-            Some(dir) => self.save(&dir, out),
-            None => match self.options.log.as_mut().map(|log| log.sync()) {
-                Some(Err(e)) => {
-                    self.fail(format!("the run's log: {e}"), out);
-                    false
-                }
-                _ => true,
-            },
-        }
-    }
-
-    /// Runs one epoch (catching panics) and reports it.
-    fn step(&mut self, out: &mut dyn FnMut(Event)) {
-        if self.trainer.finished() {
-            // A run resumed at its last epoch has nothing to train.
-            self.done = true;
-            out(Event::Finished { epochs: self.trainer.epoch() });
-            return;
-        }
-        let trainer = &mut self.trainer;
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.step_epoch()));
-        match result {
-            Ok(Ok(report)) => {
-                if let Some(log) = self.options.log.as_mut()
-                    && let Err(e) = log.log(&report)
-                {
-                    self.fail(format!("the run's log: {e}"), out);
-                    return;
-                }
-                out(Event::Epoch(Box::new(report)));
-                let epoch = self.trainer.epoch();
-                if self.trainer.finished() {
-                    self.done = true;
-                    if self.checkpoint_at_end(out) {
-                        out(Event::Finished { epochs: epoch });
-                    }
-                } else if self.options.checkpoint_every > 0
-                    && epoch.is_multiple_of(self.options.checkpoint_every)
-                    && let Some(dir) = self.options.out_dir.clone()
-                {
-                    self.save(&dir, out);
-                }
-            }
-            Ok(Err(e)) => {
-                self.done = true;
-                out(Event::Failed(e.to_string()));
-            }
-            Err(panic) => {
-                self.done = true;
-                out(Event::Failed(format!("the trainer panicked: {}", panic_message(panic.as_ref()))));
-            }
-        }
-    }
-}
-
-/// Runs `f`, turning a panic into its message ("panicked: ...").
-fn caught<T>(f: impl FnOnce() -> T) -> Result<T, String> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| format!("panicked: {}", panic_message(panic.as_ref())))
-}
-
-fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
-    panic.downcast_ref::<&str>().map(|s| (*s).to_owned()).or_else(|| panic.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
 }
 
 enum Mode {
