@@ -74,6 +74,31 @@ pub fn holds_run(run: &Path) -> bool {
     run.join("checkpoints").join("latest").exists()
 }
 
+/// Removes what a killed writer left in run directory `run`: the temporary files and
+/// directories of atomic writes (`*.tmp`, and `.epoch-N.old` of a replaced checkpoint) in the
+/// run directory and in `checkpoints/`. Call it only while holding the run's [`RunLock`].
+/// Returns what it removed.
+pub fn remove_temporaries(run: &Path) -> Result<Vec<PathBuf>, TrainError> {
+    let mut removed = Vec::new();
+    for dir in [run.to_path_buf(), run.join("checkpoints")] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for e in entries.filter_map(Result::ok) {
+            let path = e.path();
+            let ext = path.extension().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
+            let hidden = e.file_name().to_string_lossy().starts_with('.');
+            // Our writers name them `<name>.<pid>.tmp`, `.<name>.tmp` and `.<name>.old`.
+            let stale = ext == "tmp" || (hidden && ext == "old");
+            if !stale {
+                continue;
+            }
+            let gone = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+            gone.map_err(|source| CheckpointError::Io { path: path.clone(), source })?;
+            removed.push(path);
+        }
+    }
+    Ok(removed)
+}
+
 /// Removes all but the newest `keep` checkpoints of run directory `run` (`--keep-last`); the
 /// one `latest` names always stays. Returns the directories removed.
 pub fn prune(run: &Path, keep: usize) -> Result<Vec<PathBuf>, TrainError> {

@@ -434,6 +434,9 @@ fn train(
 ) -> Result<()> {
     // One writer per run directory; the lock goes when this function returns.
     let _lock = crisp::checkpoint::RunLock::acquire(out)?;
+    for stale in crisp::checkpoint::remove_temporaries(out)? {
+        tracing::info!(path = %stale.display(), "removed what a killed run left");
+    }
     let (trainer, config) = if options.resume {
         if config_file.is_some() || base.paper || !base.presets.is_empty() {
             bail!("--resume takes the run's own config; drop --config/--paper/--preset");

@@ -230,3 +230,78 @@ fn eval_can_put_the_hand_made_primitive_under_a_trained_high_level() {
     let p = run.display().to_string();
     assert_one_line_error(&["eval", "--instances", "0..2", "--hand-made-low", "--checkpoint", &p], 1, "flat: it has no low level to replace");
 }
+
+/// `crisp train` killed with SIGKILL at seeded random moments, and resumed each time, ends with
+/// the same `metrics.csv` as a run never interrupted (row for row, throughput aside), the same
+/// number of `history.jsonl` lines, and no temporary file or directory left behind.
+#[test]
+fn a_run_killed_again_and_again_resumes_to_the_uninterrupted_run() {
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = dir.path().join("small.toml");
+    std::fs::write(&config, "version = 2\n[task]\ndemo_count = 3\n[budget]\nupdates_per_epoch = 2\nbatch_size = 32\nexpert_batch = 16\nexpert_rl_rows = 8\neval_every = 3\neval_episodes = 2\n[high]\nhidden = [16]\n[low]\nhidden = [16]\n[regularizer.discriminator]\nhidden = [16]\n").expect("write");
+    let epochs = "12";
+    let train = |out: &std::path::Path, resume: bool| {
+        let mut c = crisp();
+        c.args(["train", "--no-recording", "--checkpoint-every", "1", "--epochs", epochs]);
+        if resume {
+            c.arg("--resume");
+        } else {
+            c.args(["--task", "maze", "--method", "crisp-irl", "--seed", "4", "--config"]).arg(&config);
+        }
+        c.arg("--out").arg(out).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+        c
+    };
+    let whole = dir.path().join("whole");
+    let t0 = std::time::Instant::now();
+    let run = train(&whole, false).output().expect("runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    // Kills land anywhere in the first half of a run's time: startup, epochs, checkpoints.
+    let wall = u64::try_from(t0.elapsed().as_millis()).unwrap_or(u64::MAX).max(200);
+
+    let killed = dir.path().join("killed");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let (mut kills, mut finished) = (0, false);
+    for _ in 0..40 {
+        let resume = killed.join("checkpoints/latest").exists();
+        let mut child = train(&killed, resume).spawn().expect("spawns");
+        if kills < 6 {
+            std::thread::sleep(std::time::Duration::from_millis(rng.random_range(wall / 20..wall / 2)));
+            if child.try_wait().expect("wait").is_none() {
+                child.kill().expect("SIGKILL");
+                child.wait().expect("reaped");
+                kills += 1;
+                continue;
+            }
+        }
+        let status = child.wait_with_output().expect("ends");
+        assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+        if kills >= 5 {
+            finished = true;
+            break;
+        }
+    }
+    assert!(finished && kills >= 5, "{kills} kills, finished: {finished}");
+    // Runs that ended before their kill leave the folder finished; resume once more to be sure.
+    let last = train(&killed, true).output().expect("runs");
+    assert!(last.status.success(), "{}", String::from_utf8_lossy(&last.stderr));
+
+    let rows = |out: &std::path::Path| {
+        let text = std::fs::read_to_string(out.join("metrics.csv")).expect("metrics");
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+        let timing: Vec<usize> = header.iter().enumerate().filter(|(_, h)| h.ends_with("_per_s")).map(|(i, _)| i).collect();
+        lines.map(|l| l.split(',').enumerate().map(|(i, v)| if timing.contains(&i) { "" } else { v }).collect::<Vec<_>>().join(",")).collect::<Vec<_>>()
+    };
+    assert_eq!(rows(&killed), rows(&whole), "metrics.csv after {kills} kills");
+    let lines = |out: &std::path::Path| std::fs::read_to_string(out.join("history.jsonl")).expect("history").lines().count();
+    assert_eq!(lines(&killed), lines(&whole));
+    for d in [killed.clone(), killed.join("checkpoints")] {
+        let left: Vec<String> = std::fs::read_dir(&d)
+            .expect("dir")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .filter(|n| std::path::Path::new(n).extension().is_some_and(|x| x == "tmp" || x == "old") || n == ".lock")
+            .collect();
+        assert!(left.is_empty(), "left in {}: {left:?}", d.display());
+    }
+}
