@@ -123,6 +123,11 @@ impl PipPanel {
     pub fn parsing(&self) -> bool {
         self.job.is_some()
     }
+
+    /// Why the last primitive could not be opened, if it could not.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
 }
 
 /// Each side's parse of one demo, or why it failed.

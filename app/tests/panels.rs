@@ -226,6 +226,30 @@ fn a_saved_policy_file_of_another_task_is_dropped_at_start_with_a_message() {
     assert!(!parsed.trace.segments.is_empty(), "the hand-made primitive parses instead");
 }
 
+/// The crafted files of `tests/corpus/`, saved as the workbench's open demo file or policy
+/// choice, never take it down: it starts on the bundled demos and the hand-made primitive, shows
+/// why, and drops the saved choice.
+#[test]
+fn saved_crafted_files_are_dropped_at_start_with_a_message() {
+    let corpus = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus");
+    for e in std::fs::read_dir(corpus.join("npz")).expect("corpus") {
+        let path = e.expect("entry").path();
+        let state = AppState { demo_path: Some(path.clone()), ..AppState::default() };
+        let h = harness_with(state);
+        assert_eq!(h.state().state().demo_path, None, "{}: the saved file is dropped", path.display());
+        assert_eq!(h.state().demos().map(|d| d.episodes.len()), Some(100), "{}: the bundled demos instead", path.display());
+    }
+    for e in std::fs::read_dir(corpus.join("policy")).expect("corpus") {
+        let path = e.expect("entry").path();
+        let mut state = AppState::default();
+        state.pip.primitive = crisp_workbench::pip_view::PrimitiveChoice::File(path.clone());
+        let h = harness_with(state);
+        assert_eq!(h.state().state().pip.primitive, crisp_workbench::pip_view::PrimitiveChoice::HandMade, "{}", path.display());
+        let error = h.state().pip().error().unwrap_or_default().to_owned();
+        assert!(error.contains(&*path.file_name().expect("name").to_string_lossy()), "{}: {error}", path.display());
+    }
+}
+
 #[test]
 fn a_bad_policy_or_history_file_shows_an_error_and_keeps_the_old_one() {
     let mut h = harness();

@@ -305,3 +305,20 @@ fn a_run_killed_again_and_again_resumes_to_the_uninterrupted_run() {
         assert!(left.is_empty(), "left in {}: {left:?}", d.display());
     }
 }
+
+/// Every crafted demo file of `tests/corpus/` is a one-line error naming the file, with
+/// exit code 1: no panic (101), no abort.
+#[test]
+fn the_crafted_corpus_gives_one_line_errors() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus");
+    for e in std::fs::read_dir(root.join("npz")).expect("corpus") {
+        let path = e.expect("entry").path();
+        let p = path.display().to_string();
+        assert_one_line_error(&["inspect", &p], 1, &p);
+    }
+    // A run folder of one task resumed as another is refused.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = train_small(dir.path(), "", &["--task", "maze", "--method", "flat"]);
+    let p = run.display().to_string();
+    assert_one_line_error(&["train", "--resume", "--task", "pick", "--epochs", "2", "--out", &p], 1, "disagree");
+}
