@@ -142,7 +142,7 @@ impl WorkbenchApp {
         };
         app.open_initial_demos();
         app.runs.load_bundled();
-        if app.state.task != crate::BUNDLED_PRIMITIVE_TASK && app.state.pip.primitive == crate::pip_view::PrimitiveChoice::Bundled {
+        if crate::bundled_primitive(app.state.task).is_none() && app.state.pip.primitive == crate::pip_view::PrimitiveChoice::Bundled {
             app.state.pip.primitive = crate::pip_view::PrimitiveChoice::HandMade;
         }
         app.pip_restore_primitive();
@@ -165,7 +165,7 @@ impl WorkbenchApp {
         let pending = self.pip.pending_steps;
         self.pip = PipPanel::new(task);
         self.pip.pending_steps = pending;
-        if task != crate::BUNDLED_PRIMITIVE_TASK && self.state.pip.primitive == crate::pip_view::PrimitiveChoice::Bundled {
+        if crate::bundled_primitive(task).is_none() && self.state.pip.primitive == crate::pip_view::PrimitiveChoice::Bundled {
             self.state.pip.primitive = crate::pip_view::PrimitiveChoice::HandMade;
         }
         // The task's PIP reach budget (paper-settings.md: 15; the rope's 5).

@@ -25,13 +25,19 @@ pub mod training;
 
 pub use app::{AppState, Tab, WorkbenchApp};
 
-/// A trained `maze-easy` primitive (`assets/primitives/maze-easy-crisp-irl.safetensors`, see the
-/// README next to it), so the PIP stepper has a trained primitive on that task from the first
-/// start. The faithful tasks have none bundled yet: the stepper starts with the hand-made one.
-pub const BUNDLED_PRIMITIVE: &[u8] = include_bytes!("../../assets/primitives/maze-easy-crisp-irl.safetensors");
+/// The trained primitives bundled with the workbench (`assets/primitives/`, see the README next
+/// to them), so the PIP stepper has a trained primitive on these tasks from the first start: the
+/// task, a name for display, and the policy file's bytes. Other tasks start with the hand-made
+/// primitive.
+pub const BUNDLED_PRIMITIVES: [(crisp_env::TaskKind, &str, &[u8]); 2] = [
+    (crisp_env::TaskKind::Maze, "bundled maze primitive", include_bytes!("../../assets/primitives/maze-crisp-irl.safetensors")),
+    (crisp_env::TaskKind::MazeEasy, "bundled maze-easy primitive", include_bytes!("../../assets/primitives/maze-easy-crisp-irl.safetensors")),
+];
 
-/// The task [`BUNDLED_PRIMITIVE`] was trained on.
-pub const BUNDLED_PRIMITIVE_TASK: crisp_env::TaskKind = crisp_env::TaskKind::MazeEasy;
+/// The bundled trained primitive of `task`, if one is bundled: its name and bytes.
+pub fn bundled_primitive(task: crisp_env::TaskKind) -> Option<(&'static str, &'static [u8])> {
+    BUNDLED_PRIMITIVES.iter().find(|(t, ..)| *t == task).map(|&(_, name, bytes)| (name, bytes))
+}
 
 /// The history of a finished crisp-irl run (`assets/runs/maze-crisp-irl-seed0.jsonl`), so the
 /// curriculum tab has something to show before any training.

@@ -211,10 +211,10 @@ impl WorkbenchApp {
                 let (p, label) = crisp::primitive::reference(self.state.task);
                 self.pip_set(p, label.to_owned());
             }
-            PrimitiveChoice::Bundled if self.state.task != crate::BUNDLED_PRIMITIVE_TASK => {
-                self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task));
-            }
-            PrimitiveChoice::Bundled => self.pip_load_policy_bytes("bundled maze-easy primitive", crate::BUNDLED_PRIMITIVE),
+            PrimitiveChoice::Bundled => match crate::bundled_primitive(self.state.task) {
+                Some((name, bytes)) => self.pip_load_policy_bytes(name, bytes),
+                None => self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task)),
+            },
             PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path).map_err(|e| e.to_string()).and_then(|p| self.pip_fits(&path.display().to_string(), p)) {
                 Ok(p) => {
                     let label = format!("{} ({})", p.label, path.display());

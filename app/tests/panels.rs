@@ -36,7 +36,13 @@ fn parsed(h: &mut Harness<'static, WorkbenchApp>, k: usize) -> std::sync::Arc<cr
 
 #[test]
 fn the_pip_stepper_parses_with_the_bundled_primitive_and_steps_through_attempts() {
-    // The bundled trained primitive is maze-easy's.
+    // Both mazes have a bundled trained primitive; the table-top tasks start with the hand-made one.
+    for (task, name) in [(crisp_env::TaskKind::Maze, "bundled maze primitive"), (crisp_env::TaskKind::Pick, "scripted expert")] {
+        let mut h = harness_with(AppState { task, ..AppState::default() });
+        h.get_by_label(Tab::Pip.label()).click();
+        h.run_ok();
+        assert!(h.state().pip().primitive_label().contains(name), "{task}: {}", h.state().pip().primitive_label());
+    }
     let mut h = harness_with(AppState { task: crisp_env::TaskKind::MazeEasy, ..AppState::default() });
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
