@@ -21,9 +21,9 @@ use crate::primitive::TrainedPrimitive;
 use crate::trainer::{EpochReport, TrainError, Trainer};
 
 mod driver;
+use driver::Driver;
 #[cfg(not(target_arch = "wasm32"))]
 use driver::caught;
-use driver::Driver;
 
 /// What a caller asks of a run.
 #[derive(Clone, Debug, PartialEq)]
