@@ -249,21 +249,10 @@ fn configs_and_run_histories_survive_mutations_and_the_corpus_is_refused() {
 
 #[test]
 fn checkpoints_survive_mutated_state_and_buffers() {
-    use crisp::config::Method;
     memory_cap();
-    let net = crisp_learn::sac::SacConfig { hidden: vec![8], ..crisp_learn::sac::SacConfig::default() };
-    let config = crisp::config::TrainConfig::default().with(|w| {
-        w.method = Method::CrispIrl;
-        w.budget.epochs = 2;
-        w.budget.updates_per_epoch = 1;
-        w.budget.batch_size = 16;
-        w.budget.expert_batch = 8;
-        w.budget.expert_rl_rows = 4;
-        w.high = net.clone();
-        w.low = net;
-        w.regularizer.discriminator = crisp_learn::discriminator::DiscriminatorConfig { hidden: vec![8], ..Default::default() };
-        w.budget.eval_every = 1000;
-        w.budget.eval_episodes = 1;
+    // The smoke preset's small networks, two demos: every part of a CRISP checkpoint, quickly.
+    let config = crisp::config::TrainConfig::smoke().with(|w| {
+        w.method = crisp::config::Method::CrispIrl;
         w.task.demo_count = Some(2);
     });
     let mut trainer = crisp::trainer::Trainer::new(config).expect("trainer");
