@@ -65,6 +65,22 @@ impl Generation {
     }
 }
 
+/// A demo file being read and checked off the UI thread: a large or crafted file never stalls
+/// or takes down the window.
+struct FileLoad {
+    path: PathBuf,
+    job: BackgroundJob<Result<(TaskKind, DemoSet), String>>,
+}
+
+/// Reads a demo file and checks it against its own task (a file of another known task switches
+/// the workbench to it), or against `current` where the file names no known task.
+fn read_demo_file(path: &std::path::Path, current: TaskKind) -> Result<(TaskKind, DemoSet), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let name = path.display().to_string();
+    let task = DemoSet::task_of_npz_bytes(&name, &bytes).ok().and_then(|t| t.parse::<TaskKind>().ok()).unwrap_or(current);
+    DemoSet::from_npz_bytes(&name, &bytes, Some(task.make().spec())).map(|d| (task, d)).map_err(|e| e.to_string())
+}
+
 /// State of the demos panel.
 #[derive(Default)]
 pub struct DemosPanel {
@@ -80,6 +96,8 @@ pub struct DemosPanel {
     #[allow(clippy::type_complexity)]
     scene_cache: Option<((TaskKind, u64, Option<usize>, usize, Option<usize>), Scene)>,
     path_input: String,
+    /// A demo file being loaded.
+    file_load: Option<FileLoad>,
     generation: Option<Generation>,
     gen_count: usize,
     gen_seed: u64,
@@ -107,6 +125,11 @@ impl WorkbenchApp {
         self.demos.replay_env.is_some()
     }
 
+    /// Whether a demo file is being loaded (tests wait for it).
+    pub fn loading_demos(&self) -> bool {
+        self.demos.file_load.is_some()
+    }
+
     /// Whether demo generation is running.
     pub fn generating(&self) -> bool {
         self.demos.generation.is_some()
@@ -115,16 +138,11 @@ impl WorkbenchApp {
     pub(crate) fn open_initial_demos(&mut self) {
         self.demos.gen_count = 20;
         self.demos.path_input = self.state.demo_path.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        // The bundled demos at once; a saved file replaces them once it has loaded, or is
+        // dropped from the saved state with the reason shown.
+        self.load_bundled();
         if let Some(path) = self.state.demo_path.clone() {
             self.load_path(path);
-        }
-        if self.demos.set.is_none() {
-            // Nothing loaded (no saved file, or it failed): start on the bundled demos, and
-            // keep showing why the saved file did not load.
-            let error = self.demos.error.take();
-            self.state.demo_path = None;
-            self.load_bundled();
-            self.demos.error = error.or(self.demos.error.take());
         }
     }
 
@@ -181,18 +199,33 @@ impl WorkbenchApp {
         self.demos.replay_env = None;
     }
 
-    /// Loads a demo file from disk (native).
+    /// Loads a demo file from disk (native), off the UI thread; the demos on screen stay until
+    /// it has loaded ([`WorkbenchApp::loading_demos`]).
     pub fn load_path(&mut self, path: PathBuf) {
-        match std::fs::read(&path) {
-            Ok(bytes) => {
-                let name = path.display().to_string();
-                self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
-                if self.demos.error.is_none() {
-                    self.state.demo_path = Some(path.clone());
-                    self.state.remember(path);
+        let (job_path, current) = (path.clone(), self.state.task);
+        let job = BackgroundJob::spawn("crisp-load-demos", move || read_demo_file(&job_path, current));
+        self.demos.file_load = Some(FileLoad { path, job });
+    }
+
+    /// A demo file's load has ended.
+    fn file_loaded(&mut self, path: PathBuf, answer: Result<(TaskKind, DemoSet), String>) {
+        match answer {
+            Ok((task, demos)) => {
+                if task != self.state.task {
+                    self.set_task(task);
                 }
+                let name = path.display().to_string();
+                self.set_demos(demos, DemoSource::File(name));
+                self.state.demo_path = Some(path.clone());
+                self.state.remember(path);
             }
-            Err(e) => self.demos.error = Some(format!("{}: {e}", path.display())),
+            Err(e) => {
+                // A saved file that no longer loads is not saved again.
+                if self.state.demo_path.as_ref() == Some(&path) {
+                    self.state.demo_path = None;
+                }
+                self.demos.error = Some(e);
+            }
         }
     }
 
@@ -291,6 +324,14 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn demos_logic(&mut self, ctx: &egui::Context) {
+        if let Some(load) = self.demos.file_load.as_mut() {
+            ctx.request_repaint_after(web_time::Duration::from_millis(30));
+            if let Some(answer) = load.job.poll(web_time::Duration::from_millis(12)) {
+                let path = load.path.clone();
+                self.demos.file_load = None;
+                self.file_loaded(path, answer.and_then(|r| r));
+            }
+        }
         if self.demos.replay_env.is_some() {
             self.check_replays(web_time::Duration::from_millis(10));
             ctx.request_repaint();
@@ -397,6 +438,12 @@ impl WorkbenchApp {
             let max = crisp_expert::max_attempts(job.count);
             let f = (job.attempts() as f32 / job.count.max(1) as f32).min(1.0);
             ui.add(egui::ProgressBar::new(f).text(format!("expert attempts {} (of at most {max}) for {} demos", job.attempts(), job.count)));
+        }
+        if let Some(load) = &self.demos.file_load {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("loading {}", load.path.display()));
+            });
         }
         if let Some(err) = &self.demos.error {
             ui.colored_label(ui.visuals().error_fg_color, format!("Could not load: {err}"));

@@ -232,6 +232,19 @@ fn a_saved_policy_file_of_another_task_is_dropped_at_start_with_a_message() {
     assert!(!parsed.trace.segments.is_empty(), "the hand-made primitive parses instead");
 }
 
+#[test]
+fn a_demo_file_opened_from_disk_loads_off_the_ui_thread_and_switches_the_task() {
+    let mut h = harness();
+    let path = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demos/pick.npz"));
+    h.state_mut().load_path(path.clone());
+    assert!(h.state().loading_demos(), "the load runs on its own thread");
+    assert_eq!(h.state().state().task, crisp_env::TaskKind::Maze, "the maze's demos stay until it is done");
+    step_until(&mut h, Duration::from_mins(1), "the load", |app| !app.loading_demos());
+    assert_eq!(h.state().state().task, crisp_env::TaskKind::Pick);
+    assert_eq!(h.state().state().demo_path.as_ref(), Some(&path), "saved for the next start");
+    assert_eq!(h.state().demos().map(|d| d.task.as_str()), Some("pick"));
+}
+
 /// The crafted files of `tests/corpus/`, saved as the workbench's open demo file or policy
 /// choice, never take it down: it starts on the bundled demos and the hand-made primitive, shows
 /// why, and drops the saved choice.
@@ -241,7 +254,9 @@ fn saved_crafted_files_are_dropped_at_start_with_a_message() {
     for e in std::fs::read_dir(corpus.join("npz")).expect("corpus") {
         let path = e.expect("entry").path();
         let state = AppState { demo_path: Some(path.clone()), ..AppState::default() };
-        let h = harness_with(state);
+        let mut h = harness_with(state);
+        step_until(&mut h, Duration::from_mins(1), "the saved file's load", |app| !app.loading_demos());
+        assert!(h.state().load_error().is_some_and(|e| e.contains(&*path.file_name().expect("name").to_string_lossy())), "{}: {:?}", path.display(), h.state().load_error());
         assert_eq!(h.state().state().demo_path, None, "{}: the saved file is dropped", path.display());
         assert_eq!(h.state().demos().map(|d| d.episodes.len()), Some(100), "{}: the bundled demos instead", path.display());
     }

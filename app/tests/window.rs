@@ -6,9 +6,10 @@ use egui_kittest::kittest::Queryable;
 
 fn harness(state: AppState) -> Harness<'static, WorkbenchApp> {
     let mut harness = Harness::builder().with_size(egui::vec2(1200.0, 800.0)).build_eframe(move |_cc| WorkbenchApp::with_state(state));
-    // The demos replay a few milliseconds a frame: step until they are done.
+    // A saved demo file loads on a thread, and the demos replay a few milliseconds a frame:
+    // step until both are done.
     for _ in 0..2000 {
-        if !harness.state().demos_checking() {
+        if !harness.state().demos_checking() && !harness.state().loading_demos() {
             break;
         }
         harness.step();
