@@ -143,6 +143,16 @@ fn a_failing_run_shows_why_and_the_app_lives_on() {
     let mut config = crisp::config::TrainConfig::default().with(|w| w.budget.epochs = 0);
     let e = h.state_mut().start_run(config.clone()).expect_err("zero epochs is rejected");
     assert!(e.contains("epochs"), "{e}");
+    // Configs that once took the app down are refused with the field's name.
+    let corpus = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus/config");
+    for e in std::fs::read_dir(corpus).expect("corpus") {
+        let path = e.expect("entry").path();
+        let text = std::fs::read_to_string(&path).expect("read");
+        if let Ok(bad) = crisp::config::TrainConfig::from_toml(&text, &crisp::config::TrainConfig::default()) {
+            let e = h.state_mut().start_run(bad).expect_err("refused");
+            assert!(e.contains("invalid config") || e.contains('.'), "{}: {e}", path.display());
+        }
+    }
     // A run whose learning rate blows up ends as failed (NaN), with the reason on screen.
     config = crisp::config::TrainConfig::default().with(|w| {
         w.budget.epochs = 50;

@@ -316,6 +316,13 @@ fn the_crafted_corpus_gives_one_line_errors() {
         let p = path.display().to_string();
         assert_one_line_error(&["inspect", &p], 1, &p);
     }
+    // Configs that once passed validation and then panicked or aborted are one-line errors.
+    let out = tempfile::tempdir().expect("tempdir");
+    for e in std::fs::read_dir(root.join("config")).expect("corpus") {
+        let path = e.expect("entry").path();
+        let (p, o) = (path.display().to_string(), out.path().join("run").display().to_string());
+        assert_one_line_error(&["train", "--config", &p, "--epochs", "1", "--out", &o], 1, "invalid config");
+    }
     // A run folder of one task resumed as another is refused.
     let dir = tempfile::tempdir().expect("tempdir");
     let run = train_small(dir.path(), "", &["--task", "maze", "--method", "flat"]);

@@ -202,7 +202,22 @@ fn decode_error(e: &toml::de::Error) -> ConfigError {
     }
     // serde names an unknown field in backticks: "unknown field `psy`, expected ...".
     let field = message.strip_prefix("unknown field `").and_then(|rest| rest.split('`').next()).map(str::to_owned);
-    ConfigError { file: None, field, problem: text.trim().to_owned() }
+    // One line: where ("TOML parse error at line 2, column 14", when toml says) and what.
+    let problem = if first.starts_with("TOML parse error") && first != message.trim() { format!("{first}: {}", message.trim()) } else { message.trim().to_owned() };
+    ConfigError { file: None, field, problem: problem.replace('\n', " ") }
+}
+
+/// [`decode_error`] for an error in parsing `text`, quoting the line it points at.
+fn parse_error(e: &toml::de::Error, text: &str) -> ConfigError {
+    let mut error = decode_error(e);
+    if let Some(span) = e.span() {
+        let start = text[..span.start.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
+        let line = text[start..].lines().next().unwrap_or_default().trim();
+        if !line.is_empty() {
+            error.problem = format!("{} (in `{line}`)", error.problem);
+        }
+    }
+    error
 }
 
 impl TrainConfig {
@@ -325,7 +340,7 @@ impl TrainConfig {
     /// file without `version` is version 1 and is migrated first ([`v1`]). Unknown fields are
     /// errors that name them.
     pub fn from_toml(text: &str, base: &TrainConfig) -> Result<Self, ConfigError> {
-        let mut table: toml::Table = toml::from_str(text).map_err(|e| decode_error(&e))?;
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_error(&e, text))?;
         let version = match table.remove("version") {
             None => 1,
             Some(toml::Value::Integer(v)) => v,
