@@ -2,7 +2,7 @@
 //!
 //! Flags (all optional): `--task maze|pick|bin|hollow` opens a task with its bundled demos;
 //! `--tab scene|pip|curriculum|training` opens a tab;
-//! `--screenshot FILE.png` saves the window once it has drawn, then quits (headless checks
+//! `--screenshot FILE.png` saves the window once it has drawn and settled (no PIP parse or demo load running), then quits (headless checks
 //! under Xvfb use it); `--demo N` selects a demo; `--pip-steps N` takes N steps of the PIP
 //! stepper; `--compare` shows the paper's and the authors' PIP side by side; `--train METHOD` (repeatable) starts a small run of the method (the Smoke preset,
 //! 200 epochs); `--shot-delay S` waits S seconds before the screenshot (1.5); `--reset` starts from default settings instead of the saved ones.
