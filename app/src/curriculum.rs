@@ -29,17 +29,24 @@ pub struct CurriculumPanel {
 
 const PHASE_COLORS: [egui::Color32; 3] = [egui::Color32::from_rgb(0x6a, 0xa8, 0xff), egui::Color32::from_rgb(0xf0, 0xa0, 0x28), egui::Color32::from_rgb(0xe0, 0x50, 0x80)];
 
-/// A histogram of `values` over `bins` equal bins in `[0, max]`, as bars offset by `shift`
-/// within each bin.
-fn histogram(name: &str, values: &[f32], max: f32, bins: usize, shift: f64, color: egui::Color32) -> BarChart {
-    let width = f64::from(max) / bins as f64;
+/// The fraction of `values` in each of `bins` equal bins of `[0, max]`; values at or past `max`
+/// count in the last bin, negative ones in the first. The view model of the distance histogram.
+pub fn histogram_fractions(values: &[f32], max: f32, bins: usize) -> Vec<f64> {
+    let bins = bins.max(1);
     let mut counts = vec![0usize; bins];
-    for &v in values {
-        let b = ((v / max) * bins as f32).floor() as usize;
+    for &v in values.iter().filter(|v| v.is_finite()) {
+        let b = if max > 0.0 { ((v / max) * bins as f32).floor().max(0.0) as usize } else { 0 };
         counts[b.min(bins - 1)] += 1;
     }
     let n = values.len().max(1) as f64;
-    let bars = counts.iter().enumerate().map(|(i, &c)| Bar::new((i as f64 + 0.2 + shift) * width, c as f64 / n).width(width * 0.28)).collect();
+    counts.iter().map(|&c| c as f64 / n).collect()
+}
+
+/// A histogram of `values` over `bins` equal bins in `[0, max]`, as bars offset by `shift`
+/// within each bin.
+fn histogram(name: &str, values: &[f32], max: f32, bins: usize, shift: f64, color: egui::Color32) -> BarChart {
+    let width = f64::from(max) / bins.max(1) as f64;
+    let bars = histogram_fractions(values, max, bins).into_iter().enumerate().map(|(i, f)| Bar::new((i as f64 + 0.2 + shift) * width, f).width(width * 0.28)).collect();
     BarChart::new(name, bars).color(color)
 }
 
@@ -200,5 +207,19 @@ impl WorkbenchApp {
                 });
             });
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::histogram_fractions;
+
+    #[test]
+    fn histogram_fractions_bin_each_value_once_and_clamp_the_ends() {
+        let f = histogram_fractions(&[0.0, 0.1, 0.5, 0.99, 1.0, 7.0, -0.2, f32::NAN], 1.0, 2);
+        // NaN is counted in the total but in no bin, so a broken value shows as a gap.
+        assert_eq!(f, vec![3.0 / 8.0, 4.0 / 8.0]);
+        assert_eq!(histogram_fractions(&[], 1.0, 3), vec![0.0; 3]);
+        assert_eq!(histogram_fractions(&[0.3], 0.0, 2), vec![1.0, 0.0], "a zero range puts everything in the first bin");
     }
 }

@@ -22,6 +22,17 @@ pub enum DemoSource {
     Generated { seed: u64 },
 }
 
+impl DemoSource {
+    /// Where the demos came from, as the panel says it.
+    pub fn describe(&self, task: TaskKind) -> String {
+        match self {
+            DemoSource::Bundled => format!("bundled assets/demos/{task}.npz"),
+            DemoSource::File(name) => name.clone(),
+            DemoSource::Generated { seed } => format!("generated here (seed {seed})"),
+        }
+    }
+}
+
 /// Demo generation in progress: on its own thread natively (in parallel, as
 /// [`crisp_expert::generate`]), attempt by attempt inside the frame loop on the web. Both follow
 /// [`crisp_expert::generate`]'s rule, so the same seed gives the same demos.
@@ -107,6 +118,17 @@ pub struct DemosPanel {
     /// Dropped files read by the browser, waiting to be opened (web).
     #[cfg(target_arch = "wasm32")]
     web_drops: std::rc::Rc<std::cell::RefCell<Vec<(PathBuf, Result<Vec<u8>, String>)>>>,
+}
+
+impl DemosPanel {
+    /// The line under the source: how many demos, of what, and how many replay to the goal so
+    /// far (the view model of the panel's summary).
+    pub fn summary(&self) -> Option<String> {
+        let d = self.set.as_ref()?;
+        let ok = self.replays.iter().filter(|r| **r == Some(true)).count();
+        let checking = if self.replays.len() < d.episodes.len() { format!(" (checked {} so far)", self.replays.len()) } else { String::new() };
+        Some(format!("{} demos of `{}` (generator {}, seed {}); {ok} replay to the goal{checking}", d.episodes.len(), d.task, d.generator, d.generator_seed))
+    }
 }
 
 impl WorkbenchApp {
@@ -276,14 +298,11 @@ impl WorkbenchApp {
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
         for file in dropped {
             let path = file.path().to_path_buf();
-            // Native: the integration reads the file at once. The web reads dropped files
-            // asynchronously: the read runs as a browser task and lands in `web_drops`, which
-            // the next frames pick up.
+            // Native: opened from its path and read off the UI thread. The web reads dropped
+            // files asynchronously: the read runs as a browser task and lands in `web_drops`,
+            // which the next frames pick up.
             #[cfg(not(target_arch = "wasm32"))]
-            {
-                let bytes = file.bytes().map_err(|e| format!("{}: {e}", path.display()));
-                self.open_dropped(path, bytes);
-            }
+            self.open_file(path);
             #[cfg(target_arch = "wasm32")]
             {
                 let inbox = std::rc::Rc::clone(&self.demos.web_drops);
@@ -304,21 +323,31 @@ impl WorkbenchApp {
         }
     }
 
-    /// Opens a dropped file by its extension: a policy, a run history, or demos.
+    /// Opens a file or folder from disk by what it is (native): a policy file or a checkpoint or
+    /// run folder (the PIP stepper's primitive), a run history (`.jsonl`, a finished run in the
+    /// Training tab), or demos. Each is read and checked off the UI thread.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn open_file(&mut self, path: PathBuf) {
+        let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+        if path.is_dir() || ext == "safetensors" {
+            self.pip_open_path(path);
+        } else if ext == "jsonl" {
+            self.open_history(path);
+        } else {
+            self.load_path(path);
+        }
+    }
+
+    /// Opens a dropped file's bytes by its extension (web): a policy, a run history, or demos.
+    #[cfg(target_arch = "wasm32")]
     fn open_dropped(&mut self, path: PathBuf, bytes: Result<Vec<u8>, String>) {
         let name = path.display().to_string();
         let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
         match bytes {
             Ok(bytes) if ext == "safetensors" => self.pip_load_policy_bytes(&name, &bytes),
             Ok(bytes) if ext == "jsonl" => self.runs_load_history_bytes(&name, &bytes),
-            Ok(bytes) => {
-                self.load_bytes(&name, &bytes, DemoSource::File(name.clone()));
-                // A path to reopen next time exists only natively.
-                if self.demos.error.is_none() && cfg!(not(target_arch = "wasm32")) {
-                    self.state.demo_path = Some(path.clone());
-                    self.state.remember(path);
-                }
-            }
+            // A dropped file has no path to reopen next time on the web.
+            Ok(bytes) => self.load_bytes(&name, &bytes, DemoSource::File(name.clone())),
             Err(e) => self.demos.error = Some(e),
         }
     }
@@ -379,16 +408,9 @@ impl WorkbenchApp {
                 self.open_task(task);
             }
         });
-        let source = match &self.demos.source {
-            DemoSource::Bundled => format!("bundled assets/demos/{}.npz", self.state.task),
-            DemoSource::File(name) => name.clone(),
-            DemoSource::Generated { seed } => format!("generated here (seed {seed})"),
-        };
-        ui.label(format!("Source: {source}"));
-        if let Some(d) = &self.demos.set {
-            let ok = self.demos.replays.iter().filter(|r| **r == Some(true)).count();
-            let checking = if self.demos.replays.len() < d.episodes.len() { format!(" (checked {} so far)", self.demos.replays.len()) } else { String::new() };
-            ui.label(format!("{} demos of `{}` (generator {}, seed {}); {ok} replay to the goal{checking}", d.episodes.len(), d.task, d.generator, d.generator_seed));
+        ui.label(format!("Source: {}", self.demos.source.describe(self.state.task)));
+        if let Some(summary) = self.demos.summary() {
+            ui.label(summary);
         }
         #[cfg(not(target_arch = "wasm32"))]
         {
@@ -509,5 +531,28 @@ impl WorkbenchApp {
         let mut view = std::mem::take(&mut self.scene_view);
         view.show(ui, ui.available_size(), &scene, &layers);
         self.scene_view = view;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_counts_the_demos_and_the_replays_checked_so_far() {
+        let mut panel = DemosPanel::default();
+        assert_eq!(panel.summary(), None);
+        let (name, bytes) = crisp::bundled_demos(TaskKind::Maze);
+        let demos = DemoSet::from_npz_bytes(name, bytes, Some(TaskKind::Maze.make().spec())).expect("bundled");
+        let n = demos.episodes.len();
+        panel.set = Some(Arc::new(demos));
+        panel.replays = vec![Some(true), Some(false), None];
+        let line = panel.summary().expect("demos");
+        assert!(line.starts_with(&format!("{n} demos of `maze`")), "{line}");
+        assert!(line.ends_with("; 1 replay to the goal (checked 3 so far)"), "{line}");
+        panel.replays = vec![Some(true); n];
+        assert!(panel.summary().expect("demos").ends_with(&format!("; {n} replay to the goal")));
+        assert_eq!(DemoSource::Generated { seed: 7 }.describe(TaskKind::Pick), "generated here (seed 7)");
+        assert_eq!(DemoSource::Bundled.describe(TaskKind::Pick), "bundled assets/demos/pick.npz");
     }
 }

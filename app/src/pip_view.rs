@@ -85,6 +85,8 @@ pub struct PipPanel {
     dirty: bool,
     /// The parse in flight, if any.
     job: Option<ParseJob>,
+    /// A policy file or a run folder's primitive being read, if any.
+    open: Option<PolicyOpen>,
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     file_input: String,
     /// A file dialog choosing a policy file (native).
@@ -107,6 +109,7 @@ impl PipPanel {
             error: None,
             dirty: true,
             job: None,
+            open: None,
             file_input: String::new(),
             #[cfg(not(target_arch = "wasm32"))]
             dialog: None,
@@ -122,6 +125,11 @@ impl PipPanel {
     /// Whether a parse is still running (tests wait for it to end).
     pub fn parsing(&self) -> bool {
         self.job.is_some()
+    }
+
+    /// Whether a policy file or a run folder's primitive is being read (tests wait for it).
+    pub fn opening(&self) -> bool {
+        self.open.is_some()
     }
 
     /// Why the last primitive could not be opened, if it could not.
@@ -156,6 +164,32 @@ impl ParseJob {
     fn poll(&mut self) -> Option<ParseResults> {
         let demo = self.demo;
         self.job.poll(web_time::Duration::ZERO).map(|answer| answer.unwrap_or_else(|e| vec![Err(format!("demo {demo}: {e}"))]))
+    }
+}
+
+/// A policy file, or the primitive of a checkpoint or run folder, being read and checked off the
+/// UI thread: a large or crafted file never stalls or takes down the window.
+struct PolicyOpen {
+    path: std::path::PathBuf,
+    /// A policy file chosen as the primitive (saved as the choice once it loads), or a folder.
+    choice: bool,
+    /// The choice to go back to if a chosen file fails.
+    previous: PrimitiveChoice,
+    /// The primitive and where it was read from (a folder resolves to its latest checkpoint).
+    job: BackgroundJob<Result<(std::path::PathBuf, TrainedPrimitive), String>>,
+}
+
+impl PolicyOpen {
+    fn start(path: std::path::PathBuf, choice: bool, previous: PrimitiveChoice) -> Self {
+        let job_path = path.clone();
+        let job = BackgroundJob::spawn("crisp-open-policy", move || {
+            if job_path.is_dir() {
+                TrainedPrimitive::from_checkpoint(&job_path).map_err(|e| e.to_string())
+            } else {
+                TrainedPrimitive::load(&job_path).map(|p| (job_path, p)).map_err(|e| e.to_string())
+            }
+        });
+        Self { path, choice, previous, job }
     }
 }
 
@@ -206,6 +240,8 @@ impl WorkbenchApp {
     /// Switches the primitive.
     pub fn pip_choose(&mut self, choice: PrimitiveChoice) {
         let previous = std::mem::replace(&mut self.state.pip.primitive, choice.clone());
+        // A newer choice overrides a file still being read.
+        self.pip.open = None;
         match choice {
             PrimitiveChoice::HandMade => {
                 let (p, label) = crisp::primitive::reference(self.state.task);
@@ -215,24 +251,8 @@ impl WorkbenchApp {
                 Some((name, bytes)) => self.pip_load_policy_bytes(name, bytes),
                 None => self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task)),
             },
-            PrimitiveChoice::File(path) => match TrainedPrimitive::load(&path).map_err(|e| e.to_string()).and_then(|p| self.pip_fits(&path.display().to_string(), p)) {
-                Ok(p) => {
-                    let label = format!("{} ({})", p.label, path.display());
-                    self.state.remember(path);
-                    self.pip_set(Arc::new(p), label);
-                }
-                Err(e) => {
-                    // The choice goes back to what worked, so a bad file is not saved as the
-                    // choice (and a saved one that no longer loads is dropped at start).
-                    let restoring = previous == PrimitiveChoice::File(path);
-                    if restoring || self.pip.primitive.is_none() {
-                        self.pip_choose(PrimitiveChoice::HandMade);
-                    } else {
-                        self.state.pip.primitive = previous;
-                    }
-                    self.pip.error = Some(e);
-                }
-            },
+            // Read on its own thread; the primitive on screen stays until it is there.
+            PrimitiveChoice::File(path) => self.pip.open = Some(PolicyOpen::start(path, true, previous)),
             PrimitiveChoice::Run(name) if self.runs_method(&name) == Some(crisp::config::Method::Raps) => {
                 // RAPS acts with the hand-made primitive; its low-level learner never trains,
                 // so the primitive the run uses is the reference one, not a snapshot.
@@ -246,6 +266,30 @@ impl WorkbenchApp {
                     self.pip.error = Some(format!("run {name} is not running; start it in the Training tab"));
                 }
             }
+        }
+    }
+
+    /// A policy file or folder has been read.
+    fn pip_opened(&mut self, open: PolicyOpen, answer: Result<(std::path::PathBuf, TrainedPrimitive), String>) {
+        let name = open.path.display().to_string();
+        match answer.and_then(|(from, p)| self.pip_fits(&name, p).map(|p| (from, p))) {
+            Ok((from, p)) => {
+                let label = format!("{} ({})", p.label, from.display());
+                self.state.remember(open.path);
+                self.pip_set(Arc::new(p), label);
+            }
+            Err(e) if open.choice => {
+                // The choice goes back to what worked, so a bad file is not saved as the
+                // choice (and a saved one that no longer loads is dropped at start).
+                let restoring = open.previous == PrimitiveChoice::File(open.path);
+                if restoring || self.pip.primitive.is_none() {
+                    self.pip_choose(PrimitiveChoice::HandMade);
+                } else {
+                    self.state.pip.primitive = open.previous;
+                }
+                self.pip.error = Some(e);
+            }
+            Err(e) => self.pip.error = Some(e),
         }
     }
 
@@ -293,8 +337,17 @@ impl WorkbenchApp {
         self.pip.job = Some(ParseJob::start(self.state.task, p, demo.clone(), index, configs));
     }
 
-    /// Shows a finished parse.
+    /// Shows a finished parse, and takes a policy that has been read.
     fn pip_poll(&mut self, ctx: &egui::Context) {
+        if let Some(open) = &mut self.pip.open {
+            match open.job.poll(web_time::Duration::ZERO) {
+                Some(answer) => {
+                    let open = self.pip.open.take().expect("polled above");
+                    self.pip_opened(open, answer.and_then(|r| r));
+                }
+                None => ctx.request_repaint_after(std::time::Duration::from_millis(30)),
+            }
+        }
         let Some(job) = &mut self.pip.job else { return };
         let Some(results) = job.poll() else {
             ctx.request_repaint_after(std::time::Duration::from_millis(30));
@@ -481,18 +534,13 @@ impl WorkbenchApp {
         });
     }
 
-    /// Opens a policy file, or a checkpoint / run directory's primitive (native).
+    /// Opens a policy file (as the primitive choice), or a checkpoint or run folder's primitive
+    /// (native), off the UI thread ([`PipPanel::opening`]).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn pip_open_path(&mut self, path: std::path::PathBuf) {
         if path.is_dir() {
-            match TrainedPrimitive::from_checkpoint(&path) {
-                Ok((dir, p)) => {
-                    let label = format!("{} ({})", p.label, dir.display());
-                    self.pip_set(Arc::new(p), label);
-                    self.state.remember(path);
-                }
-                Err(e) => self.pip.error = Some(e.to_string()),
-            }
+            let previous = self.state.pip.primitive.clone();
+            self.pip.open = Some(PolicyOpen::start(path, false, previous));
         } else {
             self.pip_choose(PrimitiveChoice::File(path));
         }

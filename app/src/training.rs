@@ -92,7 +92,34 @@ pub struct Run {
     handle: Option<TrainerHandle>,
 }
 
+/// What a run's row in the Training tab's table shows: the view model of one row, computed
+/// without egui.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRow {
+    /// The name, cut to 24 characters to keep the row inside the panel.
+    pub short_name: String,
+    /// `epoch/epochs · success s · status`, or the failure.
+    pub status: String,
+    /// Whether the run failed (the status is drawn as an error).
+    pub failed: bool,
+    /// Epochs done over epochs configured, in `[0, 1]`.
+    pub progress: f32,
+}
+
 impl Run {
+    /// The row the runs table draws.
+    pub fn row(&self) -> RunRow {
+        let short_name = if self.name.chars().count() > 24 { self.name.chars().take(23).chain(['…']).collect() } else { self.name.clone() };
+        let epoch = self.history.metrics.last().map_or(0, |m| m.epoch);
+        let epochs = self.config.budget.epochs;
+        let success = self.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
+        let (status, failed) = match &self.status {
+            RunStatus::Failed(why) => (format!("failed: {why}"), true),
+            s => (format!("{epoch}/{epochs} · success {success} · {}", format!("{s:?}").to_lowercase()), false),
+        };
+        RunRow { short_name, status, failed, progress: (epoch as f32 / epochs.max(1) as f32).min(1.0) }
+    }
+
     /// A finished run read from a history, with nothing to drive; its configured epochs are
     /// taken as the last one recorded.
     fn loaded(name: String, history: RunHistory) -> Self {
@@ -113,6 +140,8 @@ pub struct Runs {
     error: Option<String>,
     counter: usize,
     show_toml: bool,
+    /// A run history file being read off the UI thread: (its name, the history).
+    history_open: Option<crate::platform::BackgroundJob<(String, Result<RunHistory, String>)>>,
 }
 
 impl Runs {
@@ -206,10 +235,32 @@ impl WorkbenchApp {
         true
     }
 
-    /// A history file's bytes (dropped or opened).
+    /// A history file's bytes (dropped on the web).
+    #[cfg(target_arch = "wasm32")]
     pub(crate) fn runs_load_history_bytes(&mut self, name: &str, bytes: &[u8]) {
-        let text = String::from_utf8_lossy(bytes);
-        match RunHistory::from_jsonl(name, &text) {
+        let history = RunHistory::from_jsonl(name, &String::from_utf8_lossy(bytes));
+        self.runs_add_history(name, history);
+    }
+
+    /// Opens a run's `history.jsonl` from disk as a finished run (native), off the UI thread
+    /// ([`WorkbenchApp::opening_history`]).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn open_history(&mut self, path: std::path::PathBuf) {
+        let job = crate::platform::BackgroundJob::spawn("crisp-open-history", move || {
+            let name = path.display().to_string();
+            let history = std::fs::read(&path).map_err(|e| format!("{name}: {e}")).and_then(|bytes| RunHistory::from_jsonl(&name, &String::from_utf8_lossy(&bytes)));
+            (name, history)
+        });
+        self.runs.history_open = Some(job);
+    }
+
+    /// Whether a history file is being read (tests wait for it).
+    pub fn opening_history(&self) -> bool {
+        self.runs.history_open.is_some()
+    }
+
+    fn runs_add_history(&mut self, name: &str, history: Result<RunHistory, String>) {
+        match history {
             Ok(history) => {
                 let short = std::path::Path::new(name).parent().and_then(|p| p.file_name()).map_or_else(|| name.to_owned(), |n| n.to_string_lossy().into_owned());
                 self.runs.list.push(Run::loaded(format!("loaded {short}"), history));
@@ -220,6 +271,16 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn runs_logic(&mut self, ctx: &egui::Context) {
+        if let Some(job) = &mut self.runs.history_open {
+            match job.poll(web_time::Duration::from_millis(12)) {
+                Some(answer) => {
+                    self.runs.history_open = None;
+                    let (name, history) = answer.unwrap_or_else(|e| ("a history file".to_owned(), Err(e)));
+                    self.runs_add_history(&name, history);
+                }
+                None => ctx.request_repaint_after(web_time::Duration::from_millis(30)),
+            }
+        }
         let mut primitives = Vec::new();
         let mut notes = Vec::new();
         for run in &mut self.runs.list {
@@ -391,16 +452,15 @@ impl WorkbenchApp {
         egui::Grid::new("runs-grid").striped(true).num_columns(6).show(ui, |ui| {
             for run in &mut self.runs.list {
                 ui.checkbox(&mut run.visible, "").on_hover_text("draw in the plots");
-                // Long names are cut to keep the row inside the panel; the full name is on hover.
-                let short: String = if run.name.chars().count() > 24 { run.name.chars().take(23).chain(['…']).collect() } else { run.name.clone() };
-                ui.monospace(short).on_hover_text(&run.name);
-                let epoch = run.history.metrics.last().map_or(0, |m| m.epoch);
-                let success = run.history.success_curve().last().map_or("-".into(), |p| format!("{:.2}", p[1]));
-                match &run.status {
-                    RunStatus::Failed(why) => ui.colored_label(ui.visuals().error_fg_color, format!("failed: {why}")),
-                    s => ui.label(format!("{epoch}/{} · success {success} · {}", run.config.budget.epochs, format!("{s:?}").to_lowercase())),
-                };
-                ui.add(egui::ProgressBar::new(epoch as f32 / run.config.budget.epochs.max(1) as f32).desired_width(40.0));
+                let row = run.row();
+                // The full name is on hover.
+                ui.monospace(row.short_name).on_hover_text(&run.name);
+                if row.failed {
+                    ui.colored_label(ui.visuals().error_fg_color, row.status);
+                } else {
+                    ui.label(row.status);
+                }
+                ui.add(egui::ProgressBar::new(row.progress).desired_width(40.0));
                 ui.horizontal(|ui| {
                     if run.live() {
                         if run.status == RunStatus::Paused {
@@ -467,5 +527,31 @@ mod form_tests {
         let old = r#"{"config": {"epochs": 300, "psi": 0.5}, "toml": "psi = 0.5\nepochs = 40\n"}"#;
         let migrated: TrainForm = serde_json::from_str(old).expect("an older form still loads");
         assert_eq!((migrated.config.regularizer.psi, migrated.config.budget.epochs), (0.5, 40));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_row_shows_progress_success_and_status_and_cuts_long_names() {
+        let history = RunHistory::from_jsonl("bundled run", crate::BUNDLED_MAZE_RUN).expect("the bundled history");
+        let last = history.metrics.last().expect("rows").epoch;
+        let success = history.success_curve().last().map(|p| p[1]).expect("evaluated");
+        let run = Run::loaded("a-run-whose-name-is-far-too-long-to-show".into(), history);
+        let row = run.row();
+        assert_eq!(row.short_name.chars().count(), 24);
+        assert!(row.short_name.ends_with('…') && row.short_name.starts_with("a-run-whose-name-is-far"), "{}", row.short_name);
+        assert_eq!(row.status, format!("{last}/{last} · success {success:.2} · loaded"));
+        assert!(!row.failed);
+        assert!((row.progress - 1.0).abs() < f32::EPSILON);
+
+        let mut failed = Run::loaded("short".into(), RunHistory::default());
+        failed.status = RunStatus::Failed("diverged".into());
+        let row = failed.row();
+        assert_eq!((row.short_name.as_str(), row.status.as_str(), row.failed, row.progress), ("short", "failed: diverged", true, 0.0));
+        failed.status = RunStatus::Running;
+        assert_eq!(failed.row().status, "0/0 · success - · running");
     }
 }

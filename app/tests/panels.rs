@@ -234,6 +234,7 @@ fn a_saved_policy_file_of_another_task_is_dropped_at_start_with_a_message() {
     let mut state = AppState::default();
     state.pip.primitive = crisp_workbench::pip_view::PrimitiveChoice::File(path);
     let mut h = harness_with(state);
+    step_until(&mut h, Duration::from_mins(1), "the saved policy's read", |app| !app.pip().opening());
     assert_eq!(h.state().state().pip.primitive, crisp_workbench::pip_view::PrimitiveChoice::HandMade, "the saved choice is dropped");
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
@@ -274,7 +275,8 @@ fn saved_crafted_files_are_dropped_at_start_with_a_message() {
         let path = e.expect("entry").path();
         let mut state = AppState::default();
         state.pip.primitive = crisp_workbench::pip_view::PrimitiveChoice::File(path.clone());
-        let h = harness_with(state);
+        let mut h = harness_with(state);
+        step_until(&mut h, Duration::from_mins(1), "the saved policy's read", |app| !app.pip().opening());
         assert_eq!(h.state().state().pip.primitive, crisp_workbench::pip_view::PrimitiveChoice::HandMade, "{}", path.display());
         let error = h.state().pip().error().unwrap_or_default().to_owned();
         assert!(error.contains(&*path.file_name().expect("name").to_string_lossy()), "{}: {error}", path.display());
@@ -288,11 +290,48 @@ fn a_bad_policy_or_history_file_shows_an_error_and_keeps_the_old_one() {
     let dir = tempfile::tempdir().expect("tempdir");
     let bad = dir.path().join("broken.safetensors");
     std::fs::write(&bad, b"\x10\x00\x00\x00\x00\x00\x00\x00{not json").expect("write");
-    h.state_mut().pip_open_path(bad);
+    h.state_mut().open_file(bad);
+    assert!(h.state().pip().opening(), "the policy is read on its own thread");
+    step_until(&mut h, Duration::from_mins(1), "the policy's read", |app| !app.pip().opening());
     h.get_by_label(Tab::Pip.label()).click();
     h.run_ok();
     h.get_by_label_contains("broken.safetensors");
     assert_eq!(h.state().pip().primitive_label(), before, "the old primitive stays");
+    assert_eq!(h.state().state().pip.primitive, crisp_workbench::pip_view::PrimitiveChoice::Bundled, "the old choice stays");
+
+    // Every crafted history of the corpus is refused with its name; the runs stay as they were.
+    let runs = h.state().runs().len();
+    let corpus = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus/history");
+    for e in std::fs::read_dir(corpus).expect("corpus") {
+        let path = e.expect("entry").path();
+        h.state_mut().open_file(path.clone());
+        assert!(h.state().opening_history(), "{}: read on its own thread", path.display());
+        step_until(&mut h, Duration::from_mins(1), "the history's read", |app| !app.opening_history());
+        let notice = h.state().last_notice().unwrap_or_default().to_owned();
+        assert!(notice.contains(&*path.file_name().expect("name").to_string_lossy()), "{}: {notice}", path.display());
+        assert_eq!(h.state().runs().len(), runs, "{}: no run added", path.display());
+    }
+}
+
+#[test]
+fn a_policy_and_a_history_opened_from_disk_load_off_the_ui_thread() {
+    let mut h = harness();
+    let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets");
+    let policy = assets.join("primitives/maze-crisp-irl.safetensors");
+    h.state_mut().open_file(policy.clone());
+    assert!(h.state().pip().opening(), "the policy is read on its own thread");
+    step_until(&mut h, Duration::from_mins(1), "the policy's read", |app| !app.pip().opening());
+    assert_eq!(h.state().pip().error(), None);
+    assert!(h.state().pip().primitive_label().contains(&*policy.display().to_string()), "{}", h.state().pip().primitive_label());
+    assert_eq!(h.state().state().pip.primitive, crisp_workbench::pip_view::PrimitiveChoice::File(policy), "saved as the choice");
+    let parsed = parsed(&mut h, 0);
+    assert!(!parsed.trace.segments.is_empty(), "the opened primitive parses");
+
+    let runs = h.state().runs().len();
+    h.state_mut().open_file(assets.join("runs/maze-crisp-irl-seed0.jsonl"));
+    step_until(&mut h, Duration::from_mins(1), "the history's read", |app| !app.opening_history());
+    assert_eq!(h.state().runs().len(), runs + 1, "{:?}", h.state().last_notice());
+    assert!(!h.state().runs()[runs].history.metrics.is_empty());
 }
 
 #[test]

@@ -173,3 +173,36 @@ fn a_run_built_on_its_thread_announces_its_demos_or_reports_why_it_could_not_sta
     assert!(h.ended());
     h.join();
 }
+
+/// An epoch log that panics on its `which` call (0: the first `log`, 1: the first `sync`).
+struct PanickingLog {
+    which: usize,
+}
+
+impl crisp::run::EpochLog for PanickingLog {
+    fn log(&mut self, _report: &crisp::trainer::EpochReport) -> std::io::Result<()> {
+        assert!(self.which != 0, "the log's disk went away");
+        Ok(())
+    }
+    fn sync(&mut self) -> std::io::Result<()> {
+        assert!(self.which != 1, "the sync's disk went away");
+        Ok(())
+    }
+}
+
+#[test]
+fn a_panic_outside_the_epoch_in_logging_or_checkpointing_ends_the_run_with_its_message() {
+    for (which, message) in [(0, "the log's disk went away"), (1, "the sync's disk went away")] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let trainer = Trainer::new(tiny(Method::Flat, 50)).expect("valid");
+        let log: Box<dyn crisp::run::EpochLog> = Box::new(PanickingLog { which });
+        let options = RunOptions { out_dir: Some(dir.path().join("run")), checkpoint_every: 1, log: Some(log), ..RunOptions::default() };
+        let mut h = TrainerHandle::spawn("panicking-log", trainer, options).expect("spawn");
+        let events = wait_for(&mut h, "failed", |e| matches!(e, Event::Failed(_)));
+        let Some(Event::Failed(why)) = events.last() else { unreachable!() };
+        assert!(why.starts_with("the run's log: panicked: ") && why.contains(message), "{why}");
+        assert!(h.ended(), "the caller sees the run end");
+        assert!(!events.iter().any(|e| matches!(e, Event::Checkpointed(_))), "no checkpoint after a failed log: {events:?}");
+        h.join();
+    }
+}

@@ -49,9 +49,7 @@ impl Driver {
     /// nothing.
     /// Returns whether it was written.
     fn save(&mut self, dir: &std::path::Path, out: &mut dyn FnMut(Event)) -> bool {
-        if let Some(log) = self.options.log.as_mut()
-            && let Err(e) = log.sync()
-        {
+        if let Err(e) = self.sync_log() {
             self.fail(format!("the run's log: {e}"), out);
             return false;
         }
@@ -78,6 +76,14 @@ impl Driver {
         }
     }
 
+    /// Syncs the run's log, if it has one; a panic in it is an error like any other.
+    fn sync_log(&mut self) -> Result<(), String> {
+        match self.options.log.as_mut() {
+            Some(log) => caught(|| log.sync()).and_then(|r| r.map_err(|e| e.to_string())),
+            None => Ok(()),
+        }
+    }
+
     /// Ends the run with `why`.
     fn fail(&mut self, why: String, out: &mut dyn FnMut(Event)) {
         self.done = true;
@@ -89,12 +95,12 @@ impl Driver {
     fn checkpoint_at_end(&mut self, out: &mut dyn FnMut(Event)) -> bool {
         match self.options.out_dir.clone() {
             Some(dir) => self.save(&dir, out),
-            None => match self.options.log.as_mut().map(|log| log.sync()) {
-                Some(Err(e)) => {
+            None => match self.sync_log() {
+                Err(e) => {
                     self.fail(format!("the run's log: {e}"), out);
                     false
                 }
-                _ => true,
+                Ok(()) => true,
             },
         }
     }
@@ -112,7 +118,7 @@ impl Driver {
         match result {
             Ok(Ok(report)) => {
                 if let Some(log) = self.options.log.as_mut()
-                    && let Err(e) = log.log(&report)
+                    && let Err(e) = caught(|| log.log(&report)).and_then(|r| r.map_err(|e| e.to_string()))
                 {
                     self.fail(format!("the run's log: {e}"), out);
                     return;

@@ -302,7 +302,20 @@ impl TrainerHandle {
     pub fn drain(&mut self) -> Vec<Event> {
         let events: Vec<Event> = match &mut self.mode {
             #[cfg(not(target_arch = "wasm32"))]
-            Mode::Thread { events, .. } => events.try_iter().collect(),
+            Mode::Thread { events, thread, .. } => {
+                let mut arrived: Vec<Event> = events.try_iter().collect();
+                // A thread that ended without saying how (a panic the driver did not catch)
+                // still ends the run: its caller never waits on it for ever.
+                let gone = thread.as_ref().is_some_and(std::thread::JoinHandle::is_finished);
+                if gone && !self.ended && !Self::any_end(&arrived) {
+                    let rest: Vec<Event> = events.try_iter().collect();
+                    arrived.extend(rest);
+                    if !Self::any_end(&arrived) {
+                        arrived.push(Event::Failed("the run's thread ended without reporting why".into()));
+                    }
+                }
+                arrived
+            }
             Mode::Inline { events, .. } => events.drain(..).collect(),
         };
         self.note_end(&events);
@@ -314,7 +327,12 @@ impl TrainerHandle {
     pub fn next_event(&mut self, timeout: Duration) -> Option<Event> {
         let event = match &mut self.mode {
             #[cfg(not(target_arch = "wasm32"))]
-            Mode::Thread { events, .. } => events.recv_timeout(timeout).ok(),
+            Mode::Thread { events, .. } => match events.recv_timeout(timeout) {
+                Ok(e) => Some(e),
+                // The thread is gone without having said how its run ended.
+                Err(mpsc::RecvTimeoutError::Disconnected) if !self.ended => Some(Event::Failed("the run's thread ended without reporting why".into())),
+                Err(_) => None,
+            },
             Mode::Inline { events, .. } => {
                 if events.is_empty() {
                     self.tick(timeout);
@@ -332,8 +350,12 @@ impl TrainerHandle {
         event
     }
 
+    fn any_end(events: &[Event]) -> bool {
+        events.iter().any(|e| matches!(e, Event::Finished { .. } | Event::Stopped { .. } | Event::Failed(_)))
+    }
+
     fn note_end(&mut self, events: &[Event]) {
-        if events.iter().any(|e| matches!(e, Event::Finished { .. } | Event::Stopped { .. } | Event::Failed(_))) {
+        if Self::any_end(events) {
             self.ended = true;
         }
     }

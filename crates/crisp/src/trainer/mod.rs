@@ -27,6 +27,7 @@ use crate::pip::{self, Parsed, PipConfig, SubgoalTransition};
 use crate::primitive::StraightLine;
 
 mod checkpoint;
+mod evaluate;
 mod expert_data;
 mod level;
 mod metrics;
@@ -34,9 +35,9 @@ mod rollout;
 mod update;
 
 pub use crate::error::TrainError;
+pub use evaluate::Evaluation;
 pub(crate) use level::Level;
 pub use metrics::{CurriculumSnapshot, EpochMetrics, EpochReport, ProposedSubgoals};
-pub use rollout::Evaluation;
 
 /// An expert row of a regularizer: observation, goal, action.
 pub(crate) type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
