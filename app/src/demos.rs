@@ -115,9 +115,8 @@ pub struct DemosPanel {
     /// A file dialog choosing a demo file (native).
     #[cfg(not(target_arch = "wasm32"))]
     dialog: Option<crate::file_dialog::PendingDialog>,
-    /// Dropped files read by the browser, waiting to be opened (web).
-    #[cfg(target_arch = "wasm32")]
-    web_drops: std::rc::Rc<std::cell::RefCell<Vec<(PathBuf, Result<Vec<u8>, String>)>>>,
+    /// Files dropped on the window.
+    drops: crate::platform::Drops,
 }
 
 impl DemosPanel {
@@ -295,38 +294,17 @@ impl WorkbenchApp {
     }
 
     pub(crate) fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
-        for file in dropped {
-            let path = file.path().to_path_buf();
-            // Native: opened from its path and read off the UI thread. The web reads dropped
-            // files asynchronously: the read runs as a browser task and lands in `web_drops`,
-            // which the next frames pick up.
-            #[cfg(not(target_arch = "wasm32"))]
-            self.open_file(path);
-            #[cfg(target_arch = "wasm32")]
-            {
-                let inbox = std::rc::Rc::clone(&self.demos.web_drops);
-                let ctx = ctx.clone();
-                wasm_bindgen_futures::spawn_local(async move {
-                    let bytes = file.bytes_async().await.map_err(|e| format!("{}: {e}", path.display()));
-                    inbox.borrow_mut().push((path, bytes));
-                    ctx.request_repaint();
-                });
-            }
-        }
-        #[cfg(target_arch = "wasm32")]
-        {
-            let arrived = std::mem::take(&mut *self.demos.web_drops.borrow_mut());
-            for (path, bytes) in arrived {
-                self.open_dropped(path, bytes);
+        for dropped in self.demos.drops.take(ctx) {
+            match dropped {
+                crate::platform::Dropped::Path(path) => self.open_file(path),
+                crate::platform::Dropped::Bytes(path, bytes) => self.open_dropped(&path, bytes),
             }
         }
     }
 
-    /// Opens a file or folder from disk by what it is (native): a policy file or a checkpoint or
-    /// run folder (the PIP stepper's primitive), a run history (`.jsonl`, a finished run in the
+    /// Opens a file or folder from disk by what it is: a policy file or a checkpoint or run
+    /// folder (the PIP stepper's primitive), a run history (`.jsonl`, a finished run in the
     /// Training tab), or demos. Each is read and checked off the UI thread.
-    #[cfg(not(target_arch = "wasm32"))]
     pub fn open_file(&mut self, path: PathBuf) {
         let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
         if path.is_dir() || ext == "safetensors" {
@@ -338,9 +316,9 @@ impl WorkbenchApp {
         }
     }
 
-    /// Opens a dropped file's bytes by its extension (web): a policy, a run history, or demos.
-    #[cfg(target_arch = "wasm32")]
-    fn open_dropped(&mut self, path: PathBuf, bytes: Result<Vec<u8>, String>) {
+    /// Opens a dropped file's bytes by its extension (as the web gets them): a policy, a run
+    /// history, or demos.
+    fn open_dropped(&mut self, path: &std::path::Path, bytes: Result<Vec<u8>, String>) {
         let name = path.display().to_string();
         let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
         match bytes {

@@ -29,8 +29,7 @@ impl ScreenshotSlot {
 
 impl WorkbenchApp {
     pub(crate) fn export_menu(&mut self, ui: &mut egui::Ui) {
-        #[cfg(target_arch = "wasm32")]
-        {
+        if !crate::platform::EXPORTS {
             ui.label(egui::RichText::new("exports need the desktop app").weak());
         }
         #[cfg(not(target_arch = "wasm32"))]
@@ -146,6 +145,8 @@ impl WorkbenchApp {
                 ctx.request_repaint_after(web_time::Duration::from_millis(50));
             }
         }
+        // Taken either way, so a shot the web cannot save does not linger.
+        #[cfg_attr(target_arch = "wasm32", allow(unused_variables))]
         let image = self.screenshot.0.lock().ok().and_then(|mut s| s.take());
         #[cfg(not(target_arch = "wasm32"))]
         if let Some(image) = &image
@@ -164,8 +165,6 @@ impl WorkbenchApp {
             let result = self.export_path(&format!("view-{tab}"), "png").and_then(|path| save_png(&path, &image).map(|()| path));
             self.report_export(result);
         }
-        #[cfg(target_arch = "wasm32")]
-        drop(image);
     }
 }
 

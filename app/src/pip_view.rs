@@ -534,9 +534,8 @@ impl WorkbenchApp {
         });
     }
 
-    /// Opens a policy file (as the primitive choice), or a checkpoint or run folder's primitive
-    /// (native), off the UI thread ([`PipPanel::opening`]).
-    #[cfg(not(target_arch = "wasm32"))]
+    /// Opens a policy file (as the primitive choice), or a checkpoint or run folder's primitive,
+    /// off the UI thread ([`PipPanel::opening`]).
     pub fn pip_open_path(&mut self, path: std::path::PathBuf) {
         if path.is_dir() {
             let previous = self.state.pip.primitive.clone();

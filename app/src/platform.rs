@@ -1,5 +1,7 @@
 //! What differs between the desktop and the web, in one place: how work runs off the UI
-//! thread ([`BackgroundJob`]).
+//! thread ([`BackgroundJob`]), how a dropped file arrives ([`Drops`]), and how a training run is
+//! driven ([`drive_run`]). The panels call these and hold no web-only code of their own; what
+//! only the desktop has (paths, file dialogs, exports to a folder) they mark as native.
 //!
 //! Natively a job runs on a named thread and the UI polls its answer each frame. The web has no
 //! threads: a job runs on the UI thread when it is first polled, or, if it was made
@@ -119,6 +121,60 @@ impl<T: Send + 'static> BackgroundJob<T> {
         }
     }
 }
+
+/// A file dropped on the window, as the panels get it.
+pub enum Dropped {
+    /// Natively: its path, which the panels read off the UI thread.
+    Path(std::path::PathBuf),
+    /// On the web: its name and its bytes, read by the browser.
+    Bytes(std::path::PathBuf, Result<Vec<u8>, String>),
+}
+
+/// Takes the files dropped on the window. Natively each comes at once as its path. The web reads
+/// a dropped file asynchronously: the read runs as a browser task and lands in an inbox, which
+/// a later frame's [`Drops::take`] hands over.
+#[derive(Default)]
+pub struct Drops {
+    #[cfg(target_arch = "wasm32")]
+    inbox: std::rc::Rc<std::cell::RefCell<Vec<(std::path::PathBuf, Result<Vec<u8>, String>)>>>,
+}
+
+impl Drops {
+    /// The files dropped this frame (native) or whose reads have ended (web).
+    #[cfg_attr(not(target_arch = "wasm32"), allow(clippy::unused_self))]
+    pub fn take(&mut self, ctx: &egui::Context) -> Vec<Dropped> {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            dropped.iter().map(|f| Dropped::Path(f.path().to_path_buf())).collect()
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            for file in dropped {
+                let inbox = std::rc::Rc::clone(&self.inbox);
+                let ctx = ctx.clone();
+                wasm_bindgen_futures::spawn_local(async move {
+                    let path = file.path().to_path_buf();
+                    let bytes = file.bytes_async().await.map_err(|e| format!("{}: {e}", path.display()));
+                    inbox.borrow_mut().push((path, bytes));
+                    ctx.request_repaint();
+                });
+            }
+            std::mem::take(&mut *self.inbox.borrow_mut()).into_iter().map(|(p, b)| Dropped::Bytes(p, b)).collect()
+        }
+    }
+}
+
+/// Drives a training run for one frame: natively it trains on its own thread and this does
+/// nothing; on the web the trainer runs here, within an 8 ms budget.
+#[cfg_attr(not(target_arch = "wasm32"), allow(unused_variables))]
+pub fn drive_run(handle: &mut crisp::run::TrainerHandle) {
+    #[cfg(target_arch = "wasm32")]
+    handle.tick(Duration::from_millis(8));
+}
+
+/// Whether exports can be written (to a folder, natively); the web build says it cannot.
+pub const EXPORTS: bool = cfg!(not(target_arch = "wasm32"));
 
 #[cfg(test)]
 mod tests {

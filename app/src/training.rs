@@ -236,15 +236,13 @@ impl WorkbenchApp {
     }
 
     /// A history file's bytes (dropped on the web).
-    #[cfg(target_arch = "wasm32")]
     pub(crate) fn runs_load_history_bytes(&mut self, name: &str, bytes: &[u8]) {
         let history = RunHistory::from_jsonl(name, &String::from_utf8_lossy(bytes));
         self.runs_add_history(name, history);
     }
 
-    /// Opens a run's `history.jsonl` from disk as a finished run (native), off the UI thread
+    /// Opens a run's `history.jsonl` from disk as a finished run, off the UI thread
     /// ([`WorkbenchApp::opening_history`]).
-    #[cfg(not(target_arch = "wasm32"))]
     pub fn open_history(&mut self, path: std::path::PathBuf) {
         let job = crate::platform::BackgroundJob::spawn("crisp-open-history", move || {
             let name = path.display().to_string();
@@ -285,10 +283,8 @@ impl WorkbenchApp {
         let mut notes = Vec::new();
         for run in &mut self.runs.list {
             let Some(h) = run.handle.as_mut() else { continue };
-            // Web: the trainer runs here, within a per-frame budget.
-            #[cfg(target_arch = "wasm32")]
             if run.status == RunStatus::Running {
-                h.tick(web_time::Duration::from_millis(8));
+                crate::platform::drive_run(h);
             }
             for event in h.drain() {
                 match event {
