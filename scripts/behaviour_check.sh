@@ -27,11 +27,10 @@ bin=$1 out=$2 epochs=${3:-20}
 mkdir -p "$out"
 check() {
   local run=$1 dir="$out/$1" committed="docs/results/$1"
-  local task method seed
-  task=${run%%/*}; task=${task%%-*}
-  method=$(basename "$run"); seed=${method##*-seed}; method=${method%-seed*}
   rm -rf "$dir"  # a fresh run: `crisp train` refuses a folder that holds one
-  "$bin" train --task "$task" --method "$method" --seed "$seed" --config "$committed/config.toml" --epochs "$epochs" \
+  # Task, method and seed come from the committed file (its version-1 task names are the
+  # `-easy` variants now).
+  "$bin" train --config "$committed/config.toml" --epochs "$epochs" \
     --checkpoint-every 0 --no-recording --out "$dir" >"$dir.log" 2>&1 || { echo "FAILED     $run (see $dir.log)"; return 1; }
   # The success columns of the first EPOCHS-1 epochs (the last one evaluates because the run ends there).
   if cmp -s <(cut -d, -f3-5 "$dir/metrics.csv" | head -n "$epochs") <(cut -d, -f3-5 "$committed/metrics.csv" | head -n "$epochs"); then

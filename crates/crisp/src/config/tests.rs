@@ -29,6 +29,29 @@ fn a_written_config_reads_back_as_itself_whatever_the_base() {
     }
 }
 
+/// Version-1 files ran the tasks now called `-easy`: their task names follow.
+#[test]
+fn version_1_task_names_become_the_easy_variants() {
+    for (then, now) in [
+        ("maze", TaskKind::MazeEasy),
+        ("pick", TaskKind::PickEasy),
+        ("bin", TaskKind::BinEasy),
+        ("hollow", TaskKind::HollowEasy),
+        ("rope", TaskKind::Rope),
+        ("kitchen", TaskKind::Kitchen),
+    ] {
+        let c = TrainConfig::from_toml(&format!("task = \"{then}\"\n"), &TrainConfig::default()).expect("a partial v1 file");
+        assert_eq!(c.task.name, now, "{then}");
+    }
+    // A version-2 file names the task as it is called now.
+    let c = TrainConfig::from_toml("version = 2\n[task]\nname = \"maze\"\n", &TrainConfig::default()).expect("v2");
+    assert_eq!(c.task.name, TaskKind::Maze);
+    // A committed run of the earlier maze reruns on it.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/maze/crisp-irl-seed0/config.toml");
+    let c = TrainConfig::from_file(&path, &TrainConfig::default()).expect("committed");
+    assert_eq!(c.task.name, TaskKind::MazeEasy);
+}
+
 #[test]
 fn version_1_files_migrate_resolved_and_partial() {
     // A partial version-1 file moves each key to its table.
@@ -66,7 +89,7 @@ fn version_1_files_migrate_resolved_and_partial() {
     let tables = "[high]\nhidden = [8]\n[low]\nhidden = [16]\n[discriminator]\nlr = 0.002\n[normalizer]\nclip = 4.0\n[pip]\nvariant = \"paper\"\nreach_budget = 7\n";
     let text = format!("{}{tables}", toml::to_string(&v1).expect("encodes"));
     let c = TrainConfig::from_toml(&text, &TrainConfig::smoke()).expect("a resolved v1 file");
-    assert_eq!((c.task.name, c.method, c.seed, c.budget.epochs, c.budget.batch_size), (TaskKind::Pick, Method::Hier, 5, 30, 64));
+    assert_eq!((c.task.name, c.method, c.seed, c.budget.epochs, c.budget.batch_size), (TaskKind::PickEasy, Method::Hier, 5, 30, 64), "v1 files ran the earlier pick");
     assert_eq!((c.pip.window, c.pip.reach_budget, c.normalizer.clip, c.regularizer.discriminator.lr), (9, 7, 4.0, 0.002));
     assert_eq!((c.normalizer.grid_scale, c.task.train_instances, c.task.demo_count), (1.0, 100, None), "not the smoke base's");
     assert_eq!(c.high.hidden, vec![8]);

@@ -282,11 +282,30 @@ pub(super) fn complete(table: toml::Table) -> Result<toml::Table, String> {
     }
 }
 
-/// Moves every key of a version-1 table (resolved or partial) to its version-2 place. An
-/// unknown key is an error that names it.
+/// What a version-1 file's task is called now. Every version-1 file predates the faithful
+/// gripper tasks, which took over the names `maze`, `pick`, `bin` and `hollow`; the tasks those
+/// files ran are the `-easy` variants (`docs/results/fidelity.md`).
+fn task_now(name: &str) -> &str {
+    match name {
+        "maze" => "maze-easy",
+        "pick" => "pick-easy",
+        "bin" => "bin-easy",
+        "hollow" => "hollow-easy",
+        other => other,
+    }
+}
+
+/// Moves every key of a version-1 table (resolved or partial) to its version-2 place, and
+/// renames its task to what it is called now ([`task_now`]). An unknown key is an error that
+/// names it.
 pub(super) fn migrate(table: toml::Table) -> Result<toml::Table, String> {
     let mut out = toml::Table::new();
-    for (key, value) in table {
+    for (key, mut value) in table {
+        if key == "task"
+            && let toml::Value::String(name) = &value
+        {
+            value = toml::Value::String(task_now(name).to_owned());
+        }
         if matches!(key.as_str(), "method" | "seed" | "high" | "low") {
             out.insert(key, value);
             continue;
