@@ -157,6 +157,7 @@ mod tests {
                 d_g: vec![(3, vec![0.0, 0.0, 0.4]), (3, vec![0.0, 0.5, 0.4]), (4, vec![1.0, 1.0, 0.4])],
             }),
             pip: None,
+            profile: crate::trainer::EpochProfile::default(),
         }
     }
 

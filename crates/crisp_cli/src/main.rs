@@ -107,6 +107,10 @@ enum Command {
         /// Do not write recording.rrd.
         #[arg(long)]
         no_recording: bool,
+        /// Also write profile.csv: each epoch's seconds in PIP, the rollout, each level's
+        /// updates and the evaluation.
+        #[arg(long)]
+        profile: bool,
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
@@ -255,8 +259,8 @@ fn run(command: Command) -> Result<()> {
         Command::Oracle { task, checkpoint } => oracle(&task, checkpoint.as_deref()),
         Command::Bench { updates, out } => bench(updates, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
-        Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, keep_last, no_recording, out } => {
-            let options = TrainOptions { checkpoint_every, resume, recording: !no_recording, keep_last: keep_last.map(|n| usize::try_from(n).unwrap_or(usize::MAX)) };
+        Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, keep_last, no_recording, profile, out } => {
+            let options = TrainOptions { checkpoint_every, resume, recording: !no_recording, keep_last: keep_last.map(|n| usize::try_from(n).unwrap_or(usize::MAX)), profile };
             let base = Base { paper, presets: preset };
             train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
         }
@@ -365,23 +369,28 @@ struct TrainOptions {
     resume: bool,
     recording: bool,
     keep_last: Option<usize>,
+    profile: bool,
 }
 
-/// `metrics.csv` and `history.jsonl` of a run directory, written on the run's thread before
-/// each checkpoint ([`crisp::run::EpochLog`]).
+/// `metrics.csv`, `history.jsonl` and (with `--profile`) `profile.csv` of a run directory,
+/// written on the run's thread before each checkpoint ([`crisp::run::EpochLog`]).
 struct RunLogs {
     csv: std::io::BufWriter<std::fs::File>,
     history: std::io::BufWriter<std::fs::File>,
+    profile: Option<std::io::BufWriter<std::fs::File>>,
 }
 
 impl crisp::run::EpochLog for RunLogs {
     fn log(&mut self, report: &crisp::trainer::EpochReport) -> std::io::Result<()> {
         writeln!(self.csv, "{}", report.metrics.csv_row())?;
+        if let Some(p) = self.profile.as_mut() {
+            writeln!(p, "{}", report.profile.csv_row(report.metrics.epoch))?;
+        }
         writeln!(self.history, "{}", crisp::history::HistoryLine::of(report))
     }
 
     fn sync(&mut self) -> std::io::Result<()> {
-        for f in [&mut self.csv, &mut self.history] {
+        for f in [Some(&mut self.csv), Some(&mut self.history), self.profile.as_mut()].into_iter().flatten() {
             f.flush()?;
             f.get_ref().sync_all()?;
         }
@@ -498,6 +507,8 @@ fn train(
     // curriculum snapshots the workbench shows). On resume both are cut back to the checkpoint.
     let csv = open_log(&out.join("metrics.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochMetrics::CSV_HEADER))?;
     let history = open_log(&out.join("history.jsonl"), options.resume, start_epoch, None)?;
+    // A resumed run profiles from where it goes on (profile.csv keeps the rows it has).
+    let profile = if options.profile { Some(open_log(&out.join("profile.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochProfile::CSV_HEADER))?) } else { None };
     let mut recorder = if options.recording {
         let path = out.join(if start_epoch > 0 { format!("recording-from-{start_epoch}.rrd") } else { "recording.rrd".into() });
         Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.demos().to_vec())?)
@@ -508,7 +519,7 @@ fn train(
         out_dir: Some(out.to_path_buf()),
         checkpoint_every: options.checkpoint_every,
         keep_last: options.keep_last,
-        log: Some(Box::new(RunLogs { csv, history })),
+        log: Some(Box::new(RunLogs { csv, history, profile })),
         ..Default::default()
     };
     let mut handle = crisp::run::TrainerHandle::spawn(&format!("{method}-{seed}"), trainer, run_options)?;

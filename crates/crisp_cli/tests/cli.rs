@@ -329,3 +329,28 @@ fn the_crafted_corpus_gives_one_line_errors() {
     let p = run.display().to_string();
     assert_one_line_error(&["train", "--resume", "--task", "pick", "--epochs", "2", "--out", &p], 1, "disagree");
 }
+
+/// `--profile` writes where each epoch's time went; its phases add up to the epoch's total.
+#[test]
+fn train_profile_writes_each_epochs_seconds_per_phase() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // PIP rebuilds in epoch 1 (crisp-irl's first `D_g`), and the run's one epoch evaluates.
+    let out = train_small(dir.path(), "version = 2\n[budget]\neval_episodes = 2\n", &["--task", "maze-easy", "--method", "crisp-irl", "--profile"]);
+    let text = std::fs::read_to_string(out.join("profile.csv")).expect("profile.csv");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(crisp::trainer::EpochProfile::CSV_HEADER));
+    let row: Vec<&str> = lines.next().expect("a row").split(',').collect();
+    assert_eq!(lines.next(), None, "one epoch, one row");
+    assert_eq!(row[0], "1");
+    let v: Vec<f64> = row[1..].iter().map(|x| x.parse().unwrap_or_else(|e| panic!("{x}: {e}"))).collect();
+    let [pip, rollout, update, low, high, eval, total] = v[..] else { panic!("{row:?}") };
+    assert!(v.iter().all(|x| x.is_finite() && *x >= 0.0), "{row:?}");
+    assert!(pip > 0.0 && rollout > 0.0 && update > 0.0 && low > 0.0 && high > 0.0 && eval > 0.0, "every phase ran: {row:?}");
+    assert!(low <= update + 1e-3 && high <= update + 1e-3, "the levels update inside the update phase: {row:?}");
+    assert!((pip + rollout + update + eval - total).abs() < 1e-4, "{row:?}");
+    // Without the flag there is no profile.
+    let plain_dir = dir.path().join("plain");
+    std::fs::create_dir(&plain_dir).expect("mkdir");
+    let plain = train_small(&plain_dir, "", &["--task", "maze-easy", "--method", "flat"]);
+    assert!(!plain.join("profile.csv").exists());
+}

@@ -101,11 +101,48 @@ pub struct CurriculumSnapshot {
     pub d_g: Vec<(u64, Vec<f32>)>,
 }
 
+/// Where one epoch's wall time went, in seconds (`crisp train --profile` writes one row per
+/// epoch to `profile.csv`). The two levels update at the same time on two threads, so `update`
+/// is about the longer of `update_low` and `update_high`, not their sum.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EpochProfile {
+    /// The PIP rebuild of `D_g` (zero in epochs that do not rebuild, and for methods without PIP).
+    pub pip: f32,
+    /// Collecting the epoch's training episodes (env steps and both levels' actions).
+    pub rollout: f32,
+    /// Both levels' gradient updates, wall time.
+    pub update: f32,
+    /// The low level's (or the flat policy's) updates alone.
+    pub update_low: f32,
+    /// The high level's updates alone (hierarchies only).
+    pub update_high: Option<f32>,
+    /// The deterministic evaluation (zero in epochs that do not evaluate).
+    pub eval: f32,
+}
+
+impl EpochProfile {
+    /// Header of `profile.csv`.
+    pub const CSV_HEADER: &'static str = "epoch,pip_s,rollout_s,update_s,update_low_s,update_high_s,eval_s,total_s";
+
+    /// The epoch's whole time: what the phases above add up to.
+    pub fn total(&self) -> f32 {
+        self.pip + self.rollout + self.update + self.eval
+    }
+
+    /// One `profile.csv` row.
+    pub fn csv_row(&self, epoch: usize) -> String {
+        let high = self.update_high.map_or(String::new(), |v| format!("{v:.6}"));
+        format!("{epoch},{:.6},{:.6},{:.6},{:.6},{high},{:.6},{:.6}", self.pip, self.rollout, self.update, self.update_low, self.eval, self.total())
+    }
+}
+
 /// What [`Trainer::step_epoch`] produced.
 #[derive(Clone, Debug, Default)]
 pub struct EpochReport {
     /// Metrics.
     pub metrics: EpochMetrics,
+    /// Where the epoch's time went.
+    pub profile: EpochProfile,
     /// A curriculum snapshot, at every PIP rebuild and evaluation.
     pub snapshot: Option<CurriculumSnapshot>,
     /// The PIP traces of this epoch's rebuild.

@@ -37,7 +37,7 @@ mod update;
 pub use crate::error::TrainError;
 pub use evaluate::Evaluation;
 pub(crate) use level::Level;
-pub use metrics::{CurriculumSnapshot, EpochMetrics, EpochReport, ProposedSubgoals};
+pub use metrics::{CurriculumSnapshot, EpochMetrics, EpochProfile, EpochReport, ProposedSubgoals};
 
 /// An expert row of a regularizer: observation, goal, action.
 pub(crate) type ExpertRow = (Vec<f32>, Vec<f32>, Vec<f32>);
@@ -181,7 +181,9 @@ impl Trainer {
         self.refresh_expert_rows(false);
         let rebuild = self.rebuilds_d_g();
         if rebuild {
+            let t = Instant::now();
             let parsed = self.rebuild_d_g()?;
+            report.profile.pip = t.elapsed().as_secs_f32();
             report.metrics.pip = Some(pip::stats(&self.demos, &parsed, &self.spec.subgoal_metric));
             report.pip = Some(parsed);
         }
@@ -193,9 +195,13 @@ impl Trainer {
 
         self.refresh_expert_rows(true);
         let t1 = Instant::now();
-        let (low, high, disc_low, disc_high) = self.update()?;
+        let ((low, high, disc_low, disc_high), (low_s, high_s)) = self.update()?;
         let update_s = t1.elapsed().as_secs_f32();
         self.epoch += 1;
+        report.profile.rollout = rollout_s;
+        report.profile.update = update_s;
+        report.profile.update_low = low_s;
+        report.profile.update_high = high_s;
 
         let m = &mut report.metrics;
         m.epoch = self.epoch;
@@ -210,7 +216,9 @@ impl Trainer {
         let updates = self.config.budget.updates_per_epoch * (1 + usize::from(self.high.is_some()));
         m.updates_per_s = updates as f32 / update_s.max(1e-9);
         if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() || rebuild {
+            let t = Instant::now();
             let evaluation = self.evaluate(Split::Test.range(), self.config.budget.eval_episodes, None)?;
+            report.profile.eval = t.elapsed().as_secs_f32();
             if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() {
                 let m = &mut report.metrics;
                 m.test_success = Some(evaluation.success());

@@ -39,7 +39,8 @@ struct LevelUpdate<'a> {
 
 impl Trainer {
     /// The per-epoch updates of both levels, the high level on a second named thread.
-    pub(super) fn update(&mut self) -> Result<UpdateStats, TrainError> {
+    /// Returns the stats and each level's seconds (low, high).
+    pub(super) fn update(&mut self) -> Result<(UpdateStats, (f32, Option<f32>)), TrainError> {
         let config = &self.config;
         // The high level (and the flat policy) is rewarded on the episode's goal, the low level of
         // a hierarchy on reaching its subgoal.
@@ -54,28 +55,34 @@ impl Trainer {
         };
         let high_job = LevelUpdate { rows: &self.high_expert, reward: &goal_reward, psi: config.regularizer.psi, regularizer: self.method.high };
         let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
+        // Each level's own time, for the epoch profile.
+        let timed = |level: &mut Level, disc: &mut Option<Discriminator>, job: &LevelUpdate<'_>| {
+            let t0 = web_time::Instant::now();
+            let result = update_level(level, disc, job, config);
+            (result, t0.elapsed().as_secs_f32())
+        };
         // The web has no threads: the levels update one after the other there.
         #[cfg(target_arch = "wasm32")]
-        let (low_result, high_result) = (update_level(low, disc_low, &low_job, config), high.as_mut().map(|h| update_level(h, disc_high, &high_job, config)));
+        let (low_result, high_result) = (timed(low, disc_low, &low_job), high.as_mut().map(|h| timed(h, disc_high, &high_job)));
         #[cfg(not(target_arch = "wasm32"))]
         let (low_result, high_result) = std::thread::scope(|scope| {
-            let high_thread =
-                high.as_mut().map(|h| std::thread::Builder::new().name("crisp-update-high".into()).spawn_scoped(scope, || update_level(h, disc_high, &high_job, config)));
-            let low_result = update_level(low, disc_low, &low_job, config);
+            let high_thread = high.as_mut().map(|h| std::thread::Builder::new().name("crisp-update-high".into()).spawn_scoped(scope, || timed(h, disc_high, &high_job)));
+            let low_result = timed(low, disc_low, &low_job);
             let high_result = match high_thread {
-                Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| Err(TrainError::Config("the high-level update thread panicked".into())))),
-                Some(Err(e)) => Some(Err(TrainError::Config(format!("cannot start the high-level update thread: {e}")))),
+                Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| (Err(TrainError::Config("the high-level update thread panicked".into())), 0.0))),
+                Some(Err(e)) => Some((Err(TrainError::Config(format!("cannot start the high-level update thread: {e}"))), 0.0)),
                 None => None,
             };
             (low_result, high_result)
         });
         let epoch = self.epoch + 1;
+        let ((low_result, low_s), high_s) = (low_result, high_result.as_ref().map(|(_, s)| *s));
         let (low_losses, disc_low_stats) = low_result.map_err(|e| e.in_level("low", epoch))?;
-        let (high_losses, disc_high_stats) = match high_result.transpose().map_err(|e| e.in_level("high", epoch))? {
+        let (high_losses, disc_high_stats) = match high_result.map(|(r, _)| r).transpose().map_err(|e| e.in_level("high", epoch))? {
             Some((l, d)) => (Some(l), d),
             None => (None, None),
         };
-        Ok((low_losses, high_losses, disc_low_stats, disc_high_stats))
+        Ok(((low_losses, high_losses, disc_low_stats, disc_high_stats), (low_s, high_s)))
     }
 }
 
