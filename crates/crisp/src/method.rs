@@ -33,14 +33,14 @@ pub enum Method {
     /// HAC (Hierarchical Actor-Critic, Levy et al. 2019) on two levels of SAC, no demos: the
     /// high level learns from hindsight action transitions (the subgoal it asked for replaced
     /// by what the primitive reached), hindsight goals (HER) and subgoal testing (with
-    /// probability [`crate::config::TrainConfig::subgoal_test_prob`] a subgoal is tried with the
+    /// probability [`crate::config::BaselineSettings::subgoal_test_prob`] a subgoal is tried with the
     /// primitive acting without noise, and a miss adds a transition with the subgoal asked for,
     /// reward `-H` and no bootstrap, `H` the high level's horizon).
     Hac,
     /// SAGA (state-conditioned adversarial subgoal generation, Wang et al. 2023) on two levels
     /// of SAC, no demos: a discriminator tells the high level's subgoals from the states the
     /// current primitive reached from the same states (the newest
-    /// [`crate::config::TrainConfig::saga_recent_episodes`] high-level episodes), and the high
+    /// [`crate::config::BaselineSettings::saga_recent_episodes`] high-level episodes), and the high
     /// level is pushed toward subgoals it cannot tell apart: CRISP-IRL's high-level term
     /// (Eq. 1, 3, same weights) with the primitive's own reach in place of `D_g`.
     Saga,
@@ -74,7 +74,7 @@ pub enum Parsing {
     /// Primitive-informed parsing (Algorithm 1, the variant of [`crate::pip::PipConfig`]),
     /// redone every `pip_period` epochs with the current primitive.
     Pip,
-    /// Fixed windows of [`crate::config::TrainConfig::rpl_window`] demo states, parsed once.
+    /// Fixed windows of [`crate::config::PipSettings::window`] demo states, parsed once.
     Window,
 }
 
