@@ -1,55 +1,61 @@
-//! The workbench's native entry point: `cargo run -p crisp_workbench --release`.
-//!
-//! Flags (all optional): `--task maze|pick|bin|hollow` opens a task with its bundled demos;
-//! `--tab scene|pip|curriculum|training` opens a tab;
-//! `--screenshot FILE.png` saves the window once it has drawn and settled (no PIP parse or demo load running), then quits (headless checks
-//! under Xvfb use it); `--demo N` selects a demo; `--pip-steps N` takes N steps of the PIP
-//! stepper; `--compare` shows the paper's and the authors' PIP side by side; `--train METHOD` (repeatable) starts a small run of the method (the Smoke preset,
-//! 200 epochs); `--shot-delay S` waits S seconds before the screenshot (1.5); `--reset` starts from default settings instead of the saved ones.
+//! The workbench's native entry point: `cargo run -p crisp_workbench --release`. Its flags
+//! (all optional, [`Flags`]; `--help` lists them with every task, tab and method) open a task,
+//! a tab or a demo, step the PIP stepper, start small runs, and save a screenshot and quit.
+
+/// The flags; `--help` lists them with every task, tab and method.
+#[cfg(not(target_arch = "wasm32"))]
+#[derive(clap::Parser)]
+#[command(name = "crisp_workbench", about = "The CRISP Workbench: demos, the PIP stepper, curricula and training, on bundled data.")]
+struct Flags {
+    /// Open a task with its bundled demos.
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(crisp_env::TaskKind::ALL.map(crisp_env::TaskKind::name)))]
+    task: Option<String>,
+    /// Open a tab.
+    #[arg(long, value_parser = ["scene", "pip", "curriculum", "training"])]
+    tab: Option<String>,
+    /// Select demo N (and its layout).
+    #[arg(long, value_name = "N")]
+    demo: Option<usize>,
+    /// Take N steps of the PIP stepper once the first parse is there.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pip_steps: usize,
+    /// Show the paper's and the authors' PIP variants side by side.
+    #[arg(long)]
+    compare: bool,
+    /// Start a small run of METHOD (the smoke preset, 200 epochs); repeatable.
+    #[arg(long, value_name = "METHOD", value_parser = clap::builder::PossibleValuesParser::new(crisp::config::Method::ALL.map(crisp::config::Method::name)))]
+    train: Vec<String>,
+    /// Save the window as PNG once it has drawn and settled (no PIP parse, policy read or demo
+    /// load running), then quit; headless checks under Xvfb use it.
+    #[arg(long, value_name = "FILE.png")]
+    screenshot: Option<std::path::PathBuf>,
+    /// Seconds to wait before the screenshot.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.5)]
+    shot_delay: f64,
+    /// Start from default settings instead of the saved ones.
+    #[arg(long)]
+    reset: bool,
+}
 
 #[cfg(not(target_arch = "wasm32"))]
 fn main() -> anyhow::Result<()> {
+    use clap::Parser;
     use crisp_workbench::{Tab, WorkbenchApp};
 
-    let mut tab = None;
-    let mut task = None;
-    let mut screenshot = None;
-    let mut reset = false;
-    let mut pip_steps = 0;
-    let mut demo = None;
-    let mut delay = 1.5f64;
-    let mut train = Vec::new();
-    let mut compare = false;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--tab" => {
-                let name = args.next().unwrap_or_default();
-                tab = Some(match name.as_str() {
-                    "scene" => Tab::Scene,
-                    "pip" => Tab::Pip,
-                    "curriculum" => Tab::Curriculum,
-                    "training" => Tab::Training,
-                    other => anyhow::bail!("--tab: unknown tab {other:?} (scene, pip, curriculum, training)"),
-                });
-            }
-            "--task" => task = Some(args.next().unwrap_or_default().parse::<crisp_env::TaskKind>().map_err(|e| anyhow::anyhow!("--task: {e}"))?),
-            "--screenshot" => screenshot = Some(std::path::PathBuf::from(args.next().ok_or_else(|| anyhow::anyhow!("--screenshot needs a file"))?)),
-            "--reset" => reset = true,
-            "--compare" => compare = true,
-            "--shot-delay" => delay = args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--shot-delay needs seconds"))?,
-            "--train" => train.push(args.next().unwrap_or_default().parse::<crisp::config::Method>().map_err(|e| anyhow::anyhow!("--train: {e}"))?),
-            "--pip-steps" => pip_steps = args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--pip-steps needs a number"))?,
-            "--demo" => demo = Some(args.next().and_then(|n| n.parse().ok()).ok_or_else(|| anyhow::anyhow!("--demo needs a demo index"))?),
-            "-h" | "--help" => {
-                println!(
-                    "crisp_workbench [--task maze|pick|bin|hollow] [--tab scene|pip|curriculum|training] [--demo N] [--pip-steps N] [--compare] [--train METHOD]... [--screenshot FILE.png [--shot-delay SECONDS]] [--reset]"
-                );
-                return Ok(());
-            }
-            other => anyhow::bail!("unknown argument {other:?} (try --help)"),
-        }
+    let flags = Flags::parse();
+    // The parsers above accept only known names, so these parse.
+    let task = flags.task.as_deref().map(str::parse::<crisp_env::TaskKind>).transpose().map_err(|e| anyhow::anyhow!("--task: {e}"))?;
+    let tab = flags.tab.as_deref().map(|name| match name {
+        "pip" => Tab::Pip,
+        "curriculum" => Tab::Curriculum,
+        "training" => Tab::Training,
+        _ => Tab::Scene,
+    });
+    let train = flags.train.iter().map(|m| m.parse::<crisp::config::Method>()).collect::<Result<Vec<_>, _>>().map_err(|e| anyhow::anyhow!("--train: {e}"))?;
+    if !flags.shot_delay.is_finite() || flags.shot_delay < 0.0 {
+        anyhow::bail!("--shot-delay: seconds are finite and non-negative, got {}", flags.shot_delay);
     }
+    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, .. } = flags;
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("CRISP Workbench"),

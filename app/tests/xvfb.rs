@@ -86,3 +86,22 @@ fn the_app_opens_a_window_under_xvfb_and_draws_something() {
     let wall = colors.keys().filter(|c| c[0] > 200 && (170..=195).contains(&c[1]) && c[2] < 80).map(|c| colors[c]).sum::<usize>();
     assert!(wall > 10_000, "maze walls not drawn ({wall} wall pixels)");
 }
+
+/// `--help` lists every task, tab and method; a wrong flag value is refused with the choices
+/// (no window is opened for either).
+#[test]
+fn help_lists_every_task_and_a_bad_flag_value_names_the_choices() {
+    let help = Command::new(env!("CARGO_BIN_EXE_crisp_workbench")).arg("--help").output().expect("runs");
+    assert!(help.status.success());
+    let text = String::from_utf8_lossy(&help.stdout);
+    for task in crisp_env::TaskKind::ALL {
+        assert!(text.contains(task.name()), "{} missing from\n{text}", task.name());
+    }
+    for word in ["curriculum", "crisp-irl", "hier-neg", "--screenshot", "--reset"] {
+        assert!(text.contains(word), "{word} missing from\n{text}");
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_crisp_workbench")).args(["--task", "mase"]).output().expect("runs");
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("mase") && err.contains("maze-easy"), "{err}");
+}
