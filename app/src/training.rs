@@ -123,7 +123,14 @@ impl Run {
     /// A finished run read from a history, with nothing to drive; its configured epochs are
     /// taken as the last one recorded.
     fn loaded(name: String, history: RunHistory) -> Self {
-        let config = TrainConfig::default().with(|w| w.budget.epochs = history.metrics.last().map_or(0, |m| m.epoch));
+        Self::loaded_with(name, history, None)
+    }
+
+    /// A finished run read from a history and, where its folder has one, its `config.toml`
+    /// (its task, method and epochs); without one, the default config with the last recorded
+    /// epoch.
+    fn loaded_with(name: String, history: RunHistory, config: Option<TrainConfig>) -> Self {
+        let config = config.unwrap_or_else(|| TrainConfig::default().with(|w| w.budget.epochs = history.metrics.last().map_or(0, |m| m.epoch)));
         Self { name, config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, handle: None }
     }
 
@@ -131,6 +138,9 @@ impl Run {
         self.handle.is_some() && matches!(self.status, RunStatus::Running | RunStatus::Paused)
     }
 }
+
+/// A run read from disk: its history and, where its folder has one, its config.
+type LoadedRun = (RunHistory, Option<TrainConfig>);
 
 /// Every run started since the app started.
 #[derive(Default)]
@@ -141,7 +151,7 @@ pub struct Runs {
     counter: usize,
     show_toml: bool,
     /// A run history file being read off the UI thread: (its name, the history).
-    history_open: Option<crate::platform::BackgroundJob<(String, Result<RunHistory, String>)>>,
+    history_open: Option<crate::platform::BackgroundJob<(String, Result<LoadedRun, String>)>>,
 }
 
 impl Runs {
@@ -237,17 +247,24 @@ impl WorkbenchApp {
 
     /// A history file's bytes (dropped on the web).
     pub(crate) fn runs_load_history_bytes(&mut self, name: &str, bytes: &[u8]) {
-        let history = RunHistory::from_jsonl(name, &String::from_utf8_lossy(bytes));
+        let history = RunHistory::from_jsonl(name, &String::from_utf8_lossy(bytes)).map(|h| (h, None));
         self.runs_add_history(name, history);
     }
 
     /// Opens a run's `history.jsonl` from disk as a finished run, off the UI thread
-    /// ([`WorkbenchApp::opening_history`]).
+    /// ([`WorkbenchApp::opening_history`]). A `config.toml` beside it (a `crisp train` folder)
+    /// gives the run its task, method and epochs, so its curriculum is drawn on its own task.
     pub fn open_history(&mut self, path: std::path::PathBuf) {
         let job = crate::platform::BackgroundJob::spawn("crisp-open-history", move || {
             let name = path.display().to_string();
             let history = std::fs::read(&path).map_err(|e| format!("{name}: {e}")).and_then(|bytes| RunHistory::from_jsonl(&name, &String::from_utf8_lossy(&bytes)));
-            (name, history)
+            let config = path.parent().map(|dir| dir.join("config.toml")).filter(|c| c.is_file()).map(|c| TrainConfig::from_file(&c, &TrainConfig::default()).map_err(|e| e.to_string()));
+            let answer = match (history, config) {
+                (Ok(h), None) => Ok((h, None)),
+                (Ok(h), Some(Ok(c))) => Ok((h, Some(c))),
+                (Err(e), _) | (_, Some(Err(e))) => Err(e),
+            };
+            (name, answer)
         });
         self.runs.history_open = Some(job);
     }
@@ -257,11 +274,11 @@ impl WorkbenchApp {
         self.runs.history_open.is_some()
     }
 
-    fn runs_add_history(&mut self, name: &str, history: Result<RunHistory, String>) {
+    fn runs_add_history(&mut self, name: &str, history: Result<LoadedRun, String>) {
         match history {
-            Ok(history) => {
+            Ok((history, config)) => {
                 let short = std::path::Path::new(name).parent().and_then(|p| p.file_name()).map_or_else(|| name.to_owned(), |n| n.to_string_lossy().into_owned());
-                self.runs.list.push(Run::loaded(format!("loaded {short}"), history));
+                self.runs.list.push(Run::loaded_with(format!("loaded {short}"), history, config));
                 self.notify(format!("opened {name}"), false);
             }
             Err(e) => self.notify(e, true),

@@ -332,6 +332,22 @@ fn a_policy_and_a_history_opened_from_disk_load_off_the_ui_thread() {
     step_until(&mut h, Duration::from_mins(1), "the history's read", |app| !app.opening_history());
     assert_eq!(h.state().runs().len(), runs + 1, "{:?}", h.state().last_notice());
     assert!(!h.state().runs()[runs].history.metrics.is_empty());
+
+    // A run folder's config.toml gives the loaded run its task; a broken one is refused by name.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let history = dir.path().join("history.jsonl");
+    std::fs::copy(assets.join("runs/maze-crisp-irl-seed0.jsonl"), &history).expect("copy");
+    std::fs::write(dir.path().join("config.toml"), "version = 2\nmethod = \"hier\"\n[task]\nname = \"pick\"\n").expect("write");
+    h.state_mut().open_file(history.clone());
+    step_until(&mut h, Duration::from_mins(1), "the history's read", |app| !app.opening_history());
+    assert_eq!(h.state().runs().len(), runs + 2, "{:?}", h.state().last_notice());
+    let loaded = &h.state().runs()[runs + 1].config;
+    assert_eq!((loaded.task.name, loaded.method), (crisp_env::TaskKind::Pick, crisp::config::Method::Hier));
+    std::fs::write(dir.path().join("config.toml"), "version = 2\n[task]\nname = \"mase\"\n").expect("write");
+    h.state_mut().open_file(history);
+    step_until(&mut h, Duration::from_mins(1), "the history's read", |app| !app.opening_history());
+    assert_eq!(h.state().runs().len(), runs + 2, "no run from a broken config");
+    assert!(h.state().last_notice().is_some_and(|n| n.contains("config.toml")), "{:?}", h.state().last_notice());
 }
 
 #[test]
