@@ -49,7 +49,12 @@ def main():
         cells = [mean(k) for k in ["pip_s", "rollout_s", "update_s", "update_low_s", "update_high_s", "eval_s", "total_s"]]
         fmt = ["-" if c is None else f"{c:.3f}" for c in cells]
         lines.append(f"| {task} | {n} | " + " | ".join(fmt) + f" | {100 * pip / total:.1f} % |")
-    lines += ["", "PIP's target is at most 5 % of the training time at each task's default `p`."]
+    lines += [
+        "",
+        "PIP's target is at most 5 % of the training time at each task's default `p`. These runs",
+        "hold one rebuild, the first, made with an untrained primitive whose attempts mostly run",
+        "all `c` steps: an upper bound on a rebuild's cost later in training.",
+    ]
     out = os.path.join(ROOT, "epoch_profile.md")
     with open(out + ".tmp", "w") as f:
         f.write("\n".join(lines) + "\n")
