@@ -171,16 +171,15 @@ impl ParseJob {
 /// UI thread: a large or crafted file never stalls or takes down the window.
 struct PolicyOpen {
     path: std::path::PathBuf,
-    /// A policy file chosen as the primitive (saved as the choice once it loads), or a folder.
-    choice: bool,
-    /// The choice to go back to if a chosen file fails.
-    previous: PrimitiveChoice,
+    /// For a policy file chosen as the primitive (saved as the choice once it loads): the
+    /// choice to go back to if it fails. `None` for a folder, which is never saved as the choice.
+    previous: Option<PrimitiveChoice>,
     /// The primitive and where it was read from (a folder resolves to its latest checkpoint).
     job: BackgroundJob<Result<(std::path::PathBuf, TrainedPrimitive), String>>,
 }
 
 impl PolicyOpen {
-    fn start(path: std::path::PathBuf, choice: bool, previous: PrimitiveChoice) -> Self {
+    fn start(path: std::path::PathBuf, previous: Option<PrimitiveChoice>) -> Self {
         let job_path = path.clone();
         let job = BackgroundJob::spawn("crisp-open-policy", move || {
             if job_path.is_dir() {
@@ -189,7 +188,7 @@ impl PolicyOpen {
                 TrainedPrimitive::load(&job_path).map(|p| (job_path, p)).map_err(|e| e.to_string())
             }
         });
-        Self { path, choice, previous, job }
+        Self { path, previous, job }
     }
 }
 
@@ -252,7 +251,7 @@ impl WorkbenchApp {
                 None => self.pip.error = Some(format!("no trained {} primitive is bundled yet: use the hand-made one, a policy file or a run", self.state.task)),
             },
             // Read on its own thread; the primitive on screen stays until it is there.
-            PrimitiveChoice::File(path) => self.pip.open = Some(PolicyOpen::start(path, true, previous)),
+            PrimitiveChoice::File(path) => self.pip.open = Some(PolicyOpen::start(path, Some(previous))),
             PrimitiveChoice::Run(name) if self.runs_method(&name) == Some(crisp::config::Method::Raps) => {
                 // RAPS acts with the hand-made primitive; its low-level learner never trains,
                 // so the primitive the run uses is the reference one, not a snapshot.
@@ -278,18 +277,19 @@ impl WorkbenchApp {
                 self.state.remember(open.path);
                 self.pip_set(Arc::new(p), label);
             }
-            Err(e) if open.choice => {
-                // The choice goes back to what worked, so a bad file is not saved as the
-                // choice (and a saved one that no longer loads is dropped at start).
-                let restoring = open.previous == PrimitiveChoice::File(open.path);
-                if restoring || self.pip.primitive.is_none() {
-                    self.pip_choose(PrimitiveChoice::HandMade);
-                } else {
-                    self.state.pip.primitive = open.previous;
+            Err(e) => {
+                // A chosen file's choice goes back to what worked, so a bad file is not saved
+                // as the choice (and a saved one that no longer loads is dropped at start).
+                if let Some(previous) = open.previous {
+                    let restoring = previous == PrimitiveChoice::File(open.path);
+                    if restoring || self.pip.primitive.is_none() {
+                        self.pip_choose(PrimitiveChoice::HandMade);
+                    } else {
+                        self.state.pip.primitive = previous;
+                    }
                 }
                 self.pip.error = Some(e);
             }
-            Err(e) => self.pip.error = Some(e),
         }
     }
 
@@ -538,8 +538,7 @@ impl WorkbenchApp {
     /// off the UI thread ([`PipPanel::opening`]).
     pub fn pip_open_path(&mut self, path: std::path::PathBuf) {
         if path.is_dir() {
-            let previous = self.state.pip.primitive.clone();
-            self.pip.open = Some(PolicyOpen::start(path, false, previous));
+            self.pip.open = Some(PolicyOpen::start(path, None));
         } else {
             self.pip_choose(PrimitiveChoice::File(path));
         }

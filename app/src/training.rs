@@ -258,8 +258,7 @@ impl WorkbenchApp {
         let job = crate::platform::BackgroundJob::spawn("crisp-open-history", move || {
             let name = path.display().to_string();
             let history = std::fs::read(&path).map_err(|e| format!("{name}: {e}")).and_then(|bytes| RunHistory::from_jsonl(&name, &String::from_utf8_lossy(&bytes)));
-            let config =
-                path.parent().map(|dir| dir.join("config.toml")).filter(|c| c.is_file()).map(|c| TrainConfig::from_file(&c, &TrainConfig::default()).map_err(|e| e.to_string()));
+            let config = path.parent().filter(|dir| dir.join(crisp::checkpoint::CONFIG).is_file()).map(|dir| crisp::checkpoint::read_config(dir).map_err(|e| e.to_string()));
             let answer = match (history, config) {
                 (Ok(h), None) => Ok((h, None)),
                 (Ok(h), Some(Ok(c))) => Ok((h, Some(c))),

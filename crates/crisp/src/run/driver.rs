@@ -76,12 +76,17 @@ impl Driver {
         }
     }
 
-    /// Syncs the run's log, if it has one; a panic in it is an error like any other.
-    fn sync_log(&mut self) -> Result<(), String> {
+    /// Calls the run's log, if it has one; a panic in it is an error like any other.
+    fn with_log(&mut self, f: impl FnOnce(&mut dyn super::EpochLog) -> std::io::Result<()>) -> Result<(), String> {
         match self.options.log.as_mut() {
-            Some(log) => caught(|| log.sync()).and_then(|r| r.map_err(|e| e.to_string())),
+            Some(log) => caught(|| f(log.as_mut())).and_then(|r| r.map_err(|e| e.to_string())),
             None => Ok(()),
         }
+    }
+
+    /// Syncs the run's log, if it has one.
+    fn sync_log(&mut self) -> Result<(), String> {
+        self.with_log(|log| log.sync())
     }
 
     /// Ends the run with `why`.
@@ -117,9 +122,7 @@ impl Driver {
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.step_epoch()));
         match result {
             Ok(Ok(report)) => {
-                if let Some(log) = self.options.log.as_mut()
-                    && let Err(e) = caught(|| log.log(&report)).and_then(|r| r.map_err(|e| e.to_string()))
-                {
+                if let Err(e) = self.with_log(|log| log.log(&report)) {
                     self.fail(format!("the run's log: {e}"), out);
                     return;
                 }

@@ -311,7 +311,7 @@ impl TrainerHandle {
                     let rest: Vec<Event> = events.try_iter().collect();
                     arrived.extend(rest);
                     if !Self::any_end(&arrived) {
-                        arrived.push(Event::Failed("the run's thread ended without reporting why".into()));
+                        arrived.push(Self::silent_end());
                     }
                 }
                 arrived
@@ -330,7 +330,7 @@ impl TrainerHandle {
             Mode::Thread { events, .. } => match events.recv_timeout(timeout) {
                 Ok(e) => Some(e),
                 // The thread is gone without having said how its run ended.
-                Err(mpsc::RecvTimeoutError::Disconnected) if !self.ended => Some(Event::Failed("the run's thread ended without reporting why".into())),
+                Err(mpsc::RecvTimeoutError::Disconnected) if !self.ended => Some(Self::silent_end()),
                 Err(_) => None,
             },
             Mode::Inline { events, .. } => {
@@ -348,6 +348,12 @@ impl TrainerHandle {
             self.note_end(std::slice::from_ref(e));
         }
         event
+    }
+
+    /// What the caller sees of a run thread that ended without reporting how.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn silent_end() -> Event {
+        Event::Failed("the run's thread ended without reporting why".into())
     }
 
     fn any_end(events: &[Event]) -> bool {

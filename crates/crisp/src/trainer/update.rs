@@ -76,9 +76,10 @@ impl Trainer {
             (low_result, high_result)
         });
         let epoch = self.epoch + 1;
-        let ((low_result, low_s), high_s) = (low_result, high_result.as_ref().map(|(_, s)| *s));
+        let (low_result, low_s) = low_result;
+        let (high_result, high_s) = high_result.map_or((None, None), |(r, s)| (Some(r), Some(s)));
         let (low_losses, disc_low_stats) = low_result.map_err(|e| e.in_level("low", epoch))?;
-        let (high_losses, disc_high_stats) = match high_result.map(|(r, _)| r).transpose().map_err(|e| e.in_level("high", epoch))? {
+        let (high_losses, disc_high_stats) = match high_result.transpose().map_err(|e| e.in_level("high", epoch))? {
             Some((l, d)) => (Some(l), d),
             None => (None, None),
         };
