@@ -26,9 +26,10 @@ shot scene-pick --task pick --tab scene --demo 3
 shot pip-hollow --task hollow --tab pip --demo 1 --pip-steps 20
 # The rope: PIP with the poke expert (s_in green, the candidate's configuration, goal in red).
 shot pip-rope --task rope --tab pip --demo 2 --pip-steps 2 --shot-delay 8
-# The kitchen from the front: a demo's grip-point path, and PIP with the scripted expert.
+# The kitchen from the front: a demo's grip-point path, and PIP with the scripted expert under
+# both rules, its element bars beside the scene.
 shot scene-kitchen --task kitchen --tab scene --demo 0
-shot pip-kitchen --task kitchen --tab pip --demo 0 --pip-steps 30
+shot pip-kitchen --task kitchen --tab pip --demo 0 --compare --pip-steps 2
 # Two small runs training side by side; their curves after half a minute.
 shot training --tab training --train crisp-irl --train flat --shot-delay 30
 ls -la screenshots

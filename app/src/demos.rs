@@ -492,7 +492,13 @@ impl WorkbenchApp {
 
     pub(crate) fn scene_ui(&mut self, ui: &mut egui::Ui) {
         let task = self.task();
-        let selected = self.selected().map(|e| (e.len(), e.achieved_goals.iter().map(|g| xyz(task, g)).collect::<Vec<_>>()));
+        // The demo's path: its achieved goals, or where goals are not places (the kitchen's
+        // element values) the grip point, the first three observation values.
+        let elements = task.kitchen_config().is_some_and(|c| c.subgoal_space == crisp_env::kitchen::SubgoalSpace::Elements);
+        let selected = self.selected().map(|e| {
+            let path = if elements { e.observations.iter().map(|o| [o[0], o[1], o[2]]).collect() } else { e.achieved_goals.iter().map(|g| xyz(task, g)).collect::<Vec<_>>() };
+            (e.len(), path)
+        });
         if let Some((len, _)) = &selected {
             ui.add(egui::Slider::new(&mut self.frame, 0..=*len).text("Step"));
         } else {

@@ -333,7 +333,9 @@ impl WorkbenchApp {
         let Some(demos) = self.demos.set.clone() else { return };
         let Some(demo) = demos.episodes.get(index) else { return };
         let budget = self.state.pip.reach_budget.max(1);
-        let configs = self.state.pip.variants.iter().map(|&variant| PipConfig { variant, reach_budget: budget }).collect();
+        // The task's skip of candidates near the previous subgoal (the kitchen's 0.4), as training parses.
+        let min_subgoal_step = crisp::config::TrainConfig::default().with_task(self.state.task).pip.min_subgoal_step;
+        let configs = self.state.pip.variants.iter().map(|&variant| PipConfig { variant, reach_budget: budget, min_subgoal_step }).collect();
         self.pip.job = Some(ParseJob::start(self.state.task, p, demo.clone(), index, configs));
     }
 
@@ -655,10 +657,17 @@ impl WorkbenchApp {
                 layers.push(Layer::Dots { points: vec![tip], color: c, radius: 0.008 });
             }
         }
-        let h = (ui.available_height() - 150.0).max(200.0);
+        let h = (ui.available_height() - if task.kitchen_config().is_some_and(|c| !c.easy) { 200.0 } else { 150.0 }).max(200.0);
         let mut view = std::mem::take(&mut side.view);
         view.show(ui, egui::vec2(ui.available_width(), h), &scene, &layers);
         self.pip.sides[k].view = view;
+        // The kitchen's element subgoals: where s_in, the candidate and the rollout stand.
+        if let (Some(a), Some((_, step))) = (attempt, current) {
+            let c = self::outcome(a, step).1;
+            let now = a.path.get(step).map_or(&[][..], Vec::as_slice);
+            let marks = [("s_in", &demo.achieved_goals[a.from][..], colors::START), ("s_i", &demo.achieved_goals[a.candidate][..], c), ("now", now, colors::RUNNING)];
+            scene_view::element_bars(ui, task, &marks);
+        }
 
         // Segments and failed attempts; a click jumps there.
         let mut jump = None;

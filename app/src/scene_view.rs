@@ -95,15 +95,82 @@ pub enum Layer {
 }
 
 /// A goal-space vector of `task` as one world point: the maze's and the table-top tasks' goals
-/// are xyz, a kitchen state starts with the grip point; a rope configuration (xy pairs) is drawn
-/// at its centroid.
+/// are xyz, a `kitchen-easy` state starts with the grip point; a `kitchen` element goal is drawn
+/// where its subtask is ([`kitchen_point`]); a rope configuration (xy pairs) at its centroid.
 pub fn xyz(task: crisp_env::TaskKind, v: &[f32]) -> [f32; 3] {
+    if let Some(point) = kitchen_point(task, v) {
+        return point;
+    }
     match chain(task, v) {
         Some(points) => {
             let n = points.len() as f32;
             [points.iter().map(|p| p[0]).sum::<f32>() / n, points.iter().map(|p| p[1]).sum::<f32>() / n, 0.01]
         }
         None => [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(0.0)),
+    }
+}
+
+/// A `kitchen` element goal (microwave, bottom burner) as the point of the last element it
+/// moves past half way to its goal value (the subtask it asks for last), at that element's
+/// handle bar or lever tip; the first element's when it moves none. `None` for other goals.
+pub fn kitchen_point(task: crisp_env::TaskKind, v: &[f32]) -> Option<[f32; 3]> {
+    let config = task.kitchen_config().filter(|c| c.subgoal_space == crisp_env::kitchen::SubgoalSpace::Elements && v.len() == c.goal_dim())?;
+    let points = config.element_points(v);
+    let moved = |k: usize| {
+        let goal = config.task_elements[k].goal[0];
+        goal != 0.0 && config.element_value(v, k) / goal > 0.5
+    };
+    let k = (0..config.task_elements.len()).rev().find(|&k| moved(k)).unwrap_or(0);
+    points.get(k).map(|(_, p)| *p)
+}
+
+/// One marker row of [`element_bars`]: a name, an element goal (`kitchen`'s goal space) and a
+/// colour.
+pub type ElementMark<'a> = (&'a str, &'a [f32], Color32);
+
+/// Where each mark sits on an element's bar, as fractions of the bar from the joint's closed
+/// value (0) to its far limit (1): `[element][mark]`, `None` for a mark of another length. The
+/// plain function behind [`element_bars`].
+pub fn element_fractions(config: &crisp_env::kitchen::KitchenConfig, marks: &[ElementMark]) -> Vec<Vec<Option<f32>>> {
+    (0..config.task_elements.len())
+        .map(|k| {
+            let far = config.part(config.task_elements[k].indices[0]).map_or(1.0, |p| if p.limits[0] < 0.0 { p.limits[0] } else { p.limits[1] });
+            marks.iter().map(|(_, v, _)| (v.len() == config.goal_dim()).then(|| (config.element_value(v, k) / far).clamp(0.0, 1.0))).collect()
+        })
+        .collect()
+}
+
+/// Bars for the `kitchen`'s element goals, beside a scene: one bar per task element from closed
+/// to its far limit, the goal value as a tick, and a marker per row of `marks` (`s_in`, the
+/// candidate subgoal, the rollout), named in a legend above. Nothing for other tasks.
+pub fn element_bars(ui: &mut egui::Ui, task: crisp_env::TaskKind, marks: &[ElementMark]) {
+    let Some(config) = task.kitchen_config().filter(|c| c.subgoal_space == crisp_env::kitchen::SubgoalSpace::Elements) else { return };
+    let fractions = element_fractions(&config, marks);
+    // The legend once, so that marks at the same value do not hide each other's names.
+    ui.horizontal(|ui| {
+        ui.label(egui::RichText::new("elements, closed to open:").small());
+        for (name, _, color) in marks {
+            let (dot, _) = ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
+            ui.painter().circle_filled(dot.center(), 4.0, *color);
+            ui.label(egui::RichText::new(*name).small().color(*color));
+        }
+        ui.label(egui::RichText::new("| goal").small().color(colors::GOAL));
+    });
+    for (k, element) in config.task_elements.iter().enumerate() {
+        ui.horizontal(|ui| {
+            ui.label(egui::RichText::new(format!("{:<14}", element.name)).monospace());
+            let (rect, _) = ui.allocate_exact_size(egui::vec2((ui.available_width() - 8.0).clamp(120.0, 420.0), 16.0), egui::Sense::hover());
+            let painter = ui.painter_at(rect);
+            painter.rect_filled(rect, 3.0, ui.visuals().extreme_bg_color);
+            let x = |f: f32| rect.left() + f * rect.width();
+            let goal = element.goal[0] / config.part(element.indices[0]).map_or(1.0, |p| if p.limits[0] < 0.0 { p.limits[0] } else { p.limits[1] });
+            painter.line_segment([egui::pos2(x(goal), rect.top()), egui::pos2(x(goal), rect.bottom())], egui::Stroke::new(2.0, colors::GOAL));
+            // Later marks smaller, so that one on top of another leaves a ring of it showing.
+            for (j, ((_, _, color), f)) in marks.iter().zip(&fractions[k]).enumerate() {
+                let Some(f) = f else { continue };
+                painter.circle_filled(egui::pos2(x(*f), rect.center().y), 7.0 - 1.5 * j as f32, *color);
+            }
+        });
     }
 }
 
@@ -133,7 +200,7 @@ impl SceneView {
     /// The view a task reads best in: top-down for the maze, from the front for the table-top
     /// tasks (heights matter there).
     pub fn for_task(task: crisp_env::TaskKind) -> Self {
-        let three_d = task.tabletop().is_some() || task == crisp_env::TaskKind::Kitchen;
+        let three_d = task.tabletop().is_some() || task.paper_task() == crisp_env::TaskKind::Kitchen;
         let projection = if three_d { Projection::Front } else { Projection::Top };
         Self { projection, ..Self::default() }
     }
@@ -263,13 +330,12 @@ impl SceneView {
         if scene.bounds[1][2] - scene.bounds[0][2] > 0.2 {
             // A 3-D scene: offer the other views.
             let corner = Rect::from_min_size(response.rect.right_top() + Vec2::new(-190.0, 6.0), Vec2::new(184.0, 24.0));
-            ui.scope_builder(egui::UiBuilder::new().max_rect(corner), |ui| {
-                ui.horizontal(|ui| {
-                    for p in Projection::ALL {
-                        ui.selectable_value(&mut self.projection, p, p.label());
-                    }
-                });
-            });
+            // A child that does not move the parent's cursor: what follows the view goes below
+            // it, not under the selector (a scope would put the cursor back up at the corner).
+            let mut corner_ui = ui.new_child(egui::UiBuilder::new().max_rect(corner).layout(egui::Layout::left_to_right(egui::Align::Center)));
+            for p in Projection::ALL {
+                corner_ui.selectable_value(&mut self.projection, p, p.label());
+            }
         }
         hovered
     }
@@ -290,8 +356,19 @@ mod tests {
         assert_eq!(points[14], [14.0 * 0.03, 0.1, 0.01]);
         let c = xyz(TaskKind::Rope, &rope);
         assert!((c[0] - 0.21).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "the centroid: {c:?}");
-        // A kitchen state has as many values as a rope configuration; it is the grip point.
-        assert!(chain(TaskKind::Kitchen, &rope).is_none());
-        assert_eq!(xyz(TaskKind::Kitchen, &rope), [0.0, 0.1, 0.03]);
+        // A kitchen-easy state has as many values as a rope configuration; it is the grip point.
+        assert!(chain(TaskKind::KitchenEasy, &rope).is_none());
+        assert_eq!(xyz(TaskKind::KitchenEasy, &rope), [0.0, 0.1, 0.03]);
+        // A kitchen element subgoal sits at the subtask it asks for last.
+        let config = TaskKind::Kitchen.kitchen_config().expect("the kitchen");
+        let points = config.element_points(&[-0.75, -0.88]);
+        assert_eq!(xyz(TaskKind::Kitchen, &[-0.75, 0.0]), config.element_points(&[-0.75, 0.0])[0].1, "the microwave");
+        assert_eq!(xyz(TaskKind::Kitchen, &[-0.75, -0.88]), points[1].1, "the burner, after the microwave");
+        assert_eq!(xyz(TaskKind::Kitchen, &[0.0, 0.0]), config.element_points(&[0.0, 0.0])[0].1);
+        // Its element bars: closed at 0, the far limit at 1; a mark of another length is left out.
+        let f = element_fractions(&config, &[("s_in", &[0.0, -0.4], colors::START), ("state", &rope, colors::PATH)]);
+        assert_eq!(f.len(), 2);
+        assert_eq!((f[0][0], f[1][0]), (Some(0.0), Some(0.4 / 1.57)));
+        assert_eq!(f[0][1], None);
     }
 }

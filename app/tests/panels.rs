@@ -433,8 +433,13 @@ fn the_kitchen_opens_in_3d_checks_its_28_demos_and_parses_with_its_expert() {
     h.state_mut().open_tab(Tab::Pip);
     h.run_ok();
     assert!(h.state().pip().primitive_label().contains("scripted expert"), "{}", h.state().pip().primitive_label());
-    let parsed = parsed(&mut h, 0);
-    let segments = &parsed.trace.segments;
-    assert!(segments.len() >= 2, "the microwave and the knob are separate segments: {segments:?}");
+    // Side 0 parses with Algorithm 1, side 1 with the authors' rule (the kitchen's default in
+    // training). On the element subgoals Algorithm 1 labels only the goal; the authors' rule
+    // makes the microwave and the knob separate segments.
+    let paper = parsed(&mut h, 0);
+    assert_eq!(paper.trace.segments.len(), 1, "{:?}", paper.trace.segments);
+    let authors = parsed(&mut h, 1);
+    let segments = &authors.trace.segments;
+    assert!(segments.len() >= 3, "the microwave and the knob are separate segments: {segments:?}");
     assert!(segments.windows(2).all(|w| w[0].end == w[1].start), "{segments:?}");
 }

@@ -236,9 +236,10 @@ pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>
             let poke = move |observation: &[f32], subgoal: &[f32]| crisp_expert::rope::poke(&rope, &expert, observation, subgoal).to_action(&rope);
             (std::sync::Arc::new(poke), "poke expert (farthest cylinder toward the subgoal)")
         }
-        (TaskKind::Kitchen, None) => {
-            let kitchen = crisp_env::kitchen::KitchenConfig::default();
-            let expert = crisp_expert::kitchen::KitchenExpert::new(kitchen, crisp_expert::kitchen::KitchenExpertConfig::default());
+        (TaskKind::Kitchen | TaskKind::KitchenEasy, None) => {
+            let kitchen = task.kitchen_config().unwrap_or_default();
+            let config = crisp_expert::kitchen::KitchenExpertConfig::for_task(&kitchen);
+            let expert = crisp_expert::kitchen::KitchenExpert::new(kitchen, config);
             (std::sync::Arc::new(expert), "scripted expert (drives the microwave and the knob to the subgoal)")
         }
         _ => (std::sync::Arc::new(StraightLine::for_task(task)), "straight line (RAPS maze primitive)"),

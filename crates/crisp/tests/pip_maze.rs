@@ -20,7 +20,7 @@ fn straight_line_primitive_segments_every_bundled_demo() {
     let demos = DemoSet::load(bundled(), Some(TaskKind::Maze.make().spec())).expect("bundled demos");
     let make = || TaskKind::Maze.make();
     for variant in [PipVariant::Paper, PipVariant::Authors] {
-        let config = PipConfig { variant, reach_budget: 15 };
+        let config = PipConfig { variant, reach_budget: 15, ..PipConfig::default() };
         let parsed = pip::parse_all(&demos.episodes, &make, &STRAIGHT, &config).expect("parses");
         for (p, d) in parsed.iter().zip(&demos.episodes) {
             // The RRT path is piecewise straight, so a straight-line primitive reaches the
@@ -40,7 +40,7 @@ fn a_shorter_reach_budget_gives_more_segments() {
     let demos = DemoSet::load(bundled(), Some(TaskKind::Maze.make().spec())).expect("bundled demos");
     let make = || TaskKind::Maze.make();
     let count = |budget| {
-        let config = PipConfig { variant: PipVariant::Paper, reach_budget: budget };
+        let config = PipConfig { variant: PipVariant::Paper, reach_budget: budget, ..PipConfig::default() };
         pip::stats(&demos.episodes, &pip::parse_all(&demos.episodes, &make, &STRAIGHT, &config).expect("parses"), &crisp_env::GoalMetric::L2).segments_per_demo
     };
     let (short, long) = (count(3), count(15));

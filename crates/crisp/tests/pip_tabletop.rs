@@ -12,7 +12,7 @@ fn the_scripted_expert_segments_the_bundled_table_top_demos() {
         let episodes = &demos.episodes[..20];
         let (primitive, _) = crisp::primitive::reference(task);
         let make = || task.make();
-        let config = PipConfig { variant: PipVariant::Paper, reach_budget: task.make().spec().low_level_horizon.max(15) };
+        let config = PipConfig { variant: PipVariant::Paper, reach_budget: task.make().spec().low_level_horizon.max(15), ..PipConfig::default() };
         let parsed = pip::parse_all(episodes, &make, primitive.as_ref(), &config).expect("parses");
         // The expert made these demos, so from any of their states it reaches later ones: the
         // segments chain from the first state to the last on nearly every demo.

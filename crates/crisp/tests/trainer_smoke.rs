@@ -97,7 +97,14 @@ fn every_method_runs_on_pick_and_kitchen_and_the_hierarchy_on_bin_hollow_and_rop
             let metrics = run(on(task, method));
             let last = metrics.last().expect("epochs");
             assert!(last.test_success.is_some() && last.low.critic.is_finite(), "{task} {method}: {last:?}");
-            assert_eq!(last.env_steps, 2 * horizon, "{task} {method}: two episodes of T = {horizon}");
+            if task == TaskKind::Kitchen && method.spec().hierarchical() {
+                // A kitchen subgoal snapped to an element's closed value can hold at the start:
+                // the low level, stopping on reach, spends no step on it, so a hierarchy's
+                // episode may end before T after its H subgoals.
+                assert!(last.env_steps > 0 && last.env_steps <= 2 * horizon, "{task} {method}: {}", last.env_steps);
+            } else {
+                assert_eq!(last.env_steps, 2 * horizon, "{task} {method}: two episodes of T = {horizon}");
+            }
         }
     }
     for task in [TaskKind::Bin, TaskKind::Hollow, TaskKind::Rope] {

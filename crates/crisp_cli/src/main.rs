@@ -211,7 +211,7 @@ enum Command {
     /// instance; success at any step and at the last, with the low level stopping on reach and
     /// running all `c` steps.
     Oracle {
-        /// Tasks (repeatable; default: maze, pick, bin, hollow).
+        /// Tasks (repeatable; default: maze, pick, bin, hollow, kitchen).
         #[arg(long)]
         task: Vec<TaskKind>,
         /// S4b: the same subgoals pursued by this run's (or checkpoint's) learned primitive
@@ -748,7 +748,7 @@ fn oracle(tasks: &[TaskKind], checkpoint: Option<&Path>) -> Result<()> {
     let learned = checkpoint.map(crisp::primitive::TrainedPrimitive::from_checkpoint).transpose()?;
     let tasks = match &learned {
         Some((_, p)) => vec![p.task],
-        None if tasks.is_empty() => vec![TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow],
+        None if tasks.is_empty() => vec![TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::Kitchen],
         None => tasks.to_vec(),
     };
     for task in tasks {

@@ -81,6 +81,11 @@ pub struct EnvSpec {
     /// The observation dimensions that hold a wall grid (the maze's 121 cells, `3..124`);
     /// empty for every other task.
     pub grid_dims: std::ops::Range<usize>,
+    /// Where a high-level subgoal is snapped, per goal value: `[at or below 0, above 0]` of the
+    /// high level's `[-1, 1]` action (the kitchen's element subgoals: each element at its closed
+    /// or its goal value, as the authors' code snaps them by sign). `None`: subgoals are
+    /// anywhere in the goal box (`goal_low..goal_high`), every task but the kitchen.
+    pub subgoal_snap: Option<Vec<[f32; 2]>>,
 }
 
 /// How an achieved goal is compared with a desired one.

@@ -20,7 +20,10 @@
 //!   microwave door (angle, rate); `23..26` kettle position, `26..30` its orientation as a
 //!   quaternion `(w, x, y, z)` as D4RL's `qpos`. Angles in radians; opening a door or turning
 //!   a knob makes its angle negative (the hinge cabinet's right door positive), as D4RL's.
-//! - **Goal** (30-D): a whole state. Success (the paper's reward) when every **task element**
+//! - **Goal** ([`KitchenConfig::subgoal_space`]): on `kitchen`, the task elements' values
+//!   (2-D: microwave, bottom burner; [`SubgoalSpace::Elements`], the authors' code: their 30-D
+//!   subgoal has only these active, the rest scaled by 1e-6); on `kitchen-easy`, a whole 30-D
+//!   state ([`SubgoalSpace::Full`]). Success (the paper's reward) when every **task element**
 //!   ([`KitchenConfig::task_elements`]: the microwave door at -0.75 and the bottom burner knob
 //!   at -0.88, D4RL's values) is within 0.3 of the goal's ([`crate::GoalMetric::Elements`]);
 //!   the other values of a goal do not count. D4RL's bottom burner element is a pair
@@ -28,12 +31,18 @@
 //!   so the element is its angle (the value after it is the knob's rate, which a subgoal taken
 //!   from the middle of a push could never match at rest). Either order of the two subtasks
 //!   succeeds. Episodes last 280 steps (paper-settings.md: `H = c = 17`).
-//! - **Subgoals** (what the high level proposes and PIP labels: whole states) are reached when
-//!   the task elements are within 0.3 **and the grip point within 0.05 m**
+//! - **Subgoals** (what the high level proposes and PIP labels). On `kitchen`, element values,
+//!   reached when each is within 0.3; the high level's choice is snapped per element to its
+//!   closed or its goal value (`EnvSpec::subgoal_snap`), so it in effect chooses which subtask
+//!   comes next, as in the authors' code. On `kitchen-easy`, whole states, reached when the task
+//!   elements are within 0.3 **and the grip point within 0.05 m**
 //!   ([`KitchenConfig::subgoal_grip_tolerance`], `EnvSpec::subgoal_metric`): with the task
-//!   elements alone, every state before the microwave moves would count as reached from the
-//!   start, the primitive would be rewarded for nothing it did, and PIP's segments would say
-//!   nothing about where the gripper must go. The episode's success stays D4RL's.
+//!   elements alone, a whole-state subgoal before the microwave moves would count as reached
+//!   from the start. The episode's success is D4RL's on both.
+//! - **Motion** ([`KitchenConfig::motion`]): on `kitchen` the grip point tracks its command with
+//!   lag, the spring of [`crate::motion`] fitted to the authors' Fetch arm (its velocity at the
+//!   step's end is observed, so a reset reproduces it); on `kitchen-easy` it moves exactly
+//!   `0.05 * a` per step.
 //! - **Instances**: `reset(seed)` draws the gripper's start in front of the kitchen and small
 //!   offsets of every joint from its closed position (D4RL likewise perturbs its start); the
 //!   goal is the start with the task elements set to their goal values.
@@ -46,6 +55,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
+use crate::motion::{Motion, Tracking, Transition};
 use crate::tabletop::{Drive, Gripper, GripperConfig};
 use crate::{BodyKind, Env, EnvError, EnvSpec, MetricElement, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
@@ -140,10 +150,29 @@ pub struct TaskElement {
     pub goal: Vec<f32>,
 }
 
+/// What the kitchen's goals and high-level subgoals are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SubgoalSpace {
+    /// The task elements' values alone (`kitchen`; the authors' code: 3 active dimensions of
+    /// their 30, each snapped to its start or goal value).
+    #[default]
+    Elements,
+    /// A whole 30-D state, with the grip point in the subgoal metric (`kitchen-easy`, ours).
+    Full,
+}
+
 /// Everything that defines the kitchen. [`KitchenConfig::default`] gives the task.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KitchenConfig {
+    /// Whether this is `kitchen-easy` (its name in specs and demo files).
+    pub easy: bool,
+    /// How an action moves the grip point: tracking with lag (`kitchen`, the authors' arm) or
+    /// exactly (`kitchen-easy`).
+    pub motion: Motion,
+    /// What a goal and a subgoal are (`kitchen`: the elements; `kitchen-easy`: whole states).
+    pub subgoal_space: SubgoalSpace,
     /// The gripper (the table-top tasks' own).
     pub gripper: GripperConfig,
     /// Every articulated part: four knobs, the light switch, the slide cabinet, the hinge
@@ -237,6 +266,9 @@ impl Default for KitchenConfig {
         let mw = layout::MICROWAVE;
         parts.push(hinge("microwave", [-0.55, 0.1, 0.0], [-1.6, 0.0], door(1.0, 0.15, 0.125, 0.005), 0.5, 0.3, mw, Some(mw + 1)));
         Self {
+            easy: false,
+            motion: Motion::Tracking(Tracking::default()),
+            subgoal_space: SubgoalSpace::Elements,
             gripper: GripperConfig::default(),
             parts,
             fixtures: vec![([-0.4, 0.265, 0.13], [0.15, 0.135, 0.13]), ([0.0, 0.44, 0.3], [0.7, 0.02, 0.3])],
@@ -270,6 +302,64 @@ impl Default for KitchenConfig {
 }
 
 impl KitchenConfig {
+    /// `kitchen-easy`: exact motion and whole-state subgoals, the kitchen as it was first built.
+    pub fn easy() -> Self {
+        Self { easy: true, motion: Motion::Exact, subgoal_space: SubgoalSpace::Full, ..Self::default() }
+    }
+
+    /// The task name of this configuration (`kitchen` or `kitchen-easy`).
+    pub fn name(&self) -> &'static str {
+        if self.easy { "kitchen-easy" } else { "kitchen" }
+    }
+
+    /// Length of a goal: the task elements' values, or the whole state.
+    pub fn goal_dim(&self) -> usize {
+        match self.subgoal_space {
+            SubgoalSpace::Elements => self.task_elements.iter().map(|e| e.indices.len()).sum(),
+            SubgoalSpace::Full => OBS_DIM,
+        }
+    }
+
+    /// Where the values of task element `k` sit in a goal vector.
+    pub fn element_range(&self, k: usize) -> std::ops::Range<usize> {
+        match self.subgoal_space {
+            SubgoalSpace::Elements => {
+                let start: usize = self.task_elements[..k].iter().map(|e| e.indices.len()).sum();
+                start..start + self.task_elements[k].indices.len()
+            }
+            // Full goals are states; our elements are single values.
+            SubgoalSpace::Full => self.task_elements[k].indices[0]..self.task_elements[k].indices[0] + 1,
+        }
+    }
+
+    /// The goal-space value of task element `k`'s first index in `goal`.
+    pub fn element_value(&self, goal: &[f32], k: usize) -> f32 {
+        goal[self.element_range(k).start]
+    }
+
+    /// The achieved goal of a state: its task elements' values, or the state itself.
+    pub fn achieved_goal(&self, state: &[f32]) -> Vec<f32> {
+        match self.subgoal_space {
+            SubgoalSpace::Elements => self.task_elements.iter().flat_map(|e| e.indices.iter().map(|&i| state[i])).collect(),
+            SubgoalSpace::Full => state.to_vec(),
+        }
+    }
+
+    /// Where a goal's task elements are in the scene: each element's part at the goal's value,
+    /// at its handle bar or lever tip (`(name, xyz)`); what the workbench and the recordings
+    /// draw for a kitchen goal or subgoal.
+    pub fn element_points(&self, goal: &[f32]) -> Vec<(String, [f32; 3])> {
+        let mut points = Vec::new();
+        for (k, element) in self.task_elements.iter().enumerate() {
+            let Some(part) = self.part(element.indices[0]) else { continue };
+            let Some(&q) = goal.get(self.element_range(k).start) else { continue };
+            // The second box is the lever arm or the handle bar.
+            let local = part.boxes.get(1).map_or([0.0; 3], |(at, half)| if part.boxes.len() == 2 { [at[0], at[1] - half[1], at[2]] } else { *at });
+            points.push((element.name.clone(), part.point(q.clamp(part.limits[0], part.limits[1]), local)));
+        }
+        points
+    }
+
     /// Duration of one action (s).
     pub fn step_duration(&self) -> f32 {
         self.substeps as f32 * self.substep_dt
@@ -302,6 +392,8 @@ pub struct KitchenEnv {
     kettle: RigidBodyHandle,
     goal: Vec<f32>,
     drive: Drive,
+    /// One substep of the tracking spring, if the motion tracks.
+    transition: Option<Transition>,
     steps: usize,
 }
 
@@ -345,27 +437,40 @@ impl KitchenEnv {
         for i in layout::KETTLE + 3..OBS_DIM {
             (obs_low[i], obs_high[i]) = (-1.0, 1.0);
         }
-        let task: Vec<MetricElement> = config.task_elements.iter().map(|e| MetricElement { indices: e.indices.clone(), scale: 1.0 }).collect();
-        let grip = MetricElement { indices: (layout::GRIP..layout::GRIP + 3).collect(), scale: config.distance_threshold / config.subgoal_grip_tolerance };
-        let subgoal = std::iter::once(grip).chain(task.iter().cloned()).collect();
+        let task: Vec<MetricElement> = (0..config.task_elements.len()).map(|k| MetricElement { indices: config.element_range(k).collect(), scale: 1.0 }).collect();
+        let (goal_low, goal_high, subgoal, snap) = match config.subgoal_space {
+            SubgoalSpace::Elements => {
+                let snap: Vec<[f32; 2]> = config.task_elements.iter().flat_map(|e| e.goal.iter().map(|&g| [0.0, g])).collect();
+                (config.achieved_goal(&obs_low), config.achieved_goal(&obs_high), task.clone(), Some(snap))
+            }
+            SubgoalSpace::Full => {
+                let grip = MetricElement { indices: (layout::GRIP..layout::GRIP + 3).collect(), scale: config.distance_threshold / config.subgoal_grip_tolerance };
+                (obs_low.clone(), obs_high.clone(), std::iter::once(grip).chain(task.iter().cloned()).collect(), None)
+            }
+        };
+        let transition = match config.motion {
+            Motion::Exact => None,
+            Motion::Tracking(t) => Some(t.transition(config.substep_dt)),
+        };
         let spec = EnvSpec {
-            name: "kitchen",
+            name: config.name(),
             obs_dim: OBS_DIM,
-            goal_dim: OBS_DIM,
+            goal_dim: config.goal_dim(),
             action_dim: 4,
             action_low: vec![-1.0; 4],
             action_high: vec![1.0; 4],
-            goal_low: obs_low.clone(),
-            goal_high: obs_high.clone(),
+            goal_low,
+            goal_high,
             obs_low,
             obs_high,
             distance_threshold: config.distance_threshold,
-            goal_metric: crate::GoalMetric::Elements(task.clone()),
+            goal_metric: crate::GoalMetric::Elements(task),
             subgoal_metric: crate::GoalMetric::Elements(subgoal),
             max_episode_steps: config.max_episode_steps,
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
             grid_dims: 0..0,
+            subgoal_snap: snap,
         };
         let scenery = config.fixtures.iter().map(|&(at, [x, y, z])| ColliderBuilder::cuboid(x, y, z).translation(Vector::from_array(at))).collect();
         let drive = Drive::new(scenery, config.workspace_min(), config.workspace_max());
@@ -376,8 +481,9 @@ impl KitchenEnv {
             gripper_velocity: Vector::ZERO,
             parts: Vec::new(),
             kettle: RigidBodyHandle::invalid(),
-            goal: vec![0.0; OBS_DIM],
+            goal: vec![0.0; config.goal_dim()],
             drive,
+            transition,
             steps: 0,
             config,
         };
@@ -410,7 +516,8 @@ impl KitchenEnv {
         s
     }
 
-    /// The goal of a start state: the state with every task element at its goal values.
+    /// The goal of a start state: every task element at its goal values (on `kitchen-easy`,
+    /// the start state with its task elements set so).
     pub fn goal_of(&self, start: &[f32]) -> Vec<f32> {
         let mut g = start.to_vec();
         for element in &self.config.task_elements {
@@ -418,7 +525,7 @@ impl KitchenEnv {
                 g[i] = v;
             }
         }
-        g
+        self.config.achieved_goal(&g)
     }
 
     fn build(&mut self, s: &[f32]) {
@@ -525,15 +632,7 @@ impl KitchenEnv {
     /// Where the goal's task elements are, for markers: each element's part at its goal
     /// position, at the handle bar or lever tip.
     fn goal_markers(&self) -> Vec<SceneMarker> {
-        let mut markers = Vec::new();
-        for element in &self.config.task_elements {
-            let Some(part) = self.config.part(element.indices[0]) else { continue };
-            let q = self.goal[element.indices[0]];
-            // The second box is the lever arm or the handle bar.
-            let local = part.boxes.get(1).map_or([0.0; 3], |(at, half)| if part.boxes.len() == 2 { [at[0], at[1] - half[1], at[2]] } else { *at });
-            markers.push(SceneMarker { name: format!("goal/{}", element.name), position: part.point(q, local) });
-        }
-        markers
+        self.config.element_points(&self.goal).into_iter().map(|(name, position)| SceneMarker { name: format!("goal/{name}"), position }).collect()
     }
 }
 
@@ -555,14 +654,19 @@ impl Env for KitchenEnv {
         let c = &self.config;
         self.gripper.command_opening(&mut self.world, &c.gripper, 0.5 * (a[3] + 1.0) * c.gripper.max_opening);
         let d = Vector::new(a[0], a[1], a[2]) * c.action_scale;
-        self.gripper_velocity = self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {});
+        self.gripper_velocity = match self.transition {
+            // The target is `d` from where the step begins; the grip point tracks it.
+            Some(transition) => self.drive.track(&mut self.world, &self.gripper, &c.gripper, &transition, self.gripper_velocity, d, c.substeps, |_| {}),
+            // The grip point moves exactly `d` this step.
+            None => self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {}),
+        };
         self.steps += 1;
         Ok(Step::scored(self, self.observe(), self.steps))
     }
 
     fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
         EnvError::check_vector("observation", observation, OBS_DIM)?;
-        EnvError::check_vector("desired goal", desired_goal, OBS_DIM)?;
+        EnvError::check_vector("desired goal", desired_goal, self.spec.goal_dim)?;
         let c = &self.config;
         let (lo, hi) = (c.workspace_min().to_array(), c.workspace_max().to_array());
         let tolerance = 1e-3;
@@ -606,7 +710,7 @@ impl Env for KitchenEnv {
 
     fn observe(&self) -> Observation {
         let s = self.state();
-        Observation { achieved_goal: s.clone(), observation: s, desired_goal: self.goal.clone() }
+        Observation { achieved_goal: self.config.achieved_goal(&s), observation: s, desired_goal: self.goal.clone() }
     }
 
     fn scene(&self) -> Scene {
@@ -661,21 +765,83 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    fn easy() -> KitchenEnv {
+        KitchenEnv::with_config(KitchenConfig::easy())
+    }
+
     #[test]
     fn dimensions_horizon_and_goal_follow_d4rl() {
-        let mut env = KitchenEnv::new();
+        let mut env = easy();
         let obs = env.reset(3);
+        assert_eq!(env.spec().name, "kitchen-easy");
         assert_eq!((obs.observation.len(), obs.desired_goal.len(), env.spec().action_dim), (30, 30, 4));
         assert_eq!(env.spec().max_episode_steps, 280);
         assert_eq!((env.spec().low_level_horizon, env.spec().high_level_horizon), (17, 17));
         assert_eq!(obs.desired_goal[layout::MICROWAVE], -0.75);
         assert_eq!(obs.desired_goal[layout::BOTTOM_BURNER], -0.88);
         assert!(!env.is_success(&obs.achieved_goal, &obs.desired_goal), "the start is not solved");
+        assert_eq!(env.spec().subgoal_snap, None);
+    }
+
+    #[test]
+    fn the_element_space_goal_is_the_microwave_and_the_bottom_burner_snapped_to_closed_or_goal() {
+        let mut env = KitchenEnv::new();
+        let obs = env.reset(3);
+        assert_eq!(env.spec().name, "kitchen");
+        assert_eq!((obs.observation.len(), obs.achieved_goal.len(), env.spec().goal_dim), (30, 2, 2));
+        assert_eq!(obs.desired_goal, vec![-0.75, -0.88]);
+        assert_eq!(obs.achieved_goal, vec![obs.observation[layout::MICROWAVE], obs.observation[layout::BOTTOM_BURNER]]);
+        assert_eq!(env.spec().subgoal_snap, Some(vec![[0.0, -0.75], [0.0, -0.88]]));
+        assert_eq!((env.spec().goal_low.clone(), env.spec().goal_high.clone()), (vec![-1.6, -1.57], vec![0.0, 0.0]));
+        // Each element within 0.3, whatever the gripper does; the subgoal metric is the same.
+        assert!(env.is_success(&[-0.5, -0.6], &obs.desired_goal));
+        assert!(!env.is_success(&[-0.5, -0.5], &obs.desired_goal), "burner 0.38 off");
+        assert!(env.subgoal_reached(&[-0.7, 0.1], &[-0.75, 0.0]));
+        assert!(!env.subgoal_reached(&[-0.2, 0.0], &[-0.75, 0.0]));
+        // Its markers sit on the microwave's handle and the knob's lever.
+        let names: Vec<String> = env.config().element_points(&obs.desired_goal).into_iter().map(|(n, _)| n).collect();
+        assert_eq!(names, ["microwave", "bottom burner"]);
+        assert!(matches!(env.reset_to_state(&obs.observation, &[0.0; 30]), Err(EnvError::WrongDimension { got: 30, expected: 2, .. })));
+    }
+
+    #[test]
+    fn under_tracking_motion_a_reset_mid_motion_reproduces_the_trajectory() {
+        let mut env = KitchenEnv::new();
+        env.reset(4);
+        let actions: Vec<[f32; 4]> = (0..24).map(|t| [(t as f32 * 0.4).sin(), (t as f32 * 0.3).cos(), -0.3, 1.0]).collect();
+        for a in &actions[..8] {
+            env.step(a).expect("valid");
+        }
+        let mid = env.observe();
+        let speed = mid.observation[layout::GRIP_VELOCITY..layout::GRIP_VELOCITY + 3].iter().map(|v| v * v).sum::<f32>().sqrt();
+        assert!(speed > 0.1, "the gripper is moving: {speed} m/s");
+        let rest: Vec<Vec<f32>> = actions[8..].iter().map(|a| env.step(a).expect("valid").obs.observation).collect();
+        env.reset_to_state(&mid.observation, &mid.desired_goal).expect("feasible");
+        // The grip point, its velocity (the spring's state) and every joint follow to 1e-4; the
+        // fingers' opening to 1 mm (their joint solver's warm start is not observed, as on the
+        // table-top tasks), and its rate is not compared.
+        for (t, a) in actions[8..].iter().enumerate() {
+            let again = env.step(a).expect("valid").obs.observation;
+            for (i, (x, y)) in again.iter().zip(&rest[t]).enumerate().filter(|&(i, _)| i != layout::OPENING_RATE) {
+                let tolerance = if i == layout::OPENING { 1e-3 } else { 1e-4 };
+                assert!((x - y).abs() < tolerance, "step {t}, value {i}: {x} vs {y}");
+            }
+        }
+        // A step at full action moves about 3 cm, not the 5 cm of exact motion.
+        let mut env = KitchenEnv::new();
+        env.reset(4);
+        let moved: Vec<f32> = (0..4)
+            .map(|_| {
+                let before = env.observe().observation[0];
+                env.step(&[1.0, 0.0, 0.0, 1.0]).expect("valid").obs.observation[0] - before
+            })
+            .collect();
+        assert!(moved.iter().skip(1).all(|d| (0.025..0.04).contains(d)), "{moved:?}");
     }
 
     #[test]
     fn success_needs_both_elements_within_the_threshold_and_ignores_the_rest() {
-        let env = KitchenEnv::new();
+        let env = easy();
         let goal = env.goal_of(&env.instance(0));
         let mut s = goal.clone();
         s[layout::GRIP] += 0.5;
@@ -691,7 +857,7 @@ mod tests {
 
     #[test]
     fn a_subgoal_also_needs_the_grip_point_within_5_cm() {
-        let env = KitchenEnv::new();
+        let env = easy();
         let goal = env.goal_of(&env.instance(0));
         let mut s = goal.clone();
         s[layout::MICROWAVE] += 0.2;

@@ -185,6 +185,7 @@ impl RopeEnv {
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
             grid_dims: 0..0,
+            subgoal_snap: None,
         };
         let mut env = Self { world: PhysicsWorld::new(), links: Vec::new(), pusher: RigidBodyHandle::invalid(), goal: vec![0.0; n], steps: 0, spec, config };
         env.reset(0);

@@ -4,19 +4,21 @@ use std::fmt;
 use std::str::FromStr;
 
 use crate::Env;
-use crate::kitchen::KitchenEnv;
+use crate::kitchen::{KitchenConfig, KitchenEnv};
 use crate::maze::{MazeConfig, MazeEnv};
 use crate::rope::RopeEnv;
 use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 
 /// The tasks this crate provides: the paper's six, and the `-easy` variants of the four
-/// gripper tasks.
+/// gripper tasks and the kitchen.
 ///
 /// The paper's names are the faithful tasks: a gripper that tracks its command with lag
 /// ([`crate::motion::Motion::Tracking`]) and experts that are proportional controllers, so
 /// that demos fill most of the horizon, as the authors' do. The `-easy` variants are the
 /// earlier tasks, kept with their demos: the gripper moves exactly `0.05 * a` per step and
-/// the experts go at full speed until they land, so demos fill 7-22 % of the horizon.
+/// the experts go at full speed until they land, so demos fill 7-22 % of the horizon;
+/// `kitchen-easy` also keeps whole 30-D states as its goals and subgoals, where `kitchen` has
+/// the task elements' values ([`crate::kitchen::SubgoalSpace`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TaskKind {
@@ -40,11 +42,13 @@ pub enum TaskKind {
     BinEasy,
     /// Hollow with exact motion and a full-speed expert.
     HollowEasy,
+    /// The kitchen with exact motion, a full-speed expert and whole-state subgoals.
+    KitchenEasy,
 }
 
 impl TaskKind {
     /// All tasks: the paper's six, then the `-easy` variants.
-    pub const ALL: [TaskKind; 10] = [
+    pub const ALL: [TaskKind; 11] = [
         TaskKind::Maze,
         TaskKind::Pick,
         TaskKind::Bin,
@@ -55,6 +59,7 @@ impl TaskKind {
         TaskKind::PickEasy,
         TaskKind::BinEasy,
         TaskKind::HollowEasy,
+        TaskKind::KitchenEasy,
     ];
 
     /// The paper's six tasks.
@@ -73,6 +78,7 @@ impl TaskKind {
             TaskKind::PickEasy => "pick-easy",
             TaskKind::BinEasy => "bin-easy",
             TaskKind::HollowEasy => "hollow-easy",
+            TaskKind::KitchenEasy => "kitchen-easy",
         }
     }
 
@@ -85,6 +91,7 @@ impl TaskKind {
             TaskKind::PickEasy => TaskKind::Pick,
             TaskKind::BinEasy => TaskKind::Bin,
             TaskKind::HollowEasy => TaskKind::Hollow,
+            TaskKind::KitchenEasy => TaskKind::Kitchen,
             other => other,
         }
     }
@@ -107,7 +114,17 @@ impl TaskKind {
         match (self, self.maze_config()) {
             (_, Some(config)) => Box::new(MazeEnv::with_config(config)),
             (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
-            _ => Box::new(KitchenEnv::new()),
+            _ => Box::new(KitchenEnv::with_config(self.kitchen_config().unwrap_or_default())),
+        }
+    }
+
+    /// The kitchen configuration of a kitchen variant: [`KitchenConfig::easy`] for
+    /// `kitchen-easy`, the faithful default for `kitchen`; `None` for the other tasks.
+    pub fn kitchen_config(self) -> Option<KitchenConfig> {
+        match self {
+            TaskKind::Kitchen => Some(KitchenConfig::default()),
+            TaskKind::KitchenEasy => Some(KitchenConfig::easy()),
+            _ => None,
         }
     }
 
@@ -148,7 +165,7 @@ impl fmt::Display for TaskKind {
 
 /// A task name that is not one of [`TaskKind::ALL`].
 #[derive(Debug, thiserror::Error)]
-#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen, maze-easy, pick-easy, bin-easy, hollow-easy)")]
+#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen, maze-easy, pick-easy, bin-easy, hollow-easy, kitchen-easy)")]
 pub struct UnknownTask(pub String);
 
 impl FromStr for TaskKind {

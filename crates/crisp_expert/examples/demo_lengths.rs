@@ -8,9 +8,18 @@ fn main() {
     let t0 = std::time::Instant::now();
     // MAZE=clearance,tolerance,waypoints tries other maze expert settings.
     let maze: Option<Vec<f32>> = std::env::var("MAZE").ok().map(|v| v.split(',').map(|x| x.parse().expect("a number")).collect());
+    // KITCHEN=advance,tolerance,gain tries other kitchen expert settings.
+    let kitchen: Option<Vec<f32>> = std::env::var("KITCHEN").ok().map(|v| v.split(',').map(|x| x.parse().expect("a number")).collect());
     let ok: Vec<_> = (0..n as u64)
-        .map(|k| match &maze {
-            Some(m) if task == TaskKind::Maze => {
+        .map(|k| match (&maze, &kitchen) {
+            (_, Some(m)) if task == TaskKind::Kitchen => {
+                let config =
+                    crisp_expert::kitchen::KitchenExpertConfig { advance: m[0], tolerance: m[1], gain: Some(m[2]), ..crisp_expert::kitchen::KitchenExpertConfig::proportional() };
+                let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+                rng.set_stream(k);
+                crisp_expert::kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), k, &config, &mut rng)
+            }
+            (Some(m), _) if task == TaskKind::Maze => {
                 let mut config = crisp_expert::maze::MazeExpertConfig::proportional();
                 config.rrt.clearance_margin = m[0];
                 config.waypoint_tolerance = m[1];

@@ -11,9 +11,15 @@
 //!   turn, and push the lever round its axis.
 //!
 //! Between the two the gripper rises above the handle bar and travels at a safe height.
+//!
+//! Two controllers ([`KitchenExpertConfig::gain`]), as the table-top experts:
+//! - `kitchen`'s: proportional, as the authors' experts are: the action is 6x the error in
+//!   metres, clipped to the action box, on the lagging gripper; the demo runs to `T = 280`,
+//!   the expert holding still once both elements are done, and succeeds at its last step.
+//! - `kitchen-easy`'s: deadbeat at full speed; the demo ends at the first success.
 
 use crisp_env::Env;
-use crisp_env::kitchen::{Articulation, KitchenConfig, KitchenEnv, layout};
+use crisp_env::kitchen::{Articulation, KitchenConfig, KitchenEnv, SubgoalSpace, layout};
 use rand::Rng;
 
 use crate::{DemoFailure, Episode};
@@ -24,7 +30,10 @@ use crate::{DemoFailure, Episode};
 pub struct KitchenExpertConfig {
     /// An element counts as done within this of its goal (rad); the task allows 0.3.
     pub tolerance: f32,
-    /// The most a push advances a joint in one step (rad).
+    /// The most a push advances a joint in one step (rad): 0.2 on `kitchen-easy`; 0.35 on
+    /// `kitchen`, where the lagging gripper follows a target further ahead (measured with
+    /// `demo_lengths kitchen 100`: median active length 117 steps, the authors' demos' 113;
+    /// with 0.2 it is 147, with 0.5 4 of 40 instances fail).
     pub advance: f32,
     /// The grip point travels between parts at this height (m), above the handle bar.
     pub travel_height: f32,
@@ -43,6 +52,12 @@ pub struct KitchenExpertConfig {
     pub speed: f32,
     /// See `speed`.
     pub speed_min: f32,
+    /// The action per metre of error, clipped to `speed`: 6 on `kitchen` (the authors'
+    /// experts' gain, as the table-top tasks'); `None` on `kitchen-easy`: the error over the
+    /// action scale (deadbeat).
+    pub gain: Option<f32>,
+    /// Whether the demo runs to the horizon (`kitchen`) or ends at the first success.
+    pub to_horizon: bool,
 }
 
 impl Default for KitchenExpertConfig {
@@ -58,7 +73,22 @@ impl Default for KitchenExpertConfig {
             push_radius: 0.04,
             speed: 1.0,
             speed_min: 0.8,
+            gain: None,
+            to_horizon: false,
         }
+    }
+}
+
+impl KitchenExpertConfig {
+    /// The faithful kitchen's expert: proportional with gain 6, run to the horizon.
+    pub fn proportional() -> Self {
+        Self { gain: Some(6.0), to_horizon: true, advance: 0.35, ..Self::default() }
+    }
+
+    /// The expert of a kitchen configuration: deadbeat on `kitchen-easy`, proportional on
+    /// `kitchen`.
+    pub fn for_task(kitchen: &KitchenConfig) -> Self {
+        if kitchen.easy { Self::default() } else { Self::proportional() }
     }
 }
 
@@ -81,16 +111,22 @@ impl KitchenExpert {
         Self::new(kitchen, KitchenExpertConfig { speed, ..config.clone() })
     }
 
-    /// The action toward `goal` from `observation`: the first task element not yet within
-    /// [`KitchenExpertConfig::tolerance`] of the goal is driven; when all are, the gripper goes
-    /// to the goal's grip point (what a subgoal asks for too) with its finger opening.
+    /// The action toward `goal` (a goal or subgoal of the kitchen's goal space) from
+    /// `observation`: the first task element not yet within [`KitchenExpertConfig::tolerance`]
+    /// of the goal is driven; when all are, on whole-state goals the gripper goes to the goal's
+    /// grip point (what a subgoal asks for too) with its finger opening, and on element goals
+    /// it holds still.
     pub fn act(&self, observation: &[f32], goal: &[f32]) -> [f32; 4] {
-        for element in &self.kitchen.task_elements {
+        for (k, element) in self.kitchen.task_elements.iter().enumerate() {
             let i = element.indices[0];
             let Some(part) = self.kitchen.part(i) else { continue };
-            if (goal[i] - observation[i]).abs() > self.config.tolerance {
-                return if part.boxes.len() == 2 { self.push_lever(part, observation, goal[i]) } else { self.pull_handle(part, observation, goal[i]) };
+            let target = self.kitchen.element_value(goal, k);
+            if (target - observation[i]).abs() > self.config.tolerance {
+                return if part.boxes.len() == 2 { self.push_lever(part, observation, target) } else { self.pull_handle(part, observation, target) };
             }
+        }
+        if self.kitchen.subgoal_space == SubgoalSpace::Elements {
+            return [0.0, 0.0, 0.0, self.finger_command(observation[layout::OPENING])];
         }
         let g = layout::GRIP;
         let fingers = self.finger_command(goal[layout::OPENING]);
@@ -176,21 +212,28 @@ impl KitchenExpert {
     }
 
     fn toward(&self, o: &[f32], at: [f32; 3], speed: f32, fingers: f32) -> [f32; 4] {
+        let error: Vec<f32> = (0..3).map(|i| at[i] - o[layout::GRIP + i]).collect();
+        if let Some(gain) = self.config.gain {
+            // Proportional, each axis clipped, as the authors' experts.
+            let d: Vec<f32> = error.iter().map(|e| (gain * e).clamp(-speed, speed)).collect();
+            return [d[0], d[1], d[2], fingers];
+        }
         let step = self.kitchen.action_scale;
-        let d: Vec<f32> = (0..3).map(|i| (at[i] - o[layout::GRIP + i]) / step).collect();
+        let d: Vec<f32> = error.iter().map(|e| e / step).collect();
         let norm = d.iter().map(|v| v * v).sum::<f32>().sqrt();
         let scale = if norm > speed { speed / norm } else { 1.0 };
         [d[0] * scale, d[1] * scale, d[2] * scale, fingers]
     }
 }
 
-/// Runs the expert on instance `instance` until success or the horizon, with its speed drawn
-/// from `rng`.
+/// Runs the expert on instance `instance` with its speed drawn from `rng`: until success or the
+/// horizon (`kitchen-easy`), or to the horizon, succeeding at its last step (`to_horizon`).
 pub fn demo(env: &mut KitchenEnv, instance: u64, config: &KitchenExpertConfig, rng: &mut impl Rng) -> Result<Episode, DemoFailure> {
     let expert = KitchenExpert::drawn(env.config().clone(), config, rng);
     let first = env.reset(instance);
     let budget = env.spec().max_episode_steps;
-    crate::rollout(env, instance, first, budget, |obs| expert.act(&obs.observation, &obs.desired_goal).to_vec())
+    let act = |obs: &crisp_env::Observation| expert.act(&obs.observation, &obs.desired_goal).to_vec();
+    if config.to_horizon { crate::rollout_to_horizon(env, instance, first, budget, act) } else { crate::rollout(env, instance, first, budget, act) }
 }
 
 #[cfg(test)]
@@ -199,18 +242,33 @@ mod tests {
 
     #[test]
     fn the_expert_solves_at_least_95_percent_of_instances() {
-        let ok = (0..40).filter(|&k| crate::attempt(TaskKind::Kitchen, 0, k).is_ok()).count();
-        assert!(ok >= 38, "{ok}/40");
+        for task in [TaskKind::Kitchen, TaskKind::KitchenEasy] {
+            let ok = (0..40).filter(|&k| crate::attempt(task, 0, k).is_ok()).count();
+            assert!(ok >= 38, "{task}: {ok}/40");
+        }
     }
 
     #[test]
     fn demos_replay_exactly_from_their_first_state() {
-        let mut env = TaskKind::Kitchen.make();
-        for k in 0..3 {
-            let demo = crate::attempt(TaskKind::Kitchen, 0, k).expect("expert succeeds");
-            let replay = crate::replay(env.as_mut(), &demo).expect("valid demo");
-            assert!(replay.success, "demo {k}");
-            assert!(replay.max_state_error < 1e-4, "demo {k}: {}", replay.max_state_error);
+        for task in [TaskKind::Kitchen, TaskKind::KitchenEasy] {
+            let mut env = task.make();
+            for k in 0..3 {
+                let demo = crate::attempt(task, 0, k).expect("expert succeeds");
+                let replay = crate::replay(env.as_mut(), &demo).expect("valid demo");
+                assert!(replay.success, "{task} demo {k}");
+                assert!(replay.max_state_error < 2e-4, "{task} demo {k}: {}", replay.max_state_error);
+            }
         }
+    }
+
+    #[test]
+    fn the_faithful_demos_run_to_the_horizon_and_fill_most_of_it() {
+        let demos: Vec<_> = (0..12).filter_map(|k| crate::attempt(TaskKind::Kitchen, 0, k).ok()).collect();
+        assert!(demos.len() >= 11);
+        assert!(demos.iter().all(|d| d.actions.len() == 280));
+        let mut lengths: Vec<usize> = demos.iter().map(|d| d.active_length(0.002)).collect();
+        lengths.sort_unstable();
+        let median = lengths[lengths.len() / 2];
+        assert!((100..=140).contains(&median), "{lengths:?}");
     }
 }

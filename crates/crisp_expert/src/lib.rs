@@ -102,10 +102,12 @@ pub fn attempt_over(task: TaskKind, seed: u64, k: u64, instances: usize) -> Resu
         let expert = tabletop::TabletopExpertConfig::for_task(env.config());
         return tabletop::demo(&mut env, layout, &expert, &mut rng);
     }
-    match task {
-        TaskKind::Rope => rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default()),
-        _ => kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), layout, &kitchen::KitchenExpertConfig::default(), &mut rng),
+    if let Some(config) = task.kitchen_config() {
+        let mut env = crisp_env::kitchen::KitchenEnv::with_config(config);
+        let expert = kitchen::KitchenExpertConfig::for_task(env.config());
+        return kitchen::demo(&mut env, layout, &expert, &mut rng);
     }
+    rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default())
 }
 
 /// How many attempts [`generate`] makes at most for `count` demos: failed attempts are

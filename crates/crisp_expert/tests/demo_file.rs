@@ -134,11 +134,11 @@ fn bundled_of(task: TaskKind) -> std::path::PathBuf {
 #[test]
 fn bundled_files_are_what_the_documented_command_makes() {
     // `crisp demos --task T --count 100 --seed 0 --out assets/demos/T.npz` for T = maze, pick,
-    // bin, hollow and their -easy variants; the kitchen's with `--count 28`, the paper's number
+    // bin, hollow and their -easy variants; the kitchen's and kitchen-easy's with `--count 28`, the paper's number
     // of kitchen demos. An expert may fail on a few instances (the faithful maze's on one of the
     // first 100); failed attempts are replaced by further ones.
     let tasks = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::MazeEasy, TaskKind::PickEasy, TaskKind::BinEasy, TaskKind::HollowEasy];
-    for (task, count) in tasks.map(|t| (t, 100)).into_iter().chain([(TaskKind::Kitchen, 28)]) {
+    for (task, count) in tasks.map(|t| (t, 100)).into_iter().chain([(TaskKind::Kitchen, 28), (TaskKind::KitchenEasy, 28)]) {
         let generated = crisp_expert::generate(task, count, 0, &|_, _| {});
         assert!(generated.failures.len() <= count / 20, "{task}: {:?}", generated.failures);
         assert_eq!(generated.demos.episodes.len(), count);
@@ -164,6 +164,17 @@ fn the_faithful_demos_fill_the_horizon_and_the_easy_ones_do_not() {
             assert!(report.steps.iter().all(|&n| n == spec.max_episode_steps), "{task}: the expert acts until T");
         }
     }
+    // The kitchen's target is the authors' demos' length (28 demos, median 113 steps), not a
+    // fill: its T of 280 is D4RL's, longer than the two subtasks need.
+    let spec = TaskKind::Kitchen.make().spec().clone();
+    let set = DemoSet::load(bundled_of(TaskKind::Kitchen), Some(&spec)).expect("bundled demos load");
+    let report = crisp_expert::LengthReport::of(&set, spec.max_episode_steps, spec.low_level_horizon);
+    let median = report.active[report.active.len() / 2];
+    assert!((100..=130).contains(&median), "kitchen: {:?}", report.lines());
+    assert!(report.min_windows() >= 4.0 && report.steps.iter().all(|&n| n == 280), "kitchen: {:?}", report.lines());
+    let easy = TaskKind::KitchenEasy.make().spec().clone();
+    let set = DemoSet::load(bundled_of(TaskKind::KitchenEasy), Some(&easy)).expect("bundled demos load");
+    assert!(crisp_expert::LengthReport::of(&set, easy.max_episode_steps, easy.low_level_horizon).median_fill() < 0.25);
 }
 
 #[test]

@@ -146,7 +146,8 @@ pub enum PipRule {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PipSettings {
-    /// PIP's rule (the paper's by default; Algorithm 1).
+    /// PIP's rule (the paper's by default, Algorithm 1; the authors' on the kitchen, whose
+    /// element subgoals Algorithm 1 does not segment: [`super::TrainConfig::with_task`]).
     pub variant: PipRule,
     /// Low-level steps the primitive gets per candidate (`c`, the authors' code: 15 on the maze;
     /// [`super::TrainConfig::with_task`]).
@@ -156,11 +157,14 @@ pub struct PipSettings {
     pub period: usize,
     /// RPL's (and CRISP-RPL's) fixed window `k` in demo states (15, as `c`).
     pub window: usize,
+    /// PIP skips candidates within this of the previous subgoal ([`PipConfig::min_subgoal_step`]):
+    /// 0.4 on the kitchen (the authors' code, [`super::TrainConfig::with_task`]), 0 elsewhere.
+    pub min_subgoal_step: f32,
 }
 
 impl Default for PipSettings {
     fn default() -> Self {
-        Self { variant: PipRule::Paper, reach_budget: 15, period: 50, window: 15 }
+        Self { variant: PipRule::Paper, reach_budget: 15, period: 50, window: 15, min_subgoal_step: 0.0 }
     }
 }
 
@@ -172,7 +176,7 @@ impl PipSettings {
             (Parsing::Pip, PipRule::Authors) => PipVariant::Authors,
             (Parsing::Window | Parsing::None, _) => PipVariant::FixedWindow { k: self.window },
         };
-        PipConfig { variant, reach_budget: self.reach_budget }
+        PipConfig { variant, reach_budget: self.reach_budget, min_subgoal_step: self.min_subgoal_step }
     }
 }
 

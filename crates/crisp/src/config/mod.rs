@@ -225,8 +225,10 @@ impl TrainConfig {
     /// This config on `task`, with the task's settings from the authors' code
     /// (`docs/paper-settings.md`): the regularizer weight `psi` (maze and kitchen 0.001; pick,
     /// bin, hollow, rope 0.005), the epochs of the published curves (maze and pick 2100, bin
-    /// 2400, hollow 3500, rope 600, kitchen 1900), the PIP period `p` (50; rope and kitchen 100)
-    /// and the PIP reach budget (15; rope 5, kitchen 17).
+    /// 2400, hollow 3500, rope 600, kitchen 1900), the PIP period `p` (50; rope and kitchen 100),
+    /// the PIP reach budget (15; rope 5, kitchen 17), and PIP's rule: the paper's, but on the
+    /// kitchen the authors' PIP, their rule and their skip of candidates near the previous
+    /// subgoal (0.4). Like the others these are the task's, whatever `self` held.
     #[must_use]
     pub fn with_task(self, task: TaskKind) -> Self {
         // `paper_task` maps each variant to its paper task; the variants are listed for the
@@ -237,13 +239,20 @@ impl TrainConfig {
             TaskKind::Bin | TaskKind::BinEasy => (0.005, 2400, 50, 15),
             TaskKind::Hollow | TaskKind::HollowEasy => (0.005, 3500, 50, 15),
             TaskKind::Rope => (0.005, 600, 100, 5),
-            TaskKind::Kitchen => (0.001, 1900, 100, 17),
+            TaskKind::Kitchen | TaskKind::KitchenEasy => (0.001, 1900, 100, 17),
         };
+        // The kitchen's element subgoals take the authors' PIP: their skip of candidates near the
+        // previous subgoal, and their rule (the first unreachable state labels the segment).
+        // Under Algorithm 1's rule the first state 0.4 away is out of the primitive's reach in
+        // `c` steps, so nothing is labelled before the goal: 1.00 segment per demo with the
+        // hand-made primitive against the authors' rule's 3.00 (our measurement,
+        // docs/results/fidelity.md). kitchen-easy keeps the whole-state subgoals it ran with.
+        let (min_subgoal_step, variant) = if task == TaskKind::Kitchen { (0.4, PipRule::Authors) } else { (0.0, PipRule::Paper) };
         Self {
             task: TaskSettings { name: task, ..self.task },
             regularizer: RegularizerSettings { psi, ..self.regularizer },
             budget: Budget { epochs, ..self.budget },
-            pip: PipSettings { reach_budget, period, ..self.pip },
+            pip: PipSettings { variant, reach_budget, period, min_subgoal_step, ..self.pip },
             ..self
         }
     }

@@ -38,7 +38,7 @@ fn version_1_task_names_become_the_easy_variants() {
         ("bin", TaskKind::BinEasy),
         ("hollow", TaskKind::HollowEasy),
         ("rope", TaskKind::Rope),
-        ("kitchen", TaskKind::Kitchen),
+        ("kitchen", TaskKind::KitchenEasy),
     ] {
         let c = TrainConfig::from_toml(&format!("task = \"{then}\"\n"), &TrainConfig::default()).expect("a partial v1 file");
         assert_eq!(c.task.name, now, "{then}");
@@ -234,6 +234,21 @@ fn bad_values_of_the_protocol_fields_are_refused_by_name() {
     }
     let err = TrainConfig::default().with(|w| w.protocol.noise_eps = f32::NAN).validate().expect_err("NaN");
     assert_eq!(err.field.as_deref(), Some("protocol.noise_eps"));
+    let err = TrainConfig::default().with(|w| w.pip.min_subgoal_step = -0.1).validate().expect_err("negative");
+    assert_eq!(err.field.as_deref(), Some("pip.min_subgoal_step"));
+}
+
+#[test]
+fn the_kitchen_skips_pip_candidates_near_the_previous_subgoal_and_kitchen_easy_does_not() {
+    let kitchen = TrainConfig::default().with_task(TaskKind::Kitchen);
+    assert_eq!((kitchen.pip.min_subgoal_step, kitchen.pip.variant), (0.4, PipRule::Authors));
+    let easy = TrainConfig::default().with_task(TaskKind::KitchenEasy);
+    assert_eq!((easy.pip.min_subgoal_step, easy.pip.variant), (0.0, PipRule::Paper));
+    assert_eq!(TrainConfig::default().with_task(TaskKind::Maze).pip.min_subgoal_step, 0.0);
+    // A resolved file written before the field existed reads as it ran: no skip.
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/kitchen/crisp-irl-seed0/config.toml");
+    let c = TrainConfig::from_file(&committed, &TrainConfig::default()).expect("committed");
+    assert_eq!((c.task.name, c.pip.min_subgoal_step), (TaskKind::KitchenEasy, 0.0));
 }
 
 /// A change to a config that validation must refuse.

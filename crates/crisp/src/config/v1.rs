@@ -216,7 +216,7 @@ impl Default for ConfigV1 {
             grid_view: GridView::Absolute,
             train_instances: 100,
             relabel_expert_goals: false,
-            pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15 },
+            pip: PipConfig { variant: PipVariant::Paper, reach_budget: 15, ..PipConfig::default() },
             pip_period: 50,
             rpl_window: 15,
             miss_penalty: -1.0,
@@ -291,6 +291,7 @@ fn task_now(name: &str) -> &str {
         "pick" => "pick-easy",
         "bin" => "bin-easy",
         "hollow" => "hollow-easy",
+        "kitchen" => "kitchen-easy",
         other => other,
     }
 }

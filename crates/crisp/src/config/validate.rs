@@ -69,6 +69,10 @@ impl TrainConfig {
         let d = &self.regularizer.discriminator;
         check_widths("regularizer.discriminator.hidden", &d.hidden)?;
         check_rate("regularizer.discriminator.lr", d.lr)?;
+        let step = self.pip.min_subgoal_step;
+        if !step.is_finite() || step < 0.0 {
+            return Err(ConfigError::field("pip.min_subgoal_step", format!("a distance, finite and non-negative, got {step}")));
+        }
         let n = &self.normalizer;
         for (name, v) in [("normalizer.eps", n.eps), ("normalizer.clip", n.clip), ("normalizer.raw_clip", n.raw_clip)] {
             if !v.is_finite() || v <= 0.0 {

@@ -106,11 +106,16 @@ pub struct PipConfig {
     pub variant: PipVariant,
     /// Low-level steps the primitive gets per candidate (paper-settings.md: 15 for the maze, = `c`).
     pub reach_budget: usize,
+    /// A candidate within this distance (the subgoal metric) of the segment's start, the
+    /// previous subgoal, is skipped: no rollout, never a label (the authors' code: 0.4 on the
+    /// kitchen, whose element subgoals would otherwise label states where nothing has moved
+    /// yet). 0, the default, skips nothing. The demo's last state is never skipped.
+    pub min_subgoal_step: f32,
 }
 
 impl Default for PipConfig {
     fn default() -> Self {
-        Self { variant: PipVariant::Paper, reach_budget: 15 }
+        Self { variant: PipVariant::Paper, reach_budget: 15, min_subgoal_step: 0.0 }
     }
 }
 
@@ -230,6 +235,10 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
         let starts = if all_pairs { start..end } else { start..start + 1 };
         out.transitions.extend(starts.map(|s| transition(demo, s, end)));
     };
+    // The authors' skip of candidates too close to the previous subgoal.
+    let skipped = |env: &dyn Env, from: usize, i: usize| {
+        config.min_subgoal_step > 0.0 && i < last && env.distance_to_subgoal(&demo.achieved_goals[i], &demo.achieved_goals[from]) < config.min_subgoal_step
+    };
     match config.variant {
         PipVariant::FixedWindow { k } => {
             let k = k.max(1);
@@ -245,6 +254,10 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
             let mut last_reached = 0;
             let mut i = 1;
             while i <= last {
+                if skipped(env, s_in, i) {
+                    i += 1;
+                    continue;
+                }
                 let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
                 let reached = a.reached;
                 out.trace.attempts.push(a);
@@ -288,6 +301,10 @@ pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index
             let mut s_in = 0;
             let mut i = 1;
             while i <= last {
+                if skipped(env, s_in, i) {
+                    i += 1;
+                    continue;
+                }
                 let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
                 let reached = a.reached;
                 out.trace.attempts.push(a);

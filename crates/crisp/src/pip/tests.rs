@@ -28,6 +28,7 @@ impl Line {
             low_level_horizon: 3,
             high_level_horizon: 10,
             grid_dims: 0..0,
+            subgoal_snap: None,
         };
         Self { spec, x: 0.0, goal: 1.0 }
     }
@@ -73,7 +74,7 @@ fn primitive(obs: &[f32], subgoal: &[f32]) -> Vec<f32> {
 }
 
 fn segments(variant: PipVariant) -> (Vec<(usize, usize)>, Parsed) {
-    let config = PipConfig { variant, reach_budget: 3 };
+    let config = PipConfig { variant, reach_budget: 3, ..PipConfig::default() };
     let parsed = parse(&mut Line::new(), &primitive, &demo(), 0, &config).expect("parses");
     (parsed.trace.segments.iter().map(|s| (s.start, s.end)).collect(), parsed)
 }
@@ -103,7 +104,7 @@ fn paper_variant_takes_the_last_reachable_state() {
 fn paper_variant_with_a_one_state_primitive_gives_one_state_segments() {
     // A budget of one step reaches exactly the next demo state: every state is a subgoal,
     // and no state is skipped after a miss.
-    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 1 };
+    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 1, ..PipConfig::default() };
     let parsed = parse(&mut Line::new(), &primitive, &demo(), 0, &config).expect("parses");
     let segs: Vec<_> = parsed.trace.segments.iter().map(|s| (s.start, s.end)).collect();
     assert_eq!(segs, (0..10).map(|i| (i, i + 1)).collect::<Vec<_>>());
@@ -136,7 +137,7 @@ fn fixed_window_parsing_gives_windows_of_k() {
 
 #[test]
 fn a_primitive_that_cannot_move_adds_no_segment() {
-    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3 };
+    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3, ..PipConfig::default() };
     let still = |_: &[f32], _: &[f32]| vec![0.0];
     let parsed = parse(&mut Line::new(), &still, &demo(), 0, &config).expect("parses");
     assert!(parsed.trace.segments.is_empty());
@@ -148,7 +149,7 @@ fn a_primitive_that_cannot_move_adds_no_segment() {
 fn parse_all_is_parallel_and_deterministic() {
     let demos = vec![demo(); 16];
     let make = || -> Box<dyn Env> { Box::new(Line::new()) };
-    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3 };
+    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3, ..PipConfig::default() };
     let a = parse_all(&demos, &make, &primitive, &config).expect("parses");
     let b = parse_all(&demos, &make, &primitive, &config).expect("parses");
     assert_eq!(a, b);

@@ -190,7 +190,7 @@ mod tests {
     #[test]
     fn hindsight_expert_rows_aim_each_subgoal_at_every_later_demo_state() {
         let demo = line_demo(6);
-        let goals = GoalBox { low: vec![0.0], high: vec![10.0] };
+        let goals = GoalBox { low: vec![0.0], high: vec![10.0], snap: None };
         let rows: Vec<ExpertRow> = hindsight_expert_rows(&demo, &[pip::transition(&demo, 0, 2), pip::transition(&demo, 2, 6)], &goals).collect();
         // (0 -> 2) toward states 2, 3, 4, 5 (6 is the final state); (2 -> 6) toward none.
         let expected: Vec<ExpertRow> = (2..6).map(|k| (vec![0.0], vec![k as f32], vec![-0.6])).collect();
@@ -220,7 +220,7 @@ mod tests {
         // Steps 1 and 2 head for state 3, step 3 for state 4.
         assert_eq!(low.goals, vec![3.0, 3.0, 4.0]);
 
-        let boxed = GoalBox { low: vec![0.0], high: vec![8.0] };
+        let boxed = GoalBox { low: vec![0.0], high: vec![8.0], snap: None };
         let high = high_expert_episode(&demo, &chain, &boxed);
         assert_eq!(high.len, 2);
         assert_eq!(high.obs, vec![1.0, 3.0, 4.0]);

@@ -107,19 +107,37 @@ impl Level {
     }
 }
 
-/// Maps a subgoal between goal space and the high level's `[-1, 1]` actions.
+/// Maps a subgoal between goal space and the high level's `[-1, 1]` actions: linearly onto the
+/// goal box, or, where the task snaps subgoals (`EnvSpec::subgoal_snap`, the kitchen's
+/// elements), each value to one of its two by the action's sign.
 #[derive(Clone, Debug)]
 pub(crate) struct GoalBox {
     pub(crate) low: Vec<f32>,
     pub(crate) high: Vec<f32>,
+    /// Per value: `[at or below 0, above 0]`.
+    pub(crate) snap: Option<Vec<[f32; 2]>>,
 }
 
 impl GoalBox {
+    /// The box of a task's goals.
+    pub(crate) fn of(spec: &crisp_env::EnvSpec) -> Self {
+        Self { low: spec.goal_low.clone(), high: spec.goal_high.clone(), snap: spec.subgoal_snap.clone() }
+    }
+
     pub(crate) fn to_goal(&self, action: &[f32]) -> Vec<f32> {
+        if let Some(snap) = &self.snap {
+            return action.iter().zip(snap).map(|(a, [off, on])| if *a > 0.0 { *on } else { *off }).collect();
+        }
         action.iter().zip(self.low.iter().zip(&self.high)).map(|(a, (l, h))| l + (a.clamp(-1.0, 1.0) + 1.0) * 0.5 * (h - l)).collect()
     }
 
+    /// The action of a goal-space point: the inverse of the linear map; under snapping, the
+    /// linear map from the `off` value (-1) to the `on` value (1), so a snapped subgoal maps to
+    /// +-1 and a value between the two (a demo state mid-push) in between.
     pub(crate) fn to_action(&self, goal: &[f32]) -> Vec<f32> {
+        if let Some(snap) = &self.snap {
+            return goal.iter().zip(snap).map(|(g, [off, on])| if on == off { 0.0 } else { (2.0 * (g - off) / (on - off) - 1.0).clamp(-1.0, 1.0) }).collect();
+        }
         goal.iter().zip(self.low.iter().zip(&self.high)).map(|(g, (l, h))| if h > l { (2.0 * (g - l) / (h - l) - 1.0).clamp(-1.0, 1.0) } else { 0.0 }).collect()
     }
 }
@@ -130,6 +148,23 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+
+    #[test]
+    fn kitchen_subgoals_snap_each_element_to_closed_or_goal_by_the_action_s_sign() {
+        let spec = crisp_env::TaskKind::Kitchen.make().spec().clone();
+        let goals = GoalBox::of(&spec);
+        assert_eq!(goals.to_goal(&[0.3, -0.2]), vec![-0.75, 0.0]);
+        assert_eq!(goals.to_goal(&[-1.0, 1.0]), vec![0.0, -0.88]);
+        assert_eq!(goals.to_goal(&[0.0, 0.01]), vec![0.0, -0.88], "0 is the closed side");
+        // Back: the snapped values are +-1, a half-open microwave in between.
+        assert_eq!(goals.to_action(&[-0.75, 0.0]), vec![1.0, -1.0]);
+        assert!((goals.to_action(&[-0.375, -0.88])[0]).abs() < 1e-6);
+        // Every other task keeps the linear box.
+        let maze = crisp_env::TaskKind::Maze.make().spec().clone();
+        let boxed = GoalBox::of(&maze);
+        let back = boxed.to_goal(&boxed.to_action(&[0.3, 0.4, 0.02]));
+        assert!((back[0] - 0.3).abs() < 1e-5 && (back[1] - 0.4).abs() < 1e-5, "{back:?}");
+    }
 
     #[test]
     fn with_both_rates_at_0_an_explored_action_is_the_policy_s_own_sample() {

@@ -129,7 +129,7 @@ impl Trainer {
         let disc_low = (method.low == Regularizer::Lsgan).then(|| Discriminator::new(in_dim, spec.action_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0001));
         let disc_high =
             (method.high == Regularizer::Lsgan && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0002));
-        let goals = level::GoalBox { low: spec.goal_low.clone(), high: spec.goal_high.clone() };
+        let goals = level::GoalBox::of(&spec);
         let mut trainer = Self {
             rng: ChaCha8Rng::seed_from_u64(seed),
             method,

@@ -263,6 +263,7 @@ impl MazeEnv {
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
             grid_dims: 3..OBS_DIM,
+            subgoal_snap: None,
         };
         let layout = MazeLayout::generate(0);
         let start = config.cell_center(layout.start);

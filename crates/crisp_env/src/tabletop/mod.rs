@@ -435,6 +435,7 @@ impl TabletopEnv {
             low_level_horizon: config.low_level_horizon,
             high_level_horizon: config.high_level_horizon,
             grid_dims: 0..0,
+            subgoal_snap: None,
         };
         let drive = Drive::new(fixture_colliders(&config), config.workspace_min(), config.workspace_max());
         let mut env = Self {
