@@ -96,7 +96,7 @@ impl WorkbenchApp {
             let r = if mcap {
                 crisp_record::mcap_export::write_run(&path, &run.config, &run.history)
             } else {
-                crisp_record::record_history(&path, &run.name, &run.history, &run.demos, run.last_pip.as_deref())
+                crisp_record::record_history(&path, &run.name, run.config.task.name, &run.history, &run.demos, run.last_pip.as_deref())
             };
             r.map(|()| path).map_err(|e| e.to_string())
         });
@@ -108,13 +108,14 @@ impl WorkbenchApp {
     pub fn export_pip(&mut self, mcap: bool) {
         let (Some(parsed), Some(demos)) = (self.pip.sides[0].parsed.clone(), self.demos.set.clone()) else { return };
         let variant = self.state.pip.variants[0].to_string();
+        let task = self.task();
         let stem = format!("pip-demo{}-{}", parsed.trace.demo, variant.replace(':', "-"));
         let result = self.export_path(&stem, if mcap { "mcap" } else { "rrd" }).and_then(|path| {
             let parsed = [Parsed::clone(&parsed)];
             let r = if mcap {
                 crisp_record::mcap_export::write_pip(&path, &variant, 0, &demos.episodes, &parsed)
             } else {
-                crisp_record::record_pip(&path, &demos.episodes, &parsed, &variant)
+                crisp_record::record_pip(&path, task, &demos.episodes, &parsed, &variant)
             };
             r.map(|()| path).map_err(|e| e.to_string())
         });

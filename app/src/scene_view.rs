@@ -94,35 +94,9 @@ pub enum Layer {
     Label { at: [f32; 3], text: String, color: Color32 },
 }
 
-/// A goal-space vector of `task` as one world point: the maze's and the table-top tasks' goals
-/// are xyz, a `kitchen-easy` state starts with the grip point; a `kitchen` element goal is drawn
-/// where its subtask is ([`kitchen_point`]); a rope configuration (xy pairs) at its centroid.
-pub fn xyz(task: crisp_env::TaskKind, v: &[f32]) -> [f32; 3] {
-    if let Some(point) = kitchen_point(task, v) {
-        return point;
-    }
-    match chain(task, v) {
-        Some(points) => {
-            let n = points.len() as f32;
-            [points.iter().map(|p| p[0]).sum::<f32>() / n, points.iter().map(|p| p[1]).sum::<f32>() / n, 0.01]
-        }
-        None => [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(0.0)),
-    }
-}
-
-/// A `kitchen` element goal (microwave, bottom burner) as the point of the last element it
-/// moves past half way to its goal value (the subtask it asks for last), at that element's
-/// handle bar or lever tip; the first element's when it moves none. `None` for other goals.
-pub fn kitchen_point(task: crisp_env::TaskKind, v: &[f32]) -> Option<[f32; 3]> {
-    let config = task.kitchen_config().filter(|c| c.subgoal_space == crisp_env::kitchen::SubgoalSpace::Elements && v.len() == c.goal_dim())?;
-    let points = config.element_points(v);
-    let moved = |k: usize| {
-        let goal = config.task_elements[k].goal[0];
-        goal != 0.0 && config.element_value(v, k) / goal > 0.5
-    };
-    let k = (0..config.task_elements.len()).rev().find(|&k| moved(k)).unwrap_or(0);
-    points.get(k).map(|(_, p)| *p)
-}
+/// Where goal-space vectors are in the scene: one function for the workbench and the
+/// recordings ([`crisp_env::goal_point`], [`crisp_env::goal_chain`]).
+pub use crisp_env::{goal_chain as chain, goal_point as xyz};
 
 /// One marker row of [`element_bars`]: a name, an element goal (`kitchen`'s goal space) and a
 /// colour.
@@ -172,11 +146,6 @@ pub fn element_bars(ui: &mut egui::Ui, task: crisp_env::TaskKind, marks: &[Eleme
             }
         });
     }
-}
-
-/// A rope configuration (xy pairs) as its chain of points; `None` for the other tasks' goals.
-pub fn chain(task: crisp_env::TaskKind, v: &[f32]) -> Option<Vec<[f32; 3]>> {
-    (task == crisp_env::TaskKind::Rope && v.len().is_multiple_of(2)).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
 }
 
 /// Pan, zoom and projection of one view (each panel keeps its own).
@@ -346,25 +315,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn point_goals_are_points_and_rope_configurations_are_chains() {
+    fn element_bars_place_each_mark_between_closed_and_the_far_limit() {
         use crisp_env::TaskKind;
-        assert_eq!(xyz(TaskKind::Pick, &[0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
-        assert!(chain(TaskKind::Pick, &[0.1, 0.2, 0.3]).is_none());
-        let rope: Vec<f32> = (0..15).flat_map(|i| [i as f32 * 0.03, 0.1]).collect();
-        let points = chain(TaskKind::Rope, &rope).expect("a chain");
-        assert_eq!(points.len(), 15);
-        assert_eq!(points[14], [14.0 * 0.03, 0.1, 0.01]);
-        let c = xyz(TaskKind::Rope, &rope);
-        assert!((c[0] - 0.21).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "the centroid: {c:?}");
-        // A kitchen-easy state has as many values as a rope configuration; it is the grip point.
-        assert!(chain(TaskKind::KitchenEasy, &rope).is_none());
-        assert_eq!(xyz(TaskKind::KitchenEasy, &rope), [0.0, 0.1, 0.03]);
-        // A kitchen element subgoal sits at the subtask it asks for last.
         let config = TaskKind::Kitchen.kitchen_config().expect("the kitchen");
-        let points = config.element_points(&[-0.75, -0.88]);
-        assert_eq!(xyz(TaskKind::Kitchen, &[-0.75, 0.0]), config.element_points(&[-0.75, 0.0])[0].1, "the microwave");
-        assert_eq!(xyz(TaskKind::Kitchen, &[-0.75, -0.88]), points[1].1, "the burner, after the microwave");
-        assert_eq!(xyz(TaskKind::Kitchen, &[0.0, 0.0]), config.element_points(&[0.0, 0.0])[0].1);
+        let rope: Vec<f32> = (0..15).flat_map(|i| [i as f32 * 0.03, 0.1]).collect();
         // Its element bars: closed at 0, the far limit at 1; a mark of another length is left out.
         let f = element_fractions(&config, &[("s_in", &[0.0, -0.4], colors::START), ("state", &rope, colors::PATH)]);
         assert_eq!(f.len(), 2);

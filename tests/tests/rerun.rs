@@ -54,7 +54,7 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     let mut trainer = Trainer::new(config).expect("valid");
     let dir = tempfile::tempdir().expect("tempdir");
     let run_path = dir.path().join("run.rrd");
-    let mut recorder = crisp_record::RunRecorder::create(&run_path, "test run", trainer.demos().to_vec()).expect("recording");
+    let mut recorder = crisp_record::RunRecorder::create(&run_path, "test run", trainer.config().task.name, trainer.demos().to_vec()).expect("recording");
     let mut history = crisp::history::RunHistory::default();
     while !trainer.finished() {
         let report = trainer.step_epoch().expect("epoch");
@@ -72,12 +72,12 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     let demos = trainer.demos().to_vec();
     let parsed = trainer.parse(&demos, &trainer.config().pip.parser(crisp::method::Parsing::Pip)).expect("parse");
     let pip_path = dir.path().join("pip.rrd");
-    crisp_record::record_pip(&pip_path, &demos, &parsed, "paper").expect("pip recording");
+    crisp_record::record_pip(&pip_path, trainer.config().task.name, &demos, &parsed, "paper").expect("pip recording");
     assert!(rerun(&["rrd", "verify"], &pip_path).contains("verified without error"));
 
     // The workbench's run export: the history it holds, plus the last PIP traces.
     let export_path = dir.path().join("export.rrd");
-    crisp_record::record_history(&export_path, "exported run", &history, &demos, Some(&parsed)).expect("history recording");
+    crisp_record::record_history(&export_path, "exported run", trainer.config().task.name, &history, &demos, Some(&parsed)).expect("history recording");
     assert!(rerun(&["rrd", "verify"], &export_path).contains("verified without error"));
     let stats = rerun(&["rrd", "stats"], &export_path);
     for entity in ["/metrics/test_success", "/curriculum/proposed", "/pip/demo_0/attempts"] {

@@ -511,7 +511,7 @@ fn train(
     let profile = if options.profile { Some(open_log(&out.join("profile.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochProfile::CSV_HEADER))?) } else { None };
     let mut recorder = if options.recording {
         let path = out.join(if start_epoch > 0 { format!("recording-from-{start_epoch}.rrd") } else { "recording.rrd".into() });
-        Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.demos().to_vec())?)
+        Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.config().task.name, trainer.demos().to_vec())?)
     } else {
         None
     };
@@ -735,7 +735,7 @@ fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, var
         }
     }
     if let Some(path) = rrd {
-        crisp_record::record_pip(path, &demos.episodes, &parsed, &pip.variant.to_string())?;
+        crisp_record::record_pip(path, task, &demos.episodes, &parsed, &pip.variant.to_string())?;
         out!("wrote {}", path.display());
     }
     Ok(())

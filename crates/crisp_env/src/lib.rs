@@ -29,5 +29,5 @@ pub mod tabletop;
 mod task;
 
 pub use env::{Env, EnvError, EnvSpec, GoalMetric, MetricElement, Observation, Split, Step, goal_distance};
-pub use scene::{BodyKind, Scene, SceneBody, SceneMarker, SceneShape};
+pub use scene::{BodyKind, Scene, SceneBody, SceneMarker, SceneShape, goal_chain, goal_point};
 pub use task::{TaskKind, UnknownTask};

@@ -1,4 +1,7 @@
-//! A renderer-independent description of a task's bodies, for the workbench and recorders.
+//! A renderer-independent description of a task's bodies, for the workbench and recorders, and
+//! where a task's goal-space vectors sit in it ([`goal_point`], [`goal_chain`]).
+
+use crate::TaskKind;
 
 /// The shape of one body, in its local frame (metres).
 #[derive(Clone, Debug, PartialEq)]
@@ -75,4 +78,73 @@ pub struct Scene {
     pub markers: Vec<SceneMarker>,
     /// World-space bounds `[min, max]` of the workspace, for fitting a camera.
     pub bounds: [[f32; 3]; 2],
+}
+
+/// A goal-space vector of `task` as one world point: the maze's and the table-top tasks' goals
+/// are xyz, a `kitchen-easy` state starts with the grip point; a `kitchen` element goal is drawn
+/// where its subtask is (`kitchen_point`); a rope configuration (xy pairs) at its centroid.
+pub fn goal_point(task: TaskKind, v: &[f32]) -> [f32; 3] {
+    if let Some(point) = kitchen_point(task, v) {
+        return point;
+    }
+    match goal_chain(task, v) {
+        Some(points) => {
+            let n = points.len() as f32;
+            [points.iter().map(|p| p[0]).sum::<f32>() / n, points.iter().map(|p| p[1]).sum::<f32>() / n, 0.01]
+        }
+        None => [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(0.0)),
+    }
+}
+
+/// A `kitchen` element goal (microwave, bottom burner) as the point of the last element it
+/// moves past half way to its goal value (the subtask it asks for last), at that element's
+/// handle bar or lever tip; the first element's when it moves none. `None` for other goals.
+fn kitchen_point(task: TaskKind, v: &[f32]) -> Option<[f32; 3]> {
+    // Built once: a path of a few hundred states is placed every frame.
+    static KITCHEN: std::sync::OnceLock<crate::kitchen::KitchenConfig> = std::sync::OnceLock::new();
+    if task != TaskKind::Kitchen {
+        return None;
+    }
+    let config = KITCHEN.get_or_init(crate::kitchen::KitchenConfig::default);
+    if config.subgoal_space != crate::kitchen::SubgoalSpace::Elements || v.len() != config.goal_dim() {
+        return None;
+    }
+    let points = config.element_points(v);
+    let moved = |k: usize| {
+        let goal = config.task_elements[k].goal[0];
+        goal != 0.0 && config.element_value(v, k) / goal > 0.5
+    };
+    let k = (0..config.task_elements.len()).rev().find(|&k| moved(k)).unwrap_or(0);
+    points.get(k).map(|(_, p)| *p)
+}
+
+/// A rope configuration (xy pairs) as its chain of points; `None` for the other tasks' goals.
+pub fn goal_chain(task: TaskKind, v: &[f32]) -> Option<Vec<[f32; 3]>> {
+    (task == TaskKind::Rope && v.len().is_multiple_of(2)).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_goals_are_points_rope_configurations_chains_and_kitchen_elements_their_parts() {
+        assert_eq!(goal_point(TaskKind::Pick, &[0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
+        assert!(goal_chain(TaskKind::Pick, &[0.1, 0.2, 0.3]).is_none());
+        let rope: Vec<f32> = (0..15).flat_map(|i| [i as f32 * 0.03, 0.1]).collect();
+        let points = goal_chain(TaskKind::Rope, &rope).expect("a chain");
+        assert_eq!(points.len(), 15);
+        assert_eq!(points[14], [14.0 * 0.03, 0.1, 0.01]);
+        let c = goal_point(TaskKind::Rope, &rope);
+        assert!((c[0] - 0.21).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "the centroid: {c:?}");
+        // A kitchen-easy state has as many values as a rope configuration; it is the grip point.
+        assert!(goal_chain(TaskKind::KitchenEasy, &rope).is_none());
+        assert_eq!(goal_point(TaskKind::KitchenEasy, &rope), [0.0, 0.1, 0.03]);
+        // A kitchen element subgoal sits at the subtask it asks for last.
+        let config = TaskKind::Kitchen.kitchen_config().expect("the kitchen");
+        let points = config.element_points(&[-0.75, -0.88]);
+        assert_eq!(goal_point(TaskKind::Kitchen, &[-0.75, 0.0]), config.element_points(&[-0.75, 0.0])[0].1, "the microwave");
+        assert_eq!(goal_point(TaskKind::Kitchen, &[-0.75, -0.88]), points[1].1, "the burner, after the microwave");
+        assert_eq!(goal_point(TaskKind::Kitchen, &[0.0, 0.0]), config.element_points(&[0.0, 0.0])[0].1);
+    }
 }

@@ -23,6 +23,7 @@ pub mod mcap_export;
 
 use crisp::pip::Parsed;
 use crisp::trainer::EpochReport;
+use crisp_env::{TaskKind, goal_point};
 use crisp_expert::Episode;
 
 /// Why a recording could not be written.
@@ -52,13 +53,12 @@ const BLUE: [u8; 4] = [70, 130, 230, 255];
 const ORANGE: [u8; 4] = [240, 160, 40, 255];
 const GREY: [u8; 4] = [150, 150, 150, 255];
 
-fn point(v: &[f32]) -> [f32; 3] {
-    [v.first().copied().unwrap_or(0.0), v.get(1).copied().unwrap_or(0.0), v.get(2).copied().unwrap_or(0.0)]
-}
-
 /// A `.rrd` recording being written.
 pub struct Recording {
     stream: rerun::RecordingStream,
+    /// The task whose goal-space vectors are placed in the scene (`crisp_env::goal_point`, as
+    /// the workbench draws them).
+    task: TaskKind,
     tmp: PathBuf,
     path: PathBuf,
 }
@@ -70,14 +70,14 @@ impl std::fmt::Debug for Recording {
 }
 
 impl Recording {
-    /// Starts a recording that will land at `path`.
-    pub fn create(path: &Path, name: &str) -> Result<Self, RecordError> {
+    /// Starts a recording of `task` that will land at `path`.
+    pub fn create(path: &Path, name: &str, task: TaskKind) -> Result<Self, RecordError> {
         let mut tmp = path.as_os_str().to_owned();
         tmp.push(".tmp");
         let tmp = PathBuf::from(tmp);
         let err = |e: &dyn std::fmt::Display| RecordError::Rerun { path: path.to_path_buf(), problem: e.to_string() };
         let stream = rerun::RecordingStreamBuilder::new("crisp_workbench").recording_name(name).save(&tmp).map_err(|e| err(&e))?;
-        Ok(Self { stream, tmp, path: path.to_path_buf() })
+        Ok(Self { stream, task, tmp, path: path.to_path_buf() })
     }
 
     fn err(&self, e: &dyn std::fmt::Display) -> RecordError {
@@ -98,15 +98,15 @@ impl Recording {
         if value.is_finite() { self.log(&format!("metrics/{name}"), &rerun::Scalars::new([f64::from(value)])) } else { Ok(()) }
     }
 
-    /// Logs 3-D points.
+    /// Logs goal-space vectors as 3-D points, where the workbench draws them.
     pub fn points(&self, entity: &str, points: &[Vec<f32>], color: [u8; 4], radius: f32) -> Result<(), RecordError> {
-        let pts: Vec<[f32; 3]> = points.iter().map(|p| point(p)).collect();
+        let pts: Vec<[f32; 3]> = points.iter().map(|p| goal_point(self.task, p)).collect();
         self.log(entity, &rerun::Points3D::new(pts).with_colors([color]).with_radii([radius]))
     }
 
     /// Logs line strips, each with its own colour.
     pub fn strips(&self, entity: &str, strips: &[(Vec<Vec<f32>>, [u8; 4])]) -> Result<(), RecordError> {
-        let lines: Vec<Vec<[f32; 3]>> = strips.iter().map(|(s, _)| s.iter().map(|p| point(p)).collect()).collect();
+        let lines: Vec<Vec<[f32; 3]>> = strips.iter().map(|(s, _)| s.iter().map(|p| goal_point(self.task, p)).collect()).collect();
         let colors: Vec<[u8; 4]> = strips.iter().map(|(_, c)| *c).collect();
         self.log(entity, &rerun::LineStrips3D::new(lines).with_colors(colors).with_radii([0.003]))
     }
@@ -189,9 +189,9 @@ pub struct RunRecorder {
 }
 
 impl RunRecorder {
-    /// Starts a run recording at `path`; `demos` are the run's demos (for PIP traces).
-    pub fn create(path: &Path, name: &str, demos: Vec<Episode>) -> Result<Self, RecordError> {
-        Ok(Self { recording: Recording::create(path, name)?, demos })
+    /// Starts a run recording of `task` at `path`; `demos` are the run's demos (for PIP traces).
+    pub fn create(path: &Path, name: &str, task: TaskKind, demos: Vec<Episode>) -> Result<Self, RecordError> {
+        Ok(Self { recording: Recording::create(path, name, task)?, demos })
     }
 
     /// Logs one epoch.
@@ -206,9 +206,9 @@ impl RunRecorder {
     }
 }
 
-/// Writes the PIP traces of `parsed` over `demos` as a recording at `path`.
-pub fn record_pip(path: &Path, demos: &[Episode], parsed: &[Parsed], variant: &str) -> Result<(), RecordError> {
-    let rec = Recording::create(path, &format!("PIP ({variant})"))?;
+/// Writes the PIP traces of `parsed` over `demos` of `task` as a recording at `path`.
+pub fn record_pip(path: &Path, task: TaskKind, demos: &[Episode], parsed: &[Parsed], variant: &str) -> Result<(), RecordError> {
+    let rec = Recording::create(path, &format!("PIP ({variant})"), task)?;
     rec.set_epoch(0);
     rec.pip(demos, parsed)?;
     rec.finish()
@@ -216,8 +216,8 @@ pub fn record_pip(path: &Path, demos: &[Episode], parsed: &[Parsed], variant: &s
 
 /// Writes a run's history (metrics and curriculum snapshots, as the workbench holds them) as a
 /// recording at `path`; `last_pip`, when given, is logged at the last epoch.
-pub fn record_history(path: &Path, name: &str, history: &crisp::history::RunHistory, demos: &[Episode], last_pip: Option<&[Parsed]>) -> Result<(), RecordError> {
-    let mut rec = Recording::create(path, name)?;
+pub fn record_history(path: &Path, name: &str, task: TaskKind, history: &crisp::history::RunHistory, demos: &[Episode], last_pip: Option<&[Parsed]>) -> Result<(), RecordError> {
+    let mut rec = Recording::create(path, name, task)?;
     let mut snapshots = history.snapshots.iter().peekable();
     for m in &history.metrics {
         let mut report = EpochReport { metrics: m.clone(), ..EpochReport::default() };
