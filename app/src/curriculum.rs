@@ -182,7 +182,12 @@ impl WorkbenchApp {
                 let metric = self.curriculum.env.as_ref().map_or(crisp_env::GoalMetric::L2, |(_, env)| env.spec().subgoal_metric.clone());
                 let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> =
                     phases.iter().map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i], &metric), d_g_subgoal_distances(&history.snapshots[i], &metric))).collect();
-                let unit = if metric == crisp_env::GoalMetric::L2 { "metres" } else { "subgoal metric (largest scaled element distance)" };
+                let task = self.curriculum.env.as_ref().map(|(t, _)| *t);
+                let unit = match task.map(crisp_env::TaskKind::distance_unit) {
+                    _ if metric == crisp_env::GoalMetric::L2 => "metres",
+                    Some("rad") => "radians (largest element distance)",
+                    _ => "subgoal metric (largest scaled element distance)",
+                };
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);
                 ui.label("Proposed subgoal step (distance from the previous reached state), fraction per bin");
                 Plot::new("proposed-distances").height(h).legend(Legend::default()).x_axis_label(unit).show(ui, |p| {

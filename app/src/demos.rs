@@ -429,10 +429,18 @@ impl WorkbenchApp {
                 ui.add(egui::DragValue::new(&mut self.demos.gen_count).range(1..=500)).labelled_by(l.id);
                 let s = ui.label("seed");
                 ui.add(egui::DragValue::new(&mut self.demos.gen_seed)).labelled_by(s.id);
-                if ui.button("Run expert").on_hover_text("RRT expert demos on the training layouts").clicked() {
+                if ui.button("Run expert").on_hover_text("the task's expert (RRT on the mazes, scripted elsewhere) on the training instances").clicked() {
                     self.demos.generation = Some(Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed));
                 }
             });
+            // Generated demos live only in memory until saved.
+            #[cfg(not(target_arch = "wasm32"))]
+            if let DemoSource::Generated { seed } = self.demos.source
+                && self.demos.set.is_some()
+                && ui.button("Save demos as .npz").on_hover_text("into the export folder (Export menu)").clicked()
+            {
+                self.save_generated_demos(seed);
+            }
         });
         if let Some(job) = &self.demos.generation {
             let max = crisp_expert::max_attempts(job.count);

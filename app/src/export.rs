@@ -122,6 +122,15 @@ impl WorkbenchApp {
         self.report_export(result);
     }
 
+    /// Writes the demos *Run expert* made to `demos-<task>-seed<k>.npz` in the export folder
+    /// (atomically: a temporary file, then renamed).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn save_generated_demos(&mut self, seed: u64) {
+        let Some(set) = self.demos.set.clone() else { return };
+        let result = self.export_path(&format!("demos-{}-seed{seed}", set.task), "npz").and_then(|path| set.save(&path).map(|()| path).map_err(|e| e.to_string()));
+        self.report_export(result);
+    }
+
     #[cfg(not(target_arch = "wasm32"))]
     fn report_export(&mut self, result: Result<std::path::PathBuf, String>) {
         match result {

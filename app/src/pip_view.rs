@@ -200,13 +200,13 @@ pub fn frames(parsed: &Parsed) -> Vec<(usize, usize)> {
 
 /// What an attempt shows at rollout step `step`: still rolling out, or its outcome, and the
 /// colour both the status line and the scene use for it.
-fn outcome(a: &Attempt, step: usize) -> (String, egui::Color32) {
+fn outcome(a: &Attempt, step: usize, unit: &str) -> (String, egui::Color32) {
     if step + 1 < a.path.len() {
         ("rolling out".to_owned(), colors::RUNNING)
     } else if a.reached {
         (format!("REACHED in {} steps", a.steps_used), colors::REACHED)
     } else {
-        (format!("MISSED: closest {:.3} m after {} steps", a.closest_distance, a.steps_used), colors::MISSED)
+        (format!("MISSED: closest {:.3} {unit} after {} steps", a.closest_distance, a.steps_used), colors::MISSED)
     }
 }
 
@@ -597,7 +597,7 @@ impl WorkbenchApp {
         let failed = parsed.trace.failed_attempts().count();
         ui.label(format!("demo {index}: {} states, {} attempts ({failed} missed), {} segments", demo.observations.len(), parsed.trace.attempts.len(), parsed.trace.segments.len()));
         // What the cursor shows.
-        let outcome = attempt.zip(current).map(|(a, (_, step))| outcome(a, step));
+        let outcome = attempt.zip(current).map(|(a, (_, step))| outcome(a, step, task.distance_unit()));
         let (status, color) = match (attempt, current, &outcome) {
             (Some(a), Some((i, step)), Some((what, color))) => (
                 format!(
@@ -663,7 +663,7 @@ impl WorkbenchApp {
         self.pip.sides[k].view = view;
         // The kitchen's element subgoals: where s_in, the candidate and the rollout stand.
         if let (Some(a), Some((_, step))) = (attempt, current) {
-            let c = self::outcome(a, step).1;
+            let c = self::outcome(a, step, "").1;
             let now = a.path.get(step).map_or(&[][..], Vec::as_slice);
             let marks = [("s_in", &demo.achieved_goals[a.from][..], colors::START), ("s_i", &demo.achieved_goals[a.candidate][..], c), ("now", now, colors::RUNNING)];
             scene_view::element_bars(ui, task, &marks);
@@ -679,7 +679,7 @@ impl WorkbenchApp {
                     continue;
                 }
                 let selected = current.is_some_and(|(c, _)| c == i);
-                let text = format!("attempt {:>3}: {:>3} -> {:>3} missed, closest {:.3} m", i + 1, a.from, a.candidate, a.closest_distance);
+                let text = format!("attempt {:>3}: {:>3} -> {:>3} missed, closest {:.3} {}", i + 1, a.from, a.candidate, a.closest_distance, task.distance_unit());
                 if ui.add(egui::Button::selectable(selected, egui::RichText::new(text).monospace().color(colors::MISSED))).clicked() {
                     jump = Some(i);
                 }

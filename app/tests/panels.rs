@@ -228,6 +228,25 @@ fn exports_write_rrd_and_mcap_files() {
 }
 
 #[test]
+fn demos_the_expert_made_are_saved_as_an_npz_file_that_reads_back_the_same() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let state = AppState { task: crisp_env::TaskKind::PickEasy, work_dir: dir.path().to_path_buf(), ..AppState::default() };
+    let mut h = harness_with(state);
+    step_until(&mut h, Duration::from_mins(1), "the bundled demos", |app| !app.loading_demos());
+    assert!(h.query_by_label("Save demos as .npz").is_none(), "bundled demos have their file");
+    h.get_by_label("Run expert").click();
+    h.run_ok();
+    step_until(&mut h, Duration::from_mins(3), "the expert's demos", |app| !app.generating());
+    h.run_ok();
+    h.get_by_label("Save demos as .npz").click();
+    h.run_ok();
+    let path = dir.path().join("demos-pick-easy-seed0.npz");
+    let saved = crisp_expert::DemoSet::load(&path, Some(crisp_env::TaskKind::PickEasy.make().spec())).expect("a valid demo file");
+    assert_eq!(Some(&saved), h.state().demos());
+    assert!(h.state().last_notice().is_some_and(|t| t.starts_with("wrote ")));
+}
+
+#[test]
 fn a_saved_policy_file_of_another_task_is_dropped_at_start_with_a_message() {
     // The bundled primitive is maze-easy's (124-D); the faithful maze's observation is 126-D.
     let path = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/primitives/maze-easy-crisp-irl.safetensors"));

@@ -146,6 +146,17 @@ impl TaskKind {
         Some(if self.is_easy() { TabletopConfig::easy(task) } else { TabletopConfig::new(task) })
     }
 
+    /// The unit of the task's goal and subgoal distances, for display: metres, but radians on
+    /// the kitchen (its element goals are joint angles); `kitchen-easy`'s subgoal metric scales
+    /// a grip distance in beside the angles, so it has none (its threshold is 0.3).
+    pub fn distance_unit(self) -> &'static str {
+        match self {
+            TaskKind::Kitchen => "rad",
+            TaskKind::KitchenEasy => "",
+            _ => "m",
+        }
+    }
+
     /// The table-top task this is, if it is one (faithful or easy).
     pub fn tabletop(self) -> Option<TabletopTask> {
         match self.paper_task() {
