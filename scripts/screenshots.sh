@@ -24,7 +24,8 @@ shot curriculum --tab curriculum
 # The table-top tasks: a pick demo from the front, PIP on a hollow demo with the scripted expert.
 shot scene-pick --task pick --tab scene --demo 3
 shot pip-hollow --task hollow --tab pip --demo 1 --pip-steps 20
-# The rope: PIP with the poke expert (s_in green, the candidate's configuration, goal in red).
+# The anchored rope: PIP with the poke expert (s_in green, the candidate's configuration laid out
+# from its hinge angles, goal in red).
 shot pip-rope --task rope --tab pip --demo 2 --pip-steps 2 --shot-delay 8
 # The kitchen from the front: a demo's grip-point path, and PIP with the scripted expert under
 # both rules, its element bars beside the scene.

@@ -183,9 +183,11 @@ impl WorkbenchApp {
                 let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> =
                     phases.iter().map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i], &metric), d_g_subgoal_distances(&history.snapshots[i], &metric))).collect();
                 let task = self.curriculum.env.as_ref().map(|(t, _)| *t);
+                let l2 = metric == crisp_env::GoalMetric::L2;
                 let unit = match task.map(crisp_env::TaskKind::distance_unit) {
-                    _ if metric == crisp_env::GoalMetric::L2 => "metres",
+                    Some("rad") if l2 => "radians (L2 over the hinge angles)",
                     Some("rad") => "radians (largest element distance)",
+                    _ if l2 => "metres",
                     _ => "subgoal metric (largest scaled element distance)",
                 };
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);

@@ -45,5 +45,6 @@ pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8])
         TaskKind::BinEasy => ("bundled bin-easy.npz", include_bytes!("../../../assets/demos/bin-easy.npz")),
         TaskKind::HollowEasy => ("bundled hollow-easy.npz", include_bytes!("../../../assets/demos/hollow-easy.npz")),
         TaskKind::KitchenEasy => ("bundled kitchen-easy.npz", include_bytes!("../../../assets/demos/kitchen-easy.npz")),
+        TaskKind::RopeFree => ("bundled rope-free.npz", include_bytes!("../../../assets/demos/rope-free.npz")),
     }
 }

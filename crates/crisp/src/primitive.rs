@@ -230,8 +230,8 @@ pub fn reference(task: TaskKind) -> (std::sync::Arc<dyn Primitive + Send + Sync>
             let expert = crisp_expert::tabletop::TabletopExpert::new(config, expert);
             (std::sync::Arc::new(expert), "scripted expert (pursues the subgoal)")
         }
-        (TaskKind::Rope, None) => {
-            let rope = crisp_env::rope::RopeConfig::default();
+        (TaskKind::Rope | TaskKind::RopeFree, None) => {
+            let rope = task.rope_config().unwrap_or_default();
             let expert = crisp_expert::rope::RopeExpertConfig::default();
             let poke = move |observation: &[f32], subgoal: &[f32]| crisp_expert::rope::poke(&rope, &expert, observation, subgoal).to_action(&rope);
             (std::sync::Arc::new(poke), "poke expert (farthest cylinder toward the subgoal)")

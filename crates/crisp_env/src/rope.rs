@@ -1,5 +1,13 @@
 //! Rope manipulation (appendix "Rope Manipulation Environment").
 //!
+//! Two variants ([`RopeConfig::anchor`]): **`rope`**, as the authors' code builds it, with the
+//! first cylinder fixed at an anchor, every hinge limited to +-0.176 rad, goals and subgoals
+//! encoded as the 14 hinge angles from the anchor outward, and pokes (the expert's and those
+//! that make goals) on cylinders 4-14 ([`RopeConfig::anchored`]); and **`rope-free`**, the free
+//! chain described below, kept as it was first built ([`RopeConfig::default`]). On the anchored
+//! rope the observation is the 30 positions then the 15 cylinders' headings (45 values), so a
+//! state is rebuilt exactly, and every instance starts straight from the anchor.
+//!
 //! Fifteen upright cylinders lie on a table, each linked to the next by a hinge about z at the
 //! midpoint between their centres, so the chain bends freely in the plane and friction with the
 //! table makes a poke move part of the rope while the rest follows.
@@ -69,6 +77,23 @@ pub struct RopeConfig {
     pub low_level_horizon: usize,
     /// See `low_level_horizon`.
     pub high_level_horizon: usize,
+    /// Where the first cylinder is fixed, on the anchored rope (the authors'); `None`: the whole
+    /// chain is free (`rope-free`).
+    pub anchor: Option<Anchor>,
+    /// Every hinge's limit (rad) on the anchored rope (0.176, the authors' code); `None`: free.
+    pub joint_limit: Option<f32>,
+    /// The first cylinder pokes push, the expert's and those that make goals (4 on the anchored
+    /// rope: the authors' expert acts on cylinders 4-14; 0 on the free one).
+    pub poke_from: usize,
+}
+
+/// Where the anchored rope's first cylinder is fixed.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Anchor {
+    /// Its centre (xy, m).
+    pub position: [f32; 2],
+    /// Its heading (rad from +x): the straight rope runs this way.
+    pub heading: f32,
 }
 
 impl Default for RopeConfig {
@@ -92,17 +117,99 @@ impl Default for RopeConfig {
             goal_min_distance: 0.45,
             low_level_horizon: 5,
             high_level_horizon: 5,
+            anchor: None,
+            joint_limit: None,
+            poke_from: 0,
         }
     }
 }
 
 impl RopeConfig {
-    /// Where a poke from `start` along `angle` really begins with the rope at `xy` (30 values):
+    /// The anchored rope (`rope`): the first cylinder fixed at (-0.21, 0) heading +x (ours: the
+    /// straight rope then lies centred on the table), hinges limited to +-0.176 rad and pokes on
+    /// cylinders 4-14 (the authors' code). Success within 0.2 (L2 over the 14 hinge angles, in
+    /// radians, about 3 degrees per hinge; ours: at 0.15 the poke expert, which works in
+    /// positions, stalled just outside it on 7 of the first 40 instances), goals at least 0.45
+    /// away (as on the free rope; the most 14 hinges at their limits allow is 0.66), made by
+    /// pokes across the rope (measured: the expert then solves 60 of the first 60).
+    pub fn anchored() -> Self {
+        Self {
+            anchor: Some(Anchor { position: [-0.21, 0.0], heading: 0.0 }),
+            joint_limit: Some(0.176),
+            poke_from: 4,
+            distance_threshold: 0.2,
+            goal_min_distance: 0.45,
+            ..Self::default()
+        }
+    }
+
+    /// The task name of this configuration.
+    pub fn name(&self) -> &'static str {
+        if self.anchor.is_some() { "rope" } else { "rope-free" }
+    }
+
+    /// Length of the observation: the positions, and on the anchored rope the headings.
+    pub fn obs_dim(&self) -> usize {
+        if self.anchor.is_some() { 3 * self.links } else { 2 * self.links }
+    }
+
+    /// Length of a goal: the hinge angles on the anchored rope, the positions on the free one.
+    pub fn goal_dim(&self) -> usize {
+        if self.anchor.is_some() { self.links - 1 } else { 2 * self.links }
+    }
+
+    /// The achieved goal of an observation: on the anchored rope each hinge's angle (the next
+    /// cylinder's heading less this one's, wrapped to `(-pi, pi]`), from the anchor outward; on
+    /// the free rope the positions themselves.
+    pub fn achieved_goal(&self, observation: &[f32]) -> Vec<f32> {
+        if self.anchor.is_none() {
+            return observation.to_vec();
+        }
+        let h = &observation[2 * self.links..];
+        h.windows(2).map(|w| wrap(w[1] - w[0])).collect()
+    }
+
+    /// The cylinders' centres (xy) and headings of the anchored rope with hinge angles `angles`:
+    /// each centre is the last one plus half a spacing along each of the two headings (the hinge
+    /// sits halfway). `None` on the free rope.
+    pub fn chain_of_angles(&self, angles: &[f32]) -> Option<(Vec<[f32; 2]>, Vec<f32>)> {
+        let anchor = self.anchor?;
+        let mut at = anchor.position;
+        let mut heading = anchor.heading;
+        let (mut points, mut headings) = (vec![at], vec![heading]);
+        for &q in angles.iter().take(self.links - 1) {
+            let next = heading + q;
+            let half = 0.5 * self.spacing;
+            at = [at[0] + half * (heading.cos() + next.cos()), at[1] + half * (heading.sin() + next.sin())];
+            heading = next;
+            points.push(at);
+            headings.push(heading);
+        }
+        Some((points, headings))
+    }
+
+    /// The anchored rope's observation for hinge angles `angles` (positions, then headings).
+    pub fn state_of_angles(&self, angles: &[f32]) -> Option<Vec<f32>> {
+        let (points, headings) = self.chain_of_angles(angles)?;
+        Some(points.into_iter().flatten().chain(headings).collect())
+    }
+}
+
+/// An angle wrapped to `(-pi, pi]`.
+fn wrap(a: f32) -> f32 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI { w + 2.0 * PI } else { w }
+}
+
+impl RopeConfig {
+    /// Where a poke from `start` along `angle` really begins with the rope at `xy` (its
+    /// observation; the first 30 values are the positions):
     /// `start` itself when the pusher fits there, else the first free spot behind it along
     /// `-angle` (2 mm steps, up to 5 cm); `None` when there is none (the poke does nothing).
     pub fn free_start(&self, xy: &[f32], start: [f32; 2], angle: f32) -> Option<[f32; 2]> {
         let clear = self.link_radius + self.pusher_radius + 0.001;
-        let blocked = |p: [f32; 2]| xy.chunks(2).any(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < clear);
+        // The positions only (an anchored rope's observation goes on with the headings).
+        let blocked = |p: [f32; 2]| xy.chunks(2).take(self.links).any(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < clear);
         let (s, c) = angle.sin_cos();
         (0..=25).map(|k| [start[0] - 0.002 * k as f32 * c, start[1] - 0.002 * k as f32 * s]).find(|&p| !blocked(p))
     }
@@ -167,17 +274,24 @@ impl RopeEnv {
     pub fn with_config(config: RopeConfig) -> Self {
         let n = 2 * config.links;
         let bound = config.reach + config.links as f32 * config.spacing;
+        let (mut obs_low, mut obs_high) = (vec![-bound; n], vec![bound; n]);
+        obs_low.resize(config.obs_dim(), -PI);
+        obs_high.resize(config.obs_dim(), PI);
+        let (goal_low, goal_high) = match config.joint_limit.filter(|_| config.anchor.is_some()) {
+            Some(l) => (vec![-l; config.goal_dim()], vec![l; config.goal_dim()]),
+            None => (vec![-bound; config.goal_dim()], vec![bound; config.goal_dim()]),
+        };
         let spec = EnvSpec {
-            name: "rope",
-            obs_dim: n,
-            goal_dim: n,
+            name: config.name(),
+            obs_dim: config.obs_dim(),
+            goal_dim: config.goal_dim(),
             action_dim: 3,
             action_low: vec![-1.0; 3],
             action_high: vec![1.0; 3],
-            obs_low: vec![-bound; n],
-            obs_high: vec![bound; n],
-            goal_low: vec![-bound; n],
-            goal_high: vec![bound; n],
+            obs_low,
+            obs_high,
+            goal_low,
+            goal_high,
             distance_threshold: config.distance_threshold,
             goal_metric: crate::GoalMetric::L2,
             subgoal_metric: crate::GoalMetric::L2,
@@ -187,7 +301,8 @@ impl RopeEnv {
             grid_dims: 0..0,
             subgoal_snap: None,
         };
-        let mut env = Self { world: PhysicsWorld::new(), links: Vec::new(), pusher: RigidBodyHandle::invalid(), goal: vec![0.0; n], steps: 0, spec, config };
+        let goal = vec![0.0; config.goal_dim()];
+        let mut env = Self { world: PhysicsWorld::new(), links: Vec::new(), pusher: RigidBodyHandle::invalid(), goal, steps: 0, spec, config };
         env.reset(0);
         env
     }
@@ -220,30 +335,56 @@ impl RopeEnv {
             .collect()
     }
 
-    /// The start configuration and goal of instance `seed`.
+    /// The headings of the cylinders (rad), in chain order.
+    pub fn headings(&self) -> Vec<f32> {
+        self.links
+            .iter()
+            .map(|&h| {
+                let q = self.world.bodies[h].rotation();
+                2.0 * q.z.atan2(q.w)
+            })
+            .collect()
+    }
+
+    /// The start configuration (an observation) and goal of instance `seed`. The free rope
+    /// starts straight at a random spot and heading; the anchored one straight from its anchor.
     pub fn instance(&mut self, seed: u64) -> (Vec<f32>, Vec<f32>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(u64::from_le_bytes(*b"ropegoal"));
-        let center = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
-        let start = self.straight(center, rng.random_range(-PI..PI));
+        let start = if let Some(straight) = self.config.state_of_angles(&vec![0.0; self.config.links - 1]) {
+            straight
+        } else {
+            let center = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            self.straight(center, rng.random_range(-PI..PI))
+        };
         self.build(&start);
-        for k in 0..3 * self.config.goal_pokes {
-            if k >= self.config.goal_pokes && crate::goal_distance(&start, &self.observe_vector()) >= self.config.goal_min_distance {
+        let start_goal = self.config.achieved_goal(&start);
+        // The anchored rope bends only so far (+-0.176 rad per hinge), so its goals may take more
+        // pokes to get far enough, each across the rope.
+        let most = if self.config.anchor.is_some() { 10 } else { 3 } * self.config.goal_pokes;
+        for k in 0..most {
+            if k >= self.config.goal_pokes && crate::goal_distance(&start_goal, &self.config.achieved_goal(&self.observe_vector())) >= self.config.goal_min_distance {
                 break;
             }
-            // A poke that hits: behind a random cylinder, toward a random direction.
-            let p = self.positions()[rng.random_range(0..self.config.links)];
-            let angle = rng.random_range(-PI..PI);
+            // A poke that hits: behind a random cylinder (one the pokes may push), toward a
+            // random direction (on the anchored rope: across it, to either side).
+            let i = rng.random_range(self.config.poke_from.min(self.config.links - 1)..self.config.links);
+            let p = self.positions()[i];
+            let angle = match self.config.anchor {
+                Some(_) => self.headings()[i] + if rng.random_bool(0.5) { 0.5 * PI } else { -0.5 * PI },
+                None => rng.random_range(-PI..PI),
+            };
             let back = self.config.link_radius + self.config.pusher_radius + 0.004;
             let start = [p[0] - back * angle.cos(), p[1] - back * angle.sin()];
             self.poke(Poke { start, angle });
         }
-        let goal = self.observe_vector();
+        let goal = self.config.achieved_goal(&self.observe_vector());
         (start, goal)
     }
 
     fn observe_vector(&self) -> Vec<f32> {
-        self.positions().into_iter().flatten().collect()
+        let xy = self.positions().into_iter().flatten();
+        if self.config.anchor.is_some() { xy.chain(self.headings()).collect() } else { xy.collect() }
     }
 
     /// Rebuilds the world with the chain at `xy` (at rest, each cylinder turned along its
@@ -259,18 +400,22 @@ impl RopeEnv {
         let at = |i: usize| [xy[2 * i], xy[2 * i + 1]];
         let volume = PI * c.link_radius * c.link_radius * 2.0 * c.link_half_height;
         let mut links = Vec::with_capacity(n);
-        for i in 0..n {
+        // The anchored rope's state holds every heading; the free rope's cylinders are turned
+        // along their neighbours.
+        let heading_of = |i: usize| {
+            if c.anchor.is_some() {
+                return xy[2 * n + i];
+            }
             let (a, b) = (at(i.saturating_sub(1)), at((i + 1).min(n - 1)));
-            let heading = (b[1] - a[1]).atan2(b[0] - a[0]);
+            (b[1] - a[1]).atan2(b[0] - a[0])
+        };
+        for i in 0..n {
+            let heading = heading_of(i);
             let p = at(i);
+            let builder = RigidBodyBuilder::dynamic().enabled_rotations(false, false, true);
             // parry's cylinders stand along y: turn the collider to stand along z.
             let (body, _) = world.insert(
-                RigidBodyBuilder::dynamic()
-                    .translation(Vector::new(p[0], p[1], c.link_half_height))
-                    .rotation(Vector::new(0.0, 0.0, heading))
-                    .enabled_rotations(false, false, true)
-                    .linear_damping(c.damping)
-                    .angular_damping(c.damping),
+                builder.translation(Vector::new(p[0], p[1], c.link_half_height)).rotation(Vector::new(0.0, 0.0, heading)).linear_damping(c.damping).angular_damping(c.damping),
                 ColliderBuilder::cylinder(c.link_half_height, c.link_radius)
                     .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
                     .density(c.link_mass / volume)
@@ -278,16 +423,58 @@ impl RopeEnv {
             );
             links.push(body);
         }
+        if let Some(anchor) = c.anchor {
+            // The anchor: a fixed base with no collider at the configured pose, welded to the first cylinder by an
+            // impulse joint. The chain stays a multibody with a free root: rooted at a fixed body
+            // its cylinders have no vertical freedom, and their table contacts turn the state NaN
+            // after one poke.
+            let [ax, ay] = anchor.position;
+            let base = world.insert_body(RigidBodyBuilder::fixed().translation(Vector::new(ax, ay, c.link_half_height)).rotation(Vector::new(0.0, 0.0, anchor.heading)));
+            world.insert_impulse_joint(base, links[0], FixedJointBuilder::new());
+        }
+        let mut hinges = Vec::new();
         for i in 0..n - 1 {
-            // The hinge halfway between two centres, in each body's own frame.
+            // The hinge halfway between two centres, in each body's own frame: on the anchored
+            // rope half a spacing ahead along each cylinder's heading, so that the joint's angle
+            // is the difference of the two headings and its limits apply to it.
             let (p, q) = (at(i), at(i + 1));
             let half = Vector::new(0.5 * (q[0] - p[0]), 0.5 * (q[1] - p[1]), 0.0);
             let r1 = *world.bodies[links[i]].rotation();
             let r2 = *world.bodies[links[i + 1]].rotation();
-            let joint = RevoluteJointBuilder::new(Vector::Z).local_anchor1(r1.inverse() * half).local_anchor2(r2.inverse() * -half);
+            let joint = match (c.anchor, c.joint_limit) {
+                (Some(_), limit) => {
+                    let ahead = Vector::new(0.5 * c.spacing, 0.0, 0.0);
+                    let joint = RevoluteJointBuilder::new(Vector::Z).local_anchor1(ahead).local_anchor2(-ahead);
+                    match limit {
+                        Some(l) => joint.limits([-l, l]),
+                        None => joint,
+                    }
+                }
+                (None, _) => RevoluteJointBuilder::new(Vector::Z).local_anchor1(r1.inverse() * half).local_anchor2(r2.inverse() * -half),
+            };
             // A multibody (reduced-coordinate) chain: it cannot stretch, however hard a poke
             // drags one end; impulse joints let a 15-link chain come apart under a push.
-            world.insert_multibody_joint(links[i], links[i + 1], joint);
+            let handle = world.insert_multibody_joint(links[i], links[i + 1], joint);
+            if c.anchor.is_some() {
+                hinges.extend(handle.map(|h| (h, wrap(heading_of(i + 1) - heading_of(i)))));
+            }
+        }
+        // The anchored rope's hinges start at their angles: a new multibody joint starts at 0,
+        // which would snap the chain straight on the first step.
+        if let Some(&(first, _)) = hinges.first()
+            && let Some(ndofs) = world.multibody_joints.get(first).map(|(m, _)| m.ndofs())
+        {
+            let mut coords = vec![0.0; ndofs];
+            for &(h, q) in &hinges {
+                if let Some(dof) = world.multibody_joints.get(h).and_then(|(m, l)| m.link(l).map(rapier3d::dynamics::MultibodyLink::assembly_id)) {
+                    coords[dof] = q;
+                }
+            }
+            if let Some((multibody, _)) = world.multibody_joints.get_mut(first) {
+                multibody.apply_displacements(&coords);
+                multibody.forward_kinematics(&world.bodies, true);
+                multibody.update_rigid_bodies(&mut world.bodies, false);
+            }
         }
         let pusher = world.insert_body(RigidBodyBuilder::kinematic_position_based().translation(Vector::from_array(PARKED)));
         world.insert_collider(
@@ -357,10 +544,25 @@ impl Env for RopeEnv {
     }
 
     fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
-        let n = self.spec.obs_dim;
-        EnvError::check_vector("observation", observation, n)?;
-        EnvError::check_vector("desired goal", desired_goal, n)?;
+        EnvError::check_vector("observation", observation, self.spec.obs_dim)?;
+        EnvError::check_vector("desired goal", desired_goal, self.spec.goal_dim)?;
         let c = &self.config;
+        if let Some(anchor) = c.anchor {
+            let (x, y, h) = (observation[0], observation[1], observation[2 * c.links]);
+            // The weld is an impulse joint: it holds the first cylinder within a fraction of a
+            // millimetre and a milliradian, not exactly.
+            if (x - anchor.position[0]).hypot(y - anchor.position[1]) > 5e-3 || wrap(h - anchor.heading).abs() > 0.05 {
+                return Err(EnvError::InfeasibleState(format!(
+                    "the first cylinder is fixed at {:?} heading {}; the state has it at [{x}, {y}] heading {h}",
+                    anchor.position, anchor.heading
+                )));
+            }
+            if let Some(limit) = c.joint_limit
+                && let Some((i, q)) = c.achieved_goal(observation).into_iter().enumerate().find(|(_, q)| q.abs() > limit + 0.02)
+            {
+                return Err(EnvError::InfeasibleState(format!("hinge {i} is at {q:.3} rad, beyond its limit of {limit}")));
+            }
+        }
         for i in 0..c.links - 1 {
             let d = (observation[2 * i + 2] - observation[2 * i]).hypot(observation[2 * i + 3] - observation[2 * i + 1]);
             if d > 1.5 * c.spacing || d < 0.5 * c.spacing {
@@ -374,7 +576,7 @@ impl Env for RopeEnv {
 
     fn observe(&self) -> Observation {
         let v = self.observe_vector();
-        Observation { achieved_goal: v.clone(), observation: v, desired_goal: self.goal.clone() }
+        Observation { achieved_goal: self.config.achieved_goal(&v), observation: v, desired_goal: self.goal.clone() }
     }
 
     fn scene(&self) -> Scene {
@@ -396,8 +598,10 @@ impl Env for RopeEnv {
                 rotation: identity,
             });
         }
-        // The goal configuration as markers, one per cylinder.
-        let markers = self.goal.chunks(2).enumerate().map(|(i, g)| SceneMarker { name: format!("goal/{i}"), position: [g[0], g[1], c.link_half_height] }).collect();
+        // The goal configuration as markers, one per cylinder (the anchored rope's from its
+        // hinge angles).
+        let goal: Vec<f32> = c.chain_of_angles(&self.goal).map_or_else(|| self.goal.clone(), |(points, _)| points.into_iter().flatten().collect());
+        let markers = goal.chunks(2).enumerate().map(|(i, g)| SceneMarker { name: format!("goal/{i}"), position: [g[0], g[1], c.link_half_height] }).collect();
         Scene { bodies, markers, bounds: [[-0.4, -0.4, 0.0], [0.4, 0.4, 0.05]] }
     }
 }
@@ -414,6 +618,68 @@ mod tests {
         assert_eq!((obs.observation.len(), obs.desired_goal.len()), (30, 30));
         assert_eq!(env.spec().action_dim, 3);
         assert_eq!(env.spec().max_episode_steps, 25);
+    }
+
+    #[test]
+    fn the_anchored_rope_observes_positions_and_headings_and_its_goals_are_hinge_angles() {
+        let mut env = RopeEnv::with_config(RopeConfig::anchored());
+        let obs = env.reset(3);
+        assert_eq!(env.spec().name, "rope");
+        assert_eq!((obs.observation.len(), obs.achieved_goal.len(), obs.desired_goal.len()), (45, 14, 14));
+        assert_eq!(obs.achieved_goal, vec![0.0; 14], "every instance starts straight from the anchor");
+        assert_eq!(obs.observation[..2], [-0.21, 0.0]);
+        assert!(goal_distance(&obs.achieved_goal, &obs.desired_goal) >= 0.45, "{:?}", obs.desired_goal);
+        assert!(obs.desired_goal.iter().all(|q| q.abs() <= 0.176 + 0.02), "within the hinges' limits: {:?}", obs.desired_goal);
+        assert_eq!(env.spec().goal_low, vec![-0.176; 14]);
+        // The chain laid out from the hinge angles is the chain observed.
+        let (points, headings) = env.config().chain_of_angles(&obs.achieved_goal).expect("anchored");
+        let xy: Vec<f32> = points.into_iter().flatten().collect();
+        assert!(xy.iter().zip(&obs.observation).all(|(a, b)| (a - b).abs() < 1e-4));
+        assert!(headings.iter().zip(&obs.observation[30..]).all(|(a, b)| (a - b).abs() < 1e-4));
+    }
+
+    #[test]
+    fn pokes_bend_the_anchored_rope_within_its_limits_and_leave_the_anchor_in_place() {
+        let mut env = RopeEnv::with_config(RopeConfig::anchored());
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        env.reset(0);
+        for k in 0..200 {
+            if k % 25 == 0 {
+                env.reset(k);
+            }
+            let a: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let obs = env.step(&a).expect("a poke").obs;
+            assert!(obs.observation.iter().all(|v: &f32| v.is_finite()), "poke {k}");
+            assert!((obs.observation[0] + 0.21).abs() < 1e-3 && obs.observation[1].abs() < 1e-3, "poke {k}: the anchor moved to {:?}", &obs.observation[..2]);
+            assert!(obs.achieved_goal.iter().all(|q| q.abs() < 0.176 + 0.03), "poke {k}: a hinge past its limit: {:?}", obs.achieved_goal);
+        }
+    }
+
+    #[test]
+    fn the_anchored_rope_resets_to_any_state_and_goes_on_as_before() {
+        let mut env = RopeEnv::with_config(RopeConfig::anchored());
+        let obs = env.reset(2);
+        env.step(&[0.1, 0.05, 0.5]).expect("poke");
+        let mid = env.observe();
+        let x = env.step(&[0.2, -0.1, -0.3]).expect("poke").obs;
+        let back = env.reset_to_state(&mid.observation, &obs.desired_goal).expect("feasible");
+        assert!(back.observation.iter().zip(&mid.observation).all(|(a, b)| (a - b).abs() < 1e-5));
+        let y = env.step(&[0.2, -0.1, -0.3]).expect("poke").obs;
+        assert!(
+            goal_distance(&x.observation, &y.observation) < 1e-3,
+            "{}\n{:?}\n{:?}\n{:?}",
+            goal_distance(&x.observation, &y.observation),
+            x.observation,
+            y.observation,
+            mid.observation
+        );
+        // A state with the anchor elsewhere, or a hinge bent past its limit, is refused.
+        let mut moved = mid.observation.clone();
+        moved[0] += 0.05;
+        assert!(matches!(env.reset_to_state(&moved, &obs.desired_goal), Err(EnvError::InfeasibleState(m)) if m.contains("fixed")));
+        let bent = env.config().state_of_angles(&[0.4; 14]).expect("anchored");
+        assert!(matches!(env.reset_to_state(&bent, &obs.desired_goal), Err(EnvError::InfeasibleState(m)) if m.contains("limit")));
+        assert!(matches!(env.reset_to_state(&mid.observation, &[0.0; 30]), Err(EnvError::WrongDimension { expected: 14, .. })));
     }
 
     #[test]

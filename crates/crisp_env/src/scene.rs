@@ -118,9 +118,24 @@ fn kitchen_point(task: TaskKind, v: &[f32]) -> Option<[f32; 3]> {
     points.get(k).map(|(_, p)| *p)
 }
 
-/// A rope configuration (xy pairs) as its chain of points; `None` for the other tasks' goals.
+/// A rope configuration as its chain of points: `rope-free`'s xy pairs, or the anchored
+/// `rope`'s hinge angles laid out from its anchor (`RopeConfig::chain_of_angles`); `None` for
+/// the other tasks' goals.
 pub fn goal_chain(task: TaskKind, v: &[f32]) -> Option<Vec<[f32; 3]>> {
-    (task == TaskKind::Rope && v.len().is_multiple_of(2)).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect())
+    static ANCHORED: std::sync::OnceLock<crate::rope::RopeConfig> = std::sync::OnceLock::new();
+    match task {
+        TaskKind::RopeFree => v.len().is_multiple_of(2).then(|| v.chunks(2).map(|p| [p[0], p[1], 0.01]).collect()),
+        TaskKind::Rope => {
+            let rope = ANCHORED.get_or_init(crate::rope::RopeConfig::anchored);
+            // A goal (the hinge angles) or an observation (positions first).
+            if v.len() == rope.goal_dim() {
+                rope.chain_of_angles(v).map(|(points, _)| points.into_iter().map(|p| [p[0], p[1], 0.01]).collect())
+            } else {
+                Some(v.chunks(2).take(rope.links).map(|p| [p[0], p[1], 0.01]).collect())
+            }
+        }
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -132,10 +147,10 @@ mod tests {
         assert_eq!(goal_point(TaskKind::Pick, &[0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
         assert!(goal_chain(TaskKind::Pick, &[0.1, 0.2, 0.3]).is_none());
         let rope: Vec<f32> = (0..15).flat_map(|i| [i as f32 * 0.03, 0.1]).collect();
-        let points = goal_chain(TaskKind::Rope, &rope).expect("a chain");
+        let points = goal_chain(TaskKind::RopeFree, &rope).expect("a chain");
         assert_eq!(points.len(), 15);
         assert_eq!(points[14], [14.0 * 0.03, 0.1, 0.01]);
-        let c = goal_point(TaskKind::Rope, &rope);
+        let c = goal_point(TaskKind::RopeFree, &rope);
         assert!((c[0] - 0.21).abs() < 1e-6 && (c[1] - 0.1).abs() < 1e-6, "the centroid: {c:?}");
         // A kitchen-easy state has as many values as a rope configuration; it is the grip point.
         assert!(goal_chain(TaskKind::KitchenEasy, &rope).is_none());
@@ -146,5 +161,12 @@ mod tests {
         assert_eq!(goal_point(TaskKind::Kitchen, &[-0.75, 0.0]), config.element_points(&[-0.75, 0.0])[0].1, "the microwave");
         assert_eq!(goal_point(TaskKind::Kitchen, &[-0.75, -0.88]), points[1].1, "the burner, after the microwave");
         assert_eq!(goal_point(TaskKind::Kitchen, &[0.0, 0.0]), config.element_points(&[0.0, 0.0])[0].1);
+        // The anchored rope's hinge angles are laid out from its anchor: straight, 15 cylinders
+        // 3 cm apart along +x from (-0.21, 0).
+        let straight = goal_chain(TaskKind::Rope, &[0.0; 14]).expect("a chain");
+        assert_eq!(straight.len(), 15);
+        assert!(straight.iter().enumerate().all(|(i, p)| (p[0] - (-0.21 + 0.03 * i as f32)).abs() < 1e-5 && p[1].abs() < 1e-6), "{straight:?}");
+        let bent = goal_chain(TaskKind::Rope, &[0.1; 14]).expect("a chain");
+        assert!(bent[14][1] > 0.1, "bending every hinge by +0.1 rad curls the rope to +y: {:?}", bent[14]);
     }
 }

@@ -6,11 +6,11 @@ use std::str::FromStr;
 use crate::Env;
 use crate::kitchen::{KitchenConfig, KitchenEnv};
 use crate::maze::{MazeConfig, MazeEnv};
-use crate::rope::RopeEnv;
+use crate::rope::{RopeConfig, RopeEnv};
 use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 
-/// The tasks this crate provides: the paper's six, and the `-easy` variants of the four
-/// gripper tasks and the kitchen.
+/// The tasks this crate provides: the paper's six, the `-easy` variants of the four gripper
+/// tasks and the kitchen, and `rope-free`.
 ///
 /// The paper's names are the faithful tasks: a gripper that tracks its command with lag
 /// ([`crate::motion::Motion::Tracking`]) and experts that are proportional controllers, so
@@ -18,7 +18,9 @@ use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 /// earlier tasks, kept with their demos: the gripper moves exactly `0.05 * a` per step and
 /// the experts go at full speed until they land, so demos fill 7-22 % of the horizon;
 /// `kitchen-easy` also keeps whole 30-D states as its goals and subgoals, where `kitchen` has
-/// the task elements' values ([`crate::kitchen::SubgoalSpace`]).
+/// the task elements' values ([`crate::kitchen::SubgoalSpace`]). `rope` is the authors'
+/// anchored rope with hinge-angle goals; `rope-free`, the free chain first built, keeps its
+/// demos.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TaskKind {
@@ -44,11 +46,13 @@ pub enum TaskKind {
     HollowEasy,
     /// The kitchen with exact motion, a full-speed expert and whole-state subgoals.
     KitchenEasy,
+    /// The rope with no anchor and no joint limits, its goals 30 positions.
+    RopeFree,
 }
 
 impl TaskKind {
     /// All tasks: the paper's six, then the `-easy` variants.
-    pub const ALL: [TaskKind; 11] = [
+    pub const ALL: [TaskKind; 12] = [
         TaskKind::Maze,
         TaskKind::Pick,
         TaskKind::Bin,
@@ -60,6 +64,7 @@ impl TaskKind {
         TaskKind::BinEasy,
         TaskKind::HollowEasy,
         TaskKind::KitchenEasy,
+        TaskKind::RopeFree,
     ];
 
     /// The paper's six tasks.
@@ -79,6 +84,7 @@ impl TaskKind {
             TaskKind::BinEasy => "bin-easy",
             TaskKind::HollowEasy => "hollow-easy",
             TaskKind::KitchenEasy => "kitchen-easy",
+            TaskKind::RopeFree => "rope-free",
         }
     }
 
@@ -92,13 +98,14 @@ impl TaskKind {
             TaskKind::BinEasy => TaskKind::Bin,
             TaskKind::HollowEasy => TaskKind::Hollow,
             TaskKind::KitchenEasy => TaskKind::Kitchen,
+            TaskKind::RopeFree => TaskKind::Rope,
             other => other,
         }
     }
 
-    /// Whether this is an `-easy` variant.
+    /// Whether this is an `-easy` variant (`rope-free` is a variant, not an easy one).
     pub fn is_easy(self) -> bool {
-        self != self.paper_task()
+        self != self.paper_task() && self != TaskKind::RopeFree
     }
 
     /// Whether this is a maze (faithful or easy).
@@ -113,8 +120,18 @@ impl TaskKind {
         }
         match (self, self.maze_config()) {
             (_, Some(config)) => Box::new(MazeEnv::with_config(config)),
-            (TaskKind::Rope, None) => Box::new(RopeEnv::new()),
+            (TaskKind::Rope | TaskKind::RopeFree, None) => Box::new(RopeEnv::with_config(self.rope_config().unwrap_or_default())),
             _ => Box::new(KitchenEnv::with_config(self.kitchen_config().unwrap_or_default())),
+        }
+    }
+
+    /// The rope configuration of a rope variant: [`RopeConfig::anchored`] for `rope`, the free
+    /// chain ([`RopeConfig::default`]) for `rope-free`; `None` for the other tasks.
+    pub fn rope_config(self) -> Option<RopeConfig> {
+        match self {
+            TaskKind::Rope => Some(RopeConfig::anchored()),
+            TaskKind::RopeFree => Some(RopeConfig::default()),
+            _ => None,
         }
     }
 
@@ -147,11 +164,12 @@ impl TaskKind {
     }
 
     /// The unit of the task's goal and subgoal distances, for display: metres, but radians on
-    /// the kitchen (its element goals are joint angles); `kitchen-easy`'s subgoal metric scales
-    /// a grip distance in beside the angles, so it has none (its threshold is 0.3).
+    /// the kitchen and the anchored rope (their goals are joint angles); `kitchen-easy`'s
+    /// subgoal metric scales a grip distance in beside the angles, so it has none (its
+    /// threshold is 0.3).
     pub fn distance_unit(self) -> &'static str {
         match self {
-            TaskKind::Kitchen => "rad",
+            TaskKind::Kitchen | TaskKind::Rope => "rad",
             TaskKind::KitchenEasy => "",
             _ => "m",
         }
@@ -176,7 +194,7 @@ impl fmt::Display for TaskKind {
 
 /// A task name that is not one of [`TaskKind::ALL`].
 #[derive(Debug, thiserror::Error)]
-#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen, maze-easy, pick-easy, bin-easy, hollow-easy, kitchen-easy)")]
+#[error("unknown task {0:?} (known: maze, pick, bin, hollow, rope, kitchen, maze-easy, pick-easy, bin-easy, hollow-easy, kitchen-easy, rope-free)")]
 pub struct UnknownTask(pub String);
 
 impl FromStr for TaskKind {

@@ -107,7 +107,7 @@ pub fn attempt_over(task: TaskKind, seed: u64, k: u64, instances: usize) -> Resu
         let expert = kitchen::KitchenExpertConfig::for_task(env.config());
         return kitchen::demo(&mut env, layout, &expert, &mut rng);
     }
-    rope::demo(&mut crisp_env::rope::RopeEnv::new(), layout, &rope::RopeExpertConfig::default())
+    rope::demo(&mut crisp_env::rope::RopeEnv::with_config(task.rope_config().unwrap_or_default()), layout, &rope::RopeExpertConfig::default())
 }
 
 /// How many attempts [`generate`] makes at most for `count` demos: failed attempts are

@@ -238,7 +238,7 @@ impl TrainConfig {
             TaskKind::Pick | TaskKind::PickEasy => (0.005, 2100, 50, 15),
             TaskKind::Bin | TaskKind::BinEasy => (0.005, 2400, 50, 15),
             TaskKind::Hollow | TaskKind::HollowEasy => (0.005, 3500, 50, 15),
-            TaskKind::Rope => (0.005, 600, 100, 5),
+            TaskKind::Rope | TaskKind::RopeFree => (0.005, 600, 100, 5),
             TaskKind::Kitchen | TaskKind::KitchenEasy => (0.001, 1900, 100, 17),
         };
         // The kitchen's element subgoals take the authors' PIP: their skip of candidates near the

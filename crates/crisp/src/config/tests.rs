@@ -37,7 +37,7 @@ fn version_1_task_names_become_the_easy_variants() {
         ("pick", TaskKind::PickEasy),
         ("bin", TaskKind::BinEasy),
         ("hollow", TaskKind::HollowEasy),
-        ("rope", TaskKind::Rope),
+        ("rope", TaskKind::RopeFree),
         ("kitchen", TaskKind::KitchenEasy),
     ] {
         let c = TrainConfig::from_toml(&format!("task = \"{then}\"\n"), &TrainConfig::default()).expect("a partial v1 file");

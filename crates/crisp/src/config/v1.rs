@@ -292,6 +292,7 @@ fn task_now(name: &str) -> &str {
         "bin" => "bin-easy",
         "hollow" => "hollow-easy",
         "kitchen" => "kitchen-easy",
+        "rope" => "rope-free",
         other => other,
     }
 }
