@@ -3,7 +3,7 @@
 //! of subgoal distances per phase, and the non-stationarity distance over time.
 
 use crisp::history::{Phase, d_g_subgoal_distances, proposed_subgoal_distances};
-use egui_plot::{Bar, BarChart, Legend, Line, Plot, VLine};
+use egui_plot::{Bar, BarChart, Line, Plot, VLine};
 
 use crate::WorkbenchApp;
 use crate::scene_view::{Layer, SceneView, colors, xyz};
@@ -192,20 +192,20 @@ impl WorkbenchApp {
                 };
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);
                 ui.label("Proposed subgoal step (distance from the previous reached state), fraction per bin");
-                Plot::new("proposed-distances").height(h).legend(Legend::default()).x_axis_label(unit).show(ui, |p| {
+                Plot::new("proposed-distances").height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, d, _)) in per_phase.iter().enumerate() {
                         p.bar_chart(histogram(phase.name(), d, max, 12, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("D_g subgoal step (distance between consecutive D_g subgoals)");
-                Plot::new("dg-distances").height(h).legend(Legend::default()).x_axis_label(unit).show(ui, |p| {
+                Plot::new("dg-distances").height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, _, d)) in per_phase.iter().enumerate() {
                         p.bar_chart(histogram(phase.name(), d, max, 12, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("Non-stationarity: mean distance between subgoal and reached state");
                 let current_epoch = snap.epoch as f64;
-                Plot::new("nonstationarity").height(h).include_y(0.0).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
+                Plot::new("nonstationarity").height(h).include_y(0.0).legend(crate::training::legend()).x_axis_label("epoch").show(ui, |p| {
                     p.line(Line::new("non-stationarity", history.nonstationarity_curve()));
                     for (k, &(phase, i)) in phases.iter().enumerate() {
                         p.vline(VLine::new(phase.name(), history.snapshots[i].epoch as f64).color(PHASE_COLORS[k]));

@@ -518,8 +518,14 @@ impl WorkbenchApp {
 }
 
 /// One line per run of a per-epoch metric, with a legend, `height` points tall.
+/// Every plot's legend: its entries in the order they were added (phases initial, mid, final;
+/// runs as started), not alphabetically.
+pub(crate) fn legend() -> Legend {
+    Legend::default().follow_insertion_order(true)
+}
+
 fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], value: impl Fn(&crisp::trainer::EpochMetrics) -> Option<f32>) {
-    plot.height(height).width(ui.available_width()).legend(Legend::default()).x_axis_label("epoch").show(ui, |p| {
+    plot.height(height).width(ui.available_width()).legend(legend()).x_axis_label("epoch").show(ui, |p| {
         for r in runs {
             p.line(Line::new(r.name.clone(), r.history.curve(&value)));
         }
