@@ -502,7 +502,7 @@ impl WorkbenchApp {
         let task = self.task();
         // The demo's path: its achieved goals, or where goals are not places (the kitchen's
         // element values) the grip point, the first three observation values.
-        let elements = task.kitchen_config().is_some_and(|c| c.subgoal_space == crisp_env::kitchen::SubgoalSpace::Elements);
+        let elements = task.element_goals().is_some();
         let selected = self.selected().map(|e| {
             let path = if elements { e.observations.iter().map(|o| [o[0], o[1], o[2]]).collect() } else { e.achieved_goals.iter().map(|g| xyz(task, g)).collect::<Vec<_>>() };
             (e.len(), path)

@@ -635,7 +635,9 @@ impl WorkbenchApp {
         for (n, p) in chosen.iter().enumerate() {
             layers.push(Layer::Label { at: *p, text: format!("g{}", n + 1), color: colors::SUBGOAL });
         }
-        if let (Some(a), Some((_, step)), Some((_, c))) = (attempt, current, outcome) {
+        // The attempt's colour, for its overlays and element bars.
+        let attempt_color = outcome.map(|(_, c)| c);
+        if let (Some(a), Some((_, step)), Some(c)) = (attempt, current, attempt_color) {
             // Rope configurations: s_in, the candidate and where the rollout is, as whole chains.
             let configs = [(&demo.achieved_goals[a.from], colors::START), (&demo.achieved_goals[a.candidate], c)];
             for (config, color) in configs {
@@ -657,13 +659,13 @@ impl WorkbenchApp {
                 layers.push(Layer::Dots { points: vec![tip], color: c, radius: 0.008 });
             }
         }
-        let h = (ui.available_height() - if task.kitchen_config().is_some_and(|c| !c.easy) { 200.0 } else { 150.0 }).max(200.0);
+        // Room below the scene for the element bars, on the kitchen.
+        let h = (ui.available_height() - if task.element_goals().is_some() { 200.0 } else { 150.0 }).max(200.0);
         let mut view = std::mem::take(&mut side.view);
         view.show(ui, egui::vec2(ui.available_width(), h), &scene, &layers);
         self.pip.sides[k].view = view;
         // The kitchen's element subgoals: where s_in, the candidate and the rollout stand.
-        if let (Some(a), Some((_, step))) = (attempt, current) {
-            let c = self::outcome(a, step, "").1;
+        if let (Some(a), Some((_, step)), Some(c)) = (attempt, current, attempt_color) {
             let now = a.path.get(step).map_or(&[][..], Vec::as_slice);
             let marks = [("s_in", &demo.achieved_goals[a.from][..], colors::START), ("s_i", &demo.achieved_goals[a.candidate][..], c), ("now", now, colors::RUNNING)];
             scene_view::element_bars(ui, task, &marks);

@@ -108,7 +108,7 @@ pub type ElementMark<'a> = (&'a str, &'a [f32], Color32);
 pub fn element_fractions(config: &crisp_env::kitchen::KitchenConfig, marks: &[ElementMark]) -> Vec<Vec<Option<f32>>> {
     (0..config.task_elements.len())
         .map(|k| {
-            let far = config.part(config.task_elements[k].indices[0]).map_or(1.0, |p| if p.limits[0] < 0.0 { p.limits[0] } else { p.limits[1] });
+            let far = config.part(config.task_elements[k].indices[0]).map_or(1.0, crisp_env::kitchen::Articulation::open_limit);
             marks.iter().map(|(_, v, _)| (v.len() == config.goal_dim()).then(|| (config.element_value(v, k) / far).clamp(0.0, 1.0))).collect()
         })
         .collect()
@@ -118,8 +118,8 @@ pub fn element_fractions(config: &crisp_env::kitchen::KitchenConfig, marks: &[El
 /// to its far limit, the goal value as a tick, and a marker per row of `marks` (`s_in`, the
 /// candidate subgoal, the rollout), named in a legend above. Nothing for other tasks.
 pub fn element_bars(ui: &mut egui::Ui, task: crisp_env::TaskKind, marks: &[ElementMark]) {
-    let Some(config) = task.kitchen_config().filter(|c| c.subgoal_space == crisp_env::kitchen::SubgoalSpace::Elements) else { return };
-    let fractions = element_fractions(&config, marks);
+    let Some(config) = task.element_goals() else { return };
+    let fractions = element_fractions(config, marks);
     // The legend once, so that marks at the same value do not hide each other's names.
     ui.horizontal(|ui| {
         ui.label(egui::RichText::new("elements, closed to open:").small());
@@ -137,7 +137,7 @@ pub fn element_bars(ui: &mut egui::Ui, task: crisp_env::TaskKind, marks: &[Eleme
             let painter = ui.painter_at(rect);
             painter.rect_filled(rect, 3.0, ui.visuals().extreme_bg_color);
             let x = |f: f32| rect.left() + f * rect.width();
-            let goal = element.goal[0] / config.part(element.indices[0]).map_or(1.0, |p| if p.limits[0] < 0.0 { p.limits[0] } else { p.limits[1] });
+            let goal = element.goal[0] / config.part(element.indices[0]).map_or(1.0, crisp_env::kitchen::Articulation::open_limit);
             painter.line_segment([egui::pos2(x(goal), rect.top()), egui::pos2(x(goal), rect.bottom())], egui::Stroke::new(2.0, colors::GOAL));
             // Later marks smaller, so that one on top of another leaves a ring of it showing.
             for (j, ((_, _, color), f)) in marks.iter().zip(&fractions[k]).enumerate() {

@@ -133,6 +133,11 @@ impl Articulation {
         }
     }
 
+    /// The joint's limit on its open side (closed is 0): the one that is not 0.
+    pub fn open_limit(&self) -> f32 {
+        if self.limits[0] < 0.0 { self.limits[0] } else { self.limits[1] }
+    }
+
     /// A point given in the part's frame, in world coordinates at joint position `q`.
     pub fn point(&self, q: f32, local: [f32; 3]) -> [f32; 3] {
         (self.pose(q) * Vector::from_array(local)).to_array()
@@ -448,10 +453,7 @@ impl KitchenEnv {
                 (obs_low.clone(), obs_high.clone(), std::iter::once(grip).chain(task.iter().cloned()).collect(), None)
             }
         };
-        let transition = match config.motion {
-            Motion::Exact => None,
-            Motion::Tracking(t) => Some(t.transition(config.substep_dt)),
-        };
+        let transition = config.motion.transition(config.substep_dt);
         let spec = EnvSpec {
             name: config.name(),
             obs_dim: OBS_DIM,
@@ -654,12 +656,7 @@ impl Env for KitchenEnv {
         let c = &self.config;
         self.gripper.command_opening(&mut self.world, &c.gripper, 0.5 * (a[3] + 1.0) * c.gripper.max_opening);
         let d = Vector::new(a[0], a[1], a[2]) * c.action_scale;
-        self.gripper_velocity = match self.transition {
-            // The target is `d` from where the step begins; the grip point tracks it.
-            Some(transition) => self.drive.track(&mut self.world, &self.gripper, &c.gripper, &transition, self.gripper_velocity, d, c.substeps, |_| {}),
-            // The grip point moves exactly `d` this step.
-            None => self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {}),
-        };
+        self.gripper_velocity = self.drive.act(&mut self.world, &self.gripper, &c.gripper, self.transition.as_ref(), self.gripper_velocity, d, c.substeps, c.substep_dt);
         self.steps += 1;
         Ok(Step::scored(self, self.observe(), self.steps))
     }

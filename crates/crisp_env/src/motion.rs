@@ -30,6 +30,17 @@ pub enum Motion {
     Tracking(Tracking),
 }
 
+impl Motion {
+    /// One substep of `dt` seconds of the tracking spring; `None` under exact motion. What every
+    /// gripper task keeps to step with.
+    pub fn transition(&self, dt: f32) -> Option<Transition> {
+        match self {
+            Motion::Exact => None,
+            Motion::Tracking(t) => Some(t.transition(dt)),
+        }
+    }
+}
+
 /// The damped spring of [`Motion::Tracking`]. Defaults: the fit to the authors' pick demo (see
 /// the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

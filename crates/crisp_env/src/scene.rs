@@ -100,15 +100,7 @@ pub fn goal_point(task: TaskKind, v: &[f32]) -> [f32; 3] {
 /// moves past half way to its goal value (the subtask it asks for last), at that element's
 /// handle bar or lever tip; the first element's when it moves none. `None` for other goals.
 fn kitchen_point(task: TaskKind, v: &[f32]) -> Option<[f32; 3]> {
-    // Built once: a path of a few hundred states is placed every frame.
-    static KITCHEN: std::sync::OnceLock<crate::kitchen::KitchenConfig> = std::sync::OnceLock::new();
-    if task != TaskKind::Kitchen {
-        return None;
-    }
-    let config = KITCHEN.get_or_init(crate::kitchen::KitchenConfig::default);
-    if config.subgoal_space != crate::kitchen::SubgoalSpace::Elements || v.len() != config.goal_dim() {
-        return None;
-    }
+    let config = task.element_goals().filter(|c| v.len() == c.goal_dim())?;
     let points = config.element_points(v);
     let moved = |k: usize| {
         let goal = config.task_elements[k].goal[0];

@@ -163,6 +163,17 @@ impl TaskKind {
         Some(if self.is_easy() { TabletopConfig::easy(task) } else { TabletopConfig::new(task) })
     }
 
+    /// The kitchen configuration of a task whose goals and subgoals are task-element values
+    /// (`kitchen`, [`crate::kitchen::SubgoalSpace::Elements`]), built once and shared: what the
+    /// viewers read every frame. `None` for every other task.
+    pub fn element_goals(self) -> Option<&'static KitchenConfig> {
+        static KITCHEN: std::sync::OnceLock<Option<KitchenConfig>> = std::sync::OnceLock::new();
+        if self != TaskKind::Kitchen {
+            return None;
+        }
+        KITCHEN.get_or_init(|| TaskKind::Kitchen.kitchen_config().filter(|c| c.subgoal_space == crate::kitchen::SubgoalSpace::Elements)).as_ref()
+    }
+
     /// The unit of the task's goal and subgoal distances, for display: metres, but radians on
     /// the kitchen and the anchored rope (their goals are joint angles); `kitchen-easy`'s
     /// subgoal metric scales a grip distance in beside the angles, so it has none (its

@@ -241,10 +241,7 @@ impl MazeEnv {
             obs_low[i] = -vmax;
             obs_high[i] = vmax;
         }
-        let transition = match config.motion {
-            Motion::Exact => None,
-            Motion::Tracking(t) => Some(t.transition(config.substep_dt)),
-        };
+        let transition = config.motion.transition(config.substep_dt);
         let spec = EnvSpec {
             name: config.name(),
             obs_dim,

@@ -269,20 +269,9 @@ impl Drive {
     }
 
     /// One action: moves the grip point by `d` from velocity `velocity` over `substeps`
-    /// substeps of `dt`, calling `before_substep` before each physics substep (after the
-    /// finger linkage). Returns the grip point's mean velocity over the step.
+    /// substeps of `dt`. Returns the grip point's mean velocity over the step.
     #[allow(clippy::too_many_arguments)]
-    pub fn step(
-        &self,
-        world: &mut PhysicsWorld,
-        gripper: &Gripper,
-        config: &GripperConfig,
-        velocity: Vector,
-        d: Vector,
-        substeps: usize,
-        dt: f32,
-        mut before_substep: impl FnMut(&mut PhysicsWorld),
-    ) -> Vector {
+    pub fn step(&self, world: &mut PhysicsWorld, gripper: &Gripper, config: &GripperConfig, velocity: Vector, d: Vector, substeps: usize, dt: f32) -> Vector {
         let duration = substeps as f32 * dt;
         let mut v0_t = velocity * duration;
         let n = substeps as f32;
@@ -298,17 +287,38 @@ impl Drive {
                 }
             }
             gripper.center(world, config);
-            before_substep(world);
             world.step();
         }
         (gripper.position(world) - before) / duration
     }
 
+    /// One action of `d` under the task's motion: tracked through the spring `transition`
+    /// ([`Drive::track`]) or, with none, exactly `d` ([`Drive::step`]). Returns the grip point's
+    /// velocity to observe.
+    #[allow(clippy::too_many_arguments)]
+    pub fn act(
+        &self,
+        world: &mut PhysicsWorld,
+        gripper: &Gripper,
+        config: &GripperConfig,
+        transition: Option<&crate::motion::Transition>,
+        velocity: Vector,
+        d: Vector,
+        substeps: usize,
+        dt: f32,
+    ) -> Vector {
+        match transition {
+            // The target is `d` from where the step begins; the grip point tracks it.
+            Some(transition) => self.track(world, gripper, config, transition, velocity, d, substeps),
+            // The grip point moves exactly `d` this step.
+            None => self.step(world, gripper, config, velocity, d, substeps, dt),
+        }
+    }
+
     /// One action under tracking motion ([`crate::motion::Motion::Tracking`]): the target is `d`
     /// from where the step begins, and on each of `substeps` substeps the grip point moves as
     /// the spring `transition` says from its velocity, stopped by the scenery and the bounds (a
-    /// stopped axis loses its velocity). Calls `before_substep` before each physics substep
-    /// (after the finger linkage). Returns the grip point's velocity at the step's end.
+    /// stopped axis loses its velocity). Returns the grip point's velocity at the step's end.
     #[allow(clippy::too_many_arguments)]
     pub fn track(
         &self,
@@ -319,7 +329,6 @@ impl Drive {
         velocity: Vector,
         d: Vector,
         substeps: usize,
-        mut before_substep: impl FnMut(&mut PhysicsWorld),
     ) -> Vector {
         let dt = world.integration_parameters.dt;
         let target = gripper.position(world) + d;
@@ -338,7 +347,6 @@ impl Drive {
                 v[axis] = if (moved[axis] - wanted[axis]).abs() > 1e-7 { 0.0 } else { next_v[axis] };
             }
             gripper.center(world, config);
-            before_substep(world);
             world.step();
         }
         Vector::from_array(v)

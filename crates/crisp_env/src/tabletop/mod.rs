@@ -413,10 +413,7 @@ impl TabletopEnv {
         obs_high[18] = config.gripper.max_opening;
         let goal_low = config.workspace[0].to_vec();
         let goal_high = config.workspace[1].to_vec();
-        let transition = match config.motion {
-            Motion::Exact => None,
-            Motion::Tracking(t) => Some(t.transition(config.substep_dt)),
-        };
+        let transition = config.motion.transition(config.substep_dt);
         let spec = EnvSpec {
             name: config.name(),
             obs_dim: OBS_DIM,
@@ -564,12 +561,8 @@ impl Env for TabletopEnv {
         self.gripper.command_opening(&mut self.world, &self.config.gripper, opening);
         let d = Vector::new(a[0], a[1], a[2]) * self.config.action_scale;
         let c = &self.config;
-        self.gripper_velocity = match self.transition {
-            // The target is `d` from where the step begins; the grip point tracks it.
-            Some(transition) => self.drive.track(&mut self.world, &self.gripper, &c.gripper, &transition, self.gripper_velocity, d, c.substeps, |_| {}),
-            // The grip point moves exactly `d` this step (see [`Drive`]).
-            None => self.drive.step(&mut self.world, &self.gripper, &c.gripper, self.gripper_velocity, d, c.substeps, c.substep_dt, |_| {}),
-        };
+        // Tracked, or exactly `d` this step (see [`Drive`]).
+        self.gripper_velocity = self.drive.act(&mut self.world, &self.gripper, &c.gripper, self.transition.as_ref(), self.gripper_velocity, d, c.substeps, c.substep_dt);
         self.steps += 1;
         Ok(Step::scored(self, self.observe(), self.steps))
     }
