@@ -29,6 +29,16 @@ impl Tab {
     /// All tabs, in the bar's order.
     pub const ALL: [Tab; 4] = [Tab::Scene, Tab::Pip, Tab::Curriculum, Tab::Training];
 
+    /// The tab's name in flags and URL queries (`--tab pip`, `?tab=pip`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Tab::Scene => "scene",
+            Tab::Pip => "pip",
+            Tab::Curriculum => "curriculum",
+            Tab::Training => "training",
+        }
+    }
+
     /// The tab's label (tests find tabs by it).
     pub fn label(self) -> &'static str {
         match self {
@@ -37,6 +47,14 @@ impl Tab {
             Tab::Curriculum => "Curriculum",
             Tab::Training => "Training",
         }
+    }
+}
+
+impl std::str::FromStr for Tab {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Tab::ALL.into_iter().find(|t| t.name() == s).ok_or_else(|| format!("tab: unknown tab `{s}` (known: {})", Tab::ALL.map(Tab::name).join(", ")))
     }
 }
 
@@ -89,6 +107,10 @@ impl AppState {
     }
 }
 
+/// Frames at start left out of the longest frame: they lay out fonts, upload textures and
+/// build the first scene.
+pub const WARM_UP_FRAMES: u64 = 10;
+
 /// The workbench.
 pub struct WorkbenchApp {
     pub(crate) state: AppState,
@@ -111,6 +133,10 @@ pub struct WorkbenchApp {
     pub(crate) autoshot: Option<(std::path::PathBuf, web_time::Instant, bool)>,
     /// Show frame times in the status bar (image snapshots turn it off: it changes each run).
     pub(crate) show_frame_time: bool,
+    /// Frames drawn since start.
+    pub(crate) frames_seen: u64,
+    /// The longest frame's CPU time after the first [`WARM_UP_FRAMES`], ms.
+    pub(crate) longest_frame_ms: f32,
     screenshot_run: bool,
 }
 
@@ -137,6 +163,8 @@ impl WorkbenchApp {
             screenshot: crate::export::ScreenshotSlot::default(),
             autoshot: None,
             show_frame_time: true,
+            frames_seen: 0,
+            longest_frame_ms: 0.0,
             screenshot_run: false,
             state,
         };
@@ -281,6 +309,15 @@ impl eframe::App for WorkbenchApp {
             Tab::Training => self.training_ui(ui),
         });
         self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, false);
+        self.frames_seen += 1;
+        if self.frames_seen > WARM_UP_FRAMES {
+            self.longest_frame_ms = self.longest_frame_ms.max(self.frame_ms.back().copied().unwrap_or(0.0));
+        }
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(&mut *self)
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {

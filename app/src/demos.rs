@@ -96,13 +96,15 @@ fn read_demo_file(path: &std::path::Path, current: TaskKind) -> Result<(TaskKind
 #[derive(Default)]
 pub struct DemosPanel {
     pub(crate) set: Option<Arc<DemoSet>>,
-    source: DemoSource,
+    pub(crate) source: DemoSource,
     error: Option<String>,
     /// Replay success of each episode checked so far (expert actions from the first state;
     /// `None`: the env refused it); the rest are checked a few per frame.
     replays: Vec<Option<bool>>,
     /// The env the replay check steps (the current task's).
     replay_env: Option<Box<dyn crisp_env::Env>>,
+    /// The demo being replayed, a few steps per frame.
+    replaying: Option<crisp_expert::Replayer>,
     /// The Scene tab's last scene and what it showed: (task, layout, demo, frame, demo set).
     #[allow(clippy::type_complexity)]
     scene_cache: Option<((TaskKind, u64, Option<usize>, usize, Option<usize>), Scene)>,
@@ -198,9 +200,11 @@ impl WorkbenchApp {
         let n = demos.episodes.len();
         self.demos.set = Some(Arc::new(demos));
         self.demos.replays.clear();
+        self.demos.replaying = None;
         self.demos.replay_env = Some(self.state.task.make());
-        // Most files check within a second; the rest (a slow task's) goes on frame by frame.
-        self.check_replays(web_time::Duration::from_secs(1));
+        // Natively most files check within a second; the rest (a slow task's) goes on frame by
+        // frame, as all of it does on the web, where no frame may hold the page for long.
+        self.check_replays(web_time::Duration::from_millis(if cfg!(target_arch = "wasm32") { 10 } else { 1000 }));
         self.demos.source = source;
         self.demos.error = None;
         self.select_demo(self.state.selected_demo.filter(|&i| i < n).or(Some(0)).filter(|_| n > 0));
@@ -212,7 +216,14 @@ impl WorkbenchApp {
         let start = web_time::Instant::now();
         let (Some(set), Some(env)) = (self.demos.set.clone(), self.demos.replay_env.as_mut()) else { return };
         while let Some(e) = set.episodes.get(self.demos.replays.len()) {
-            self.demos.replays.push(crisp_expert::replay(env.as_mut(), e).ok().map(|r| r.success));
+            // A few steps at a time, so a slow task's episode never holds a frame for long.
+            match self.demos.replaying.get_or_insert_default().advance(env.as_mut(), e, 4) {
+                Ok(None) => {}
+                done => {
+                    self.demos.replaying = None;
+                    self.demos.replays.push(done.ok().flatten().map(|r| r.success));
+                }
+            }
             if start.elapsed() > budget {
                 return;
             }
@@ -415,6 +426,14 @@ impl WorkbenchApp {
                 });
             }
         }
+        #[cfg(target_arch = "wasm32")]
+        if ui
+            .button("Open file…")
+            .on_hover_text("demos (.npz), a policy (.safetensors) or a run history (.jsonl) from the browser's file picker; dropping one on the page works too")
+            .clicked()
+        {
+            self.demos.drops.pick(ui.ctx());
+        }
         ui.horizontal(|ui| {
             if ui.button("Bundled demos").clicked() {
                 self.state.demo_path = None;
@@ -434,10 +453,9 @@ impl WorkbenchApp {
                 }
             });
             // Generated demos live only in memory until saved.
-            #[cfg(not(target_arch = "wasm32"))]
             if let DemoSource::Generated { seed } = self.demos.source
                 && self.demos.set.is_some()
-                && ui.button("Save demos as .npz").on_hover_text("into the export folder (Export menu)").clicked()
+                && ui.button("Save demos as .npz").on_hover_text(if cfg!(target_arch = "wasm32") { "as a download" } else { "into the export folder (Export menu)" }).clicked()
             {
                 self.save_generated_demos(seed);
             }

@@ -1,10 +1,10 @@
-//! Exports: the selected run or the PIP stepper's trace as a rerun `.rrd` or as MCAP, and the
-//! window as PNG. Native only (the web build has no files); files go to the work directory and
-//! are written to a temporary name, then renamed.
+//! Exports: the selected run or the PIP stepper's trace as a rerun `.rrd` (native) or as MCAP,
+//! the training config as TOML, generated demos as `.npz`, and the window as PNG. Natively files
+//! go to the export folder, written to a temporary name, then renamed; on the web they are
+//! downloads ([`crate::platform::deliver`]).
 
 use std::sync::{Arc, Mutex};
 
-#[cfg(not(target_arch = "wasm32"))]
 use crisp::pip::Parsed;
 
 use crate::WorkbenchApp;
@@ -29,11 +29,8 @@ impl ScreenshotSlot {
 
 impl WorkbenchApp {
     pub(crate) fn export_menu(&mut self, ui: &mut egui::Ui) {
-        if !crate::platform::EXPORTS {
-            ui.label(egui::RichText::new("exports need the desktop app").weak());
-        }
-        #[cfg(not(target_arch = "wasm32"))]
         ui.menu_button("Export", |ui| {
+            #[cfg(not(target_arch = "wasm32"))]
             ui.horizontal(|ui| {
                 let l = ui.label("to folder");
                 let mut dir = self.state.work_dir.display().to_string();
@@ -41,14 +38,18 @@ impl WorkbenchApp {
                     self.state.work_dir = dir.into();
                 }
             });
+            #[cfg(target_arch = "wasm32")]
+            ui.label(egui::RichText::new("exports download through the browser").weak());
             let run = self.export_run_index();
             let run_name = run.map(|i| self.runs.list[i].name.clone());
             ui.add_enabled_ui(run.is_some(), |ui| {
                 let label = run_name.as_deref().unwrap_or("no run");
-                if ui.button(format!("Run {label} as .rrd")).clicked() {
-                    self.export_run(false);
-                    ui.close();
-                }
+                ui.add_enabled_ui(crate::platform::RRD, |ui| {
+                    if ui.button(format!("Run {label} as .rrd")).on_disabled_hover_text(RRD_ON_THE_WEB).clicked() {
+                        self.export_run(false);
+                        ui.close();
+                    }
+                });
                 if ui.button(format!("Run {label} as MCAP")).clicked() {
                     self.export_run(true);
                     ui.close();
@@ -56,85 +57,121 @@ impl WorkbenchApp {
             });
             let has_pip = self.pip.sides[0].parsed.is_some();
             ui.add_enabled_ui(has_pip, |ui| {
-                if ui.button("PIP trace as .rrd").clicked() {
-                    self.export_pip(false);
-                    ui.close();
-                }
+                ui.add_enabled_ui(crate::platform::RRD, |ui| {
+                    if ui.button("PIP trace as .rrd").on_disabled_hover_text(RRD_ON_THE_WEB).clicked() {
+                        self.export_pip(false);
+                        ui.close();
+                    }
+                });
                 if ui.button("PIP trace as MCAP").clicked() {
                     self.export_pip(true);
                     ui.close();
                 }
             });
+            if ui.button("Training config as TOML").clicked() {
+                self.export_config();
+                ui.close();
+            }
             if ui.button("Window as PNG").clicked() {
                 self.screenshot.request(ui.ctx());
                 ui.close();
+            }
+            if !crate::platform::RRD {
+                ui.label(egui::RichText::new(RRD_ON_THE_WEB).weak());
             }
         });
     }
 
     /// The run an export refers to: the one on the curriculum tab, else the newest.
-    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     fn export_run_index(&self) -> Option<usize> {
         let n = self.runs.list.len();
         (n > 0).then(|| if self.curriculum.run < n { self.curriculum.run } else { n - 1 })
     }
 
-    #[cfg(not(target_arch = "wasm32"))]
-    fn export_path(&self, stem: &str, ext: &str) -> Result<std::path::PathBuf, String> {
-        let dir = &self.state.work_dir;
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    /// A file name from `stem` (letters, digits, `-` and `_` kept, the rest `_`) and `ext`.
+    fn export_name(stem: &str, ext: &str) -> String {
         let clean: String = stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
-        Ok(dir.join(format!("{clean}.{ext}")))
+        format!("{clean}.{ext}")
     }
 
-    /// Writes the export run (see the menu) as `.rrd` or MCAP into the work directory.
-    #[cfg(not(target_arch = "wasm32"))]
+    /// Hands an export's bytes to the platform (a file in the export folder natively, a
+    /// download on the web) and reports the outcome in the status bar.
+    fn deliver(&mut self, name: &str, bytes: Result<Vec<u8>, String>) {
+        let result = bytes.and_then(|b| crate::platform::deliver(&self.state.work_dir, name, &b));
+        self.report_export(result);
+    }
+
+    /// Writes the export run (see the menu) as `.rrd` (native) or MCAP.
     pub fn export_run(&mut self, mcap: bool) {
         let Some(i) = self.export_run_index() else { return };
         let run = &self.runs.list[i];
-        let result = self.export_path(&run.name, if mcap { "mcap" } else { "rrd" }).and_then(|path| {
-            let r = if mcap {
-                crisp_record::mcap_export::write_run(&path, &run.config, &run.history)
-            } else {
+        let name = Self::export_name(&run.name, if mcap { "mcap" } else { "rrd" });
+        if mcap {
+            let bytes = crisp_record::mcap_export::run_bytes(&name, &run.config, &run.history).map_err(|e| e.to_string());
+            self.deliver(&name, bytes);
+            return;
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let result = self.export_path(&name).and_then(|path| {
                 crisp_record::record_history(&path, &run.name, run.config.task.name, &run.history, &run.demos, run.last_pip.as_deref())
-            };
-            r.map(|()| path).map_err(|e| e.to_string())
-        });
-        self.report_export(result);
+                    .map(|()| format!("wrote {}", path.display()))
+                    .map_err(|e| e.to_string())
+            });
+            self.report_export(result);
+        }
     }
 
-    /// Writes the stepper's current trace (first side) as `.rrd` or MCAP.
-    #[cfg(not(target_arch = "wasm32"))]
+    /// Writes the stepper's current trace (first side) as `.rrd` (native) or MCAP.
     pub fn export_pip(&mut self, mcap: bool) {
         let (Some(parsed), Some(demos)) = (self.pip.sides[0].parsed.clone(), self.demos.set.clone()) else { return };
         let variant = self.state.pip.variants[0].to_string();
-        let task = self.task();
-        let stem = format!("pip-demo{}-{}", parsed.trace.demo, variant.replace(':', "-"));
-        let result = self.export_path(&stem, if mcap { "mcap" } else { "rrd" }).and_then(|path| {
-            let parsed = [Parsed::clone(&parsed)];
-            let r = if mcap {
-                crisp_record::mcap_export::write_pip(&path, &variant, 0, &demos.episodes, &parsed)
-            } else {
-                crisp_record::record_pip(&path, task, &demos.episodes, &parsed, &variant)
-            };
-            r.map(|()| path).map_err(|e| e.to_string())
-        });
-        self.report_export(result);
+        let name = Self::export_name(&format!("pip-demo{}-{}", parsed.trace.demo, variant.replace(':', "-")), if mcap { "mcap" } else { "rrd" });
+        let parsed = [Parsed::clone(&parsed)];
+        if mcap {
+            let bytes = crisp_record::mcap_export::pip_bytes(&name, &variant, 0, &demos.episodes, &parsed).map_err(|e| e.to_string());
+            self.deliver(&name, bytes);
+            return;
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let task = self.task();
+            let result = self.export_path(&name).and_then(|path| {
+                crisp_record::record_pip(&path, task, &demos.episodes, &parsed, &variant).map(|()| format!("wrote {}", path.display())).map_err(|e| e.to_string())
+            });
+            self.report_export(result);
+        }
     }
 
-    /// Writes the demos *Run expert* made to `demos-<task>-seed<k>.npz` in the export folder
-    /// (atomically: a temporary file, then renamed).
+    /// The Training tab's config as TOML (`crisp train --config` reads it).
+    pub fn export_config(&mut self) {
+        let config = &self.state.train.config;
+        let name = Self::export_name(&format!("train-{}-{}", config.task.name, config.method), "toml");
+        let bytes = config.to_toml().map(String::into_bytes).map_err(|e| e.to_string());
+        self.deliver(&name, bytes);
+    }
+
+    /// The path of export `name` in the export folder, which is made if missing (native:
+    /// the `.rrd` writer takes a path).
     #[cfg(not(target_arch = "wasm32"))]
+    fn export_path(&self, name: &str) -> Result<std::path::PathBuf, String> {
+        let dir = &self.state.work_dir;
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        Ok(dir.join(name))
+    }
+
+    /// Saves the demos *Run expert* made as `demos-<task>-seed<k>.npz` (natively into the
+    /// export folder, atomically: a temporary file, then renamed; on the web as a download).
     pub fn save_generated_demos(&mut self, seed: u64) {
         let Some(set) = self.demos.set.clone() else { return };
-        let result = self.export_path(&format!("demos-{}-seed{seed}", set.task), "npz").and_then(|path| set.save(&path).map(|()| path).map_err(|e| e.to_string()));
-        self.report_export(result);
+        let name = Self::export_name(&format!("demos-{}-seed{seed}", set.task), "npz");
+        let bytes = set.to_npz_bytes().map_err(|e| format!("{name}: {e}"));
+        self.deliver(&name, bytes);
     }
 
-    #[cfg(not(target_arch = "wasm32"))]
-    fn report_export(&mut self, result: Result<std::path::PathBuf, String>) {
+    fn report_export(&mut self, result: Result<String, String>) {
         match result {
-            Ok(path) => self.notify(format!("wrote {}", path.display()), false),
+            Ok(done) => self.notify(done, false),
             Err(e) => self.notify(format!("export failed: {e}"), true),
         }
     }
@@ -155,36 +192,35 @@ impl WorkbenchApp {
                 ctx.request_repaint_after(web_time::Duration::from_millis(50));
             }
         }
-        // Taken either way, so a shot the web cannot save does not linger.
-        #[cfg_attr(target_arch = "wasm32", allow(unused_variables))]
         let image = self.screenshot.0.lock().ok().and_then(|mut s| s.take());
         #[cfg(not(target_arch = "wasm32"))]
         if let Some(image) = &image
             && let Some((path, _, _)) = self.autoshot.take()
         {
-            match save_png(&path, image) {
+            match png_bytes(image).and_then(|b| crisp_expert::write_atomically(&path, &b).map_err(|e| e.to_string())) {
                 Ok(()) => eprintln!("wrote {}", path.display()),
-                Err(e) => eprintln!("screenshot failed: {e}"),
+                Err(e) => eprintln!("screenshot failed: {}: {e}", path.display()),
             }
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }
-        #[cfg(not(target_arch = "wasm32"))]
         if let Some(image) = image {
             let tab = self.state.tab.label().replace(' ', "-").to_lowercase();
-            let result = self.export_path(&format!("view-{tab}"), "png").and_then(|path| save_png(&path, &image).map(|()| path));
-            self.report_export(result);
+            let name = Self::export_name(&format!("view-{tab}"), "png");
+            self.deliver(&name, png_bytes(&image));
         }
     }
 }
 
-/// Writes an egui image as PNG (to a temporary file, then renamed).
-#[cfg(not(target_arch = "wasm32"))]
-pub fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), String> {
+/// Why the web build offers no `.rrd` export.
+const RRD_ON_THE_WEB: &str = ".rrd needs the desktop app: rerun's SDK does not build for the web (MCAP does)";
+
+/// An egui image as the bytes of a PNG file.
+pub fn png_bytes(image: &egui::ColorImage) -> Result<Vec<u8>, String> {
     let [w, h] = image.size;
     let rgba: Vec<u8> = image.pixels.iter().flat_map(egui::Color32::to_array).collect();
     let mut bytes = Vec::new();
     image::write_buffer_with_format(&mut std::io::Cursor::new(&mut bytes), &rgba, w as u32, h as u32, image::ExtendedColorType::Rgba8, image::ImageFormat::Png)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    crisp_expert::write_atomically(path, &bytes).map_err(|e| format!("{}: {e}", path.display()))
+        .map_err(|e| format!("PNG: {e}"))?;
+    Ok(bytes)
 }

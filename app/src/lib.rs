@@ -7,7 +7,11 @@
 //! - [`training`]: the config form, runs on their own threads, live curves.
 //! - [`export`]: `.rrd`, MCAP and PNG exports (native).
 //! - [`platform`]: what differs between desktop and web: [`platform::BackgroundJob`], the one
-//!   way work runs off the UI thread (demo generation, PIP parses, file dialogs).
+//!   way work runs off the UI thread (demo generation, PIP parses, file dialogs), drops and the
+//!   file picker, and how exports reach the user.
+//! - [`launch`]: what a start opens, from the desktop's flags or the page's URL query.
+//! - [`status`]: the state at a glance, which the web page's `crispStatus()` returns as JSON.
+//! - `web` (wasm32 only): the page's entry point, `WebHandle`, over `eframe::WebRunner`.
 //!
 //! It holds no algorithm: parsing, training and recording come from `crisp`, `crisp_expert` and
 //! `crisp_record`; the app only drives them and draws what they report.
@@ -18,12 +22,17 @@ pub mod demos;
 pub mod export;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod file_dialog;
+pub mod launch;
 pub mod pip_view;
 pub mod platform;
 pub mod scene_view;
+pub mod status;
 pub mod training;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
-pub use app::{AppState, Tab, WorkbenchApp};
+pub use app::{AppState, Tab, WARM_UP_FRAMES, WorkbenchApp};
+pub use launch::Launch;
 
 /// The trained primitives bundled with the workbench (`assets/primitives/`, see the README next
 /// to them), so the PIP stepper has a trained primitive on these tasks from the first start: the

@@ -11,7 +11,7 @@ struct Flags {
     #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(crisp_env::TaskKind::ALL.map(crisp_env::TaskKind::name)))]
     task: Option<String>,
     /// Open a tab.
-    #[arg(long, value_parser = ["scene", "pip", "curriculum", "training"])]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(crisp_workbench::Tab::ALL.map(crisp_workbench::Tab::name)))]
     tab: Option<String>,
     /// Select demo N (and its layout).
     #[arg(long, value_name = "N")]
@@ -40,22 +40,18 @@ struct Flags {
 #[cfg(not(target_arch = "wasm32"))]
 fn main() -> anyhow::Result<()> {
     use clap::Parser;
-    use crisp_workbench::{Tab, WorkbenchApp};
+    use crisp_workbench::{Launch, WorkbenchApp};
 
     let flags = Flags::parse();
     // The parsers above accept only known names, so these parse.
     let task = flags.task.as_deref().map(str::parse::<crisp_env::TaskKind>).transpose().map_err(|e| anyhow::anyhow!("--task: {e}"))?;
-    let tab = flags.tab.as_deref().map(|name| match name {
-        "pip" => Tab::Pip,
-        "curriculum" => Tab::Curriculum,
-        "training" => Tab::Training,
-        _ => Tab::Scene,
-    });
+    let tab = flags.tab.as_deref().map(str::parse::<crisp_workbench::Tab>).transpose().map_err(|e| anyhow::anyhow!("--{e}"))?;
     let train = flags.train.iter().map(|m| m.parse::<crisp::config::Method>()).collect::<Result<Vec<_>, _>>().map_err(|e| anyhow::anyhow!("--train: {e}"))?;
     if !flags.shot_delay.is_finite() || flags.shot_delay < 0.0 {
         anyhow::bail!("--shot-delay: seconds are finite and non-negative, got {}", flags.shot_delay);
     }
     let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, .. } = flags;
+    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset };
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("CRISP Workbench"),
@@ -65,28 +61,8 @@ fn main() -> anyhow::Result<()> {
         "CRISP Workbench",
         options,
         Box::new(move |cc| {
-            let mut app = if reset || screenshot.is_some() { WorkbenchApp::with_state(crisp_workbench::AppState::default()) } else { WorkbenchApp::new(cc) };
-            if let Some(t) = task {
-                app.open_task(t);
-            }
-            if let Some(t) = tab {
-                app.open_tab(t);
-            }
-            if demo.is_some() {
-                app.select_demo(demo);
-            }
-            app.queue_pip_steps(pip_steps);
-            if compare {
-                app.set_pip_compare(true);
-            }
-            for method in train {
-                let config = crisp::config::TrainConfig::smoke().with(|w| {
-                    w.method = method;
-                    w.budget.epochs = 200;
-                    w.task.name = app.task();
-                });
-                app.start_run(config).map_err(|e| anyhow::anyhow!("--train {method}: {e}"))?;
-            }
+            let mut app = if launch.reset || screenshot.is_some() { WorkbenchApp::with_state(crisp_workbench::AppState::default()) } else { WorkbenchApp::new(cc) };
+            launch.apply(&mut app).map_err(|e| anyhow::anyhow!("--{e}"))?;
             if let Some(path) = screenshot {
                 app.screenshot_and_quit(path, std::time::Duration::from_secs_f64(delay));
             }
@@ -96,6 +72,7 @@ fn main() -> anyhow::Result<()> {
     .map_err(|e| anyhow::anyhow!("the workbench window failed: {e}"))
 }
 
-// The web build starts from the library (a web entry point is not built yet); the binary is native only.
+// The web build starts from the library (`crisp_workbench::web::WebHandle`, which
+// `web/index.html` calls); the binary is native only.
 #[cfg(target_arch = "wasm32")]
 fn main() {}

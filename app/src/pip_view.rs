@@ -70,6 +70,18 @@ impl PipSide {
     }
 }
 
+impl PipSide {
+    /// Playback position and the parse's length, in frames (rollout steps).
+    pub fn progress(&self) -> (usize, usize) {
+        (self.cursor, self.frames.len())
+    }
+
+    /// The index of the attempt on screen, if a parse is shown.
+    pub fn attempt_shown(&self) -> Option<usize> {
+        self.frames.get(self.cursor).map(|&(a, _)| a)
+    }
+}
+
 /// Runtime state of the stepper.
 pub struct PipPanel {
     primitive: Option<Arc<dyn Primitive + Send + Sync>>,
@@ -138,12 +150,16 @@ impl PipPanel {
     }
 }
 
+/// How long a frame spends on a parse on the web (natively the parse has its own thread).
+const PARSE_SLICE: web_time::Duration = web_time::Duration::from_millis(12);
+
 /// Each side's parse of one demo, or why it failed.
 type ParseResults = Vec<Result<Parsed, String>>;
 
 /// A parse in flight. Natively it runs on a `crisp-pip-parse` thread, so a task whose rollouts
 /// are slow (a rope demo's candidates are up to five pokes each) never stalls a frame; on the web
-/// (no threads) it runs in the frame that first polls it.
+/// (no threads) it goes on attempt by attempt ([`crisp::pip::Parser`]) within each frame's
+/// budget, to the same result.
 struct ParseJob {
     /// The demo being parsed.
     demo: usize,
@@ -153,17 +169,45 @@ struct ParseJob {
 impl ParseJob {
     /// Parses demo `index` with `primitive` once per config, each with a fresh env of `task`.
     fn start(task: TaskKind, primitive: Arc<dyn Primitive + Send + Sync>, demo: crisp_expert::Episode, index: usize, configs: Vec<PipConfig>) -> Self {
-        let work = move || -> ParseResults {
+        let (whole_primitive, whole_demo, whole_configs) = (Arc::clone(&primitive), demo.clone(), configs.clone());
+        let whole = move || -> ParseResults {
             let mut env = task.make();
-            configs.iter().map(|c| crisp::pip::parse(env.as_mut(), primitive.as_ref(), &demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
+            whole_configs.iter().map(|c| crisp::pip::parse(env.as_mut(), whole_primitive.as_ref(), &whole_demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
         };
-        Self { demo: index, job: BackgroundJob::spawn("crisp-pip-parse", work) }
+        // The web's form: one side's parser after the other, a few attempts per frame.
+        let mut env = task.make();
+        let mut results: ParseResults = Vec::new();
+        let mut parser: Option<crisp::pip::Parser> = None;
+        let stepwise = move |budget: web_time::Duration| -> Option<ParseResults> {
+            let start = web_time::Instant::now();
+            while results.len() < configs.len() {
+                let config = &configs[results.len()];
+                let p = parser.get_or_insert_with(|| crisp::pip::Parser::new(&demo, index, config));
+                match p.step(env.as_mut(), primitive.as_ref(), &demo) {
+                    Ok(false) => {}
+                    Ok(true) => {
+                        let done = parser.take().map(crisp::pip::Parser::finish).unwrap_or_default();
+                        // The next side parses in the same env, as the native form does.
+                        results.push(Ok(done));
+                    }
+                    Err(e) => {
+                        parser = None;
+                        results.push(Err(format!("demo {index}: {e}")));
+                    }
+                }
+                if start.elapsed() >= budget {
+                    break;
+                }
+            }
+            (results.len() == configs.len()).then(|| std::mem::take(&mut results))
+        };
+        Self { demo: index, job: BackgroundJob::split("crisp-pip-parse", whole, stepwise) }
     }
 
     /// The results once they are there; a failed job is one error for the demo.
     fn poll(&mut self) -> Option<ParseResults> {
         let demo = self.demo;
-        self.job.poll(web_time::Duration::ZERO).map(|answer| answer.unwrap_or_else(|e| vec![Err(format!("demo {demo}: {e}"))]))
+        self.job.poll(PARSE_SLICE).map(|answer| answer.unwrap_or_else(|e| vec![Err(format!("demo {demo}: {e}"))]))
     }
 }
 

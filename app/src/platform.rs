@@ -1,6 +1,6 @@
 //! What differs between the desktop and the web, in one place: how work runs off the UI
 //! thread ([`BackgroundJob`]), how a dropped file arrives ([`Drops`]), and how a training run is
-//! driven ([`drive_run`]). The panels call these and hold no web-only code of their own; what
+//! driven ([`drive_run`]), and how an export reaches the user ([`deliver`]). The panels call these and hold no web-only code of their own; what
 //! only the desktop has (paths, file dialogs, exports to a folder) they mark as native.
 //!
 //! Natively a job runs on a named thread and the UI polls its answer each frame. The web has no
@@ -163,6 +163,23 @@ impl Drops {
             std::mem::take(&mut *self.inbox.borrow_mut()).into_iter().map(|(p, b)| Dropped::Bytes(p, b)).collect()
         }
     }
+
+    /// Opens the browser's file picker (rfd's web dialog); the chosen file arrives like a
+    /// dropped one, through a later [`Drops::take`]. Web only: natively the panels have a path
+    /// field and a file dialog.
+    #[cfg(target_arch = "wasm32")]
+    pub fn pick(&self, ctx: &egui::Context) {
+        let inbox = std::rc::Rc::clone(&self.inbox);
+        let ctx = ctx.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let dialog = rfd::AsyncFileDialog::new().set_title("Open demos, a policy or a run history").add_filter("workbench files", &["npz", "safetensors", "jsonl"]);
+            if let Some(file) = dialog.pick_file().await {
+                let bytes = file.read().await;
+                inbox.borrow_mut().push((std::path::PathBuf::from(file.file_name()), Ok(bytes)));
+            }
+            ctx.request_repaint();
+        });
+    }
 }
 
 /// Drives a training run for one frame: natively it trains on its own thread and this does
@@ -173,8 +190,26 @@ pub fn drive_run(handle: &mut crisp::run::TrainerHandle) {
     handle.tick(Duration::from_millis(8));
 }
 
-/// Whether exports can be written (to a folder, natively); the web build says it cannot.
-pub const EXPORTS: bool = cfg!(not(target_arch = "wasm32"));
+/// Whether `.rrd` exports exist: rerun's SDK writes them natively and does not build for the web.
+pub const RRD: bool = cfg!(not(target_arch = "wasm32"));
+
+/// Hands an export to the user: natively `bytes` are written to `dir/name` (the folder made if
+/// missing; a temporary file, then renamed); on the web they become a download named `name`.
+/// Returns what the status bar says.
+#[cfg_attr(target_arch = "wasm32", allow(unused_variables))]
+pub fn deliver(dir: &std::path::Path, name: &str, bytes: &[u8]) -> Result<String, String> {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let path = dir.join(name);
+        crisp_expert::write_atomically(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(format!("wrote {}", path.display()))
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        crate::web::download(name, bytes).map(|()| format!("downloaded {name} ({} bytes)", bytes.len()))
+    }
+}
 
 #[cfg(test)]
 mod tests {

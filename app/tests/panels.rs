@@ -462,3 +462,39 @@ fn the_kitchen_opens_in_3d_checks_its_28_demos_and_parses_with_its_expert() {
     assert!(segments.len() >= 3, "the microwave and the knob are separate segments: {segments:?}");
     assert!(segments.windows(2).all(|w| w[0].end == w[1].start), "{segments:?}");
 }
+
+#[test]
+fn a_launch_opens_what_it_names_and_the_status_reports_it() {
+    // What `?task=pick&tab=pip&demo=1&pip_steps=3&train=bc` opens on the web, natively.
+    let (launch, errors) = crisp_workbench::Launch::from_query("?task=pick&tab=pip&demo=1&pip_steps=3&train=bc");
+    assert!(errors.is_empty(), "{errors:?}");
+    let mut h = harness();
+    launch.apply(h.state_mut()).expect("opens");
+    h.run_ok();
+    step_until(&mut h, Duration::from_mins(2), "the parse and its 3 steps", |app| {
+        let s = app.status();
+        !s.pip.parsing && s.pip.frames > 0 && s.pip.frame == 3
+    });
+    let s = h.state().status();
+    assert_eq!((s.task.as_str(), s.tab.as_str(), s.selected_demo), ("pick", "pip", Some(1)));
+    assert_eq!(s.pip.demo, Some(1));
+    assert!(s.pip.attempts > 0 && s.pip.segments > 0, "{:?}", s.pip);
+    assert!(s.demos > 0 && s.demo_source.contains("pick.npz"), "{}", s.demo_source);
+    let run = s.runs.iter().find(|r| r.method == "bc").expect("the bc run");
+    assert_eq!((run.epochs, run.status.as_str()), (crisp_workbench::launch::LAUNCH_EPOCHS, "running"));
+    // The JSON the web page's crispStatus() returns.
+    let json: serde_json::Value = serde_json::from_str(&h.state().status_json()).expect("JSON");
+    assert_eq!(json["pip"]["frame"], 3);
+    assert_eq!(json["runs"].as_array().map(Vec::len), Some(s.runs.len()));
+}
+
+#[test]
+fn the_training_config_exports_as_toml_that_reads_back() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut h = harness_with(AppState { task: crisp_env::TaskKind::Pick, work_dir: dir.path().to_path_buf(), ..AppState::default() });
+    h.state_mut().export_config();
+    let path = dir.path().join(format!("train-pick-{}.toml", h.state().train_config().method));
+    assert_eq!(h.state().last_notice(), Some(format!("wrote {}", path.display()).as_str()));
+    let back = crisp::config::TrainConfig::from_file(&path, &crisp::config::TrainConfig::default()).expect("reads back");
+    assert_eq!(&back, h.state().train_config());
+}

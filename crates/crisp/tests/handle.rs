@@ -94,9 +94,22 @@ fn a_run_finishes_and_writes_its_last_checkpoint() {
 fn an_inline_run_steps_in_ticks() {
     let trainer = Trainer::new(tiny(Method::Flat, 3)).expect("valid");
     let mut h = TrainerHandle::inline("web-like", trainer, RunOptions::default());
+    // A zero budget works one slice of the first epoch (a few env steps, an update): no epoch
+    // yet, and the ticks add up to it.
     h.tick(Duration::ZERO);
-    let first = h.drain();
-    assert_eq!(first.iter().filter(|e| matches!(e, Event::Epoch(_))).count(), 1, "a zero budget still runs one epoch: {first:?}");
+    assert!(h.drain().is_empty(), "one slice is not an epoch");
+    let mut ticks = 1;
+    let first = loop {
+        h.tick(Duration::ZERO);
+        ticks += 1;
+        let events = h.drain();
+        if !events.is_empty() {
+            break events;
+        }
+        assert!(ticks < 10_000, "the first epoch ends");
+    };
+    assert!(ticks > 3, "an epoch takes several slices ({ticks})");
+    assert!(matches!(first.as_slice(), [Event::Epoch(e)] if e.metrics.epoch == 1), "{first:?}");
     h.pause();
     h.tick(Duration::from_secs(1));
     assert!(matches!(h.drain().as_slice(), [Event::Paused]));
@@ -105,6 +118,19 @@ fn an_inline_run_steps_in_ticks() {
     let rest = h.drain();
     assert_eq!(rest.iter().filter(|e| matches!(e, Event::Epoch(_))).count(), 2, "{rest:?}");
     assert!(matches!(rest.last(), Some(Event::Finished { epochs: 3 })), "{rest:?}");
+    assert!(h.ended());
+}
+
+#[test]
+fn a_stop_in_the_middle_of_an_inline_epoch_ends_after_that_epoch() {
+    let trainer = Trainer::new(tiny(Method::CrispIrl, 5)).expect("valid");
+    let mut h = TrainerHandle::inline("web-like", trainer, RunOptions::default());
+    h.tick(Duration::ZERO);
+    h.tick(Duration::ZERO);
+    h.stop();
+    h.tick(Duration::ZERO);
+    let events = h.drain();
+    assert!(matches!(events.as_slice(), [Event::Epoch(e), Event::Stopped { epochs: 1 }] if e.metrics.epoch == 1), "{events:?}");
     assert!(h.ended());
 }
 

@@ -228,15 +228,52 @@ pub struct Replay {
 
 /// Replays `episode` on `env`: resets to its first state and steps its actions.
 pub fn replay(env: &mut dyn Env, episode: &Episode) -> Result<Replay, EnvError> {
-    let first = episode.observations.first().map_or(&[][..], Vec::as_slice);
-    let goal = episode.desired_goals.first().map_or(&[][..], Vec::as_slice);
-    let mut obs = env.reset_to_state(first, goal)?;
-    let mut max_state_error = 0.0f32;
-    for (action, recorded) in episode.actions.iter().zip(&episode.observations[1..]) {
-        obs = env.step(action)?.obs;
-        let err = obs.observation.iter().zip(recorded).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
-        max_state_error = max_state_error.max(err);
+    let mut replayer = Replayer::default();
+    loop {
+        if let Some(done) = replayer.advance(env, episode, usize::MAX)? {
+            return Ok(done);
+        }
     }
-    let final_distance = env.distance_to_goal(&obs.achieved_goal, &obs.desired_goal);
-    Ok(Replay { success: env.is_success(&obs.achieved_goal, &obs.desired_goal), final_distance, max_state_error })
+}
+
+/// A [`replay`] in steps, for a caller that must not wait for a whole episode (the web
+/// workbench checks loaded demos a few steps per frame). Hand it the same env and episode each
+/// time.
+#[derive(Debug, Default)]
+pub struct Replayer {
+    /// The last observation, once reset.
+    obs: Option<crisp_env::Observation>,
+    /// Actions taken.
+    t: usize,
+    max_state_error: f32,
+}
+
+impl Replayer {
+    /// Takes up to `max_steps` of the episode's actions (the first call resets `env` to its
+    /// first state); the replay's outcome once every action is taken.
+    pub fn advance(&mut self, env: &mut dyn Env, episode: &Episode, max_steps: usize) -> Result<Option<Replay>, EnvError> {
+        let mut obs = match self.obs.take() {
+            Some(obs) => obs,
+            None => {
+                let first = episode.observations.first().map_or(&[][..], Vec::as_slice);
+                let goal = episode.desired_goals.first().map_or(&[][..], Vec::as_slice);
+                env.reset_to_state(first, goal)?
+            }
+        };
+        let end = episode.actions.len().min(episode.observations.len().saturating_sub(1));
+        let stop = self.t.saturating_add(max_steps).min(end);
+        while self.t < stop {
+            obs = env.step(&episode.actions[self.t])?.obs;
+            let recorded = &episode.observations[self.t + 1];
+            let err = obs.observation.iter().zip(recorded).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+            self.max_state_error = self.max_state_error.max(err);
+            self.t += 1;
+        }
+        if self.t < end {
+            self.obs = Some(obs);
+            return Ok(None);
+        }
+        let final_distance = env.distance_to_goal(&obs.achieved_goal, &obs.desired_goal);
+        Ok(Some(Replay { success: env.is_success(&obs.achieved_goal, &obs.desired_goal), final_distance, max_state_error: self.max_state_error }))
+    }
 }

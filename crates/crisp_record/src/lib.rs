@@ -13,18 +13,17 @@
 //! [`mcap_export`] writes the same runs and traces as MCAP (JSON channels).
 //!
 //! A recording is written to `<file>.tmp` and renamed when finished, so a crash never leaves a
-//! truncated file under the final name. Native only: the web build has no file sink.
+//! truncated file under the final name. The `.rrd` side is native only (rerun's SDK does not
+//! build for the web); [`mcap_export`] builds everywhere and can write into memory, which is how
+//! the web build offers its exports as downloads.
 
-#![cfg(not(target_arch = "wasm32"))]
-
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 pub mod mcap_export;
-
-use crisp::pip::Parsed;
-use crisp::trainer::EpochReport;
-use crisp_env::{TaskKind, goal_point};
-use crisp_expert::Episode;
+#[cfg(not(target_arch = "wasm32"))]
+mod rrd;
+#[cfg(not(target_arch = "wasm32"))]
+pub use rrd::{Recording, RunRecorder, record_history, record_pip};
 
 /// Why a recording could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -45,190 +44,4 @@ pub enum RecordError {
         /// What went wrong.
         problem: String,
     },
-}
-
-const GREEN: [u8; 4] = [60, 200, 90, 255];
-const RED: [u8; 4] = [230, 70, 60, 255];
-const BLUE: [u8; 4] = [70, 130, 230, 255];
-const ORANGE: [u8; 4] = [240, 160, 40, 255];
-const GREY: [u8; 4] = [150, 150, 150, 255];
-
-/// A `.rrd` recording being written.
-pub struct Recording {
-    stream: rerun::RecordingStream,
-    /// The task whose goal-space vectors are placed in the scene (`crisp_env::goal_point`, as
-    /// the workbench draws them).
-    task: TaskKind,
-    tmp: PathBuf,
-    path: PathBuf,
-}
-
-impl std::fmt::Debug for Recording {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Recording").field("path", &self.path).finish_non_exhaustive()
-    }
-}
-
-impl Recording {
-    /// Starts a recording of `task` that will land at `path`.
-    pub fn create(path: &Path, name: &str, task: TaskKind) -> Result<Self, RecordError> {
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = PathBuf::from(tmp);
-        let err = |e: &dyn std::fmt::Display| RecordError::Rerun { path: path.to_path_buf(), problem: e.to_string() };
-        let stream = rerun::RecordingStreamBuilder::new("crisp_workbench").recording_name(name).save(&tmp).map_err(|e| err(&e))?;
-        Ok(Self { stream, task, tmp, path: path.to_path_buf() })
-    }
-
-    fn err(&self, e: &dyn std::fmt::Display) -> RecordError {
-        RecordError::Rerun { path: self.path.clone(), problem: e.to_string() }
-    }
-
-    fn log(&self, entity: &str, what: &impl rerun::AsComponents) -> Result<(), RecordError> {
-        self.stream.log(entity, what).map_err(|e| self.err(&e))
-    }
-
-    /// Sets the `epoch` timeline.
-    pub fn set_epoch(&self, epoch: usize) {
-        self.stream.set_time_sequence("epoch", epoch as i64);
-    }
-
-    /// Logs a scalar under `metrics/<name>` at the current epoch.
-    pub fn scalar(&self, name: &str, value: f32) -> Result<(), RecordError> {
-        if value.is_finite() { self.log(&format!("metrics/{name}"), &rerun::Scalars::new([f64::from(value)])) } else { Ok(()) }
-    }
-
-    /// Logs goal-space vectors as 3-D points, where the workbench draws them.
-    pub fn points(&self, entity: &str, points: &[Vec<f32>], color: [u8; 4], radius: f32) -> Result<(), RecordError> {
-        let pts: Vec<[f32; 3]> = points.iter().map(|p| goal_point(self.task, p)).collect();
-        self.log(entity, &rerun::Points3D::new(pts).with_colors([color]).with_radii([radius]))
-    }
-
-    /// Logs line strips, each with its own colour.
-    pub fn strips(&self, entity: &str, strips: &[(Vec<Vec<f32>>, [u8; 4])]) -> Result<(), RecordError> {
-        let lines: Vec<Vec<[f32; 3]>> = strips.iter().map(|(s, _)| s.iter().map(|p| goal_point(self.task, p)).collect()).collect();
-        let colors: Vec<[u8; 4]> = strips.iter().map(|(_, c)| *c).collect();
-        self.log(entity, &rerun::LineStrips3D::new(lines).with_colors(colors).with_radii([0.003]))
-    }
-
-    /// Logs one epoch's report: its metrics, and its curriculum snapshot and PIP traces when
-    /// it has them.
-    pub fn log_epoch(&mut self, report: &EpochReport, demos: &[Episode]) -> Result<(), RecordError> {
-        let m = &report.metrics;
-        self.set_epoch(m.epoch);
-        self.scalar("train_success", f32::from(u8::from(m.train_success)))?;
-        for (name, v) in [
-            ("test_success", m.test_success),
-            ("success_ever", m.success_ever),
-            ("success_final", m.success_final),
-            ("nonstationarity", m.nonstationarity),
-            ("subgoal_reach", m.subgoal_reach),
-            ("low/critic", Some(m.low.critic)),
-            ("low/actor", Some(m.low.actor)),
-            ("low/entropy", Some(m.low.entropy)),
-            ("high/critic", m.high.as_ref().map(|h| h.critic)),
-            ("high/actor", m.high.as_ref().map(|h| h.actor)),
-            ("high/entropy", m.high.as_ref().map(|h| h.entropy)),
-            ("disc_low/expert", m.disc_low.as_ref().map(|d| d.expert_mean)),
-            ("disc_low/policy", m.disc_low.as_ref().map(|d| d.policy_mean)),
-            ("disc_high/expert", m.disc_high.as_ref().map(|d| d.expert_mean)),
-            ("disc_high/policy", m.disc_high.as_ref().map(|d| d.policy_mean)),
-            ("pip/segments_per_demo", m.pip.as_ref().map(|p| p.segments_per_demo)),
-            ("pip/mean_subgoal_distance", m.pip.as_ref().map(|p| p.mean_subgoal_distance)),
-            ("pip/failed_fraction", m.pip.as_ref().map(|p| p.failed_fraction)),
-            ("env_steps_per_s", Some(m.env_steps_per_s)),
-            ("updates_per_s", Some(m.updates_per_s)),
-        ] {
-            if let Some(v) = v {
-                self.scalar(name, v)?;
-            }
-        }
-        if let Some(s) = &report.snapshot {
-            let proposed: Vec<Vec<f32>> = s.proposed.iter().flat_map(|(_, p, _)| p.iter().cloned()).collect();
-            let reached: Vec<Vec<f32>> = s.proposed.iter().flat_map(|(_, _, r)| r.iter().cloned()).collect();
-            let d_g: Vec<Vec<f32>> = s.d_g.iter().map(|(_, g)| g.clone()).collect();
-            self.points("curriculum/proposed", &proposed, ORANGE, 0.012)?;
-            self.points("curriculum/reached", &reached, BLUE, 0.008)?;
-            self.points("curriculum/d_g", &d_g, GREEN, 0.008)?;
-        }
-        if let Some(parsed) = &report.pip {
-            self.pip(demos, parsed)?;
-        }
-        Ok(())
-    }
-
-    /// Logs PIP traces at the current time: per demo its path, every attempt and the subgoals.
-    pub fn pip(&self, demos: &[Episode], parsed: &[Parsed]) -> Result<(), RecordError> {
-        for p in parsed {
-            let i = p.trace.demo;
-            let Some(demo) = demos.get(i) else { continue };
-            self.strips(&format!("pip/demo_{i}/demo"), &[(demo.achieved_goals.clone(), GREY)])?;
-            let attempts: Vec<(Vec<Vec<f32>>, [u8; 4])> = p.trace.attempts.iter().map(|a| (a.path.clone(), if a.reached { GREEN } else { RED })).collect();
-            if !attempts.is_empty() {
-                self.strips(&format!("pip/demo_{i}/attempts"), &attempts)?;
-            }
-            let subgoals: Vec<Vec<f32>> = p.trace.segments.iter().map(|s| demo.achieved_goals[s.end].clone()).collect();
-            self.points(&format!("pip/demo_{i}/subgoals"), &subgoals, ORANGE, 0.012)?;
-        }
-        Ok(())
-    }
-
-    /// Flushes and moves the recording to its final name.
-    pub fn finish(self) -> Result<(), RecordError> {
-        self.stream.flush_blocking().map_err(|e| self.err(&e))?;
-        drop(self.stream);
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| RecordError::Rerun { path: self.path.clone(), problem: e.to_string() })
-    }
-}
-
-/// A training run's recording: [`Recording`] plus the demos its PIP traces refer to.
-#[derive(Debug)]
-pub struct RunRecorder {
-    recording: Recording,
-    demos: Vec<Episode>,
-}
-
-impl RunRecorder {
-    /// Starts a run recording of `task` at `path`; `demos` are the run's demos (for PIP traces).
-    pub fn create(path: &Path, name: &str, task: TaskKind, demos: Vec<Episode>) -> Result<Self, RecordError> {
-        Ok(Self { recording: Recording::create(path, name, task)?, demos })
-    }
-
-    /// Logs one epoch.
-    pub fn log_epoch(&mut self, report: &EpochReport) -> Result<(), RecordError> {
-        let Self { recording, demos } = self;
-        recording.log_epoch(report, demos)
-    }
-
-    /// Finishes the file.
-    pub fn finish(self) -> Result<(), RecordError> {
-        self.recording.finish()
-    }
-}
-
-/// Writes the PIP traces of `parsed` over `demos` of `task` as a recording at `path`.
-pub fn record_pip(path: &Path, task: TaskKind, demos: &[Episode], parsed: &[Parsed], variant: &str) -> Result<(), RecordError> {
-    let rec = Recording::create(path, &format!("PIP ({variant})"), task)?;
-    rec.set_epoch(0);
-    rec.pip(demos, parsed)?;
-    rec.finish()
-}
-
-/// Writes a run's history (metrics and curriculum snapshots, as the workbench holds them) as a
-/// recording at `path`; `last_pip`, when given, is logged at the last epoch.
-pub fn record_history(path: &Path, name: &str, task: TaskKind, history: &crisp::history::RunHistory, demos: &[Episode], last_pip: Option<&[Parsed]>) -> Result<(), RecordError> {
-    let mut rec = Recording::create(path, name, task)?;
-    let mut snapshots = history.snapshots.iter().peekable();
-    for m in &history.metrics {
-        let mut report = EpochReport { metrics: m.clone(), ..EpochReport::default() };
-        while let Some(s) = snapshots.next_if(|s| s.epoch <= m.epoch) {
-            report.snapshot = Some(s.clone());
-        }
-        rec.log_epoch(&report, demos)?;
-    }
-    if let (Some(parsed), Some(last)) = (last_pip, history.metrics.last()) {
-        rec.set_epoch(last.epoch);
-        rec.pip(demos, parsed)?;
-    }
-    rec.finish()
 }

@@ -9,10 +9,13 @@
 //!   segments), with the demo's layout and achieved-goal path.
 //!
 //! Log times are the epoch number in seconds (`epoch * 1e9` ns), so a run's timeline reads as
-//! epochs in any MCAP viewer. Files are written to `<file>.tmp` and renamed when complete.
+//! epochs in any MCAP viewer. Files are written to `<file>.tmp` and renamed when complete;
+//! [`run_bytes`] and [`pip_bytes`] build the same file in memory (the web build's downloads).
 
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Seek, Write};
+#[cfg(not(target_arch = "wasm32"))]
+use std::io::BufWriter;
+use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 
 use crisp::history::RunHistory;
@@ -58,54 +61,84 @@ impl<W: Write + Seek> JsonMcap<W> {
         self.writer.write_to_known_channel(&mcap::records::MessageHeader { channel_id, sequence: self.sequence, log_time: t, publish_time: t }, &data)
     }
 
-    fn finish(mut self) -> mcap::McapResult<()> {
+    /// Writes the summary and returns the sink.
+    fn finish(mut self) -> mcap::McapResult<W> {
         self.writer.finish()?;
-        Ok(())
+        Ok(self.writer.into_inner())
     }
 }
 
 /// Writes `build`'s messages to `path` through a temporary file.
+#[cfg(not(target_arch = "wasm32"))]
 fn write_file(path: &Path, build: impl FnOnce(&mut JsonMcap<BufWriter<std::fs::File>>) -> mcap::McapResult<()>) -> Result<(), RecordError> {
     let name = path.file_name().map_or_else(|| "export.mcap".into(), |n| n.to_string_lossy().into_owned());
     let tmp = path.with_file_name(format!(".{name}.tmp"));
     let file = std::fs::File::create(&tmp).map_err(|e| err(&tmp, e))?;
     let mut m = JsonMcap::new(BufWriter::new(file)).map_err(|e| err(path, e))?;
     build(&mut m).map_err(|e| err(path, e))?;
-    m.finish().map_err(|e| err(path, e))?;
+    let file = m.finish().map_err(|e| err(path, e))?.into_inner().map_err(|e| err(path, e.error()))?;
+    drop(file);
     std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+}
+
+/// `build`'s messages as the bytes of an MCAP file named `name` (for errors), in memory: what
+/// the web build offers as a download.
+fn write_bytes(name: &str, build: impl FnOnce(&mut JsonMcap<Cursor<Vec<u8>>>) -> mcap::McapResult<()>) -> Result<Vec<u8>, RecordError> {
+    let path = Path::new(name);
+    let mut m = JsonMcap::new(Cursor::new(Vec::new())).map_err(|e| err(path, e))?;
+    build(&mut m).map_err(|e| err(path, e))?;
+    Ok(m.finish().map_err(|e| err(path, e))?.into_inner())
+}
+
+/// A run's messages: its configuration, metrics and curriculum snapshots.
+fn run_messages<W: Write + Seek>(m: &mut JsonMcap<W>, config: &impl serde::Serialize, history: &RunHistory) -> mcap::McapResult<()> {
+    m.write("/crisp/config", "crisp.TrainConfig", 0, config)?;
+    for metrics in &history.metrics {
+        m.write("/crisp/metrics", "crisp.EpochMetrics", metrics.epoch, metrics)?;
+    }
+    for s in &history.snapshots {
+        m.write("/crisp/curriculum", "crisp.CurriculumSnapshot", s.epoch, s)?;
+    }
+    Ok(())
+}
+
+/// PIP traces' messages, one per parsed demo.
+fn pip_messages<W: Write + Seek>(m: &mut JsonMcap<W>, variant: &str, epoch: usize, demos: &[Episode], parsed: &[Parsed]) -> mcap::McapResult<()> {
+    for p in parsed {
+        let demo = demos.get(p.trace.demo);
+        let msg = serde_json::json!({
+            "variant": variant,
+            "demo": p.trace.demo,
+            "layout": demo.map(|d| d.layout),
+            "demo_path": demo.map(|d| &d.achieved_goals),
+            "trace": &p.trace,
+        });
+        m.write("/crisp/pip", "crisp.PipTrace", epoch, &msg)?;
+    }
+    Ok(())
 }
 
 /// A run: its configuration (any serializable value, usually the `TrainConfig`), metrics and
 /// curriculum snapshots.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn write_run(path: &Path, config: &impl serde::Serialize, history: &RunHistory) -> Result<(), RecordError> {
-    write_file(path, |m| {
-        m.write("/crisp/config", "crisp.TrainConfig", 0, config)?;
-        for metrics in &history.metrics {
-            m.write("/crisp/metrics", "crisp.EpochMetrics", metrics.epoch, metrics)?;
-        }
-        for s in &history.snapshots {
-            m.write("/crisp/curriculum", "crisp.CurriculumSnapshot", s.epoch, s)?;
-        }
-        Ok(())
-    })
+    write_file(path, |m| run_messages(m, config, history))
 }
 
 /// PIP traces of `parsed` over `demos` (at time `epoch`), with the variant's name.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn write_pip(path: &Path, variant: &str, epoch: usize, demos: &[Episode], parsed: &[Parsed]) -> Result<(), RecordError> {
-    write_file(path, |m| {
-        for p in parsed {
-            let demo = demos.get(p.trace.demo);
-            let msg = serde_json::json!({
-                "variant": variant,
-                "demo": p.trace.demo,
-                "layout": demo.map(|d| d.layout),
-                "demo_path": demo.map(|d| &d.achieved_goals),
-                "trace": &p.trace,
-            });
-            m.write("/crisp/pip", "crisp.PipTrace", epoch, &msg)?;
-        }
-        Ok(())
-    })
+    write_file(path, |m| pip_messages(m, variant, epoch, demos, parsed))
+}
+
+/// [`write_run`]'s file as bytes in memory; `name` names it in errors.
+pub fn run_bytes(name: &str, config: &impl serde::Serialize, history: &RunHistory) -> Result<Vec<u8>, RecordError> {
+    write_bytes(name, |m| run_messages(m, config, history))
+}
+
+/// [`write_pip`]'s file as bytes in memory; `name` names it in errors.
+pub fn pip_bytes(name: &str, variant: &str, epoch: usize, demos: &[Episode], parsed: &[Parsed]) -> Result<Vec<u8>, RecordError> {
+    write_bytes(name, |m| pip_messages(m, variant, epoch, demos, parsed))
 }
 
 #[cfg(test)]
@@ -140,6 +173,18 @@ mod tests {
         assert_eq!(topics.iter().filter(|t| *t == "/crisp/curriculum").count(), 1);
         let last = last_metrics.expect("metrics");
         assert!((last["test_success"].as_f64().expect("success") - 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_in_memory_file_is_the_written_file_byte_for_byte() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("run.mcap");
+        let history = RunHistory { metrics: (1..=3).map(|epoch| EpochMetrics { epoch, ..EpochMetrics::default() }).collect(), snapshots: vec![] };
+        let config = serde_json::json!({"method": "bc"});
+        write_run(&path, &config, &history).expect("write");
+        let bytes = run_bytes("run.mcap", &config, &history).expect("bytes");
+        assert_eq!(std::fs::read(&path).expect("read"), bytes);
+        assert_eq!(mcap::MessageStream::new(&bytes).expect("an MCAP file").count(), 4);
     }
 
     #[test]

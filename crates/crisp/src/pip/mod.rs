@@ -222,106 +222,178 @@ pub(crate) fn transition(demo: &Episode, from: usize, to: usize) -> SubgoalTrans
     }
 }
 
-/// Parses one demo (see the module docs for the variants).
-pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index: usize, config: &PipConfig) -> Result<Parsed, EnvError> {
-    check_fits(primitive, env.spec())?;
-    let last = demo.observations.len().saturating_sub(1);
-    let mut out = Parsed { transitions: Vec::new(), trace: PipTrace { demo: index, ..PipTrace::default() } };
-    if last == 0 {
-        return Ok(out);
+/// Where a [`Parser`] is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stage {
+    /// Nothing done yet (the primitive's fit is checked first).
+    Start,
+    /// Trying candidates `i` from `s_in`.
+    Scan,
+    /// Every candidate tried: the segment toward the final state remains.
+    Close,
+    /// Finished.
+    Done,
+}
+
+/// A parse of one demo that advances one primitive attempt at a time ([`Parser::step`]), so a
+/// caller without threads (the web build's PIP stepper and trainer) can spread it over frames.
+/// [`parse`] runs one to its end; both give the same [`Parsed`]. The demo is handed to every
+/// step rather than held, so a parser can live beside the demo it reads.
+#[derive(Clone, Debug)]
+pub struct Parser {
+    config: PipConfig,
+    out: Parsed,
+    /// The demo's last index.
+    last: usize,
+    /// The segment's initial state.
+    s_in: usize,
+    /// Algorithm 1's last reachable candidate (the paper's variant).
+    last_reached: usize,
+    /// The next candidate.
+    i: usize,
+    stage: Stage,
+}
+
+impl Parser {
+    /// A parse of `demo` (number `index` in its set) under `config`, nothing done yet.
+    pub fn new(demo: &Episode, index: usize, config: &PipConfig) -> Self {
+        let last = demo.observations.len().saturating_sub(1);
+        let out = Parsed { transitions: Vec::new(), trace: PipTrace { demo: index, ..PipTrace::default() } };
+        Self { config: config.clone(), out, last, s_in: 0, last_reached: 0, i: 1, stage: Stage::Start }
     }
-    let push_segment = |out: &mut Parsed, start: usize, end: usize, all_pairs: bool| {
-        out.trace.segments.push(Segment { start, end });
+
+    /// Whether the parse has ended ([`Parser::finish`] then holds everything).
+    pub fn done(&self) -> bool {
+        self.stage == Stage::Done
+    }
+
+    /// Attempts made so far.
+    pub fn attempts(&self) -> usize {
+        self.out.trace.attempts.len()
+    }
+
+    /// The parse so far (all of it once [`Parser::done`]).
+    pub fn finish(self) -> Parsed {
+        self.out
+    }
+
+    fn push_segment(&mut self, demo: &Episode, start: usize, end: usize, all_pairs: bool) {
+        self.out.trace.segments.push(Segment { start, end });
         let starts = if all_pairs { start..end } else { start..start + 1 };
-        out.transitions.extend(starts.map(|s| transition(demo, s, end)));
-    };
-    // The authors' skip of candidates too close to the previous subgoal.
-    let skipped = |env: &dyn Env, from: usize, i: usize| {
-        config.min_subgoal_step > 0.0 && i < last && env.distance_to_subgoal(&demo.achieved_goals[i], &demo.achieved_goals[from]) < config.min_subgoal_step
-    };
-    match config.variant {
-        PipVariant::FixedWindow { k } => {
-            let k = k.max(1);
-            let mut start = 0;
-            while start < last {
-                let end = (start + k).min(last);
-                push_segment(&mut out, start, end, false);
-                start = end;
-            }
-        }
-        PipVariant::Paper => {
-            let mut s_in = 0;
-            let mut last_reached = 0;
-            let mut i = 1;
-            while i <= last {
-                if skipped(env, s_in, i) {
-                    i += 1;
-                    continue;
+        self.out.transitions.extend(starts.map(|s| transition(demo, s, end)));
+    }
+
+    /// The authors' skip of candidates too close to the previous subgoal.
+    fn skipped(&self, env: &dyn Env, demo: &Episode, i: usize) -> bool {
+        self.config.min_subgoal_step > 0.0 && i < self.last && env.distance_to_subgoal(&demo.achieved_goals[i], &demo.achieved_goals[self.s_in]) < self.config.min_subgoal_step
+    }
+
+    /// Goes on until one primitive attempt has been made or the parse ends; returns whether it
+    /// has ended. `env`, `primitive` and `demo` must be the same at every step.
+    pub fn step(&mut self, env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode) -> Result<bool, EnvError> {
+        loop {
+            match self.stage {
+                Stage::Done => return Ok(true),
+                Stage::Start => {
+                    check_fits(primitive, env.spec())?;
+                    if self.last == 0 {
+                        self.stage = Stage::Done;
+                        continue;
+                    }
+                    if let PipVariant::FixedWindow { k } = self.config.variant {
+                        let k = k.max(1);
+                        let mut start = 0;
+                        while start < self.last {
+                            let end = (start + k).min(self.last);
+                            self.push_segment(demo, start, end, false);
+                            start = end;
+                        }
+                        self.stage = Stage::Done;
+                        continue;
+                    }
+                    self.stage = Stage::Scan;
                 }
-                let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
-                let reached = a.reached;
-                out.trace.attempts.push(a);
-                if reached {
-                    last_reached = i;
-                    i += 1;
-                } else if last_reached > s_in {
-                    // Unreachable: the last reachable state closes the segment and parsing
-                    // goes on from it (Algorithm 1's `s_in <- s_{i-1}`), trying `s_i` again
-                    // from there.
-                    push_segment(&mut out, s_in, last_reached, false);
-                    s_in = last_reached;
-                } else {
-                    // Not even the next demo state is reachable from s_in: Algorithm 1 would
-                    // label s_in with itself. No segment; restart from the failing state, as
-                    // the authors' code does. The trace keeps the failed attempt.
-                    s_in = i;
-                    last_reached = i;
-                    i += 1;
-                }
-            }
-            // The loop ends without a segment toward the final state: close it with one when
-            // the primitive reaches the final state from s_in (reusing the last attempt when it
-            // was exactly that one).
-            if s_in < last {
-                let tried = out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last);
-                let reached = if let Some(a) = tried {
-                    a.reached
-                } else {
-                    let a = attempt(env, primitive, demo, s_in, last, config.reach_budget)?;
+                Stage::Scan => {
+                    if self.i > self.last {
+                        self.stage = Stage::Close;
+                        continue;
+                    }
+                    let i = self.i;
+                    if self.skipped(env, demo, i) {
+                        self.i += 1;
+                        continue;
+                    }
+                    let a = attempt(env, primitive, demo, self.s_in, i, self.config.reach_budget)?;
                     let reached = a.reached;
-                    out.trace.attempts.push(a);
-                    reached
-                };
-                if reached {
-                    push_segment(&mut out, s_in, last, false);
+                    self.out.trace.attempts.push(a);
+                    if self.config.variant == PipVariant::Authors {
+                        if !reached {
+                            // The first unreachable state labels every state of the segment;
+                            // parsing restarts from it.
+                            self.push_segment(demo, self.s_in, i, true);
+                            self.s_in = i;
+                        }
+                        self.i += 1;
+                    } else if reached {
+                        self.last_reached = i;
+                        self.i += 1;
+                    } else if self.last_reached > self.s_in {
+                        // Unreachable: the last reachable state closes the segment and parsing
+                        // goes on from it (Algorithm 1's `s_in <- s_{i-1}`), trying `s_i` again
+                        // from there.
+                        self.push_segment(demo, self.s_in, self.last_reached, false);
+                        self.s_in = self.last_reached;
+                    } else {
+                        // Not even the next demo state is reachable from s_in: Algorithm 1 would
+                        // label s_in with itself. No segment; restart from the failing state, as
+                        // the authors' code does. The trace keeps the failed attempt.
+                        self.s_in = i;
+                        self.last_reached = i;
+                        self.i += 1;
+                    }
+                    return Ok(false);
                 }
-            }
-        }
-        PipVariant::Authors => {
-            let mut s_in = 0;
-            let mut i = 1;
-            while i <= last {
-                if skipped(env, s_in, i) {
-                    i += 1;
-                    continue;
+                Stage::Close => {
+                    self.stage = Stage::Done;
+                    let (s_in, last) = (self.s_in, self.last);
+                    if s_in >= last {
+                        continue;
+                    }
+                    if self.config.variant == PipVariant::Authors {
+                        self.push_segment(demo, s_in, last, true);
+                        continue;
+                    }
+                    // The scan ends without a segment toward the final state: close it with one
+                    // when the primitive reaches the final state from s_in (reusing the last
+                    // attempt when it was exactly that one).
+                    let tried = self.out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last).map(|a| a.reached);
+                    let attempted = tried.is_none();
+                    let reached = match tried {
+                        Some(reached) => reached,
+                        None => {
+                            let a = attempt(env, primitive, demo, s_in, last, self.config.reach_budget)?;
+                            let reached = a.reached;
+                            self.out.trace.attempts.push(a);
+                            reached
+                        }
+                    };
+                    if reached {
+                        self.push_segment(demo, s_in, last, false);
+                    }
+                    if attempted {
+                        return Ok(true);
+                    }
                 }
-                let a = attempt(env, primitive, demo, s_in, i, config.reach_budget)?;
-                let reached = a.reached;
-                out.trace.attempts.push(a);
-                if !reached {
-                    // The first unreachable state labels every state of the segment; parsing
-                    // restarts from it.
-                    push_segment(&mut out, s_in, i, true);
-                    s_in = i;
-                }
-                i += 1;
-            }
-            if s_in < last {
-                push_segment(&mut out, s_in, last, true);
             }
         }
     }
-    Ok(out)
+}
+
+/// Parses one demo (see the module docs for the variants): a [`Parser`] run to its end.
+pub fn parse(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, index: usize, config: &PipConfig) -> Result<Parsed, EnvError> {
+    let mut parser = Parser::new(demo, index, config);
+    while !parser.step(env, primitive, demo)? {}
+    Ok(parser.finish())
 }
 
 /// Parses every demo in parallel. Each worker builds its own env with `make_env`; results are

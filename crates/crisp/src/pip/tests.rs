@@ -157,3 +157,34 @@ fn parse_all_is_parallel_and_deterministic() {
     let s = stats(&demos, &a, &GoalMetric::L2);
     assert!((s.segments_per_demo - 4.0).abs() < 1e-6);
 }
+
+#[test]
+fn a_parser_makes_one_attempt_per_step_and_ends_where_parse_ends() {
+    for variant in [PipVariant::Paper, PipVariant::Authors, PipVariant::FixedWindow { k: 3 }] {
+        for min_subgoal_step in [0.0, 0.25] {
+            let config = PipConfig { variant, reach_budget: 3, min_subgoal_step };
+            let (demo, mut env) = (demo(), Line::new());
+            let mut parser = Parser::new(&demo, 0, &config);
+            let mut steps = 0;
+            loop {
+                let before = parser.attempts();
+                let done = parser.step(&mut env, &primitive, &demo).expect("steps");
+                steps += 1;
+                assert!(parser.attempts() - before <= 1, "{variant}: one attempt per step");
+                if done {
+                    break;
+                }
+                assert_eq!(parser.attempts(), before + 1, "{variant}: a step that does not end the parse makes an attempt");
+                assert!(steps < 100, "{variant}: the parse ends");
+            }
+            assert!(parser.done());
+            // Stepping on after the end changes nothing.
+            assert!(parser.step(&mut env, &primitive, &demo).expect("done"));
+            let attempts = parser.attempts();
+            assert!(steps >= attempts && steps <= attempts + 1, "{variant}: {steps} steps for {attempts} attempts");
+            let stepped = parser.finish();
+            assert_eq!(stepped, parse(&mut Line::new(), &primitive, &demo, 0, &config).expect("parses"));
+            assert_eq!(stepped.trace.segments.last().map(|s| s.end), Some(10), "{variant}: the last segment ends at the final state");
+        }
+    }
+}

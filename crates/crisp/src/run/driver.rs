@@ -1,8 +1,11 @@
 //! The state machine of one run, shared by the thread and the inline driver: commands,
-//! epochs, the epoch log, checkpoints and failures (panics caught).
+//! epochs (whole on the thread, in slices inline), the epoch log, checkpoints and failures
+//! (panics caught).
+
+use web_time::Duration;
 
 use super::{Command, Event, RunOptions};
-use crate::trainer::Trainer;
+use crate::trainer::{EpochReport, EpochWork, TrainError, Trainer};
 
 /// The state machine shared by the thread and the inline driver.
 pub(super) struct Driver {
@@ -10,11 +13,21 @@ pub(super) struct Driver {
     pub(super) options: RunOptions,
     pub(super) paused: bool,
     pub(super) done: bool,
+    /// The epoch the inline driver is working on in slices, if one is under way.
+    pub(super) work: Option<EpochWork>,
 }
 
 impl Driver {
     /// Applies a command; returns the events it caused.
     pub(super) fn command(&mut self, c: Command, out: &mut dyn FnMut(Event)) {
+        // A stop or a checkpoint comes after the epoch under way, so that no checkpoint holds
+        // half an epoch.
+        if matches!(c, Command::Stop | Command::Checkpoint(_)) && self.work.is_some() {
+            self.finish_epoch(out);
+            if self.done {
+                return;
+            }
+        }
         match c {
             Command::Pause if !self.paused => {
                 self.paused = true;
@@ -111,17 +124,51 @@ impl Driver {
     }
 
     /// Runs one epoch (catching panics) and reports it.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     pub(super) fn step(&mut self, out: &mut dyn FnMut(Event)) {
-        if self.trainer.finished() {
-            // A run resumed at its last epoch has nothing to train.
-            self.done = true;
-            out(Event::Finished { epochs: self.trainer.epoch() });
+        if self.nothing_left(out) {
             return;
         }
         let trainer = &mut self.trainer;
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.step_epoch()));
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.step_epoch().map(Some)));
+        self.after_work(result, out);
+    }
+
+    /// Works on the current epoch in slices for about `budget` (at least one slice), reporting it
+    /// once it is done: the inline driver's step, so that a frame of the web build never waits
+    /// for a whole epoch.
+    pub(super) fn work(&mut self, budget: Duration, out: &mut dyn FnMut(Event)) {
+        if self.work.is_none() && self.nothing_left(out) {
+            return;
+        }
+        let trainer = &mut self.trainer;
+        let work = self.work.get_or_insert_with(|| trainer.begin_epoch(true));
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.work_on(work, budget)));
+        self.after_work(result, out);
+    }
+
+    /// Finishes the epoch under way in slices, at once.
+    fn finish_epoch(&mut self, out: &mut dyn FnMut(Event)) {
+        while self.work.is_some() && !self.done {
+            self.work(Duration::MAX, out);
+        }
+    }
+
+    /// Ends a run with nothing left to train (one resumed at its last epoch); whether it did.
+    fn nothing_left(&mut self, out: &mut dyn FnMut(Event)) -> bool {
+        if self.trainer.finished() {
+            self.done = true;
+            out(Event::Finished { epochs: self.trainer.epoch() });
+            return true;
+        }
+        false
+    }
+
+    /// Reports what a piece of work gave: an epoch done, nothing yet, an error or a panic.
+    fn after_work(&mut self, result: std::thread::Result<Result<Option<EpochReport>, TrainError>>, out: &mut dyn FnMut(Event)) {
         match result {
-            Ok(Ok(report)) => {
+            Ok(Ok(Some(report))) => {
+                self.work = None;
                 if let Err(e) = self.with_log(|log| log.log(&report)) {
                     self.fail(format!("the run's log: {e}"), out);
                     return;
@@ -140,11 +187,14 @@ impl Driver {
                     self.save(&dir, out);
                 }
             }
+            Ok(Ok(None)) => {}
             Ok(Err(e)) => {
+                self.work = None;
                 self.done = true;
                 out(Event::Failed(e.to_string()));
             }
             Err(panic) => {
+                self.work = None;
                 self.done = true;
                 out(Event::Failed(format!("the trainer panicked: {}", panic_message(panic.as_ref()))));
             }

@@ -3,8 +3,9 @@
 //!
 //! On native targets the run lives on its own named thread (`crisp-train-<name>`); commands go
 //! in over a small bounded channel and [`Event`]s come out over a **bounded** channel, so a slow reader holds
-//! the trainer back instead of piling up memory. On the web (no threads) the same handle runs
-//! epochs inside [`TrainerHandle::tick`] with a time budget per frame.
+//! the trainer back instead of piling up memory. On the web (no threads) the same handle trains
+//! inside [`TrainerHandle::tick`] with a time budget per frame, an epoch in slices
+//! ([`crate::trainer::EpochWork`]).
 //!
 //! A run that fails (an error, a NaN loss, a panic inside an epoch) reports
 //! [`Event::Failed`] with the reason and ends; the caller lives on.
@@ -211,7 +212,7 @@ impl TrainerHandle {
                 if announce {
                     send(Event::Started { demos: trainer.demos().to_vec() });
                 }
-                let mut driver = Driver { trainer, options, paused: false, done: false };
+                let mut driver = Driver { trainer, options, paused: false, done: false, work: None };
                 while !driver.done && alive.get() {
                     let next = if driver.paused { command_rx.recv().ok() } else { command_rx.try_recv().ok() };
                     if let Some(c) = next {
@@ -233,7 +234,7 @@ impl TrainerHandle {
     /// does; native callers may use it too).
     pub fn inline(name: &str, trainer: Trainer, options: RunOptions) -> Self {
         let config = trainer.config().clone();
-        let driver = Box::new(Driver { trainer, options, paused: false, done: false });
+        let driver = Box::new(Driver { trainer, options, paused: false, done: false, work: None });
         Self { name: name.to_owned(), config, mode: Mode::Inline { driver, commands: VecDeque::new(), events: VecDeque::new() }, ended: false }
     }
 
@@ -279,8 +280,10 @@ impl TrainerHandle {
         self.send(Command::Checkpoint(dir));
     }
 
-    /// For inline runs: apply queued commands, then run epochs until `budget` is spent (at
-    /// least one epoch when not paused). Native threaded runs need no ticking.
+    /// For inline runs: apply queued commands, then train until `budget` is spent, an epoch in
+    /// slices of a few milliseconds (one PIP attempt, a few env steps, one update of each
+    /// level), so a tick overruns its budget by at most one slice; at least one slice when not
+    /// paused. Native threaded runs need no ticking.
     pub fn tick(&mut self, budget: Duration) {
         #[cfg_attr(target_arch = "wasm32", allow(irrefutable_let_patterns))]
         if let Mode::Inline { driver, commands, events } = &mut self.mode {
@@ -290,7 +293,7 @@ impl TrainerHandle {
             }
             let start = Instant::now();
             while !driver.done && !driver.paused {
-                driver.step(&mut push);
+                driver.work(budget.saturating_sub(start.elapsed()), &mut push);
                 if start.elapsed() >= budget {
                     break;
                 }

@@ -47,6 +47,13 @@ impl Trainer {
     pub(super) fn rebuild_d_g(&mut self) -> Result<Vec<Parsed>, TrainError> {
         let config = self.config.pip.parser(self.method.parsing);
         let parsed = self.parse(&self.demos, &config)?;
+        self.install_d_g(&parsed);
+        Ok(parsed)
+    }
+
+    /// Replaces `D_g`, the expert rows and the expert replays by those of `parsed` (one parse
+    /// per demo, in order).
+    pub(super) fn install_d_g(&mut self, parsed: &[Parsed]) {
         self.d_g.clear();
         self.d_g_layouts.clear();
         self.low_expert.clear();
@@ -80,7 +87,6 @@ impl Trainer {
                 }
             }
         }
-        Ok(parsed)
     }
 
     /// SAGA's "achievable" subgoals: from every state of the newest high-level episodes, the

@@ -137,7 +137,7 @@ impl EpochProfile {
 }
 
 /// What [`Trainer::step_epoch`] produced.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct EpochReport {
     /// Metrics.
     pub metrics: EpochMetrics,

@@ -8,12 +8,11 @@
 //! `eval_every` epochs. What differs between methods is data, [`crate::method::MethodSpec`]:
 //! this module never matches on a method's name.
 //!
-//! The rooms: `level.rs` (one level's learner, normalizers, replays), `rollout.rs` (one episode
-//! of the hierarchy, training and evaluation), `update.rs` (the gradient updates and
+//! The rooms: `epoch.rs` (an epoch's phases, whole or in slices for the web), `level.rs` (one
+//! level's learner, normalizers, replays), `rollout.rs` (one episode of the hierarchy, training
+//! and evaluation, an env step at a time if need be), `update.rs` (the gradient updates and
 //! regularizers), `expert_data.rs` (`D_g`, expert rows and expert replays), `checkpoint.rs`
 //! (whole-run checkpoints), `metrics.rs` (what an epoch reports).
-
-use web_time::Instant;
 
 use crisp_env::{Env, EnvSpec, Split, TaskKind};
 use crisp_expert::{DemoSet, Episode};
@@ -27,6 +26,7 @@ use crate::pip::{self, Parsed, PipConfig, SubgoalTransition};
 use crate::primitive::StraightLine;
 
 mod checkpoint;
+mod epoch;
 mod evaluate;
 mod expert_data;
 mod level;
@@ -35,6 +35,7 @@ mod rollout;
 mod update;
 
 pub use crate::error::TrainError;
+pub use epoch::EpochWork;
 pub use evaluate::Evaluation;
 pub(crate) use level::Level;
 pub use metrics::{CurriculumSnapshot, EpochMetrics, EpochProfile, EpochReport, ProposedSubgoals};
@@ -172,67 +173,6 @@ impl Trainer {
     /// The demos in use.
     pub fn demos(&self) -> &[Episode] {
         &self.demos
-    }
-
-    /// Runs one epoch: maybe rebuild `D_g`, collect an episode, update both levels, maybe
-    /// evaluate.
-    pub fn step_epoch(&mut self) -> Result<EpochReport, TrainError> {
-        let mut report = EpochReport::default();
-        self.refresh_expert_rows(false);
-        let rebuild = self.rebuilds_d_g();
-        if rebuild {
-            let t = Instant::now();
-            let parsed = self.rebuild_d_g()?;
-            report.profile.pip = t.elapsed().as_secs_f32();
-            report.metrics.pip = Some(pip::stats(&self.demos, &parsed, &self.spec.subgoal_metric));
-            report.pip = Some(parsed);
-        }
-
-        let t0 = Instant::now();
-        let (steps, success, reach) = self.collect()?;
-        let rollout_s = t0.elapsed().as_secs_f32();
-        self.env_steps += steps as u64;
-
-        self.refresh_expert_rows(true);
-        let t1 = Instant::now();
-        let ((low, high, disc_low, disc_high), (low_s, high_s)) = self.update()?;
-        let update_s = t1.elapsed().as_secs_f32();
-        self.epoch += 1;
-        report.profile.rollout = rollout_s;
-        report.profile.update = update_s;
-        report.profile.update_low = low_s;
-        report.profile.update_high = high_s;
-
-        let m = &mut report.metrics;
-        m.epoch = self.epoch;
-        m.env_steps = self.env_steps;
-        m.train_success = success;
-        m.subgoal_reach = reach;
-        m.low = low;
-        m.high = high;
-        m.disc_low = disc_low;
-        m.disc_high = disc_high;
-        m.env_steps_per_s = steps as f32 / rollout_s.max(1e-9);
-        let updates = self.config.budget.updates_per_epoch * (1 + usize::from(self.high.is_some()));
-        m.updates_per_s = updates as f32 / update_s.max(1e-9);
-        if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() || rebuild {
-            let t = Instant::now();
-            let evaluation = self.evaluate(Split::Test.range(), self.config.budget.eval_episodes, None)?;
-            report.profile.eval = t.elapsed().as_secs_f32();
-            if self.epoch.is_multiple_of(self.config.budget.eval_every) || self.finished() {
-                let m = &mut report.metrics;
-                m.test_success = Some(evaluation.success());
-                m.success_ever = Some(evaluation.success_ever);
-                m.success_final = Some(evaluation.success_final);
-                m.nonstationarity = evaluation.nonstationarity;
-            }
-            report.snapshot = Some(CurriculumSnapshot {
-                epoch: self.epoch,
-                proposed: evaluation.proposed,
-                d_g: self.d_g.iter().zip(&self.d_g_layouts).map(|(t, &l)| (l, t.subgoal.clone())).collect(),
-            });
-        }
-        Ok(report)
     }
 
     /// Replaces a hierarchy's learned low level by the task's hand-made primitive

@@ -53,113 +53,222 @@ impl Rollout {
     }
 }
 
+/// The subgoal the low level is pursuing within a [`RolloutRun`].
+struct Pursuit {
+    subgoal: Vec<f32>,
+    high_action: Vec<f32>,
+    /// HAC's subgoal testing: tried with the primitive acting as in evaluation.
+    testing: bool,
+    /// Where a tested subgoal started (observation, achieved goal).
+    start: Option<(Vec<f32>, Vec<f32>)>,
+    /// Low-level steps taken toward it.
+    steps: usize,
+    reached: bool,
+    truncated: bool,
+}
+
+/// One episode of the hierarchy in progress, advanced an env step at a time
+/// ([`RolloutRun::advance`]) so that the web build's trainer can spread an episode over frames.
+/// [`Trainer::rollout`] runs one to its end; the steps, and the draws from the trainer's stream,
+/// are the same either way.
+pub(super) struct RolloutRun {
+    obs: Observation,
+    explore: bool,
+    hierarchical: bool,
+    /// High-level steps allowed, and low-level steps per subgoal.
+    h_steps: usize,
+    low_budget: usize,
+    stop_on_goal: bool,
+    stop_on_subgoal: bool,
+    /// High-level steps done.
+    h: usize,
+    pursuit: Option<Pursuit>,
+    done: bool,
+    r: Rollout,
+}
+
+impl RolloutRun {
+    /// Resets the env for an episode on instance `layout` (its goal redrawn by `goal_seed` if
+    /// one is given), exploring (training) or acting deterministically (evaluation).
+    pub(super) fn begin(t: &mut Trainer, layout: u64, goal_seed: Option<u64>, explore: bool) -> Result<Self, TrainError> {
+        let obs = match goal_seed {
+            Some(g) => t.env.reset_with_redrawn_goal(layout, g).ok_or_else(|| cannot_redraw(t.config.task.name))?,
+            None => t.env.reset(layout),
+        };
+        let hierarchical = t.high.is_some();
+        let (h_steps, low_budget) = if hierarchical { (t.spec.high_level_horizon, t.spec.low_level_horizon) } else { (1, t.spec.max_episode_steps) };
+        let protocol = &t.config.protocol;
+        let mut r = Rollout::default();
+        push_state(&mut r.low, &obs);
+        push_state(&mut r.high, &obs);
+        Ok(Self {
+            obs,
+            explore,
+            hierarchical,
+            h_steps,
+            low_budget,
+            stop_on_goal: explore && protocol.success_rule == SuccessRule::Ever,
+            stop_on_subgoal: hierarchical && protocol.low_stops_on_reach(),
+            h: 0,
+            pursuit: None,
+            done: false,
+            r,
+        })
+    }
+
+    /// Env steps taken so far.
+    pub(super) fn steps(&self) -> usize {
+        self.r.steps
+    }
+
+    /// The finished episode.
+    pub(super) fn finish(self) -> Rollout {
+        self.r
+    }
+
+    /// Takes up to `max_steps` env steps (at least one when the episode goes on); returns
+    /// whether the episode has ended.
+    pub(super) fn advance(&mut self, t: &mut Trainer, max_steps: usize) -> Result<bool, TrainError> {
+        let target = self.r.steps.saturating_add(max_steps.max(1));
+        while !self.done && self.r.steps < target {
+            self.step(t)?;
+        }
+        Ok(self.done)
+    }
+
+    /// The next bit of the episode: a subgoal proposed, one env step, or a subgoal closed.
+    fn step(&mut self, t: &mut Trainer) -> Result<(), TrainError> {
+        let Some(p) = self.pursuit.as_mut() else {
+            if self.h >= self.h_steps {
+                self.done = true;
+                return Ok(());
+            }
+            self.pursuit = Some(self.propose(t));
+            return Ok(());
+        };
+        if p.steps < self.low_budget {
+            let obs = &self.obs;
+            let a = if let Some(primitive) = &t.scripted {
+                primitive.act(&obs.observation, &p.subgoal)
+            } else if self.explore && !p.testing {
+                t.low.explore(&obs.observation, &p.subgoal, &t.config, &mut t.rng)
+            } else {
+                t.low.act(&obs.observation, &p.subgoal, true, &mut t.rng)
+            };
+            let step = t.env.step(&a)?;
+            let r = &mut self.r;
+            r.steps += 1;
+            r.low.goals.extend_from_slice(&p.subgoal);
+            r.low.actions.extend_from_slice(&a);
+            r.low.penalties.push(0.0);
+            r.low.len += 1;
+            push_state(&mut r.low, &step.obs);
+            self.obs = step.obs;
+            if step.success && !r.success_ever {
+                r.achieved_at_success = Some(self.obs.achieved_goal.clone());
+            }
+            r.success_ever |= step.success;
+            r.success_final = step.success;
+            p.steps += 1;
+            p.truncated = step.truncated;
+            p.reached = if self.hierarchical { t.env.subgoal_reached(&self.obs.achieved_goal, &p.subgoal) } else { step.success };
+            if !((self.stop_on_subgoal && p.reached) || (self.stop_on_goal && step.success) || p.truncated || p.steps >= self.low_budget) {
+                return Ok(());
+            }
+        }
+        let p = self.pursuit.take().expect("pursued above");
+        self.close(t, p);
+        Ok(())
+    }
+
+    /// The high level's next subgoal (the episode's goal for a flat agent).
+    fn propose(&self, t: &mut Trainer) -> Pursuit {
+        let obs = &self.obs;
+        // HAC's subgoal testing: this subgoal is tried with the primitive acting as in
+        // evaluation, and a miss is penalized. Deterministic actions draw nothing from the
+        // stream, so evaluation leaves it as it was.
+        let testing = t.method.subgoal_testing && self.explore && t.rng.random_bool(t.config.baselines.subgoal_test_prob);
+        let start = testing.then(|| (obs.observation.clone(), obs.achieved_goal.clone()));
+        let (subgoal, high_action) = match &t.high {
+            Some(high) => {
+                let a = if self.explore {
+                    high.explore(&obs.observation, &obs.desired_goal, &t.config, &mut t.rng)
+                } else {
+                    high.act(&obs.observation, &obs.desired_goal, true, &mut t.rng)
+                };
+                (t.goals.to_goal(&a), a)
+            }
+            None => (obs.desired_goal.clone(), Vec::new()),
+        };
+        Pursuit { subgoal, high_action, testing, start, steps: 0, reached: false, truncated: false }
+    }
+
+    /// The high level's transition for a subgoal whose pursuit has ended.
+    fn close(&mut self, t: &Trainer, p: Pursuit) {
+        let (obs, r) = (&self.obs, &mut self.r);
+        if self.hierarchical {
+            r.reached_count += usize::from(p.reached);
+            r.high.goals.extend_from_slice(&obs.desired_goal);
+            // Hindsight action (HAC): the transition says the high level asked for what the
+            // primitive reached, so it stays true whatever the primitive becomes.
+            if (t.config.diagnostics.high_hindsight_action || t.method.hindsight_actions) && !p.reached {
+                r.high.actions.extend(t.goals.to_action(&obs.achieved_goal));
+            } else {
+                r.high.actions.extend_from_slice(&p.high_action);
+            }
+            let miss = if t.method.miss_penalty && !p.reached { t.config.baselines.miss_penalty } else { 0.0 };
+            r.high.penalties.push(miss);
+            r.high.len += 1;
+            push_state(&mut r.high, obs);
+            if let Some((start_obs, start_achieved)) = p.start.filter(|_| !p.reached) {
+                r.high_tests.push(ReplayEpisode {
+                    obs: [start_obs, obs.observation.clone()].concat(),
+                    achieved: [start_achieved, obs.achieved_goal.clone()].concat(),
+                    goals: obs.desired_goal.clone(),
+                    actions: p.high_action.clone(),
+                    penalties: vec![-(t.spec.high_level_horizon as f32)],
+                    len: 1,
+                    terminal: true,
+                });
+            }
+            r.subgoals.push(p.subgoal);
+            r.reached_states.push(obs.achieved_goal.clone());
+            if r.success_ever && r.subgoals_at_success.is_none() {
+                r.subgoals_at_success = Some(r.subgoals.len());
+            }
+        }
+        self.h += 1;
+        if (self.stop_on_goal && r.success_ever) || p.truncated {
+            self.done = true;
+        }
+    }
+}
+
 impl Trainer {
     /// One episode on instance `layout`, its goal redrawn by `goal_seed` if one is given:
     /// exploring (training) or with deterministic actions (evaluation). Both share this loop so
     /// that training and evaluation run exactly the same hierarchy. A training episode under the
-    /// `ever` rule ends when it reaches the goal; every other episode runs to `T`.
+    /// `ever` rule ends when it reaches the goal; every other episode runs to `T`. (The trainer
+    /// itself runs episodes as [`RolloutRun`]s, which its phases advance.)
+    #[cfg(test)]
     pub(super) fn rollout(&mut self, layout: u64, goal_seed: Option<u64>, explore: bool) -> Result<Rollout, TrainError> {
-        let mut obs = match goal_seed {
-            Some(g) => self.env.reset_with_redrawn_goal(layout, g).ok_or_else(|| cannot_redraw(self.config.task.name))?,
-            None => self.env.reset(layout),
-        };
-        let hierarchical = self.high.is_some();
-        let (h_steps, low_budget) = if hierarchical { (self.spec.high_level_horizon, self.spec.low_level_horizon) } else { (1, self.spec.max_episode_steps) };
-        let protocol = &self.config.protocol;
-        let stop_on_goal = explore && protocol.success_rule == SuccessRule::Ever;
-        let stop_on_subgoal = hierarchical && protocol.low_stops_on_reach();
-        let mut r = Rollout::default();
-        push_state(&mut r.low, &obs);
-        push_state(&mut r.high, &obs);
-        // Deterministic actions draw nothing from the stream, so evaluation leaves it as it was.
-        let rng = &mut self.rng;
-        let method = self.method;
-        for _ in 0..h_steps {
-            // HAC's subgoal testing: this subgoal is tried with the primitive acting as in
-            // evaluation, and a miss is penalized.
-            let testing = method.subgoal_testing && explore && rng.random_bool(self.config.baselines.subgoal_test_prob);
-            let start = testing.then(|| (obs.observation.clone(), obs.achieved_goal.clone()));
-            let (subgoal, high_action) = match &self.high {
-                Some(high) => {
-                    let a = if explore { high.explore(&obs.observation, &obs.desired_goal, &self.config, rng) } else { high.act(&obs.observation, &obs.desired_goal, true, rng) };
-                    (self.goals.to_goal(&a), a)
-                }
-                None => (obs.desired_goal.clone(), Vec::new()),
-            };
-            let mut reached = false;
-            let mut truncated = false;
-            for _ in 0..low_budget {
-                let a = if let Some(primitive) = &self.scripted {
-                    primitive.act(&obs.observation, &subgoal)
-                } else if explore && !testing {
-                    self.low.explore(&obs.observation, &subgoal, &self.config, rng)
-                } else {
-                    self.low.act(&obs.observation, &subgoal, true, rng)
-                };
-                let step = self.env.step(&a)?;
-                r.steps += 1;
-                r.low.goals.extend_from_slice(&subgoal);
-                r.low.actions.extend_from_slice(&a);
-                r.low.penalties.push(0.0);
-                r.low.len += 1;
-                push_state(&mut r.low, &step.obs);
-                obs = step.obs;
-                if step.success && !r.success_ever {
-                    r.achieved_at_success = Some(obs.achieved_goal.clone());
-                }
-                r.success_ever |= step.success;
-                r.success_final = step.success;
-                truncated = step.truncated;
-                reached = if hierarchical { self.env.subgoal_reached(&obs.achieved_goal, &subgoal) } else { step.success };
-                if (stop_on_subgoal && reached) || (stop_on_goal && step.success) || truncated {
-                    break;
-                }
-            }
-            if hierarchical {
-                r.reached_count += usize::from(reached);
-                r.high.goals.extend_from_slice(&obs.desired_goal);
-                // Hindsight action (HAC): the transition says the high level asked for what the
-                // primitive reached, so it stays true whatever the primitive becomes.
-                if (self.config.diagnostics.high_hindsight_action || method.hindsight_actions) && !reached {
-                    r.high.actions.extend(self.goals.to_action(&obs.achieved_goal));
-                } else {
-                    r.high.actions.extend_from_slice(&high_action);
-                }
-                let miss = if method.miss_penalty && !reached { self.config.baselines.miss_penalty } else { 0.0 };
-                r.high.penalties.push(miss);
-                r.high.len += 1;
-                push_state(&mut r.high, &obs);
-                if let Some((start_obs, start_achieved)) = start.filter(|_| !reached) {
-                    r.high_tests.push(ReplayEpisode {
-                        obs: [start_obs, obs.observation.clone()].concat(),
-                        achieved: [start_achieved, obs.achieved_goal.clone()].concat(),
-                        goals: obs.desired_goal.clone(),
-                        actions: high_action.clone(),
-                        penalties: vec![-(self.spec.high_level_horizon as f32)],
-                        len: 1,
-                        terminal: true,
-                    });
-                }
-                r.subgoals.push(subgoal);
-                r.reached_states.push(obs.achieved_goal.clone());
-                if r.success_ever && r.subgoals_at_success.is_none() {
-                    r.subgoals_at_success = Some(r.subgoals.len());
-                }
-            }
-            if (stop_on_goal && r.success_ever) || truncated {
-                break;
-            }
-        }
-        Ok(r)
+        let mut run = RolloutRun::begin(self, layout, goal_seed, explore)?;
+        while !run.advance(self, usize::MAX)? {}
+        Ok(run.finish())
     }
 
-    /// Collects one exploring training episode into the replays. Returns (steps, success under
-    /// the run's success rule, fraction of subgoals reached).
-    pub(super) fn collect(&mut self) -> Result<(usize, bool, Option<f32>), TrainError> {
+    /// The training episode an epoch collects, begun: an instance drawn from the training
+    /// set (and a goal seed under `redraw_train_goals`).
+    pub(super) fn begin_collect(&mut self) -> Result<RolloutRun, TrainError> {
         // The same draw as `random_range(Split::Train.range())` for the paper's 100.
         let layout = Split::Train.instance(self.rng.random_range(0..self.config.task.train_instances as u64));
         let goal_seed = self.config.diagnostics.redraw_train_goals.then(|| self.rng.random::<u64>());
-        let r = self.rollout(layout, goal_seed, true)?;
+        RolloutRun::begin(self, layout, goal_seed, true)
+    }
+
+    /// Stores a finished training episode in the replays. Returns (steps, success under the
+    /// run's success rule, fraction of subgoals reached).
+    pub(super) fn store_collected(&mut self, r: Rollout) -> (usize, bool, Option<f32>) {
         let reach = (!r.subgoals.is_empty()).then(|| r.reached_count as f32 / r.subgoals.len() as f32);
         let (steps, success) = (r.steps, r.success(self.config.protocol.success_rule));
         if let Some(high) = &mut self.high {
@@ -176,7 +285,7 @@ impl Trainer {
             self.low.goal_norm.update(&r.low.goals);
             self.low.replay.push(r.low);
         }
-        Ok((steps, success, reach))
+        (steps, success, reach)
     }
 }
 

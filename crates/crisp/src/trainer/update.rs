@@ -2,7 +2,8 @@
 //! the level's replay (HER-relabeled, with `expert_rl_rows` from its expert replay), the
 //! discriminator of Eq. 1 / Eq. 2 where the level's regularizer is the LSGAN one, and the
 //! actor's regularized loss (Eq. 3-4 adversarial, Eq. 5-6 BC). The two levels update at the
-//! same time, the high level on a named scoped thread.
+//! same time, the high level on a named scoped thread; the web build's epochs in slices update
+//! them one batch at a time ([`Trainer::update_once`]).
 
 use crisp_learn::bc::{Bc, Reduction};
 use crisp_learn::discriminator::{Discriminator, DiscriminatorStats, ExpertAndPolicy};
@@ -37,10 +38,42 @@ struct LevelUpdate<'a> {
     regularizer: Regularizer,
 }
 
+/// Running sums of one level's updates within an epoch, and the seconds they took.
+#[derive(Default)]
+pub(super) struct LevelSums {
+    losses: SacLosses,
+    disc: Option<DiscriminatorStats>,
+    seconds: f32,
+}
+
+impl LevelSums {
+    /// The means over an epoch's `updates_per_epoch` updates.
+    fn mean(mut self, config: &TrainConfig) -> LevelStats {
+        let k = config.budget.updates_per_epoch.max(1) as f32;
+        let sum = &mut self.losses;
+        for v in [&mut sum.critic, &mut sum.actor, &mut sum.regularizer, &mut sum.entropy, &mut sum.q_mean] {
+            *v /= k;
+        }
+        if let Some(d) = &mut self.disc {
+            d.loss /= k;
+            d.expert_mean /= k;
+            d.policy_mean /= k;
+        }
+        (self.losses, self.disc)
+    }
+}
+
+/// Both levels' running sums within an epoch updated in slices ([`Trainer::update_once`]).
+#[derive(Default)]
+pub(super) struct UpdateSums {
+    low: LevelSums,
+    high: LevelSums,
+}
+
 impl Trainer {
-    /// The per-epoch updates of both levels, the high level on a second named thread.
-    /// Returns the stats and each level's seconds (low, high).
-    pub(super) fn update(&mut self) -> Result<(UpdateStats, (f32, Option<f32>)), TrainError> {
+    /// Runs `work` on each level's learner, discriminator and update inputs (the high level's
+    /// only in a hierarchy).
+    fn with_levels<R>(&mut self, work: impl FnOnce(LevelJob<'_>, Option<LevelJob<'_>>, &TrainConfig) -> R) -> R {
         let config = &self.config;
         // The high level (and the flat policy) is rewarded on the episode's goal, the low level of
         // a hierarchy on reaching its subgoal.
@@ -54,28 +87,38 @@ impl Trainer {
             regularizer: self.method.low,
         };
         let high_job = LevelUpdate { rows: &self.high_expert, reward: &goal_reward, psi: config.regularizer.psi, regularizer: self.method.high };
-        let (low, disc_low, high, disc_high) = (&mut self.low, &mut self.disc_low, &mut self.high, &mut self.disc_high);
-        // Each level's own time, for the epoch profile.
-        let timed = |level: &mut Level, disc: &mut Option<Discriminator>, job: &LevelUpdate<'_>| {
-            let t0 = web_time::Instant::now();
-            let result = update_level(level, disc, job, config);
-            (result, t0.elapsed().as_secs_f32())
-        };
-        // The web has no threads: the levels update one after the other there.
-        #[cfg(target_arch = "wasm32")]
-        let (low_result, high_result) = (timed(low, disc_low, &low_job), high.as_mut().map(|h| timed(h, disc_high, &high_job)));
-        #[cfg(not(target_arch = "wasm32"))]
-        let (low_result, high_result) = std::thread::scope(|scope| {
-            let high_thread = high.as_mut().map(|h| std::thread::Builder::new().name("crisp-update-high".into()).spawn_scoped(scope, || timed(h, disc_high, &high_job)));
-            let low_result = timed(low, disc_low, &low_job);
-            let high_result = match high_thread {
-                Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| (Err(TrainError::Config("the high-level update thread panicked".into())), 0.0))),
-                Some(Err(e)) => Some((Err(TrainError::Config(format!("cannot start the high-level update thread: {e}"))), 0.0)),
-                None => None,
-            };
-            (low_result, high_result)
-        });
+        let low = LevelJob { level: &mut self.low, disc: &mut self.disc_low, job: low_job };
+        let high = self.high.as_mut().map(|level| LevelJob { level, disc: &mut self.disc_high, job: high_job });
+        work(low, high, config)
+    }
+
+    /// The per-epoch updates of both levels, the high level on a second named thread.
+    /// Returns the stats and each level's seconds (low, high).
+    pub(super) fn update(&mut self) -> Result<(UpdateStats, (f32, Option<f32>)), TrainError> {
         let epoch = self.epoch + 1;
+        let (low_result, high_result) = self.with_levels(|low, high, config| {
+            // Each level's own time, for the epoch profile.
+            let timed = |j: LevelJob<'_>| {
+                let t0 = web_time::Instant::now();
+                let result = update_level(j.level, j.disc, &j.job, config);
+                (result, t0.elapsed().as_secs_f32())
+            };
+            // The web has no threads: the levels update one after the other there.
+            #[cfg(target_arch = "wasm32")]
+            let results = (timed(low), high.map(timed));
+            #[cfg(not(target_arch = "wasm32"))]
+            let results = std::thread::scope(|scope| {
+                let high_thread = high.map(|h| std::thread::Builder::new().name("crisp-update-high".into()).spawn_scoped(scope, || timed(h)));
+                let low_result = timed(low);
+                let high_result = match high_thread {
+                    Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| (Err(TrainError::Config("the high-level update thread panicked".into())), 0.0))),
+                    Some(Err(e)) => Some((Err(TrainError::Config(format!("cannot start the high-level update thread: {e}"))), 0.0)),
+                    None => None,
+                };
+                (low_result, high_result)
+            });
+            results
+        });
         let (low_result, low_s) = low_result;
         let (high_result, high_s) = high_result.map_or((None, None), |(r, s)| (Some(r), Some(s)));
         let (low_losses, disc_low_stats) = low_result.map_err(|e| e.in_level("low", epoch))?;
@@ -85,6 +128,45 @@ impl Trainer {
         };
         Ok(((low_losses, high_losses, disc_low_stats, disc_high_stats), (low_s, high_s)))
     }
+
+    /// One update of each level, the low level first, added to `sums`: an epoch's updates in
+    /// slices for the web build (each level draws only from its own stream, so the order of the
+    /// levels' updates changes nothing).
+    pub(super) fn update_once(&mut self, sums: &mut UpdateSums) -> Result<(), TrainError> {
+        let epoch = self.epoch + 1;
+        self.with_levels(|low, high, config| {
+            let t0 = web_time::Instant::now();
+            update_once(low.level, low.disc, &low.job, config, &mut sums.low).map_err(|e| e.in_level("low", epoch))?;
+            sums.low.seconds += t0.elapsed().as_secs_f32();
+            if let Some(high) = high {
+                let t0 = web_time::Instant::now();
+                update_once(high.level, high.disc, &high.job, config, &mut sums.high).map_err(|e| e.in_level("high", epoch))?;
+                sums.high.seconds += t0.elapsed().as_secs_f32();
+            }
+            Ok(())
+        })
+    }
+
+    /// What [`Trainer::update_once`]'s `updates_per_epoch` calls measured, as [`Trainer::update`]
+    /// reports it.
+    pub(super) fn finish_update(&self, sums: UpdateSums) -> (UpdateStats, (f32, Option<f32>)) {
+        let (low_s, high_s) = (sums.low.seconds, self.high.is_some().then_some(sums.high.seconds));
+        let (low, disc_low) = sums.low.mean(&self.config);
+        let (high, disc_high) = if self.high.is_some() {
+            let (l, d) = sums.high.mean(&self.config);
+            (Some(l), d)
+        } else {
+            (None, None)
+        };
+        ((low, high, disc_low, disc_high), (low_s, high_s))
+    }
+}
+
+/// One level's learner, discriminator and update inputs.
+struct LevelJob<'a> {
+    level: &'a mut Level,
+    disc: &'a mut Option<Discriminator>,
+    job: LevelUpdate<'a>,
 }
 
 /// One RL batch of a level: `batch_size - expert_rl_rows` rows of its own replay first, then
@@ -149,75 +231,72 @@ pub(super) fn regularizer_rows(level: &mut Level, rows: &[ExpertRow], config: &T
 
 /// `updates_per_epoch` updates of one level; returns the mean losses (and discriminator stats).
 fn update_level(level: &mut Level, disc: &mut Option<Discriminator>, job: &LevelUpdate<'_>, config: &TrainConfig) -> Result<LevelStats, TrainError> {
-    let mut sum = SacLosses::default();
-    let mut dsum: Option<DiscriminatorStats> = None;
+    let mut sums = LevelSums::default();
     for _ in 0..config.budget.updates_per_epoch {
-        if level.replay.is_empty() {
-            break;
-        }
-        let (batch, own) = sample_batch(level, config, job.reward);
-        let losses = if job.regularizer.is_some() && !job.rows.is_empty() {
-            let rows = regularizer_rows(level, job.rows, config, &batch, own);
-            match job.regularizer {
-                Regularizer::Lsgan => {
-                    let d = disc.as_mut().ok_or_else(|| TrainError::Config("an LSGAN regularizer without its discriminator".into()))?;
-                    let policy = level.sac.act(&rows.policy_input, rows.policy_rows, false, &mut level.rng);
-                    let stats = d.update_on(&ExpertAndPolicy {
-                        expert_obs: &rows.expert_input,
-                        expert_actions: &rows.expert_actions,
-                        expert_rows: rows.expert_rows,
-                        policy_obs: &rows.policy_input,
-                        policy_actions: &policy,
-                        policy_rows: rows.policy_rows,
-                    })?;
-                    let acc = dsum.get_or_insert_with(DiscriminatorStats::default);
-                    acc.loss += stats.loss;
-                    acc.expert_mean += stats.expert_mean;
-                    acc.policy_mean += stats.policy_mean;
-                    let (input, n) = rows.adversarial_input(config.regularizer.disc_policy_states);
-                    let reg = d.regularizer(&input, n, job.psi);
-                    level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
-                }
-                Regularizer::Bc | Regularizer::Imitation | Regularizer::None => {
-                    let device = level.sac.device().clone();
-                    // Pure imitation regresses onto the expert everywhere, at unit weight and
-                    // by the mean.
-                    let pure = job.regularizer == Regularizer::Imitation;
-                    let (weight, reduction) = if pure { (1.0, Reduction::Mean) } else { (job.psi, config.regularizer.bc_reduction) };
-                    let reg = Bc {
-                        obs: &rows.expert_input,
-                        actions: &rows.expert_actions,
-                        rows: rows.expert_rows,
-                        obs_dim: level.in_dim(),
-                        action_dim: level.action_dim,
-                        weight,
-                        q_filter: !pure,
-                        reduction,
-                        device: &device,
-                    };
-                    level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
-                }
+        update_once(level, disc, job, config, &mut sums)?;
+    }
+    Ok(sums.mean(config))
+}
+
+/// One update of one level, added to `sums`; none while its replay is empty.
+fn update_once(level: &mut Level, disc: &mut Option<Discriminator>, job: &LevelUpdate<'_>, config: &TrainConfig, sums: &mut LevelSums) -> Result<(), TrainError> {
+    if level.replay.is_empty() {
+        return Ok(());
+    }
+    let (batch, own) = sample_batch(level, config, job.reward);
+    let losses = if job.regularizer.is_some() && !job.rows.is_empty() {
+        let rows = regularizer_rows(level, job.rows, config, &batch, own);
+        match job.regularizer {
+            Regularizer::Lsgan => {
+                let d = disc.as_mut().ok_or_else(|| TrainError::Config("an LSGAN regularizer without its discriminator".into()))?;
+                let policy = level.sac.act(&rows.policy_input, rows.policy_rows, false, &mut level.rng);
+                let stats = d.update_on(&ExpertAndPolicy {
+                    expert_obs: &rows.expert_input,
+                    expert_actions: &rows.expert_actions,
+                    expert_rows: rows.expert_rows,
+                    policy_obs: &rows.policy_input,
+                    policy_actions: &policy,
+                    policy_rows: rows.policy_rows,
+                })?;
+                let acc = sums.disc.get_or_insert_with(DiscriminatorStats::default);
+                acc.loss += stats.loss;
+                acc.expert_mean += stats.expert_mean;
+                acc.policy_mean += stats.policy_mean;
+                let (input, n) = rows.adversarial_input(config.regularizer.disc_policy_states);
+                let reg = d.regularizer(&input, n, job.psi);
+                level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
             }
-        } else {
-            level.sac.update(&batch, None)?
-        };
-        sum.critic += losses.critic;
-        sum.actor += losses.actor;
-        sum.regularizer += losses.regularizer;
-        sum.entropy += losses.entropy;
-        sum.q_mean += losses.q_mean;
-        sum.alpha = losses.alpha;
-    }
-    let k = config.budget.updates_per_epoch.max(1) as f32;
-    for v in [&mut sum.critic, &mut sum.actor, &mut sum.regularizer, &mut sum.entropy, &mut sum.q_mean] {
-        *v /= k;
-    }
-    if let Some(d) = &mut dsum {
-        d.loss /= k;
-        d.expert_mean /= k;
-        d.policy_mean /= k;
-    }
-    Ok((sum, dsum))
+            Regularizer::Bc | Regularizer::Imitation | Regularizer::None => {
+                let device = level.sac.device().clone();
+                // Pure imitation regresses onto the expert everywhere, at unit weight and
+                // by the mean.
+                let pure = job.regularizer == Regularizer::Imitation;
+                let (weight, reduction) = if pure { (1.0, Reduction::Mean) } else { (job.psi, config.regularizer.bc_reduction) };
+                let reg = Bc {
+                    obs: &rows.expert_input,
+                    actions: &rows.expert_actions,
+                    rows: rows.expert_rows,
+                    obs_dim: level.in_dim(),
+                    action_dim: level.action_dim,
+                    weight,
+                    q_filter: !pure,
+                    reduction,
+                    device: &device,
+                };
+                level.sac.update(&batch, Some(&reg as &dyn ActorRegularizer))?
+            }
+        }
+    } else {
+        level.sac.update(&batch, None)?
+    };
+    let sum = &mut sums.losses;
+    sum.critic += losses.critic;
+    sum.actor += losses.actor;
+    sum.regularizer += losses.regularizer;
+    sum.entropy += losses.entropy;
+    sum.q_mean += losses.q_mean;
+    sum.alpha = losses.alpha;
+    Ok(())
 }
 
 #[cfg(test)]
