@@ -11,9 +11,10 @@
 #
 # The page takes the desktop's flags as its URL query: /?task=pick&tab=pip&pip_steps=3.
 # Needs the wasm32 target (added here if missing) and the wasm-bindgen CLI at exactly the
-# version in Cargo.lock, installed here with `cargo install` into $CRISP_TOOLS (first time
-# ~5 min; from crates.io, nothing else is downloaded). Not `--locked`: one of its locked
-# dependencies is missing from the registry here.
+# version in Cargo.lock, installed here with `cargo install` into $CRISP_TOOLS (default
+# /var/cache/crisp-workbench/tools; the first time only, a few minutes; from crates.io, nothing
+# else is downloaded). Not `--locked`: one of its locked dependencies is missing from the
+# registry here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -44,7 +45,8 @@ if [ "$build" = 1 ]; then
   bindgen="$TOOLS/bin/wasm-bindgen"
   if ! "$bindgen" --version 2>/dev/null | grep -q " $version\$"; then
     echo "web.sh: installing wasm-bindgen-cli $version into $TOOLS"
-    cargo install wasm-bindgen-cli --version "$version" --root "$TOOLS" --target-dir "$TOOLS/target"
+    # No default features: they only add TLS (rustls and ring) for the test runner's downloads.
+    cargo install wasm-bindgen-cli --version "$version" --no-default-features --root "$TOOLS" --target-dir "$TOOLS/target"
   fi
   t0=$(date +%s)
   cargo rustc --locked -p crisp_workbench --lib --profile "$PROFILE" --target wasm32-unknown-unknown --crate-type cdylib

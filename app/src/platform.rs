@@ -183,11 +183,12 @@ impl Drops {
 }
 
 /// Drives a training run for one frame: natively it trains on its own thread and this does
-/// nothing; on the web the trainer runs here, within an 8 ms budget.
+/// nothing; on the web the trainer runs here, in slices, within a 20 ms budget (leaving the
+/// rest of a 50 ms frame to drawing).
 #[cfg_attr(not(target_arch = "wasm32"), allow(unused_variables))]
 pub fn drive_run(handle: &mut crisp::run::TrainerHandle) {
     #[cfg(target_arch = "wasm32")]
-    handle.tick(Duration::from_millis(8));
+    handle.tick(Duration::from_millis(20));
 }
 
 /// Whether `.rrd` exports exist: rerun's SDK writes them natively and does not build for the web.

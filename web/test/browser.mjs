@@ -188,13 +188,14 @@ try {
         const run = () => status(page).then((s) => ({ s, run: s.runs.find(started) }));
         const first = await run();
         const seen = [];
-        const end = Date.now() + 40_000;
+        // Epoch 0 parses the run's 10 demos with PIP, a slice per attempt, before its episode.
+        const end = Date.now() + 150_000;
         let last = first;
         while (Date.now() < end) {
           await page.waitForTimeout(500);
           last = await run();
           seen.push([last.run.epoch, last.s.frames.count]);
-          if (last.run.epoch >= first.run.epoch + 6 || last.run.status !== "running") break;
+          if (last.run.epoch >= first.run.epoch + 4 || last.run.status !== "running") break;
         }
         // Frames kept coming while epochs went by: more than one frame per epoch.
         const epochs = last.run.epoch - first.run.epoch;
