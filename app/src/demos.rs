@@ -217,12 +217,10 @@ impl WorkbenchApp {
         let (Some(set), Some(env)) = (self.demos.set.clone(), self.demos.replay_env.as_mut()) else { return };
         while let Some(e) = set.episodes.get(self.demos.replays.len()) {
             // A few steps at a time, so a slow task's episode never holds a frame for long.
-            match self.demos.replaying.get_or_insert_default().advance(env.as_mut(), e, 4) {
-                Ok(None) => {}
-                done => {
-                    self.demos.replaying = None;
-                    self.demos.replays.push(done.ok().flatten().map(|r| r.success));
-                }
+            let step = self.demos.replaying.get_or_insert_default().advance(env.as_mut(), e, 4);
+            if !matches!(step, Ok(None)) {
+                self.demos.replaying = None;
+                self.demos.replays.push(step.ok().flatten().map(|r| r.success));
             }
             if start.elapsed() > budget {
                 return;

@@ -252,13 +252,12 @@ impl Replayer {
     /// Takes up to `max_steps` of the episode's actions (the first call resets `env` to its
     /// first state); the replay's outcome once every action is taken.
     pub fn advance(&mut self, env: &mut dyn Env, episode: &Episode, max_steps: usize) -> Result<Option<Replay>, EnvError> {
-        let mut obs = match self.obs.take() {
-            Some(obs) => obs,
-            None => {
-                let first = episode.observations.first().map_or(&[][..], Vec::as_slice);
-                let goal = episode.desired_goals.first().map_or(&[][..], Vec::as_slice);
-                env.reset_to_state(first, goal)?
-            }
+        let mut obs = if let Some(obs) = self.obs.take() {
+            obs
+        } else {
+            let first = episode.observations.first().map_or(&[][..], Vec::as_slice);
+            let goal = episode.desired_goals.first().map_or(&[][..], Vec::as_slice);
+            env.reset_to_state(first, goal)?
         };
         let end = episode.actions.len().min(episode.observations.len().saturating_sub(1));
         let stop = self.t.saturating_add(max_steps).min(end);

@@ -368,14 +368,13 @@ impl Parser {
                     // attempt when it was exactly that one).
                     let tried = self.out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last).map(|a| a.reached);
                     let attempted = tried.is_none();
-                    let reached = match tried {
-                        Some(reached) => reached,
-                        None => {
-                            let a = attempt(env, primitive, demo, s_in, last, self.config.reach_budget)?;
-                            let reached = a.reached;
-                            self.out.trace.attempts.push(a);
-                            reached
-                        }
+                    let reached = if let Some(reached) = tried {
+                        reached
+                    } else {
+                        let a = attempt(env, primitive, demo, s_in, last, self.config.reach_budget)?;
+                        let reached = a.reached;
+                        self.out.trace.attempts.push(a);
+                        reached
                     };
                     if reached {
                         self.push_segment(demo, s_in, last, false);

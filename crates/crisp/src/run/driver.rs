@@ -142,7 +142,7 @@ impl Driver {
             return;
         }
         let trainer = &mut self.trainer;
-        let work = self.work.get_or_insert_with(|| trainer.begin_epoch(true));
+        let work = self.work.get_or_insert_with(|| EpochWork::new(true));
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.work_on(work, budget)));
         self.after_work(result, out);
     }

@@ -40,7 +40,7 @@ enum Phase {
     Done,
 }
 
-/// An epoch in progress ([`Trainer::begin_epoch`], [`Trainer::work_on`]).
+/// An epoch in progress ([`EpochWork::new`], [`Trainer::work_on`]).
 pub struct EpochWork {
     sliced: bool,
     phase: Phase,
@@ -65,6 +65,12 @@ impl std::fmt::Debug for EpochWork {
 }
 
 impl EpochWork {
+    /// An epoch not begun, to be run by [`Trainer::work_on`]: in whole phases, or `sliced` into
+    /// pieces of a few milliseconds (what the web build does).
+    pub fn new(sliced: bool) -> Self {
+        Self { sliced, phase: Phase::Start, report: EpochReport::default(), rebuild: false, collected: (0, false, None) }
+    }
+
     /// Whether the epoch runs in small slices (the web build) rather than whole phases.
     pub fn sliced(&self) -> bool {
         self.sliced
@@ -82,12 +88,6 @@ fn add_since(slot: &mut f32, t: Instant) {
 }
 
 impl Trainer {
-    /// Starts an epoch, to be run by [`Trainer::work_on`]: in whole phases, or `sliced` into
-    /// pieces of a few milliseconds (what the web build does).
-    pub fn begin_epoch(&self, sliced: bool) -> EpochWork {
-        EpochWork { sliced, phase: Phase::Start, report: EpochReport::default(), rebuild: false, collected: (0, false, None) }
-    }
-
     /// Works on `work` for about `budget` (at least one slice); returns the epoch's report once
     /// it is done. A `work` that is done already returns an empty report.
     pub fn work_on(&mut self, work: &mut EpochWork, budget: Duration) -> Result<Option<EpochReport>, TrainError> {
@@ -109,7 +109,7 @@ impl Trainer {
     /// Runs one epoch: maybe rebuild `D_g`, collect an episode, update both levels, maybe
     /// evaluate.
     pub fn step_epoch(&mut self) -> Result<EpochReport, TrainError> {
-        let mut work = self.begin_epoch(false);
+        let mut work = EpochWork::new(false);
         loop {
             if let Some(report) = self.work_on(&mut work, Duration::MAX)? {
                 return Ok(report);
@@ -272,7 +272,7 @@ mod tests {
             let mut sliced = Trainer::new(config).expect("valid");
             for epoch in 0..4 {
                 let a = whole.step_epoch().expect("an epoch");
-                let mut work = sliced.begin_epoch(true);
+                let mut work = EpochWork::new(true);
                 assert!(work.sliced());
                 let mut slices = 0;
                 let b = loop {

@@ -96,29 +96,7 @@ impl Trainer {
     /// Returns the stats and each level's seconds (low, high).
     pub(super) fn update(&mut self) -> Result<(UpdateStats, (f32, Option<f32>)), TrainError> {
         let epoch = self.epoch + 1;
-        let (low_result, high_result) = self.with_levels(|low, high, config| {
-            // Each level's own time, for the epoch profile.
-            let timed = |j: LevelJob<'_>| {
-                let t0 = web_time::Instant::now();
-                let result = update_level(j.level, j.disc, &j.job, config);
-                (result, t0.elapsed().as_secs_f32())
-            };
-            // The web has no threads: the levels update one after the other there.
-            #[cfg(target_arch = "wasm32")]
-            let results = (timed(low), high.map(timed));
-            #[cfg(not(target_arch = "wasm32"))]
-            let results = std::thread::scope(|scope| {
-                let high_thread = high.map(|h| std::thread::Builder::new().name("crisp-update-high".into()).spawn_scoped(scope, || timed(h)));
-                let low_result = timed(low);
-                let high_result = match high_thread {
-                    Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| (Err(TrainError::Config("the high-level update thread panicked".into())), 0.0))),
-                    Some(Err(e)) => Some((Err(TrainError::Config(format!("cannot start the high-level update thread: {e}"))), 0.0)),
-                    None => None,
-                };
-                (low_result, high_result)
-            });
-            results
-        });
+        let (low_result, high_result) = self.with_levels(update_both);
         let (low_result, low_s) = low_result;
         let (high_result, high_s) = high_result.map_or((None, None), |(r, s)| (Some(r), Some(s)));
         let (low_losses, disc_low_stats) = low_result.map_err(|e| e.in_level("low", epoch))?;
@@ -160,6 +138,39 @@ impl Trainer {
         };
         ((low, high, disc_low, disc_high), (low_s, high_s))
     }
+}
+
+/// What one level's epoch of updates gave, and its seconds.
+type Timed = (Result<LevelStats, TrainError>, f32);
+
+/// Both levels' updates of an epoch, each level's own time measured. The web has no threads:
+/// there the levels update one after the other.
+#[cfg(target_arch = "wasm32")]
+fn update_both(low: LevelJob<'_>, high: Option<LevelJob<'_>>, config: &TrainConfig) -> (Timed, Option<Timed>) {
+    (timed_update(low, config), high.map(|h| timed_update(h, config)))
+}
+
+/// Both levels' updates of an epoch, the high level on a named scoped thread, each level's own
+/// time measured.
+#[cfg(not(target_arch = "wasm32"))]
+fn update_both(low: LevelJob<'_>, high: Option<LevelJob<'_>>, config: &TrainConfig) -> (Timed, Option<Timed>) {
+    std::thread::scope(|scope| {
+        let high_thread = high.map(|h| std::thread::Builder::new().name("crisp-update-high".into()).spawn_scoped(scope, || timed_update(h, config)));
+        let low_result = timed_update(low, config);
+        let high_result = match high_thread {
+            Some(Ok(handle)) => Some(handle.join().unwrap_or_else(|_| (Err(TrainError::Config("the high-level update thread panicked".into())), 0.0))),
+            Some(Err(e)) => Some((Err(TrainError::Config(format!("cannot start the high-level update thread: {e}"))), 0.0)),
+            None => None,
+        };
+        (low_result, high_result)
+    })
+}
+
+/// One level's epoch of updates and the seconds it took (for the epoch profile).
+fn timed_update(j: LevelJob<'_>, config: &TrainConfig) -> Timed {
+    let t0 = web_time::Instant::now();
+    let result = update_level(j.level, j.disc, &j.job, config);
+    (result, t0.elapsed().as_secs_f32())
 }
 
 /// One level's learner, discriminator and update inputs.
