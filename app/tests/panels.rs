@@ -493,7 +493,8 @@ fn the_training_config_exports_as_toml_that_reads_back() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut h = harness_with(AppState { task: crisp_env::TaskKind::Pick, work_dir: dir.path().to_path_buf(), ..AppState::default() });
     h.state_mut().export_config();
-    let path = dir.path().join(format!("train-pick-{}.toml", h.state().train_config().method));
+    let config = h.state().train_config();
+    let path = dir.path().join(format!("train-{}-{}.toml", config.task.name, config.method));
     assert_eq!(h.state().last_notice(), Some(format!("wrote {}", path.display()).as_str()));
     let back = crisp::config::TrainConfig::from_file(&path, &crisp::config::TrainConfig::default()).expect("reads back");
     assert_eq!(&back, h.state().train_config());
