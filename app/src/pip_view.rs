@@ -174,8 +174,9 @@ impl ParseJob {
             let mut env = task.make();
             whole_configs.iter().map(|c| crisp::pip::parse(env.as_mut(), whole_primitive.as_ref(), &whole_demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
         };
-        // The web's form: one side's parser after the other, a few attempts per frame.
-        let mut env = task.make();
+        // The web's form: one side's parser after the other, a few attempts per frame. Its env
+        // is made at the first step, so the native form (which never steps it) makes none.
+        let mut env: Option<Box<dyn Env>> = None;
         let mut results: ParseResults = Vec::new();
         let mut parser: Option<crisp::pip::Parser> = None;
         let stepwise = move |budget: web_time::Duration| -> Option<ParseResults> {
@@ -183,7 +184,7 @@ impl ParseJob {
             while results.len() < configs.len() {
                 let config = &configs[results.len()];
                 let p = parser.get_or_insert_with(|| crisp::pip::Parser::new(&demo, index, config));
-                match p.step(env.as_mut(), primitive.as_ref(), &demo) {
+                match p.step(env.get_or_insert_with(|| task.make()).as_mut(), primitive.as_ref(), &demo) {
                     Ok(false) => {}
                     Ok(true) => {
                         let done = parser.take().map(crisp::pip::Parser::finish).unwrap_or_default();
