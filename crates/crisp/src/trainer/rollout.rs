@@ -71,6 +71,7 @@ struct Pursuit {
 /// ([`RolloutRun::advance`]) so that the web build's trainer can spread an episode over frames.
 /// [`Trainer::rollout`] runs one to its end; the steps, and the draws from the trainer's stream,
 /// are the same either way.
+#[allow(clippy::struct_excessive_bools)] // independent settings of one episode, each read at its own step
 pub(super) struct RolloutRun {
     obs: Observation,
     explore: bool,

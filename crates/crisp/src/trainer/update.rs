@@ -168,8 +168,9 @@ fn update_both(low: LevelJob<'_>, high: Option<LevelJob<'_>>, config: &TrainConf
 
 /// One level's epoch of updates and the seconds it took (for the epoch profile).
 fn timed_update(j: LevelJob<'_>, config: &TrainConfig) -> Timed {
+    let LevelJob { level, disc, job } = j;
     let t0 = web_time::Instant::now();
-    let result = update_level(j.level, j.disc, &j.job, config);
+    let result = update_level(level, disc, &job, config);
     (result, t0.elapsed().as_secs_f32())
 }
 
