@@ -2,6 +2,7 @@
 <task>_curves.csv and <task>_success.png (mean over seeds with a min-max band, as the paper's
 figures). Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK [NAME]
 NAME (default TASK) names the outputs: <NAME>.md, <NAME>_curves.csv, <NAME>_success.png."""
+import json
 import os
 import sys
 
@@ -22,13 +23,18 @@ root = os.path.dirname(results.rstrip("/"))
 runs = {}
 for method, seed, run_path, rows in runs_in(results, "test_success"):
     wall = open(os.path.join(run_path, "wall_seconds")).read().strip() if os.path.isfile(os.path.join(run_path, "wall_seconds")) else ""
-    def final_eval(file):
-        # One number written by bench_task.sh's `crisp eval` of the final checkpoint, if any.
-        p = os.path.join(run_path, file)
+    def final_eval(split):
+        # The final checkpoint's success under the run's rule: `eval_<split>.json` as `crisp sweep
+        # collect` writes it, or the one number the older benchmarks wrote (`<split>_success`).
+        j = os.path.join(run_path, f"eval_{split}.json")
+        if os.path.isfile(j):
+            with open(j) as f:
+                return float(json.load(f)["success"])
+        p = os.path.join(run_path, f"{split}_success")
         text = open(p).read().strip() if os.path.isfile(p) else ""
         return float(text) if text else None
 
-    train, val = final_eval("train_success"), final_eval("val_success")
+    train, val = final_eval("train"), final_eval("val")
     runs.setdefault(method, []).append({"seed": seed, "epoch": [int(r["epoch"]) for r in rows], "steps": [int(r["env_steps"]) for r in rows], "success": [float(r["test_success"]) for r in rows], "wall": wall, "train": train, "val": val})
 
 configs = [run_preset.load(os.path.join(results, n, "config.toml")) for n in sorted(os.listdir(results)) if os.path.isfile(os.path.join(results, n, "config.toml"))]

@@ -1,24 +1,54 @@
 #!/usr/bin/env bash
 # The test command of README.md: installs what the tests need (.ci/setup: Xvfb and lavapipe,
 # the wasm32 target, a Python venv with numpy and rerun-sdk under the target directory,
-# Chromium and playwright-core), runs every test of the workspace, then builds the web site
-# (scripts/web.sh) and runs the browser test (web/test/browser.mjs) in Debian's Chromium.
-# Arguments go to `cargo test` (e.g. `-p crisp`); with a package or test filter among them, or
-# with CRISP_SKIP_WEB=1, the web build and its browser test are left out.
+# Chromium, playwright-core, slurm-wlm and munge), runs every test of the workspace while the
+# web site builds beside it (scripts/web.sh), runs a sweep on a one-node Slurm cluster
+# (scripts/slurm_test.sh), then the browser test (web/test/browser.mjs) in Debian's Chromium.
+# Arguments go to `cargo test` (e.g. `-p crisp`); with a package or test filter among them the
+# web and Slurm tests are left out; CRISP_SKIP_WEB=1 and CRISP_SKIP_SLURM=1 leave out each.
 # Idempotent: with everything installed, setup takes a few seconds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash .ci/setup
-cargo test --workspace "$@"
 web=1
 for a in "$@"; do
   case "$a" in --locked|--release|--no-fail-fast) ;; *) web=0 ;; esac
 done
-if [ "${CRISP_SKIP_WEB:-0}" = 1 ] || [ "$web" = 0 ]; then
+# The web module builds (scripts/web.sh, its own target directory) while the native tests
+# build and run: both are CPU-bound, but each leaves the other's idle moments to it (links,
+# single-threaded tests, the Slurm test's two-minute requeue wait).
+web_pid=""
+web_log="${CARGO_TARGET_DIR:-target}-web.log"
+if [ "$web" = 1 ] && [ "${CRISP_SKIP_WEB:-0}" != 1 ]; then
+  mkdir -p "$(dirname "$web_log")"
+  bash scripts/web.sh > "$web_log" 2>&1 &
+  web_pid=$!
+  trap 'kill "$web_pid" 2>/dev/null || true' EXIT
+  t_web=$(date +%s)
+fi
+cargo test --workspace "$@"
+if [ "$web" = 0 ]; then
+  echo "test.sh: the Slurm test, the web build and the browser test left out"
+  exit 0
+fi
+if [ "${CRISP_SKIP_SLURM:-0}" = 1 ]; then
+  echo "test.sh: the Slurm test left out"
+else
+  t0=$(date +%s)
+  bash scripts/slurm_test.sh
+  echo "test.sh: the Slurm test took $(( $(date +%s) - t0 )) s"
+fi
+if [ -z "$web_pid" ]; then
   echo "test.sh: the web build and browser test left out"
   exit 0
 fi
+if ! wait "$web_pid"; then
+  cat "$web_log" >&2
+  echo "test.sh: the web build failed (log: $web_log)" >&2
+  exit 1
+fi
+tail -2 "$web_log"
+echo "test.sh: the web build ended $(( $(date +%s) - t_web )) s after it started"
 t0=$(date +%s)
-bash scripts/web.sh
 node web/test/browser.mjs
-echo "test.sh: web build and browser test took $(( $(date +%s) - t0 )) s"
+echo "test.sh: the browser test took $(( $(date +%s) - t0 )) s"

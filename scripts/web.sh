@@ -14,11 +14,16 @@
 # version in Cargo.lock, installed here with `cargo install` into $CRISP_TOOLS (default
 # /var/cache/crisp-workbench/tools; the first time only, a few minutes; from crates.io, nothing
 # else is downloaded). Not `--locked`: one of its locked dependencies is missing from the
-# registry here.
+# registry here. The module builds in its own target directory ($CRISP_WEB_TARGET_DIR, default
+# $CARGO_TARGET_DIR-web), so that it can build while the native tests hold theirs
+# (scripts/test.sh does so).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/cache/crisp-workbench/target}"
+CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/var/cache/crisp-workbench/target}"
+export CARGO_TARGET_DIR="${CRISP_WEB_TARGET_DIR:-${CARGO_TARGET_DIR%/}-web}"
+# CI lints the native build through clippy-driver (.ci/run); the web module is built as is.
+unset RUSTC_WORKSPACE_WRAPPER CLIPPY_ARGS
 TOOLS="${CRISP_TOOLS:-/var/cache/crisp-workbench/tools}"
 PROFILE="${WEB_PROFILE:-web}"
 OUT=dist/web
@@ -31,7 +36,7 @@ while [ $# -gt 0 ]; do
     --no-build) build=0 ;;
     --port) port="${2:?--port needs a number}"; shift ;;
     --port=*) port="${1#--port=}" ;;
-    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "web.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift

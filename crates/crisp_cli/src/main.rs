@@ -16,7 +16,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 /// `println!` that ends the program quietly when stdout is closed (`crisp parse ... | head`)
 /// instead of panicking on the broken pipe.
 macro_rules! out {
-    ($($arg:tt)*) => { emit(format_args!($($arg)*)) };
+    ($($arg:tt)*) => { $crate::emit(format_args!($($arg)*)) };
 }
 
 fn emit(line: std::fmt::Arguments) {
@@ -28,6 +28,10 @@ fn emit(line: std::fmt::Arguments) {
         std::process::exit(0);
     }
 }
+
+// After `out!`, which they use.
+mod interrupt;
+mod sweep;
 
 #[derive(Parser)]
 #[command(name = "crisp", version, about = "CRISP Workbench: demos, parsing and training for hierarchical RL")]
@@ -206,6 +210,12 @@ enum Command {
         #[arg(long)]
         episodes: bool,
     },
+    /// Sweeps: a grid of runs from a `*.sweep.toml` file, planned into a folder, run here or as
+    /// a Slurm job array, resumable, and collected into tables and curves.
+    Sweep {
+        #[command(subcommand)]
+        command: sweep::SweepCommand,
+    },
     /// The oracle hierarchy of the fidelity ladder (S4a): the bundled demos' PIP subgoals as the
     /// high level, the task's hand-made primitive as the low level, on each demo's training
     /// instance; success at any step and at the last, with the low level stopping on reach and
@@ -245,6 +255,10 @@ fn main() -> ExitCode {
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| level.into())).with_writer(std::io::stderr).init();
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<interrupt::Interrupted>().is_some() => {
+            eprintln!("{e:#}");
+            ExitCode::from(interrupt::EXIT_CODE)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -267,6 +281,7 @@ fn run(command: Command) -> Result<()> {
         Command::Eval { checkpoint, instances, episodes, redraw_goals, json, hand_made_low } => eval(&checkpoint, &instances, episodes, redraw_goals, json, hand_made_low),
         Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd } => parse(&demos, checkpoint.as_deref(), variant, attempts, rrd.as_deref()),
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
+        Command::Sweep { command } => sweep::run(command),
     }
 }
 
@@ -386,7 +401,13 @@ impl crisp::run::EpochLog for RunLogs {
         if let Some(p) = self.profile.as_mut() {
             writeln!(p, "{}", report.profile.csv_row(report.metrics.epoch))?;
         }
-        writeln!(self.history, "{}", crisp::history::HistoryLine::of(report))
+        writeln!(self.history, "{}", crisp::history::HistoryLine::of(report))?;
+        // Each epoch reaches the file as it ends (`tail -f metrics.csv`); durability waits
+        // for `sync`, before each checkpoint.
+        for f in [Some(&mut self.csv), Some(&mut self.history), self.profile.as_mut()].into_iter().flatten() {
+            f.flush()?;
+        }
+        Ok(())
     }
 
     fn sync(&mut self) -> std::io::Result<()> {
@@ -501,6 +522,69 @@ fn train(
     crisp_expert::write_atomically(&out.join("config.toml"), resolved.as_bytes()).with_context(|| format!("{}", out.display()))?;
     tracing::info!("resolved config:\n{resolved}");
 
+    let interrupt = interrupt::Interrupt::install()?;
+    let (task, method, seed) = (config.task.name, config.method, config.seed);
+    match drive(trainer, &config, options, out, &interrupt)? {
+        Ended::Finished { last_success } => {
+            out!(
+                "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
+                method,
+                task,
+                config.budget.epochs,
+                last_success.map_or("-".into(), |s| format!("{s:.2}")),
+                out.display()
+            );
+            Ok(())
+        }
+        Ended::Interrupted { epoch } => Err(interrupt::Interrupted { epoch: Some(epoch), resume: format!("crisp train --resume --out {}", out.display()) }.into()),
+    }
+}
+
+/// A run's rerun recording (`recording.rrd`).
+#[cfg(feature = "rrd")]
+type Recorder = crisp_record::RunRecorder;
+
+/// A build without rerun (`--no-default-features`) records nothing.
+#[cfg(not(feature = "rrd"))]
+struct Recorder;
+
+#[cfg(not(feature = "rrd"))]
+#[allow(clippy::unnecessary_wraps)] // the same signature as the rerun build's
+fn open_recorder(path: &Path, _name: &str, _task: TaskKind, _demos: Vec<crisp_expert::Episode>) -> Result<Option<Recorder>> {
+    tracing::warn!("this crisp was built without rerun (--no-default-features): no {}", path.display());
+    Ok(None)
+}
+
+#[cfg(not(feature = "rrd"))]
+impl Recorder {
+    fn log_epoch(&mut self, _report: &crisp::trainer::EpochReport) -> Result<()> {
+        Ok(())
+    }
+
+    fn finish(self) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Starts a run's recording at `path`.
+#[cfg(feature = "rrd")]
+fn open_recorder(path: &Path, name: &str, task: TaskKind, demos: Vec<crisp_expert::Episode>) -> Result<Option<Recorder>> {
+    Ok(Some(crisp_record::RunRecorder::create(path, name, task, demos)?))
+}
+
+/// How [`drive`] ended.
+enum Ended {
+    /// Every epoch ran; the last evaluated test success.
+    Finished { last_success: Option<f32> },
+    /// A signal stopped it after epoch `epoch`, with a checkpoint there.
+    Interrupted { epoch: usize },
+}
+
+/// Trains `trainer` to its last epoch into run folder `out` (whose lock the caller holds):
+/// `metrics.csv`, `history.jsonl`, `profile.csv`, checkpoints and the recording, with a
+/// progress bar. On SIGTERM or SIGINT ([`interrupt::Interrupt`]) the run finishes its epoch,
+/// writes a checkpoint and stops.
+fn drive(trainer: crisp::trainer::Trainer, config: &crisp::config::TrainConfig, options: &TrainOptions, out: &Path, interrupt: &interrupt::Interrupt) -> Result<Ended> {
     let (task, method, seed) = (config.task.name, config.method, config.seed);
     let start_epoch = trainer.epoch();
     // metrics.csv (a header and a row per epoch) and history.jsonl (a line per epoch, with the
@@ -511,7 +595,7 @@ fn train(
     let profile = if options.profile { Some(open_log(&out.join("profile.csv"), options.resume, start_epoch, Some(crisp::trainer::EpochProfile::CSV_HEADER))?) } else { None };
     let mut recorder = if options.recording {
         let path = out.join(if start_epoch > 0 { format!("recording-from-{start_epoch}.rrd") } else { "recording.rrd".into() });
-        Some(crisp_record::RunRecorder::create(&path, &format!("{method} seed {seed}"), trainer.config().task.name, trainer.demos().to_vec())?)
+        open_recorder(&path, &format!("{method} seed {seed}"), trainer.config().task.name, trainer.demos().to_vec())?
     } else {
         None
     };
@@ -527,7 +611,20 @@ fn train(
     progress.set_position(start_epoch as u64);
     let mut last_success = None;
     let mut failure = None;
-    while let Some(event) = handle.next_event(std::time::Duration::from_hours(1)) {
+    let (mut asked_to_stop, mut stopped_at) = (false, None);
+    loop {
+        if !asked_to_stop && interrupt.raised() {
+            // The epoch under way ends, and the run stops with a checkpoint of it (a stop
+            // checkpoints into `out_dir`).
+            handle.stop();
+            asked_to_stop = true;
+        }
+        let Some(event) = handle.next_event(std::time::Duration::from_millis(200)) else {
+            if handle.ended() {
+                break;
+            }
+            continue;
+        };
         match event {
             crisp::run::Event::Epoch(report) => {
                 let m = &report.metrics;
@@ -542,12 +639,8 @@ fn train(
             }
             crisp::run::Event::Checkpointed(dir) => tracing::info!(dir = %dir.display(), "checkpoint written"),
             crisp::run::Event::Failed(why) => failure = Some(why),
-            crisp::run::Event::Finished { .. }
-            | crisp::run::Event::Stopped { .. }
-            | crisp::run::Event::Paused
-            | crisp::run::Event::Resumed
-            | crisp::run::Event::Primitive(_)
-            | crisp::run::Event::Started { .. } => {}
+            crisp::run::Event::Stopped { epochs } => stopped_at = Some(epochs),
+            crisp::run::Event::Finished { .. } | crisp::run::Event::Paused | crisp::run::Event::Resumed | crisp::run::Event::Primitive(_) | crisp::run::Event::Started { .. } => {}
         }
         if handle.ended() {
             break;
@@ -565,60 +658,19 @@ fn train(
     if let Some(why) = failure {
         bail!("{method} on {task} (seed {seed}) failed: {why}");
     }
-    out!(
-        "{} on {} (seed {seed}): {} epochs, final test success {}; wrote {}",
-        method,
-        task,
-        config.budget.epochs,
-        last_success.map_or("-".into(), |s| format!("{s:.2}")),
-        out.display()
-    );
-    Ok(())
+    Ok(match stopped_at {
+        Some(epoch) => Ended::Interrupted { epoch },
+        None => Ended::Finished { last_success },
+    })
 }
 
 /// `train`, `test`, `val` (or `validation`) or `A..B` as a range of instances.
 fn instance_range(text: &str) -> Result<std::ops::Range<u64>> {
-    match text.trim() {
-        "train" => return Ok(crisp_env::Split::Train.range()),
-        "test" => return Ok(crisp_env::Split::Test.range()),
-        "val" | "validation" => return Ok(crisp_env::Split::Validation.range()),
-        _ => {}
-    }
-    let (a, b) = text.split_once("..").with_context(|| format!("--instances {text:?}: expected train, test, val or A..B, e.g. 100..200"))?;
-    let (a, b): (u64, u64) =
-        (a.trim().parse().with_context(|| format!("--instances {text:?}: bad start"))?, b.trim().parse().with_context(|| format!("--instances {text:?}: bad end"))?);
-    if b <= a {
-        bail!("--instances {text:?}: the range is empty");
-    }
-    Ok(a..b)
+    crisp_sweep::parse_instances(text).map_err(|e| anyhow::anyhow!("--{e}"))
 }
 
 /// The most episodes `crisp eval` runs without an explicit `--episodes` (one per instance).
 const MAX_DEFAULT_EPISODES: u64 = 100_000;
-
-/// What `crisp eval --json` prints.
-#[derive(serde::Serialize)]
-struct EvalReport {
-    checkpoint: String,
-    task: String,
-    method: String,
-    seed: u64,
-    epoch: usize,
-    /// `[start, end)` of the instances.
-    instances: [u64; 2],
-    /// train, test, validation, or mixed splits.
-    split: String,
-    episodes: usize,
-    /// The run's own rule, which `success` reports.
-    success_rule: crisp::config::SuccessRule,
-    success: f32,
-    success_ever: f32,
-    success_final: f32,
-    nonstationarity: Option<f32>,
-    redraw_goals: Option<u64>,
-    /// `learned`, or `hand-made: <primitive>` under `--hand-made-low`.
-    low_level: String,
-}
 
 fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, redraw_goals: Option<u64>, json: bool, hand_made_low: bool) -> Result<()> {
     let range = instance_range(instances)?;
@@ -634,11 +686,10 @@ fn eval(checkpoint: &std::path::Path, instances: &str, episodes: Option<usize>, 
         bail!("--episodes must be at least 1");
     }
     let evaluation = trainer.evaluate(range.clone(), n, redraw_goals)?;
-    let splits = [crisp_env::Split::Train, crisp_env::Split::Test, crisp_env::Split::Validation];
-    let split = splits.iter().find(|s| s.range().start <= range.start && range.end <= s.range().end).map_or("mixed splits".to_owned(), |s| format!("{s:?}").to_lowercase());
+    let split = crisp_sweep::split_name(&range);
     let config = trainer.config();
     if json {
-        let report = EvalReport {
+        let report = crisp_sweep::EvalReport {
             checkpoint: dir.display().to_string(),
             task: config.task.name.to_string(),
             method: config.method.to_string(),
@@ -735,8 +786,13 @@ fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, var
         }
     }
     if let Some(path) = rrd {
-        crisp_record::record_pip(path, task, &demos.episodes, &parsed, &pip.variant.to_string())?;
-        out!("wrote {}", path.display());
+        #[cfg(feature = "rrd")]
+        {
+            crisp_record::record_pip(path, task, &demos.episodes, &parsed, &pip.variant.to_string())?;
+            out!("wrote {}", path.display());
+        }
+        #[cfg(not(feature = "rrd"))]
+        bail!("--rrd {}: this crisp was built without rerun (--no-default-features); build it with the default features", path.display());
     }
     Ok(())
 }

@@ -14,15 +14,15 @@
 //!
 //! A recording is written to `<file>.tmp` and renamed when finished, so a crash never leaves a
 //! truncated file under the final name. The `.rrd` side is native only (rerun's SDK does not
-//! build for the web); [`mcap_export`] builds everywhere and can write into memory, which is how
+//! build for the web, and it is the `rrd` feature, on by default); [`mcap_export`] builds everywhere and can write into memory, which is how
 //! the web build offers its exports as downloads.
 
 use std::path::PathBuf;
 
 pub mod mcap_export;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]
 mod rrd;
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]
 pub use rrd::{Recording, RunRecorder, record_history, record_pip};
 
 /// Why a recording could not be written.

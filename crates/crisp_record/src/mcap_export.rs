@@ -175,16 +175,30 @@ mod tests {
         assert!((last["test_success"].as_f64().expect("success") - 0.25).abs() < 1e-6);
     }
 
+    /// The same messages on the same channels, in the same order. Not byte for byte: the mcap
+    /// writer lists the channels of its summary section in hash-map order, which differs
+    /// between two writes of the same run.
     #[test]
-    fn the_in_memory_file_is_the_written_file_byte_for_byte() {
+    fn the_in_memory_file_holds_the_written_files_messages() {
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("run.mcap");
         let history = RunHistory { metrics: (1..=3).map(|epoch| EpochMetrics { epoch, ..EpochMetrics::default() }).collect(), snapshots: vec![] };
         let config = serde_json::json!({"method": "bc"});
         write_run(&path, &config, &history).expect("write");
         let bytes = run_bytes("run.mcap", &config, &history).expect("bytes");
-        assert_eq!(std::fs::read(&path).expect("read"), bytes);
-        assert_eq!(mcap::MessageStream::new(&bytes).expect("an MCAP file").count(), 4);
+        let written = std::fs::read(&path).expect("read");
+        assert_eq!(written.len(), bytes.len());
+        let messages = |b: &[u8]| -> Vec<(String, String, u64, u32, Vec<u8>)> {
+            mcap::MessageStream::new(b)
+                .expect("an MCAP file")
+                .map(|m| {
+                    let m = m.expect("a message");
+                    (m.channel.topic.clone(), m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(), m.log_time, m.sequence, m.data.to_vec())
+                })
+                .collect()
+        };
+        assert_eq!(messages(&written), messages(&bytes));
+        assert_eq!(messages(&bytes).len(), 4);
     }
 
     #[test]
