@@ -24,6 +24,7 @@ dir="target/sweeps/$name"
 status=0
 "$CRISP_BIN" sweep local "$dir" -j "$jobs" || status=$?
 "$CRISP_BIN" sweep collect "$dir" --publish
+export CRISP_SWEEP="$name"
 plot() {
   local venv="${CRISP_PLOT_VENV:-/var/cache/crisp-bench/plot-venv}"
   if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import matplotlib" 2>/dev/null; then

@@ -1,4 +1,4 @@
-"""Writes docs/results/protocol.md from the runs of scripts/bench_protocol.sh: per task, each
+"""Writes docs/results/protocol.md from the runs of sweeps/protocol.sweep.toml: per task, each
 method's final success under our preset (cpu) and the authors' preset, on the training instances
 and the test instances, under both success rules, beside the paper's numbers.
 Usage: protocol_report.py RESULTS_DIR JOBS. Runs still missing are listed as such. The text under
@@ -66,7 +66,7 @@ if os.path.isfile(out):
 
 with open(out + ".tmp", "w") as f:
     f.write("# Our protocol and the authors', side by side\n\n")
-    f.write(f"Written by `bash scripts/bench_protocol.sh {jobs}` ({jobs} runs at once on this 2-core machine), which trains every run below and then `python3 scripts/protocol_report.py docs/results/protocol {jobs}`.\n")
+    f.write(f"Written by `bash scripts/bench_sweep.sh protocol {jobs}` ({jobs} runs at once on this 2-core machine), which trains every run below and then `python3 scripts/protocol_report.py docs/results/protocol {jobs}`.\n")
     f.write("Each run: `crisp train --task T --method M --seed S --epochs E --preset P`, seeds 0, 1, 2, then `crisp eval --checkpoint RUN --instances train|test --json` on its final checkpoint (deterministic actions, every episode run to `T`, both rules from the same episodes). Per-run folders: `protocol/<task>-<preset>/<method>-seed<k>/` (`config.toml`, `metrics.csv`, `eval_train.json`, `eval_test.json`, `wall_seconds`).\n\n")
     f.write("- **cpu** (ours): success at any step (`ever`), the low level stops a subgoal it reaches, exploration 20 % random and 0.05 Gaussian noise, the BC term a mean, the discriminator on the expert rows' states, the 20-D table-top observation.\n")
     f.write("- **authors** (`--preset authors`, the authors' code, `../paper-settings.md`): success at the last step (`final`) for training and `test_success`, the low level running all `c` steps, no exploration but SAC's own sampling, the BC term summed over its rows, the discriminator on the agent's replay states, the 9-value table-top observation. Networks, batch and budget are the cpu preset's in both.\n")

@@ -65,8 +65,8 @@ plt.tight_layout()
 plt.savefig(os.path.join(root, f"{name}_success.png"), dpi=110)
 with open(os.path.join(root, f"{name}.md"), "w") as f:
     f.write(f"# {title} benchmark" + (f" ({name})" if name != task else "") + "\n\n")
-    env = "".join(f'{k}="{os.environ[k]}" ' for k in ["METHODS", "CONFIG", "NAME"] if os.environ.get(k))
-    f.write(f"Written by `{env}bash scripts/bench_task.sh {task} {epochs} {jobs}` ({jobs} runs at once on this 2-core machine).\n")
+    sweep = os.environ.get("CRISP_SWEEP", name)
+    f.write(f"Written by `bash scripts/bench_sweep.sh {sweep} {jobs}` (the sweep file `sweeps/{sweep}.sweep.toml`, {jobs} runs at once on this 2-core machine).\n")
     config = f" --config {os.environ['CONFIG']}" if os.environ.get("CONFIG") else ""
     preset = "the task's CPU preset with that file laid over it" if config else "the default CPU preset of the time"
     f.write(f"Each run: `crisp train --task {task} --method M --seed S --epochs {epochs}{config}` with {preset} ({setting}, read from the runs' config.toml); the success rate is measured every 50 epochs and at the end on the 100 held-out test instances 100..200, deterministic actions.\n")

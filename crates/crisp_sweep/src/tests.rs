@@ -269,7 +269,7 @@ fn the_committed_sweeps_plan_the_committed_runs_configs() {
         let source = f.display().to_string();
         let m = plan(&SweepFile::parse(&text, &source).expect("parses"), &source).expect("plans");
         let checks = check(&m, &root).expect("checks");
-        let differing: Vec<String> = checks.iter().filter_map(|(id, c)| matches!(c, Check::Differs(_)).then(|| format!("{id}: {c:?}"))).collect();
+        let differing: Vec<String> = checks.iter().filter(|(_, c)| matches!(c, Check::Differs(_))).map(|(id, c)| format!("{id}: {c:?}")).collect();
         assert!(differing.is_empty(), "{source}: {differing:#?}");
         assert!(checks.iter().any(|(_, c)| *c == Check::Same), "{source}: no committed run");
         for e in &m.entries {
