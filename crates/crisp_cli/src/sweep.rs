@@ -180,24 +180,13 @@ fn run_entry(dir: &Path, index: usize, keep_last: Option<usize>) -> Result<()> {
     let attempt = attempt(&manifest, entry, &run, keep_last, &interrupt);
     let wall = before + t0.elapsed().as_secs_f64();
     let mut result = RunResult {
-        id: entry.id.clone(),
-        index,
-        task: entry.task.clone(),
-        variant: entry.variant.clone(),
-        method: entry.method.clone(),
-        seed: entry.seed,
-        epochs: entry.epochs,
-        exit_status: 0,
-        error: None,
-        env_steps: None,
-        final_test_success: None,
-        evals: Vec::new(),
         wall_seconds: wall,
         crisp_version: env!("CARGO_PKG_VERSION").to_owned(),
         git_commit: env!("CRISP_GIT_COMMIT").to_owned(),
         host,
         command_line: std::env::args().collect(),
         ended_unix: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
+        ..RunResult::of(entry)
     };
     if let Ok(text) = std::fs::read_to_string(run.join("metrics.csv")) {
         (result.env_steps, result.final_test_success) = crisp_sweep::last_row(&text);

@@ -133,24 +133,12 @@ pub fn adopt(dir: &std::path::Path, this_host: &str) -> Result<Vec<(String, Adop
         write("config.toml", &config)?;
         write("metrics.csv", &metrics)?;
         let result = crate::RunResult {
-            id: entry.id.clone(),
-            index: entry.index,
-            task: entry.task.clone(),
-            variant: entry.variant.clone(),
-            method: entry.method.clone(),
-            seed: entry.seed,
-            epochs: entry.epochs,
-            exit_status: 0,
-            error: None,
             env_steps,
             final_test_success,
             evals,
             wall_seconds: wall,
-            crisp_version: "unknown".into(),
             git_commit: format!("unknown: adopted from {}", from.display()),
-            host: "unknown".into(),
-            command_line: Vec::new(),
-            ended_unix: 0,
+            ..crate::RunResult::of(entry)
         };
         result.save(&run)?;
         crate::markers::write(&run, crate::markers::DONE, "adopted\n").map_err(|e| SweepError(format!("{}: {e}", run.display())))?;

@@ -302,6 +302,31 @@ impl RunResult {
     /// The file's name in a run folder.
     pub const FILE: &'static str = "result.json";
 
+    /// A result of `entry` with nothing measured yet: exit status 0, no evaluations, and
+    /// `unknown` provenance, for the caller to fill in.
+    pub fn of(entry: &Entry) -> Self {
+        Self {
+            id: entry.id.clone(),
+            index: entry.index,
+            task: entry.task.clone(),
+            variant: entry.variant.clone(),
+            method: entry.method.clone(),
+            seed: entry.seed,
+            epochs: entry.epochs,
+            exit_status: 0,
+            error: None,
+            env_steps: None,
+            final_test_success: None,
+            evals: Vec::new(),
+            wall_seconds: 0.0,
+            crisp_version: "unknown".into(),
+            git_commit: "unknown".into(),
+            host: "unknown".into(),
+            command_line: Vec::new(),
+            ended_unix: 0,
+        }
+    }
+
     /// Reads a run folder's `result.json`.
     pub fn load(run: &Path) -> Result<Self, SweepError> {
         let path = run.join(Self::FILE);
