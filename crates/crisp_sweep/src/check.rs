@@ -141,7 +141,7 @@ pub fn adopt(dir: &std::path::Path, this_host: &str) -> Result<Vec<(String, Adop
             ..crate::RunResult::of(entry)
         };
         result.save(&run)?;
-        crate::markers::write(&run, crate::markers::DONE, "adopted\n").map_err(|e| SweepError(format!("{}: {e}", run.display())))?;
+        crate::markers::write(&run, crate::markers::DONE, crate::markers::ADOPTED).map_err(|e| SweepError(format!("{}: {e}", run.display())))?;
         out.push((entry.id.clone(), Adopted::Adopted));
     }
     Ok(out)

@@ -144,7 +144,8 @@ pub fn collect(dir: &Path, column: &str, this_host: &str, publish: bool) -> Resu
         }
         // The docs/results tree, and where the sweep publishes.
         let tree = dir.join("results").join(format!("{}-{}", entry.task, entry.variant)).join(format!("{}-seed{}", entry.method, entry.seed));
-        let published = if publish { manifest.publish.as_ref().and_then(|p| entry.published(p)) } else { None };
+        // An adopted run came from its published folder, which stays as committed.
+        let published = if publish && !crate::markers::adopted(&run) { manifest.publish.as_ref().and_then(|p| entry.published(p)) } else { None };
         for out in std::iter::once(tree).chain(published) {
             write_run(&run, &out, &result)?;
         }

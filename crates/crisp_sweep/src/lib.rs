@@ -257,8 +257,14 @@ pub struct EvalReport {
     pub success_final: f32,
     pub nonstationarity: Option<f32>,
     pub redraw_goals: Option<u64>,
-    /// `learned`, or `hand-made: <primitive>`.
+    /// `learned`, or `hand-made: <primitive>`. Reports written before the field existed read
+    /// as `learned`, the only low level there was.
+    #[serde(default = "learned")]
     pub low_level: String,
+}
+
+fn learned() -> String {
+    "learned".into()
 }
 
 /// One named evaluation in [`RunResult::evals`].

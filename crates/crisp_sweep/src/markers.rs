@@ -13,6 +13,15 @@ use std::path::Path;
 
 /// The marker of a finished run.
 pub const DONE: &str = "DONE";
+/// What `DONE` holds for a run adopted from its committed folder ([`crate::adopt`]); `collect
+/// --publish` leaves such a run's committed folder as it is.
+pub const ADOPTED: &str = "adopted\n";
+
+/// Whether run folder `run` is done by adoption.
+pub fn adopted(run: &Path) -> bool {
+    std::fs::read_to_string(run.join(DONE)).is_ok_and(|t| t == ADOPTED)
+}
+
 /// The marker of a failed attempt.
 pub const FAILED: &str = "FAILED";
 /// The marker of an attempt under way.

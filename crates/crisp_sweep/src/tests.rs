@@ -248,6 +248,9 @@ fn collect_writes_the_summary_the_curves_over_seeds_and_the_results_tree_from_fi
     }
     let test: EvalReport = serde_json::from_str(&std::fs::read_to_string(tree.join("eval_test.json")).expect("reads")).expect("parses");
     assert_eq!(test.success_final, 0.5);
+    // A report of the earlier `crisp eval --json`, without `low_level`, still reads.
+    let old = r#"{"checkpoint":"c","task":"maze","method":"bc","seed":0,"epoch":300,"instances":[0,100],"split":"train","episodes":100,"success_rule":"ever","success":1.0,"success_ever":1.0,"success_final":0.92,"nonstationarity":null,"redraw_goals":null}"#;
+    assert_eq!(serde_json::from_str::<EvalReport>(old).expect("parses").low_level, "learned");
     assert!(!dir.path().join("results/maze-default/flat-seed2").exists());
     // A column metrics.csv lacks is named.
     assert!(collect(dir.path(), "test_sucess", "here", false).expect_err("refused").0.contains("test_sucess"));
