@@ -126,11 +126,16 @@ fn host() -> String {
     gethostname::gethostname().to_string_lossy().into_owned()
 }
 
-fn plan(file: &Path, out: &Path) -> Result<()> {
+/// A sweep file's text and its manifest.
+fn read_plan(file: &Path) -> Result<(String, Manifest)> {
     let text = std::fs::read_to_string(file).with_context(|| format!("{}", file.display()))?;
     let source = file.display().to_string();
-    let sweep = crisp_sweep::SweepFile::parse(&text, &source)?;
-    let manifest = crisp_sweep::plan(&sweep, &source)?;
+    let manifest = crisp_sweep::plan(&crisp_sweep::SweepFile::parse(&text, &source)?, &source)?;
+    Ok((text, manifest))
+}
+
+fn plan(file: &Path, out: &Path) -> Result<()> {
+    let (text, manifest) = read_plan(file)?;
     match crisp_sweep::write_plan(&manifest, &text, out)? {
         crisp_sweep::PlanOutcome::Written => out!("planned {} runs of sweep {} into {}", manifest.entries.len(), manifest.sweep, out.join(crisp_sweep::MANIFEST).display()),
         crisp_sweep::PlanOutcome::UpToDate => out!("{} already holds this plan ({} runs): nothing changed", out.display(), manifest.entries.len()),
@@ -398,9 +403,8 @@ fn status(dir: &Path) -> Result<()> {
 }
 
 fn check(file: &Path) -> Result<()> {
-    let text = std::fs::read_to_string(file).with_context(|| format!("{}", file.display()))?;
+    let (_, manifest) = read_plan(file)?;
     let source = file.display().to_string();
-    let manifest = crisp_sweep::plan(&crisp_sweep::SweepFile::parse(&text, &source)?, &source)?;
     let checks = crisp_sweep::check(&manifest, Path::new("."))?;
     let (mut same, mut differ, mut missing) = (0, 0, 0);
     for (id, c) in &checks {

@@ -128,10 +128,8 @@ pub fn adopt(dir: &std::path::Path, this_host: &str) -> Result<Vec<(String, Adop
         let (config, metrics) = (read("config.toml")?, read("metrics.csv")?);
         let wall = read("wall_seconds").ok().and_then(|t| t.trim().parse::<f64>().ok()).unwrap_or(0.0);
         let (env_steps, final_test_success) = last_row(&metrics);
-        std::fs::create_dir_all(&run).map_err(|e| SweepError(format!("{}: {e}", run.display())))?;
-        let write = |name: &str, text: &str| crisp_expert::write_atomically(&run.join(name), text.as_bytes()).map_err(|e| SweepError(format!("{}: {e}", run.join(name).display())));
-        write("config.toml", &config)?;
-        write("metrics.csv", &metrics)?;
+        crate::collect::write(&run.join("config.toml"), &config)?;
+        crate::collect::write(&run.join("metrics.csv"), &metrics)?;
         let result = crate::RunResult {
             env_steps,
             final_test_success,

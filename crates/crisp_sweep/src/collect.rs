@@ -78,7 +78,8 @@ fn write_run(run: &Path, out: &Path, result: &RunResult) -> Result<(), SweepErro
     write(&out.join(RunResult::FILE), &format!("{text}\n"))
 }
 
-fn write(path: &Path, text: &str) -> Result<(), SweepError> {
+/// Writes `text` to `path` (its folder made if missing; a temporary file, then renamed).
+pub(crate) fn write(path: &Path, text: &str) -> Result<(), SweepError> {
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).map_err(|e| SweepError::io(parent, &e))?;
     }
