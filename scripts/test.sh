@@ -3,9 +3,12 @@
 # the wasm32 target, a Python venv with numpy and rerun-sdk under the target directory,
 # Chromium, playwright-core, slurm-wlm and munge), runs every test of the workspace while the
 # web site builds beside it (scripts/web.sh), runs a sweep on a one-node Slurm cluster
-# (scripts/slurm_test.sh), then the browser test (web/test/browser.mjs) in Debian's Chromium.
+# (scripts/slurm_test.sh), the Python package's pytest suite on a wheel of the extension the
+# workspace build made (scripts/python.sh --test), then the browser test (web/test/browser.mjs)
+# in Debian's Chromium.
 # Arguments go to `cargo test` (e.g. `-p crisp`); with a package or test filter among them the
-# web and Slurm tests are left out; CRISP_SKIP_WEB=1 and CRISP_SKIP_SLURM=1 leave out each.
+# web, Slurm and Python tests are left out; CRISP_SKIP_WEB=1, CRISP_SKIP_SLURM=1 and
+# CRISP_SKIP_PYTHON=1 leave out each.
 # Idempotent: with everything installed, setup takes a few seconds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,10 +29,29 @@ if [ "$web" = 1 ] && [ "${CRISP_SKIP_WEB:-0}" != 1 ]; then
   trap 'kill "$web_pid" 2>/dev/null || true' EXIT
   t_web=$(date +%s)
 fi
+# crisp_py is an extension module: built with the workspace (the same features, so nothing is
+# rebuilt for it) but with pyo3 told not to link libpython, as maturin would build it.
+export PYO3_BUILD_EXTENSION_MODULE=1
+if [ "$web" = 1 ]; then
+  # The targets `cargo test` builds, so the features are the same, plus crisp_py's cdylib,
+  # which has no test target of its own.
+  build=()
+  for a in "$@"; do case "$a" in --locked|--release) build+=("$a") ;; esac; done
+  cargo build --workspace --lib --bins --tests --examples "${build[@]}"
+fi
 cargo test --workspace "$@"
 if [ "$web" = 0 ]; then
-  echo "test.sh: the Slurm test, the web build and the browser test left out"
+  echo "test.sh: the Slurm test, the Python tests, the web build and the browser test left out"
   exit 0
+fi
+if [ "${CRISP_SKIP_PYTHON:-0}" = 1 ]; then
+  echo "test.sh: the Python tests left out"
+else
+  t0=$(date +%s)
+  profile=debug
+  for a in "$@"; do [ "$a" = --release ] && profile=release; done
+  bash scripts/python.sh --test "$profile"
+  echo "test.sh: the Python tests took $(( $(date +%s) - t0 )) s"
 fi
 if [ "${CRISP_SKIP_SLURM:-0}" = 1 ]; then
   echo "test.sh: the Slurm test left out"

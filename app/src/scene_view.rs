@@ -2,21 +2,25 @@
 //! the table-top tasks) with overlays; pan by dragging, zoom with the scroll wheel, double-click
 //! to reset, hover for world coordinates.
 
-use crisp_env::{BodyKind, Scene, SceneShape};
+use crisp_env::{BodyKind, Scene};
 use egui::{Color32, Pos2, Rect, Stroke, Vec2};
 
 /// Colours shared by the panels (the paper's curriculum figure: walls yellow, final goal red,
 /// subgoals blue, trajectories pink).
 pub mod colors {
     use egui::Color32;
+
+    const fn rgb(c: [u8; 3]) -> Color32 {
+        Color32::from_rgb(c[0], c[1], c[2])
+    }
     /// Walls.
-    pub const WALL: Color32 = Color32::from_rgb(0xd8, 0xb4, 0x3c);
+    pub const WALL: Color32 = rgb(crisp_env::projection::palette::WALL);
     /// The table.
-    pub const TABLE: Color32 = Color32::from_rgb(0x2a, 0x2d, 0x33);
+    pub const TABLE: Color32 = rgb(crisp_env::projection::palette::TABLE);
     /// The gripper.
-    pub const GRIPPER: Color32 = Color32::from_rgb(0x4a, 0x9e, 0xff);
+    pub const GRIPPER: Color32 = rgb(crisp_env::projection::palette::GRIPPER);
     /// The final goal.
-    pub const GOAL: Color32 = Color32::from_rgb(0xe8, 0x44, 0x44);
+    pub const GOAL: Color32 = rgb(crisp_env::projection::palette::GOAL);
     /// Start positions.
     pub const START: Color32 = Color32::from_rgb(0x44, 0xc0, 0x6a);
     /// Demo trajectories.
@@ -32,52 +36,11 @@ pub mod colors {
     /// `D_g` subgoals.
     pub const DG: Color32 = Color32::from_rgb(0x9a, 0x6c, 0xff);
     /// Objects the gripper moves.
-    pub const OBJECT: Color32 = Color32::from_rgb(0xe0, 0x8a, 0x3a);
+    pub const OBJECT: Color32 = rgb(crisp_env::projection::palette::OBJECT);
 }
 
-/// Which orthographic view of the scene.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum Projection {
-    /// Looking down: x right, y up.
-    #[default]
-    Top,
-    /// Looking along +y: x right, z up.
-    Front,
-    /// Looking along -x: y right, z up.
-    Side,
-}
-
-impl Projection {
-    /// All views, in the order of the selector.
-    pub const ALL: [Projection; 3] = [Projection::Top, Projection::Front, Projection::Side];
-
-    /// The view's name in the selector.
-    pub fn label(self) -> &'static str {
-        match self {
-            Projection::Top => "Top",
-            Projection::Front => "Front",
-            Projection::Side => "Side",
-        }
-    }
-
-    /// The world axes shown right and up, and the one along the view (depth, nearer is larger).
-    fn axes(self) -> (usize, usize, usize) {
-        match self {
-            Projection::Top => (0, 1, 2),
-            Projection::Front => (0, 2, 1),
-            Projection::Side => (1, 2, 0),
-        }
-    }
-
-    /// Depth of a point: larger is nearer the viewer.
-    fn depth(self, p: [f32; 3]) -> f32 {
-        match self {
-            Projection::Top => p[2],
-            Projection::Front => -p[1],
-            Projection::Side => p[0],
-        }
-    }
-}
+/// Which orthographic view of the scene (shared with the Python package's `render()`).
+pub use crisp_env::Projection;
 
 /// Something drawn over the scene, in world coordinates (projected like the bodies).
 #[derive(Clone, Debug)]
@@ -166,12 +129,9 @@ impl Default for SceneView {
 }
 
 impl SceneView {
-    /// The view a task reads best in: top-down for the maze, from the front for the table-top
-    /// tasks (heights matter there).
+    /// The view a task reads best in ([`Projection::for_task`]).
     pub fn for_task(task: crisp_env::TaskKind) -> Self {
-        let three_d = task.tabletop().is_some() || task.paper_task() == crisp_env::TaskKind::Kitchen;
-        let projection = if three_d { Projection::Front } else { Projection::Top };
-        Self { projection, ..Self::default() }
+        Self { projection: Projection::for_task(task), ..Self::default() }
     }
 }
 
@@ -218,44 +178,26 @@ impl SceneView {
         let to_screen = |p: [f32; 3]| Pos2::new(origin.x + (p[ax] - lo[ax]) * scale, origin.y + (hi[ay] - p[ay]) * scale);
         let painter = painter.with_clip_rect(response.rect);
 
-        // Far bodies first, so nearer ones cover them.
-        let mut bodies: Vec<_> = scene.bodies.iter().collect();
-        bodies.sort_by(|a, b| self.projection.depth(a.translation).total_cmp(&self.projection.depth(b.translation)));
-        for body in bodies {
-            let c = body.translation;
-            let color = body_color(body.kind);
-            let boxed = |h: [f32; 3]| {
-                let mut a = c;
-                let mut b = c;
-                for i in 0..3 {
-                    a[i] -= h[i];
-                    b[i] += h[i];
-                }
-                Rect::from_two_pos(to_screen(a), to_screen(b))
-            };
-            match body.shape {
-                SceneShape::Cuboid { half_extents } => {
-                    painter.rect_filled(boxed(half_extents), 0.0, color);
-                    if body.kind != BodyKind::Table {
-                        painter.rect_stroke(boxed(half_extents), 0.0, Stroke::new(1.0, Color32::from_black_alpha(90)), egui::StrokeKind::Inside);
+        // Far bodies first, so nearer ones cover them (the footprints the Python package's
+        // `render()` fills too).
+        let plane = |p: [f32; 2]| Pos2::new(origin.x + (p[0] - lo[ax]) * scale, origin.y + (hi[ay] - p[1]) * scale);
+        for flat in crisp_env::flat_bodies(scene, self.projection) {
+            let color = body_color(flat.body.kind);
+            match flat.footprint {
+                crisp_env::Footprint::Rect { min, max } => {
+                    let rect = Rect::from_two_pos(plane(min), plane(max));
+                    painter.rect_filled(rect, 0.0, color);
+                    if flat.outlined {
+                        painter.rect_stroke(rect, 0.0, Stroke::new(1.0, Color32::from_black_alpha(90)), egui::StrokeKind::Inside);
                     }
                 }
-                SceneShape::Ball { radius } => {
-                    painter.circle_filled(to_screen(c), radius * scale, color);
-                }
-                // Cylinders and capsules stand along z: discs from above, bars from the side.
-                SceneShape::Cylinder { half_height, radius } | SceneShape::Capsule { half_height, radius } => {
-                    if self.projection == Projection::Top {
-                        painter.circle_filled(to_screen(c), radius * scale, color);
-                    } else {
-                        let caps = if matches!(body.shape, SceneShape::Capsule { .. }) { radius } else { 0.0 };
-                        painter.rect_filled(boxed([radius, radius, half_height + caps]), 0.0, color);
-                    }
+                crisp_env::Footprint::Disc { center, radius } => {
+                    painter.circle_filled(plane(center), radius * scale, color);
                 }
             }
         }
         // One goal marker (a point goal) or many (a rope configuration, drawn smaller).
-        let marker_radius = if scene.markers.len() > 1 { 0.012 } else { 0.025 };
+        let marker_radius = crisp_env::projection::marker_radius(scene);
         for marker in &scene.markers {
             let p = to_screen(marker.position);
             painter.circle_filled(p, marker_radius * scale, colors::GOAL.gamma_multiply(0.35));

@@ -23,11 +23,13 @@ mod env;
 pub mod kitchen;
 pub mod maze;
 pub mod motion;
+pub mod projection;
 pub mod rope;
 mod scene;
 pub mod tabletop;
 mod task;
 
 pub use env::{Env, EnvError, EnvSpec, GoalMetric, MetricElement, Observation, Split, Step, goal_distance};
+pub use projection::{Footprint, Projection, flat_bodies};
 pub use scene::{BodyKind, Scene, SceneBody, SceneMarker, SceneShape, goal_chain, goal_point};
 pub use task::{TaskKind, UnknownTask};

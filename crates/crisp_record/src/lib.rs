@@ -20,6 +20,7 @@
 use std::path::PathBuf;
 
 pub mod mcap_export;
+pub mod raster;
 #[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]
 mod rrd;
 #[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]
