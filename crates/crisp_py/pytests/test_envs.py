@@ -237,3 +237,23 @@ def test_minari_round_trip(tmp_path, monkeypatch):
     for t, action in enumerate(episode.actions):
         obs, *_ = env.step(action)
         np.testing.assert_array_equal(obs["observation"], episode.observations["observation"][t + 1])
+
+
+def test_a_bundled_primitive_acts_and_parses():
+    path = ROOT / "assets" / "primitives" / "maze-crisp-irl.safetensors"
+    primitive = cw._native.Primitive(str(path))
+    assert primitive.task == "maze" and primitive.epoch > 0
+    demos = cw.load_demos(DEMOS / "maze.npz")
+    obs, goal = demos["observations"][0, 0], demos["achieved_goals"][0, 10]
+    action = primitive.act(obs, goal)
+    assert action.shape == (4,) and np.all(np.abs(action) <= 1.0)
+    np.testing.assert_array_equal(action, primitive.act(obs, goal))
+    batch = primitive.act_batch(np.stack([obs, obs]), np.stack([goal, goal]))
+    np.testing.assert_array_equal(batch[1], action)
+    with pytest.raises(ValueError, match="this primitive takes"):
+        primitive.act(obs[:5], goal)
+    traces = cw.parse(DEMOS / "maze.npz", primitive=path)
+    assert len(traces) == len(demos["lengths"])
+    assert all(t["segments"][-1][1] == int(n) for t, n in zip(traces, demos["lengths"]))
+    with pytest.raises(ValueError, match="trained on maze"):
+        cw.parse(DEMOS / "pick.npz", primitive=path)

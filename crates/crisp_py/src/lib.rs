@@ -7,6 +7,8 @@
 //!   scene description the workbench draws (`crisp_record::raster`);
 //! - [`env::PyVecEnv`]: N instances of a task stepped on rayon with the GIL released;
 //! - [`demos`]: demo files as the numpy arrays of their `.npz` arrays, checked by the Rust loader;
+//! - [`primitive::PyPrimitive`]: a trained low level (a policy file or a run's), acting as PIP
+//!   rolls it out;
 //! - [`parse`]: PIP (Algorithm 1, `crisp::pip`) on demos with the hand-made primitive or a run's
 //!   learned one, traces as Python objects.
 //!
@@ -26,6 +28,7 @@ use pyo3::prelude::*;
 pub mod demos;
 pub mod env;
 pub mod parse;
+pub mod primitive;
 
 /// A Rust error as a Python `ValueError`.
 pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
@@ -64,6 +67,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(instance, m)?)?;
     m.add_class::<env::PyEnv>()?;
     m.add_class::<env::PyVecEnv>()?;
+    m.add_class::<primitive::PyPrimitive>()?;
     m.add_function(wrap_pyfunction!(demos::load_demos, m)?)?;
     m.add_function(wrap_pyfunction!(parse::parse, m)?)?;
     Ok(())

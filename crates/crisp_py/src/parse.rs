@@ -48,8 +48,9 @@ fn trace_dict<'py>(py: Python<'py>, parsed: &Parsed, goal_dim: usize) -> PyResul
 }
 
 /// PIP on `demos` (a path or the dict `load_demos` returns) with `primitive`: "hand-made" (the
-/// task's scripted primitive, the PIP settings of `crisp parse --hand-made`) or a run folder or
-/// checkpoint of a trained run (its learned low level and its PIP settings). `variant`
+/// task's scripted primitive, the PIP settings of `crisp parse --hand-made`), a `.safetensors`
+/// policy file (its primitive, the task's PIP settings), or a run folder or checkpoint of a
+/// trained run (its learned low level and its PIP settings). `variant`
 /// overrides the parser: "paper" (Algorithm 1), "authors", "window:K" or an int K. Returns one
 /// dict per demo: `demo`, `segments` (`[(start, end)]`), `attempts` (`[{from, candidate,
 /// reached, closest_distance, steps_used, path}]`, each path of shape `(steps + 1, goal_dim)`),
@@ -66,6 +67,18 @@ pub fn parse<'py>(py: Python<'py>, demos: &Bound<'py, PyAny>, primitive: &str, v
         }
         let make = move || task.make();
         py.detach(|| crisp::pip::parse_all(&demos.episodes, &make, primitive.as_ref(), &pip)).map_err(value_error)?
+    } else if std::path::Path::new(primitive).is_file() {
+        // A policy file: its primitive under the task's own PIP settings.
+        let policy = crisp::primitive::TrainedPrimitive::load(std::path::Path::new(primitive)).map_err(value_error)?;
+        if policy.task != task {
+            return Err(value_error(format!("primitive {primitive:?} was trained on {}, the demos are {task}", policy.task)));
+        }
+        let mut pip = crisp::oracle::HandMade::for_task(task).pip;
+        if let Some(v) = variant {
+            pip.variant = v;
+        }
+        let make = move || task.make();
+        py.detach(|| crisp::pip::parse_all(&demos.episodes, &make, &policy, &pip)).map_err(value_error)?
     } else {
         let dir = crisp::checkpoint::resolve(&PathBuf::from(primitive)).map_err(|e| value_error(format!("primitive {primitive:?}: {e}")))?;
         let trainer = crisp::trainer::Trainer::from_checkpoint(&dir).map_err(|e| value_error(format!("primitive {primitive:?}: {e}")))?;
