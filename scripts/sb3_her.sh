@@ -17,10 +17,12 @@ wheel=$(python3 scripts/py_wheel.py "$target/debug/libcrisp_py.so" "$target/whee
 "$venv/bin/pip" install -q --force-reinstall --no-deps "$wheel"
 for spec in "docs/results/protocol/maze-easy-cpu maze-easy" "docs/results/protocol/pick-easy-cpu pick-easy" "docs/results/fidelity/runs/maze-cpu maze"; do
   set -- $spec
-  for seed in 0 1 2; do
-    [ -f "docs/results/sb3/$2-seed$seed.json" ] && continue
-    [ -d "$1/flat-seed$seed" ] || { echo "sb3_her: no $1/flat-seed$seed yet, skipped"; continue; }
-    "$venv/bin/python" scripts/sb3_her.py "$1" "$2" "$seed"
+  for schedule in matched sb3; do
+    for seed in 0 1 2; do
+      [ -f "docs/results/sb3/$2-$schedule-seed$seed.json" ] && continue
+      [ -d "$1/flat-seed$seed" ] || { echo "sb3_her: no $1/flat-seed$seed yet, skipped"; continue; }
+      "$venv/bin/python" scripts/sb3_her.py "$1" "$2" "$schedule" "$seed"
+    done
   done
 done
 "$venv/bin/python" scripts/sb3_her.py --report
