@@ -129,7 +129,7 @@ impl WorkbenchApp {
         let name = Self::export_name(&format!("pip-demo{}-{}", parsed.trace.demo, variant.replace(':', "-")), if mcap { "mcap" } else { "rrd" });
         let parsed = [Parsed::clone(&parsed)];
         if mcap {
-            let bytes = crisp_record::mcap_export::pip_bytes(&name, &variant, 0, &demos.episodes, &parsed).map_err(|e| e.to_string());
+            let bytes = crisp_record::mcap_export::pip_bytes(&name, self.task(), &variant, &demos.episodes, &parsed).map_err(|e| e.to_string());
             self.deliver(&name, bytes);
             return;
         }

@@ -9,7 +9,7 @@
 
 /// Which algorithm the trainer runs. All share one trainer; what each does is its
 /// [`Method::spec`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// CRISP with the LSGAN IRL regularizer at both levels, `D_g` from PIP (Algorithm 2,

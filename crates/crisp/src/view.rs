@@ -12,7 +12,7 @@ use crisp_env::maze::{EGO_OBS_DIM, OBS_DIM, egocentric_observation};
 use crisp_env::tabletop::OBS_DIM as TABLETOP_OBS_DIM;
 
 /// How the networks see the maze's wall grid.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum GridView {
     /// The grid as the observation holds it (the paper's input).
@@ -61,7 +61,7 @@ impl GridView {
 }
 
 /// What the networks see of a table-top observation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ObservationView {
     /// The whole observation as the task gives it (ours: the table-top tasks' 20 values, the

@@ -179,6 +179,22 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Export a run folder (`crisp train`'s: its config.toml and history.jsonl) as an MCAP file
+    /// (JSON channels with schemas, Foxglove scene channels, the config as metadata) or a rerun
+    /// recording.
+    Export {
+        /// The run folder.
+        run: PathBuf,
+        /// Write MCAP.
+        #[arg(long, conflicts_with = "rrd", required_unless_present = "rrd")]
+        mcap: bool,
+        /// Write a rerun .rrd recording.
+        #[arg(long)]
+        rrd: bool,
+        /// The file to write (default: RUN/run.mcap or RUN/run.rrd).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes and
     /// write the results to --out (JSON).
     Bench {
@@ -281,6 +297,7 @@ fn run(command: Command) -> Result<()> {
         Command::Eval { checkpoint, instances, episodes, redraw_goals, json, hand_made_low } => eval(&checkpoint, &instances, episodes, redraw_goals, json, hand_made_low),
         Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd } => parse(&demos, checkpoint.as_deref(), variant, attempts, rrd.as_deref()),
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
+        Command::Export { run, mcap, rrd: _, out } => export(&run, mcap, out),
         Command::Sweep { command } => sweep::run(command),
     }
 }
@@ -728,6 +745,36 @@ fn export_primitive(checkpoint: &Path, out: &Path) -> Result<()> {
     let (dir, primitive) = crisp::primitive::TrainedPrimitive::from_checkpoint(checkpoint)?;
     primitive.save(out)?;
     out!("wrote {} ({} from {})", out.display(), primitive.label, dir.display());
+    Ok(())
+}
+
+/// `crisp export`: a run folder's config and history as MCAP or `.rrd`.
+fn export(run: &Path, mcap: bool, out: Option<PathBuf>) -> Result<()> {
+    let config = crisp::checkpoint::read_config(run)?;
+    let path = run.join("history.jsonl");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("{}", path.display()))?;
+    let history = crisp::history::RunHistory::from_jsonl(&path.display().to_string(), &text).map_err(anyhow::Error::msg)?;
+    let out = out.unwrap_or_else(|| run.join(if mcap { "run.mcap" } else { "run.rrd" }));
+    if mcap {
+        crisp_record::mcap_export::write_run(&out, &config, &history)?;
+    } else {
+        #[cfg(feature = "rrd")]
+        {
+            let task = config.task.name;
+            let spec = task.make().spec().clone();
+            let demos = if let Some(p) = &config.task.demos {
+                DemoSet::load(p, Some(&spec))?
+            } else {
+                let (name, bytes) = crisp::bundled_demos(task);
+                DemoSet::from_npz_bytes(name, bytes, Some(&spec))?
+            };
+            let name = run.file_name().map_or_else(|| "run".to_owned(), |n| n.to_string_lossy().into_owned());
+            crisp_record::record_history(&out, &name, task, &history, &demos.episodes, None)?;
+        }
+        #[cfg(not(feature = "rrd"))]
+        bail!("--rrd: this crisp was built without rerun (--no-default-features); build it with the default features");
+    }
+    out!("wrote {} ({} epochs, {} curriculum snapshots)", out.display(), history.metrics.len(), history.snapshots.len());
     Ok(())
 }
 

@@ -354,3 +354,22 @@ fn train_profile_writes_each_epochs_seconds_per_phase() {
     let plain = train_small(&plain_dir, "", &["--task", "maze-easy", "--method", "flat"]);
     assert!(!plain.join("profile.csv").exists());
 }
+
+#[test]
+fn export_writes_a_run_folder_as_mcap_and_rrd_and_names_a_missing_one() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = train_small(dir.path(), "", &["--task", "pick", "--method", "crisp-bc"]);
+    let out = crisp().arg("export").arg(&run).arg("--mcap").output().expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("run.mcap (1 epochs"), "{stdout}");
+    let bytes = std::fs::read(run.join("run.mcap")).expect("the file");
+    assert!(bytes.starts_with(b"\x89MCAP0\r\n"), "an MCAP file");
+    let rrd = dir.path().join("out.rrd");
+    let out = crisp().arg("export").arg(&run).args(["--rrd", "--out"]).arg(&rrd).output().expect("runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata(&rrd).expect("the recording").len() > 0);
+    let missing = dir.path().join("nowhere").display().to_string();
+    assert_one_line_error(&["export", &missing, "--mcap"], 1, "nowhere");
+    assert_one_line_error(&["export", &run.display().to_string()], 2, "--mcap");
+}

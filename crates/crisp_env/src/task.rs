@@ -21,7 +21,7 @@ use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 /// the task elements' values ([`crate::kitchen::SubgoalSpace`]). `rope` is the authors'
 /// anchored rope with hinge-angle goals; `rope-free`, the free chain first built, keeps its
 /// demos.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TaskKind {
     /// Four-room maze navigation (appendix "Maze navigation task").

@@ -12,7 +12,7 @@ use crate::matrix;
 use crate::sac::{Actor, ActorRegularizer, TwinCritic};
 
 /// How the BC loss reduces over its rows.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Reduction {
     /// `1/N sum_rows` (the paper's Eq. 5-6).

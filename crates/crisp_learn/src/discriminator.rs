@@ -27,7 +27,7 @@ use crate::sac::{Actor, ActorRegularizer, TwinCritic, squashed_gaussian};
 use crate::{NonFinite, finite, matrix, values};
 
 /// Discriminator hyperparameters.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DiscriminatorConfig {
     /// Hidden widths (the authors: as the policy networks; CPU default 2 x 256).
@@ -55,7 +55,7 @@ pub fn lsgan_generator_loss(d_policy: Tensor<2>) -> Tensor<1> {
 }
 
 /// What one discriminator update measured.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 pub struct DiscriminatorStats {
     /// `J_D`.
     pub loss: f32,

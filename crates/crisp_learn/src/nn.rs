@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::checkpoint::{Archive, Array, CheckpointError};
 
 /// Hidden activation of an [`Mlp`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Activation {
     /// `tanh` (the authors' networks, paper-settings.md).

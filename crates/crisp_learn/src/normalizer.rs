@@ -2,7 +2,7 @@
 //! clip 5, raw values clipped to 200 first).
 
 /// Normalization settings.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NormalizerConfig {
     /// Floor of the standard deviation (0.01).

@@ -25,7 +25,7 @@ use crate::{NonFinite, finite, matrix, values};
 
 /// SAC hyperparameters. Defaults are the authors' (paper-settings.md) except the network size,
 /// see [`SacConfig::paper`].
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SacConfig {
     /// Hidden layer widths (paper: 3 x 512; default CPU preset: 3 x 256).
@@ -181,7 +181,7 @@ impl Actor {
 }
 
 /// What one update measured.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 pub struct SacLosses {
     /// Twin-critic loss.
     pub critic: f32,

@@ -19,6 +19,7 @@
 
 use std::path::PathBuf;
 
+pub mod foxglove;
 pub mod mcap_export;
 pub mod raster;
 #[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]

@@ -12,7 +12,7 @@ use crate::pip::{PipConfig, PipVariant};
 use crate::view::{GridView, ObservationView};
 
 /// The task and its instances: `[task]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TaskSettings {
     /// The task (maze, pick, bin, hollow, rope, kitchen).
@@ -36,7 +36,7 @@ impl Default for TaskSettings {
 }
 
 /// How much a run trains and evaluates: `[budget]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Budget {
     /// Epochs; one epoch = one training episode, then the updates (the authors' code; the
@@ -71,7 +71,7 @@ impl Default for Budget {
 }
 
 /// When an episode counts as a success.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SuccessRule {
     /// The goal is reached at any step; a training episode ends there (ours, and the paper's
@@ -94,7 +94,7 @@ impl SuccessRule {
 }
 
 /// How episodes are run, scored, explored and relabeled: `[protocol]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Protocol {
     /// Which success training episodes and the headline `test_success` use (`ever`, ours;
@@ -132,7 +132,7 @@ impl Protocol {
 }
 
 /// Which rule PIP parses the demos with.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PipRule {
     /// Algorithm 1 of the paper: the last reachable state is the subgoal.
@@ -143,7 +143,7 @@ pub enum PipRule {
 }
 
 /// The parsers: `[pip]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PipSettings {
     /// PIP's rule (the paper's by default, Algorithm 1; the authors' on the kitchen, whose
@@ -181,7 +181,7 @@ impl PipSettings {
 }
 
 /// The regularizers of Eq. 3-6: `[regularizer]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RegularizerSettings {
     /// The regularizer's weight `psi` (the authors' code: 0.001 on the maze and the kitchen,
@@ -220,7 +220,7 @@ impl Default for RegularizerSettings {
 }
 
 /// Which states the discriminator sees the policy act on ([`RegularizerSettings::disc_policy_states`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DiscPolicyStates {
     /// The expert rows' states.
@@ -231,7 +231,7 @@ pub enum DiscPolicyStates {
 }
 
 /// Observation normalization: `[normalizer]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NormalizerSettings {
     /// Floor of the standard deviation (0.01, the authors' code).
@@ -263,7 +263,7 @@ impl NormalizerSettings {
 }
 
 /// Settings only a baseline reads: `[baselines]`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BaselineSettings {
     /// HIER-NEG's extra reward when the primitive misses its subgoal (-1, the paper's
@@ -286,7 +286,7 @@ impl Default for BaselineSettings {
 /// Switches our own diagnostics added, each off by default and none of them the paper's:
 /// `[diagnostics]`. Their results are in `docs/results/diagnostics/README.md`; none of them
 /// closed the gap, and committed runs use each of them, so they stay.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Diagnostics {
     /// The primitive's relabeled goals come from at most this many steps ahead in its episode

@@ -81,7 +81,7 @@ impl ConfigError {
 
 /// A named set of choices a config starts from (`--preset NAME`, or `preset = "NAME"` in a
 /// partial config file).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// Ours: [`TrainConfig::default`], the authors' settings on 3x256 networks and batch 256.
@@ -121,7 +121,7 @@ impl std::str::FromStr for Preset {
 }
 
 /// A training run.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
     /// The algorithm.

@@ -57,7 +57,7 @@ impl<F: Fn(&[f32], &[f32]) -> Vec<f32> + Sync> Primitive for F {
 }
 
 /// Which parser builds `D_g`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PipVariant {
     /// Algorithm 1 of the paper: the last reachable state is the subgoal (the default).
@@ -99,7 +99,7 @@ impl std::fmt::Display for PipVariant {
 }
 
 /// PIP settings.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PipConfig {
     /// The parser (default: the paper's).
@@ -137,7 +137,7 @@ pub struct SubgoalTransition {
 }
 
 /// One rollout of the primitive toward a candidate demo state.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Attempt {
     /// Demo index the rollout started from (`s_in`).
     pub from: usize,
@@ -154,7 +154,7 @@ pub struct Attempt {
 }
 
 /// A segment of the parsed demo: the subgoal for the states from `start` is state `end`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct Segment {
     /// Demo index of the segment's initial state.
     pub start: usize,
@@ -163,7 +163,7 @@ pub struct Segment {
 }
 
 /// Everything PIP did on one demo.
-#[derive(Clone, Debug, PartialEq, Default, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, schemars::JsonSchema)]
 pub struct PipTrace {
     /// Index of the demo in its set.
     pub demo: usize,
@@ -402,7 +402,7 @@ pub fn parse_all(demos: &[Episode], make_env: &(dyn Fn() -> Box<dyn Env> + Sync)
 }
 
 /// Summary statistics of a parse, as logged every PIP rebuild.
-#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 pub struct PipStats {
     /// Mean number of segments per demo.
     pub segments_per_demo: f32,

@@ -7,7 +7,7 @@ use crisp_learn::sac::SacLosses;
 use crate::pip::{Parsed, PipStats};
 
 /// Averages of what one epoch's updates measured, and the run's evaluation when it ran.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 pub struct EpochMetrics {
     /// The epoch just finished (1-based).
     pub epoch: usize,
@@ -90,7 +90,7 @@ impl EpochMetrics {
 pub type ProposedSubgoals = (u64, Vec<Vec<f32>>, Vec<Vec<f32>>);
 
 /// The subgoals of the curriculum at one point of training.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 pub struct CurriculumSnapshot {
     /// The epoch.
     pub epoch: usize,
