@@ -67,6 +67,10 @@ impl WorkbenchApp {
                     self.export_pip(true);
                     ui.close();
                 }
+                if ui.button("PIP playback as GIF").on_hover_text("the stepper's demo, a frame per primitive attempt").clicked() {
+                    self.export_pip_gif();
+                    ui.close();
+                }
             });
             if ui.button("Training config as TOML").clicked() {
                 self.export_config();
@@ -120,6 +124,18 @@ impl WorkbenchApp {
             });
             self.report_export(result);
         }
+    }
+
+    /// Writes the stepper's current parse (first side) as an animated GIF, a frame per attempt.
+    pub fn export_pip_gif(&mut self) {
+        let (Some(parsed), Some(demos)) = (self.pip.sides[0].parsed.clone(), self.demos.set.clone()) else { return };
+        let i = parsed.trace.demo;
+        let name = Self::export_name(&format!("pip-demo{i}-{}", self.state.pip.variants[0].to_string().replace(':', "-")), "gif");
+        let bytes = match demos.episodes.get(i) {
+            Some(demo) => crisp_record::video::pip_gif(self.task(), demo, &parsed, 480, 360).map_err(|e| e.to_string()),
+            None => Err(format!("demo {i} is not in the loaded set")),
+        };
+        self.deliver(&name, bytes);
     }
 
     /// Writes the stepper's current trace (first side) as `.rrd` (native) or MCAP.

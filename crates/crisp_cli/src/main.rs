@@ -168,6 +168,13 @@ enum Command {
         /// Also write the traces as a rerun recording.
         #[arg(long)]
         rrd: Option<PathBuf>,
+        /// Also write one demo's parse as an animated GIF (the PIP stepper's playback: a frame
+        /// per attempt).
+        #[arg(long)]
+        gif: Option<PathBuf>,
+        /// The demo the GIF shows.
+        #[arg(long, default_value_t = 0, requires = "gif")]
+        gif_demo: usize,
     },
     /// Write a checkpoint's primitive (the low-level policy and its normalizers) as one
     /// .safetensors policy file, which the workbench's PIP stepper opens (also on the web).
@@ -295,7 +302,9 @@ fn run(command: Command) -> Result<()> {
             train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
         }
         Command::Eval { checkpoint, instances, episodes, redraw_goals, json, hand_made_low } => eval(&checkpoint, &instances, episodes, redraw_goals, json, hand_made_low),
-        Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd } => parse(&demos, checkpoint.as_deref(), variant, attempts, rrd.as_deref()),
+        Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd, gif, gif_demo } => {
+            parse(&demos, checkpoint.as_deref(), variant, attempts, rrd.as_deref(), gif.as_deref().map(|g| (g, gif_demo)))
+        }
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
         Command::Export { run, mcap, rrd: _, out } => export(&run, mcap, out),
         Command::Sweep { command } => sweep::run(command),
@@ -780,7 +789,7 @@ fn export(run: &Path, mcap: bool, out: Option<PathBuf>) -> Result<()> {
 
 /// `crisp parse`: with a checkpoint's primitive, or (`checkpoint` = None) the hand-made one of
 /// the demo file's task.
-fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, variant: Option<crisp::pip::PipVariant>, attempts: bool, rrd: Option<&std::path::Path>) -> Result<()> {
+fn parse(demos_path: &Path, checkpoint: Option<&Path>, variant: Option<crisp::pip::PipVariant>, attempts: bool, rrd: Option<&Path>, gif: Option<(&Path, usize)>) -> Result<()> {
     let (task, pip, parsed_with, demos, parsed) = if let Some(checkpoint) = checkpoint {
         let dir = crisp::checkpoint::resolve(checkpoint)?;
         let trainer = crisp::trainer::Trainer::from_checkpoint(&dir)?;
@@ -831,6 +840,14 @@ fn parse(demos_path: &std::path::Path, checkpoint: Option<&std::path::Path>, var
                 );
             }
         }
+    }
+    if let Some((path, i)) = gif {
+        let (Some(demo), Some(p)) = (demos.episodes.get(i), parsed.iter().find(|p| p.trace.demo == i)) else {
+            bail!("--gif-demo {i}: the file has {} demos", demos.episodes.len());
+        };
+        let bytes = crisp_record::video::pip_gif(task, demo, p, 640, 480)?;
+        crisp_expert::demo::write_atomically(path, &bytes).with_context(|| format!("{}", path.display()))?;
+        out!("wrote {} (demo {i}, {} frames)", path.display(), p.trace.attempts.len() + 1);
     }
     if let Some(path) = rrd {
         #[cfg(feature = "rrd")]

@@ -24,6 +24,7 @@ pub mod mcap_export;
 pub mod raster;
 #[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]
 mod rrd;
+pub mod video;
 #[cfg(all(not(target_arch = "wasm32"), feature = "rrd"))]
 pub use rrd::{Recording, RunRecorder, record_history, record_pip};
 

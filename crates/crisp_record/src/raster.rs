@@ -53,9 +53,48 @@ fn paint(rgb: [u8; 3], alpha: u8) -> Paint<'static> {
     paint
 }
 
+/// Something drawn over the scene, in world coordinates (projected like the bodies).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Overlay {
+    /// A polyline, `width` pixels wide.
+    Path {
+        /// Its points.
+        points: Vec<[f32; 3]>,
+        /// sRGB colour.
+        rgb: [u8; 3],
+        /// Opacity, 0..=255.
+        alpha: u8,
+        /// Width in pixels.
+        width: f32,
+    },
+    /// A filled dot of `radius` metres (at least 2 pixels).
+    Dot {
+        /// Its centre.
+        at: [f32; 3],
+        /// sRGB colour.
+        rgb: [u8; 3],
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// A ring of `radius` metres.
+    Ring {
+        /// Its centre.
+        at: [f32; 3],
+        /// sRGB colour.
+        rgb: [u8; 3],
+        /// Radius in metres.
+        radius: f32,
+    },
+}
+
 /// Draws `scene` in `projection` into a `width` x `height` image: the scene's bounds fill 95 %
 /// of the shorter side, centred, on the panels' dark background, the goal markers on top.
 pub fn render_scene(scene: &Scene, projection: Projection, width: u32, height: u32) -> Result<Rgb, RasterError> {
+    render(scene, projection, width, height, &[])
+}
+
+/// [`render_scene`] with `overlays` drawn over it, in order.
+pub fn render(scene: &Scene, projection: Projection, width: u32, height: u32, overlays: &[Overlay]) -> Result<Rgb, RasterError> {
     let bad = || RasterError::BadSize { width, height };
     if !(1..=MAX_SIDE).contains(&width) || !(1..=MAX_SIDE).contains(&height) {
         return Err(bad());
@@ -95,6 +134,33 @@ pub fn render_scene(scene: &Scene, projection: Projection, width: u32, height: u
         if let Some(path) = PathBuilder::from_circle(c[0], c[1], r) {
             pixmap.fill_path(&path, &paint(palette::GOAL, 89), FillRule::Winding, Transform::identity(), None);
             pixmap.stroke_path(&path, &paint(palette::GOAL, 255), &ring, Transform::identity(), None);
+        }
+    }
+    for overlay in overlays {
+        match overlay {
+            Overlay::Path { points, rgb, alpha, width } if points.len() > 1 => {
+                let mut pb = PathBuilder::new();
+                let first = px(projection.plane(points[0]));
+                pb.move_to(first[0], first[1]);
+                for p in &points[1..] {
+                    let q = px(projection.plane(*p));
+                    pb.line_to(q[0], q[1]);
+                }
+                if let Some(path) = pb.finish() {
+                    let stroke = Stroke { width: *width, ..Stroke::default() };
+                    pixmap.stroke_path(&path, &paint(*rgb, *alpha), &stroke, Transform::identity(), None);
+                }
+            }
+            Overlay::Path { .. } => {}
+            Overlay::Dot { at, rgb, radius } | Overlay::Ring { at, rgb, radius } => {
+                let c = px(projection.plane(*at));
+                let Some(path) = PathBuilder::from_circle(c[0], c[1], (radius * scale).max(2.0)) else { continue };
+                if matches!(overlay, Overlay::Dot { .. }) {
+                    pixmap.fill_path(&path, &paint(*rgb, 255), FillRule::Winding, Transform::identity(), None);
+                } else {
+                    pixmap.stroke_path(&path, &paint(*rgb, 255), &ring, Transform::identity(), None);
+                }
+            }
         }
     }
     // Opaque background, so the premultiplied pixels are the colours themselves.
