@@ -65,8 +65,24 @@ fn a_training_recording_and_a_pip_recording_pass_reruns_reader() {
     assert!(!dir.path().join("run.rrd.tmp").exists(), "the temporary file is renamed away");
     assert!(rerun(&["rrd", "verify"], &run_path).contains("verified without error"));
     let stats = rerun(&["rrd", "stats"], &run_path);
-    for entity in ["/metrics/test_success", "/metrics/low/critic", "/curriculum/proposed", "/curriculum/d_g", "/pip/demo_0/attempts", "/pip/demo_3/subgoals"] {
+    for entity in [
+        "/metrics/test_success",
+        "/metrics/low/critic",
+        "/curriculum/proposed",
+        "/curriculum/d_g",
+        "/curriculum/links",
+        "/pip/demo_0/attempts",
+        "/pip/demo_0/attempt",
+        "/pip/demo_0/scene/boxes",
+        "/pip/demo_3/subgoals",
+        "/scene/boxes",
+        "/scene/goal",
+    ] {
         assert!(stats.contains(entity), "{entity} missing from the recording:\n{stats}");
+    }
+    // The blueprint rides in the file as its own store, and the attempts have their timeline.
+    for needle in ["/viewport", "blueprint", "pip_attempt"] {
+        assert!(stats.contains(needle), "no {needle} in the recording:\n{stats}");
     }
 
     let demos = trainer.demos().to_vec();

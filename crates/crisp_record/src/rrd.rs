@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 
 use crisp::pip::Parsed;
 use crisp::trainer::EpochReport;
-use crisp_env::{TaskKind, goal_point};
+use crisp_env::projection::palette;
+use crisp_env::{Scene, SceneShape, Split, TaskKind, goal_point};
 use crisp_expert::Episode;
 
 use crate::RecordError;
@@ -39,7 +40,78 @@ impl Recording {
         let tmp = PathBuf::from(tmp);
         let err = |e: &dyn std::fmt::Display| RecordError::Rerun { path: path.to_path_buf(), problem: e.to_string() };
         let stream = rerun::RecordingStreamBuilder::new("crisp_workbench").recording_name(name).save(&tmp).map_err(|e| err(&e))?;
-        Ok(Self { stream, task, tmp, path: path.to_path_buf() })
+        let rec = Self { stream, task, tmp, path: path.to_path_buf() };
+        rec.blueprint()?;
+        // The scene of the first training instance (the maze's walls differ per instance; a PIP
+        // recording adds each demo's own under `pip/demo_<i>/scene`).
+        let mut env = task.make();
+        env.reset(Split::Train.instance(0));
+        rec.scene("scene", &env.scene())?;
+        Ok(rec)
+    }
+
+    /// The layout a viewer opens with: the metrics as time series beside a 3-D view of the
+    /// scene, the curriculum and the PIP traces.
+    fn blueprint(&self) -> Result<(), RecordError> {
+        use rerun::blueprint::{Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView};
+        let metrics = TimeSeriesView::new("metrics").with_origin("/metrics");
+        let scene = Spatial3DView::new("scene, curriculum and PIP").with_origin("/").with_contents(["+ /scene/**", "+ /curriculum/**", "+ /pip/**"]);
+        let layout = Blueprint::new(Horizontal::new([metrics.into(), scene.into()]));
+        layout.send(&self.stream, BlueprintActivation { make_active: true, make_default: true }).map_err(|e| self.err(&e))
+    }
+
+    /// Logs `scene`'s bodies under `entity` as static geometry (boxes, spheres, cylinders, in
+    /// the workbench's palette, named) and its goal markers.
+    pub fn scene(&self, entity: &str, scene: &Scene) -> Result<(), RecordError> {
+        let color = |b: &crisp_env::SceneBody| {
+            let [r, g, bl] = palette::body(b.kind);
+            rerun::Color::from_unmultiplied_rgba(r, g, bl, 255)
+        };
+        let quat = |b: &crisp_env::SceneBody| rerun::Quaternion::from_xyzw(b.rotation);
+        let of = |f: fn(&SceneShape) -> bool| scene.bodies.iter().filter(move |b| f(&b.shape)).collect::<Vec<_>>();
+        let boxes = of(|s| matches!(s, SceneShape::Cuboid { .. }));
+        let half = |b: &crisp_env::SceneBody| if let SceneShape::Cuboid { half_extents } = b.shape { half_extents } else { [0.0; 3] };
+        let log_static = |path: String, what: &dyn rerun::AsComponents| self.stream.log_static(path, what).map_err(|e| self.err(&e));
+        if !boxes.is_empty() {
+            let arch = rerun::Boxes3D::from_centers_and_half_sizes(boxes.iter().map(|b| b.translation), boxes.iter().map(|b| half(b)))
+                .with_quaternions(boxes.iter().map(|b| quat(b)))
+                .with_colors(boxes.iter().map(|b| color(b)))
+                .with_labels(boxes.iter().map(|b| b.name.clone()))
+                .with_show_labels(false)
+                .with_fill_mode(rerun::FillMode::Solid);
+            log_static(format!("{entity}/boxes"), &arch)?;
+        }
+        let balls = of(|s| matches!(s, SceneShape::Ball { .. }));
+        if !balls.is_empty() {
+            let radius = |b: &crisp_env::SceneBody| if let SceneShape::Ball { radius } = b.shape { radius } else { 0.0 };
+            let arch = rerun::Ellipsoids3D::from_centers_and_radii(balls.iter().map(|b| b.translation), balls.iter().map(|b| radius(b)))
+                .with_colors(balls.iter().map(|b| color(b)))
+                .with_labels(balls.iter().map(|b| b.name.clone()))
+                .with_fill_mode(rerun::FillMode::Solid);
+            log_static(format!("{entity}/spheres"), &arch)?;
+        }
+        let rods = of(|s| matches!(s, SceneShape::Cylinder { .. } | SceneShape::Capsule { .. }));
+        if !rods.is_empty() {
+            let dims = |b: &crisp_env::SceneBody| match b.shape {
+                SceneShape::Cylinder { half_height, radius } => (2.0 * half_height, radius),
+                SceneShape::Capsule { half_height, radius } => (2.0 * (half_height + radius), radius),
+                _ => (0.0, 0.0),
+            };
+            let arch = rerun::Cylinders3D::from_lengths_and_radii(rods.iter().map(|b| dims(b).0), rods.iter().map(|b| dims(b).1))
+                .with_centers(rods.iter().map(|b| b.translation))
+                .with_quaternions(rods.iter().map(|b| quat(b)))
+                .with_colors(rods.iter().map(|b| color(b)))
+                .with_labels(rods.iter().map(|b| b.name.clone()));
+            log_static(format!("{entity}/cylinders"), &arch)?;
+        }
+        if !scene.markers.is_empty() {
+            let [r, g, b] = palette::GOAL;
+            let arch = rerun::Points3D::new(scene.markers.iter().map(|m| m.position))
+                .with_colors([rerun::Color::from_unmultiplied_rgba(r, g, b, 255)])
+                .with_radii([crisp_env::projection::marker_radius(scene)]);
+            log_static(format!("{entity}/goal"), &arch)?;
+        }
+        Ok(())
     }
 
     fn err(&self, e: &dyn std::fmt::Display) -> RecordError {
@@ -112,6 +184,11 @@ impl Recording {
             self.points("curriculum/proposed", &proposed, ORANGE, 0.012)?;
             self.points("curriculum/reached", &reached, BLUE, 0.008)?;
             self.points("curriculum/d_g", &d_g, GREEN, 0.008)?;
+            // Each proposed subgoal linked to the state the primitive reached for it.
+            let links: Vec<(Vec<Vec<f32>>, [u8; 4])> = proposed.iter().zip(&reached).map(|(p, r)| (vec![p.clone(), r.clone()], GREY)).collect();
+            if !links.is_empty() {
+                self.strips("curriculum/links", &links)?;
+            }
         }
         if let Some(parsed) = &report.pip {
             self.pip(demos, parsed)?;
@@ -119,11 +196,21 @@ impl Recording {
         Ok(())
     }
 
-    /// Logs PIP traces at the current time: per demo its path, every attempt and the subgoals.
+    /// Logs PIP traces at the current time: per demo its instance's scene, its path, every
+    /// attempt and the subgoals; and each attempt alone on the `pip_attempt` timeline
+    /// (`pip/demo_<i>/attempt`, step through a parse as the workbench's stepper does).
     pub fn pip(&self, demos: &[Episode], parsed: &[Parsed]) -> Result<(), RecordError> {
+        let mut env = self.task.make();
         for p in parsed {
             let i = p.trace.demo;
             let Some(demo) = demos.get(i) else { continue };
+            env.reset(demo.layout);
+            self.scene(&format!("pip/demo_{i}/scene"), &env.scene())?;
+            for (k, a) in p.trace.attempts.iter().enumerate() {
+                self.stream.set_time_sequence("pip_attempt", k as i64);
+                self.strips(&format!("pip/demo_{i}/attempt"), &[(a.path.clone(), if a.reached { GREEN } else { RED })])?;
+            }
+            self.stream.disable_timeline("pip_attempt");
             self.strips(&format!("pip/demo_{i}/demo"), &[(demo.achieved_goals.clone(), GREY)])?;
             let attempts: Vec<(Vec<Vec<f32>>, [u8; 4])> = p.trace.attempts.iter().map(|a| (a.path.clone(), if a.reached { GREEN } else { RED })).collect();
             if !attempts.is_empty() {
