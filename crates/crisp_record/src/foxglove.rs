@@ -228,6 +228,26 @@ pub fn path(task: TaskKind, points: &[Vec<f32>], color: Color, thickness: f64) -
     }
 }
 
+/// Each goal-space vector of `task` that is a chain (the rope's configurations: `rope-free`'s
+/// xy pairs, the anchored rope's hinge angles laid out from its anchor) as a line strip through
+/// its links, as the workbench draws it; none for point goals.
+pub fn chains(task: TaskKind, points: &[Vec<f32>], color: Color, thickness: f64) -> Vec<LinePrimitive> {
+    points
+        .iter()
+        .filter_map(|v| crisp_env::goal_chain(task, v))
+        .map(|chain| LinePrimitive {
+            kind: 0,
+            pose: Pose::default(),
+            thickness,
+            scale_invariant: true,
+            points: chain.into_iter().map(vector).collect(),
+            color,
+            colors: vec![],
+            indices: vec![],
+        })
+        .collect()
+}
+
 /// Spheres of `diameter` metres at goal-space vectors of `task`.
 pub fn dots(task: TaskKind, points: &[Vec<f32>], color: Color, diameter: f64) -> Vec<SpherePrimitive> {
     points
@@ -286,6 +306,7 @@ pub fn pip_entity(task: TaskKind, epoch: usize, demo: usize, demo_path: &[Vec<f3
     }
     let subgoals: Vec<Vec<f32>> = parsed.transitions.iter().map(|t| t.subgoal.clone()).collect();
     e.spheres = dots(task, &subgoals, Color::rgb(SUBGOAL, 1.0), 0.03);
+    e.lines.extend(chains(task, &subgoals, Color::rgb(SUBGOAL, 1.0), 2.0));
     e
 }
 
@@ -299,6 +320,7 @@ pub fn curriculum_entity(task: TaskKind, snapshot: &crisp::trainer::CurriculumSn
     e.spheres.extend(dots(task, &reached, Color::rgb([0x3c, 0xc8, 0x5a], 1.0), 0.02));
     let d_g: Vec<Vec<f32>> = snapshot.d_g.iter().map(|(_, g)| g.clone()).collect();
     e.spheres.extend(dots(task, &d_g, Color::rgb([0x9a, 0x6c, 0xff], 0.7), 0.015));
+    e.lines.extend(chains(task, &proposed, Color::rgb([0x3c, 0x78, 0xff], 0.8), 1.5));
     let pairs: Vec<Point3> = proposed.iter().zip(&reached).flat_map(|(p, r)| [vector(goal_point(task, p)), vector(goal_point(task, r))]).collect();
     if !pairs.is_empty() {
         e.lines.push(LinePrimitive {

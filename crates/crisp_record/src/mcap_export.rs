@@ -292,6 +292,21 @@ mod tests {
     }
 
     #[test]
+    fn rope_subgoals_are_drawn_as_chains_of_links() {
+        let task = TaskKind::Rope;
+        let (name, bytes) = crisp::bundled_demos(task);
+        let demos = crisp_expert::demo::DemoSet::from_npz_bytes(name, bytes, None).expect("bundled demos");
+        let crisp::oracle::HandMade { primitive, pip, .. } = crisp::oracle::HandMade::for_task(task);
+        let mut env = task.make();
+        let parsed = crisp::pip::parse(env.as_mut(), primitive.as_ref(), &demos.episodes[0], 0, &pip).expect("parse");
+        let entity = foxglove::pip_entity(task, 0, 0, &demos.episodes[0].achieved_goals, &parsed);
+        let chains: Vec<_> = entity.lines.iter().skip(1 + parsed.trace.attempts.len()).collect();
+        assert_eq!(chains.len(), parsed.transitions.len(), "one chain per subgoal");
+        let links = crisp_env::rope::RopeConfig::anchored().links;
+        assert!(chains.iter().all(|c| c.points.len() == links), "{links} links each");
+    }
+
+    #[test]
     fn an_unwritable_path_is_an_error_naming_it() {
         let e = write_run(Path::new("/nonexistent-dir/run.mcap"), &config(), &RunHistory::default()).expect_err("no dir");
         assert!(e.to_string().contains("nonexistent-dir"), "{e}");

@@ -132,10 +132,16 @@ impl Recording {
         if value.is_finite() { self.log(&format!("metrics/{name}"), &rerun::Scalars::new([f64::from(value)])) } else { Ok(()) }
     }
 
-    /// Logs goal-space vectors as 3-D points, where the workbench draws them.
+    /// Logs goal-space vectors as 3-D points, where the workbench draws them; a rope's
+    /// configurations also as their chains of links (`<entity>/chains`).
     pub fn points(&self, entity: &str, points: &[Vec<f32>], color: [u8; 4], radius: f32) -> Result<(), RecordError> {
         let pts: Vec<[f32; 3]> = points.iter().map(|p| goal_point(self.task, p)).collect();
-        self.log(entity, &rerun::Points3D::new(pts).with_colors([color]).with_radii([radius]))
+        self.log(entity, &rerun::Points3D::new(pts).with_colors([color]).with_radii([radius]))?;
+        let chains: Vec<Vec<[f32; 3]>> = points.iter().filter_map(|p| crisp_env::goal_chain(self.task, p)).collect();
+        if chains.is_empty() {
+            return Ok(());
+        }
+        self.log(&format!("{entity}/chains"), &rerun::LineStrips3D::new(chains).with_colors([color]).with_radii([0.002]))
     }
 
     /// Logs line strips, each with its own colour.
