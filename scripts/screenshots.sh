@@ -31,6 +31,8 @@ shot pip-rope --task rope --tab pip --demo 2 --pip-steps 2 --shot-delay 8
 # both rules, its element bars beside the scene.
 shot scene-kitchen --task kitchen --tab scene --demo 0
 shot pip-kitchen --task kitchen --tab pip --demo 0 --compare --pip-steps 2
+# The protocol benchmark's runs compared: each method's mean and seed band per preset and task.
+shot compare --tab training --results docs/results/protocol --shot-delay 3
 # Two small runs training side by side; their curves after half a minute.
 shot training --tab training --train crisp-irl --train flat --shot-delay 30
 ls -la screenshots

@@ -123,6 +123,8 @@ pub struct WorkbenchApp {
     pub(crate) pip: PipPanel,
     pub(crate) curriculum: CurriculumPanel,
     pub(crate) runs: Runs,
+    /// The Training tab's comparison of a results folder.
+    pub compare: crate::compare::ComparePanel,
     /// Messages for the status bar (exports written, errors of actions).
     pub(crate) notices: VecDeque<(String, bool)>,
     /// CPU time of the last frames' `ui` + `logic`, in ms.
@@ -158,6 +160,7 @@ impl WorkbenchApp {
             pip: PipPanel::new(state.task),
             curriculum: CurriculumPanel::default(),
             runs: Runs::default(),
+            compare: crate::compare::ComparePanel::default(),
             notices: VecDeque::new(),
             frame_ms: VecDeque::new(),
             screenshot: crate::export::ScreenshotSlot::default(),
@@ -292,6 +295,7 @@ impl eframe::App for WorkbenchApp {
         self.handle_dropped_files(ctx);
         self.demos_logic(ctx);
         self.runs_logic(ctx);
+        self.compare.logic(ctx);
         self.pip_logic(ctx);
         self.export_logic(ctx);
         self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, true);

@@ -196,7 +196,7 @@ impl WorkbenchApp {
     /// and then for the window to settle: no PIP parse running or policy being read, its
     /// `--pip-steps` taken, no demo file loading (for at most a minute more, so a slow build still gets its shot).
     pub(crate) fn export_logic(&mut self, ctx: &egui::Context) {
-        let settled = !self.pip.parsing() && !self.pip.opening() && self.pip.pending_steps == 0 && !self.loading_demos();
+        let settled = !self.pip.parsing() && !self.pip.opening() && self.pip.pending_steps == 0 && !self.loading_demos() && !self.compare.reading();
         if let Some((_, deadline, requested)) = &mut self.autoshot
             && !*requested
         {

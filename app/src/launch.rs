@@ -28,6 +28,9 @@ pub struct Launch {
     pub train: Vec<Method>,
     /// Start from default settings instead of the saved ones.
     pub reset: bool,
+    /// Open this results folder in the Training tab's comparison (native only: the web has no
+    /// file system).
+    pub results: Option<String>,
 }
 
 /// Epochs of a run started by `train` (the desktop's `--train`).
@@ -108,6 +111,9 @@ impl Launch {
         app.queue_pip_steps(self.pip_steps);
         if self.compare {
             app.set_pip_compare(true);
+        }
+        if let Some(folder) = &self.results {
+            app.compare.open(folder.clone(), None);
         }
         let mut errors = Vec::new();
         for &method in &self.train {

@@ -17,6 +17,7 @@
 //! `crisp_record`; the app only drives them and draws what they report.
 
 mod app;
+pub mod compare;
 pub mod curriculum;
 pub mod demos;
 pub mod export;

@@ -35,6 +35,10 @@ struct Flags {
     /// Start from default settings instead of the saved ones.
     #[arg(long)]
     reset: bool,
+    /// Open a results folder (`docs/results/<name>/` or a sweep folder) in the Training tab's
+    /// comparison: every method's mean and seed band.
+    #[arg(long, value_name = "FOLDER")]
+    results: Option<String>,
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -50,8 +54,8 @@ fn main() -> anyhow::Result<()> {
     if !flags.shot_delay.is_finite() || flags.shot_delay < 0.0 {
         anyhow::bail!("--shot-delay: seconds are finite and non-negative, got {}", flags.shot_delay);
     }
-    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, .. } = flags;
-    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset };
+    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, results, .. } = flags;
+    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, results };
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("CRISP Workbench"),

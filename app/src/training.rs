@@ -348,6 +348,8 @@ impl WorkbenchApp {
             // below (and their legends) fit the window.
             egui::ScrollArea::horizontal().id_salt("runs-table").max_height(ui.available_height() * 0.3).show(ui, |ui| self.runs_table_ui(ui));
             ui.separator();
+            self.compare_ui(ui);
+            ui.separator();
             self.curves_ui(ui);
         });
     }

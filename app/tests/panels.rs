@@ -499,3 +499,28 @@ fn the_training_config_exports_as_toml_that_reads_back() {
     let back = crisp::config::TrainConfig::from_file(&path, &crisp::config::TrainConfig::default()).expect("reads back");
     assert_eq!(&back, h.state().train_config());
 }
+
+#[test]
+fn the_training_tab_compares_a_committed_results_folder_by_method() {
+    let mut h = harness();
+    h.get_by_label(Tab::Training.label()).click();
+    h.run_ok();
+    h.get_by_label("Compare a results folder").click();
+    h.run_ok();
+    let folder = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/results/protocol");
+    h.state_mut().compare.open(folder.display().to_string(), None);
+    step_until(&mut h, Duration::from_mins(1), "the folder's read", |app| !app.compare.reading());
+    let summary = h.state().compare.summary();
+    assert!(summary.contains("runs in") && summary.ends_with("test_success"), "{summary}");
+    h.get_by_label("Open results folder");
+    h.get_by_label("against env steps");
+    // Another column re-reads the curves.
+    h.state_mut().compare.open(folder.display().to_string(), Some("success_final".to_owned()));
+    step_until(&mut h, Duration::from_mins(1), "the folder's read", |app| !app.compare.reading());
+    assert!(h.state().compare.summary().ends_with("success_final"), "{}", h.state().compare.summary());
+    // A folder with no runs says so.
+    let empty = tempfile::tempdir().expect("tempdir");
+    h.state_mut().compare.open(empty.path().display().to_string(), None);
+    step_until(&mut h, Duration::from_mins(1), "the folder's read", |app| !app.compare.reading());
+    assert!(h.state().compare.summary().contains("no run folders"), "{}", h.state().compare.summary());
+}

@@ -30,7 +30,7 @@ type Group = (String, String, String);
 type Rows = Vec<(usize, f64, f64)>;
 
 /// One run's `metrics.csv`: the `(epoch, env_steps, value)` rows where `column` has a value.
-fn read_column(path: &Path, column: &str) -> Result<Rows, SweepError> {
+pub(crate) fn read_column(path: &Path, column: &str) -> Result<Rows, SweepError> {
     let text = std::fs::read_to_string(path).map_err(|e| SweepError::io(path, &e))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();

@@ -23,6 +23,7 @@ use crisp_env::TaskKind;
 
 pub mod check;
 pub mod collect;
+pub mod compare;
 pub mod instances;
 pub mod markers;
 pub mod slurm;
