@@ -6,7 +6,7 @@ and version 1 (no `version` key; nearly every field at the top level).
 import tomllib
 
 # Where version 1 kept the fields the reports read.
-_V1 = {("task", "name"): "task", ("budget", "batch_size"): "batch_size", ("budget", "updates_per_epoch"): "updates_per_epoch", ("normalizer", "grid_scale"): "grid_scale"}
+_V1 = {("task", "name"): "task", ("budget", "batch_size"): "batch_size", ("budget", "updates_per_epoch"): "updates_per_epoch", ("normalizer", "grid_scale"): "grid_scale", ("budget", "eval_every"): "eval_every"}
 
 
 def load(config_path):
