@@ -107,9 +107,13 @@ impl AppState {
     }
 }
 
-/// Frames at start left out of the longest frame: they lay out fonts, upload textures and
-/// build the first scene.
+/// Frames at start left out of the frame-time statistics (the status bar's mean and max, the
+/// longest frame): they lay out fonts, upload textures and build the first scene.
 pub const WARM_UP_FRAMES: u64 = 10;
+
+/// The first second is left out of the frame-time statistics too, however many frames it
+/// holds (a browser draws many cheap frames while the first scene is still being built).
+pub const WARM_UP: web_time::Duration = web_time::Duration::from_secs(1);
 
 /// The workbench.
 pub struct WorkbenchApp {
@@ -137,8 +141,10 @@ pub struct WorkbenchApp {
     pub(crate) show_frame_time: bool,
     /// Frames drawn since start.
     pub(crate) frames_seen: u64,
-    /// The longest frame's CPU time after the first [`WARM_UP_FRAMES`], ms.
+    /// The longest frame's CPU time after the warm-up ([`WARM_UP_FRAMES`], [`WARM_UP`]), ms.
     pub(crate) longest_frame_ms: f32,
+    /// When the app started (the warm-up's clock).
+    pub(crate) started: web_time::Instant,
     screenshot_run: bool,
 }
 
@@ -168,6 +174,7 @@ impl WorkbenchApp {
             show_frame_time: true,
             frames_seen: 0,
             longest_frame_ms: 0.0,
+            started: web_time::Instant::now(),
             screenshot_run: false,
             state,
         };
@@ -271,8 +278,12 @@ impl WorkbenchApp {
             let n = self.frame_ms.len().max(1) as f32;
             let mean = self.frame_ms.iter().sum::<f32>() / n;
             let max = self.frame_ms.iter().copied().fold(0.0, f32::max);
-            if self.show_frame_time {
-                ui.monospace(format!("frame {mean:.1} ms (max {max:.1})")).on_hover_text("CPU time of logic + ui per frame, last 120 frames");
+            if self.show_frame_time && self.frame_ms.is_empty() {
+                ui.monospace("frame times after the first second")
+                    .on_hover_text("CPU time of logic + ui per frame, last 120 frames, counted once the first second (fonts, textures, the first scene) is over");
+                ui.separator();
+            } else if self.show_frame_time {
+                ui.monospace(format!("frame {mean:.1} ms (max {max:.1})")).on_hover_text("CPU time of logic + ui per frame, last 120 frames, after the first second");
                 ui.separator();
             }
             let running = self.runs.running_count();
@@ -314,7 +325,10 @@ impl eframe::App for WorkbenchApp {
         });
         self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, false);
         self.frames_seen += 1;
-        if self.frames_seen > WARM_UP_FRAMES {
+        if self.warming_up() {
+            // The statistics start after the warm-up.
+            self.frame_ms.clear();
+        } else {
             self.longest_frame_ms = self.longest_frame_ms.max(self.frame_ms.back().copied().unwrap_or(0.0));
         }
     }
@@ -346,7 +360,12 @@ impl WorkbenchApp {
         }
     }
 
-    /// Frame CPU times (ms) of the last frames, oldest first.
+    /// Whether the frame-time statistics are still waiting out the warm-up.
+    pub fn warming_up(&self) -> bool {
+        self.frames_seen <= WARM_UP_FRAMES || self.started.elapsed() < WARM_UP
+    }
+
+    /// Frame CPU times (ms) of the last frames after the warm-up, oldest first.
     pub fn frame_times(&self) -> impl Iterator<Item = f32> + '_ {
         self.frame_ms.iter().copied()
     }

@@ -32,7 +32,7 @@ pub mod training;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 
-pub use app::{AppState, Tab, WARM_UP_FRAMES, WorkbenchApp};
+pub use app::{AppState, Tab, WARM_UP, WARM_UP_FRAMES, WorkbenchApp};
 pub use launch::Launch;
 
 /// The trained primitives bundled with the workbench (`assets/primitives/`, see the README next

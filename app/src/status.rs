@@ -84,7 +84,7 @@ pub struct FrameStatus {
     pub mean_ms: f32,
     /// Max over the last 120 frames, ms.
     pub max_ms: f32,
-    /// The longest frame since the first [`crate::WARM_UP_FRAMES`] (which build fonts and
+    /// The longest frame since the warm-up ([`crate::WARM_UP_FRAMES`] and [`crate::WARM_UP`]: they build fonts and
     /// the first scene), ms.
     pub longest_ms: f32,
 }
