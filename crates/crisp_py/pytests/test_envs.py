@@ -241,7 +241,7 @@ def test_minari_round_trip(tmp_path, monkeypatch):
 
 def test_a_bundled_primitive_acts_and_parses():
     path = ROOT / "assets" / "primitives" / "maze-crisp-irl.safetensors"
-    primitive = cw._native.Primitive(str(path))
+    primitive = cw.Primitive(str(path))
     assert primitive.task == "maze" and primitive.epoch > 0
     demos = cw.load_demos(DEMOS / "maze.npz")
     obs, goal = demos["observations"][0, 0], demos["achieved_goals"][0, 10]

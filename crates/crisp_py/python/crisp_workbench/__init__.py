@@ -13,7 +13,8 @@ six (``crisp/Maze-v0``, ``crisp/Pick-v0``, ``crisp/Bin-v0``, ``crisp/Hollow-v0``
 
 Also here: :func:`load_demos` (a demo ``.npz`` as numpy arrays, checked by the Rust loader),
 :func:`parse` (PIP, Algorithm 1 of the paper, on demos), :func:`to_minari` (demos as a Minari
-dataset) and :class:`CrispVectorEnv` (N instances stepped in parallel in Rust).
+dataset), :class:`CrispVectorEnv` (N instances stepped in parallel in Rust) and
+:class:`Primitive` (a trained low level's deterministic actions).
 """
 
 from __future__ import annotations
@@ -26,9 +27,15 @@ import numpy as np
 from . import _native
 from .envs import CrispEnv, CrispVectorEnv, env_id, register_all
 
+#: A trained low level: a ``.safetensors`` policy file or a run folder. ``act(observation,
+#: subgoal)`` and ``act_batch(observations, subgoals)`` give its deterministic actions, as PIP
+#: and the workbench roll it out; ``scripts/policy_torch.py`` loads the same file into torch.
+Primitive = _native.Primitive
+
 __all__ = [
     "CrispEnv",
     "CrispVectorEnv",
+    "Primitive",
     "env_id",
     "load_demos",
     "parse",
