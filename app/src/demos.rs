@@ -153,7 +153,14 @@ impl WorkbenchApp {
         self.demos.file_load.is_some()
     }
 
-    /// Whether demo generation is running.
+    /// *Run expert*: generates `count` demos of the task (1..=500) with the form's seed, off the
+    /// UI thread natively and attempt by attempt in the frames on the web.
+    pub fn run_expert(&mut self, count: usize) {
+        self.demos.gen_count = count.clamp(1, 500);
+        self.demos.generation = Some(Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed));
+    }
+
+    /// Whether the expert is generating demos.
     pub fn generating(&self) -> bool {
         self.demos.generation.is_some()
     }
@@ -447,7 +454,7 @@ impl WorkbenchApp {
                 let s = ui.label("seed");
                 ui.add(egui::DragValue::new(&mut self.demos.gen_seed)).labelled_by(s.id);
                 if ui.button("Run expert").on_hover_text("the task's expert (RRT on the mazes, scripted elsewhere) on the training instances").clicked() {
-                    self.demos.generation = Some(Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed));
+                    self.run_expert(self.demos.gen_count);
                 }
             });
             // Generated demos live only in memory until saved.

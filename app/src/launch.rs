@@ -28,6 +28,8 @@ pub struct Launch {
     pub train: Vec<Method>,
     /// Start from default settings instead of the saved ones.
     pub reset: bool,
+    /// Generate this many demos with the task's expert (*Run expert*).
+    pub generate: Option<usize>,
     /// Open this results folder in the Training tab's comparison (native only: the web has no
     /// file system).
     pub results: Option<String>,
@@ -86,8 +88,14 @@ impl Launch {
                 "pip-steps" => value.parse::<usize>().map(|n| launch.pip_steps = n).map_err(|_| format!("pip-steps: expected a count, got `{value}`")),
                 "compare" => flag("compare", &value).map(|b| launch.compare = b),
                 "reset" => flag("reset", &value).map(|b| launch.reset = b),
+                "generate" => value
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|n| (1..=500).contains(n))
+                    .map(|n| launch.generate = Some(n))
+                    .ok_or_else(|| format!("generate: expected a demo count 1..=500, got `{value}`")),
                 "train" => value.split(',').filter(|m| !m.is_empty()).try_for_each(|m| m.parse::<Method>().map(|m| launch.train.push(m)).map_err(|e| format!("train: {e}"))),
-                other => Err(format!("unknown query key `{other}` (known: task, tab, demo, pip-steps, compare, train, reset)")),
+                other => Err(format!("unknown query key `{other}` (known: task, tab, demo, pip-steps, compare, train, reset, generate)")),
             };
             if let Err(e) = result {
                 errors.push(e);
@@ -111,6 +119,9 @@ impl Launch {
         app.queue_pip_steps(self.pip_steps);
         if self.compare {
             app.set_pip_compare(true);
+        }
+        if let Some(n) = self.generate {
+            app.run_expert(n);
         }
         if let Some(folder) = &self.results {
             app.compare.open(folder.clone(), None);
@@ -136,7 +147,8 @@ mod tests {
 
     #[test]
     fn a_query_names_task_tab_demo_steps_and_runs() {
-        let (l, errors) = Launch::from_query("?task=pick&tab=pip&demo=3&pip_steps=4&compare=1&train=crisp-irl,bc&train=flat");
+        let (l, errors) = Launch::from_query("?task=pick&tab=pip&demo=3&pip_steps=4&compare=1&train=crisp-irl,bc&train=flat&generate=12");
+        assert_eq!(l.generate, Some(12));
         assert!(errors.is_empty(), "{errors:?}");
         assert_eq!(l.task, Some(TaskKind::Pick));
         assert_eq!(l.tab, Some(Tab::Pip));
@@ -148,11 +160,11 @@ mod tests {
 
     #[test]
     fn each_bad_key_is_an_error_naming_it_and_the_good_keys_stay() {
-        let (l, errors) = Launch::from_query("task=nowhere&tab=pip&demo=x&colour=red&compare=maybe");
+        let (l, errors) = Launch::from_query("task=nowhere&tab=pip&demo=x&colour=red&compare=maybe&generate=0");
         assert_eq!(l.tab, Some(Tab::Pip));
         assert_eq!(l.task, None);
-        assert_eq!(errors.len(), 4, "{errors:?}");
-        for (e, key) in errors.iter().zip(["task", "demo", "colour", "compare"]) {
+        assert_eq!(errors.len(), 5, "{errors:?}");
+        for (e, key) in errors.iter().zip(["task", "demo", "colour", "compare", "generate"]) {
             assert!(e.contains(key), "{e} names {key}");
         }
     }

@@ -35,6 +35,9 @@ struct Flags {
     /// Start from default settings instead of the saved ones.
     #[arg(long)]
     reset: bool,
+    /// Generate N demos with the task's expert (Run expert), 1..=500.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=500))]
+    generate: Option<u16>,
     /// Open a results folder (`docs/results/<name>/` or a sweep folder) in the Training tab's
     /// comparison: every method's mean and seed band.
     #[arg(long, value_name = "FOLDER")]
@@ -54,8 +57,8 @@ fn main() -> anyhow::Result<()> {
     if !flags.shot_delay.is_finite() || flags.shot_delay < 0.0 {
         anyhow::bail!("--shot-delay: seconds are finite and non-negative, got {}", flags.shot_delay);
     }
-    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, results, .. } = flags;
-    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, results };
+    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, results, generate, .. } = flags;
+    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, generate: generate.map(usize::from), results };
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("CRISP Workbench"),

@@ -174,6 +174,11 @@ try {
       s = await until(page, 60, (s) => s.demo_source.includes(dropFile) && !s.loading_demos);
       check(s !== null && s.demos > 0 && s.demos !== before.demos && s.task === dropFile.replace(".npz", ""), `${task}: dropping ${dropFile} loads its demos (${before.demos} -> ${s?.demos}, task ${s?.task})`);
 
+      // Run expert, from the URL: the task's expert makes 4 demos inside the page's frames.
+      await open(page, `task=${task}&tab=scene&generate=4&reset=1`);
+      s = await until(page, 120, (s) => !s.generating && s.demo_source.startsWith("generated") && !s.loading_demos);
+      check(s !== null && s.demos === 4, `${task}: Run expert generates 4 demos in the page (${s?.demos} demos, ${s?.demo_source})`);
+
       // The curriculum tab (the bundled example run).
       await open(page, `task=${task}&tab=curriculum&reset=1`);
       s = await until(page, 30, (s) => s.tab === "curriculum" && s.frames.count > 10);
