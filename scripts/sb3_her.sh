@@ -15,9 +15,10 @@ if [ ! -x "$venv/bin/python" ]; then python3 -m venv "$venv"; fi
 "$venv/bin/python" -c "import torch, stable_baselines3" 2>/dev/null || "$venv/bin/pip" install -q torch stable-baselines3
 wheel=$(python3 scripts/py_wheel.py "$target/debug/libcrisp_py.so" "$target/wheels")
 "$venv/bin/pip" install -q --force-reinstall --no-deps "$wheel"
-for spec in "docs/results/protocol/maze-easy-cpu maze-easy" "docs/results/protocol/pick-easy-cpu pick-easy" "docs/results/fidelity/runs/maze-cpu maze"; do
-  set -- $spec
-  for schedule in matched sb3; do
+# Our schedule first, on every task, then SB3's own (about 11x the updates, 10x the time).
+for schedule in matched sb3; do
+  for spec in "docs/results/protocol/maze-easy-cpu maze-easy" "docs/results/protocol/pick-easy-cpu pick-easy" "docs/results/fidelity/runs/maze-cpu maze"; do
+    set -- $spec
     for seed in 0 1 2; do
       [ -f "docs/results/sb3/$2-$schedule-seed$seed.json" ] && continue
       [ -d "$1/flat-seed$seed" ] || { echo "sb3_her: no $1/flat-seed$seed yet, skipped"; continue; }
