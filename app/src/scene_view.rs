@@ -22,19 +22,19 @@ pub mod colors {
     /// The final goal.
     pub const GOAL: Color32 = rgb(crisp_env::projection::palette::GOAL);
     /// Start positions.
-    pub const START: Color32 = Color32::from_rgb(0x44, 0xc0, 0x6a);
+    pub const START: Color32 = rgb(crisp_env::projection::palette::START);
     /// Demo trajectories.
-    pub const PATH: Color32 = Color32::from_rgb(0xff, 0x7a, 0xd9);
+    pub const PATH: Color32 = rgb(crisp_env::projection::palette::PATH);
     /// Subgoals.
-    pub const SUBGOAL: Color32 = Color32::from_rgb(0x3c, 0x78, 0xff);
+    pub const SUBGOAL: Color32 = rgb(crisp_env::projection::palette::SUBGOAL);
     /// Reached / success.
-    pub const REACHED: Color32 = Color32::from_rgb(0x3c, 0xc8, 0x5a);
+    pub const REACHED: Color32 = rgb(crisp_env::projection::palette::REACHED);
     /// Missed / failure.
-    pub const MISSED: Color32 = Color32::from_rgb(0xe6, 0x46, 0x3c);
+    pub const MISSED: Color32 = rgb(crisp_env::projection::palette::MISSED);
     /// A rollout still running.
-    pub const RUNNING: Color32 = Color32::from_rgb(0xf0, 0xa0, 0x28);
+    pub const RUNNING: Color32 = rgb(crisp_env::projection::palette::RUNNING);
     /// `D_g` subgoals.
-    pub const DG: Color32 = Color32::from_rgb(0x9a, 0x6c, 0xff);
+    pub const DG: Color32 = rgb(crisp_env::projection::palette::DG);
     /// Objects the gripper moves.
     pub const OBJECT: Color32 = rgb(crisp_env::projection::palette::OBJECT);
 }

@@ -124,8 +124,9 @@ pub fn flat_bodies(scene: &Scene, projection: Projection) -> Vec<Flat<'_>> {
         .collect()
 }
 
-/// The workbench's palette (the paper's curriculum figure: walls yellow, final goal red), as
-/// sRGB bytes.
+/// The workbench's palette (the paper's curriculum figure: walls yellow, final goal red,
+/// subgoals blue, trajectories pink), as sRGB bytes: the panels, the recordings and the videos
+/// all draw with it.
 pub mod palette {
     use crate::BodyKind;
 
@@ -141,6 +142,20 @@ pub mod palette {
     pub const GOAL: [u8; 3] = [0xe8, 0x44, 0x44];
     /// The dark background of the scene panels.
     pub const BACKGROUND: [u8; 3] = [0x1b, 0x1b, 0x1b];
+    /// Start positions.
+    pub const START: [u8; 3] = [0x44, 0xc0, 0x6a];
+    /// Demo trajectories.
+    pub const PATH: [u8; 3] = [0xff, 0x7a, 0xd9];
+    /// Subgoals the high level proposes.
+    pub const SUBGOAL: [u8; 3] = [0x3c, 0x78, 0xff];
+    /// Reached / success.
+    pub const REACHED: [u8; 3] = [0x3c, 0xc8, 0x5a];
+    /// Missed / failure.
+    pub const MISSED: [u8; 3] = [0xe6, 0x46, 0x3c];
+    /// A rollout still running; the candidate a PIP attempt aims at.
+    pub const RUNNING: [u8; 3] = [0xf0, 0xa0, 0x28];
+    /// `D_g` subgoals.
+    pub const DG: [u8; 3] = [0x9a, 0x6c, 0xff];
 
     /// The colour of a body of `kind`.
     pub const fn body(kind: BodyKind) -> [u8; 3] {

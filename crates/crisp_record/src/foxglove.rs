@@ -295,18 +295,15 @@ pub fn scene_update(scene: &Scene, epoch: usize) -> SceneUpdate {
 /// One entity per demo of a PIP parse (`pip/demo_<i>`): the demo's achieved-goal path, every
 /// attempt's path (green reached, red missed) and the `D_g` subgoals (purple spheres).
 pub fn pip_entity(task: TaskKind, epoch: usize, demo: usize, demo_path: &[Vec<f32>], parsed: &crisp::pip::Parsed) -> SceneEntity {
-    const PATH: [u8; 3] = [0xff, 0x7a, 0xd9];
-    const REACHED: [u8; 3] = [0x3c, 0xc8, 0x5a];
-    const MISSED: [u8; 3] = [0xe6, 0x46, 0x3c];
-    const SUBGOAL: [u8; 3] = [0x9a, 0x6c, 0xff];
+    use palette::{DG, MISSED, PATH, REACHED};
     let mut e = entity(format!("pip/demo_{demo}"), epoch, "PIP parse of one demo");
     e.lines.push(path(task, demo_path, Color::rgb(PATH, 1.0), 3.0));
     for a in &parsed.trace.attempts {
         e.lines.push(path(task, &a.path, Color::rgb(if a.reached { REACHED } else { MISSED }, 0.8), 1.5));
     }
     let subgoals: Vec<Vec<f32>> = parsed.transitions.iter().map(|t| t.subgoal.clone()).collect();
-    e.spheres = dots(task, &subgoals, Color::rgb(SUBGOAL, 1.0), 0.03);
-    e.lines.extend(chains(task, &subgoals, Color::rgb(SUBGOAL, 1.0), 2.0));
+    e.spheres = dots(task, &subgoals, Color::rgb(DG, 1.0), 0.03);
+    e.lines.extend(chains(task, &subgoals, Color::rgb(DG, 1.0), 2.0));
     e
 }
 
@@ -316,11 +313,11 @@ pub fn curriculum_entity(task: TaskKind, snapshot: &crisp::trainer::CurriculumSn
     let mut e = entity("curriculum".into(), snapshot.epoch, "curriculum snapshot");
     let proposed: Vec<Vec<f32>> = snapshot.proposed.iter().flat_map(|(_, p, _)| p.iter().cloned()).collect();
     let reached: Vec<Vec<f32>> = snapshot.proposed.iter().flat_map(|(_, _, r)| r.iter().cloned()).collect();
-    e.spheres = dots(task, &proposed, Color::rgb([0x3c, 0x78, 0xff], 1.0), 0.025);
-    e.spheres.extend(dots(task, &reached, Color::rgb([0x3c, 0xc8, 0x5a], 1.0), 0.02));
+    e.spheres = dots(task, &proposed, Color::rgb(palette::SUBGOAL, 1.0), 0.025);
+    e.spheres.extend(dots(task, &reached, Color::rgb(palette::REACHED, 1.0), 0.02));
     let d_g: Vec<Vec<f32>> = snapshot.d_g.iter().map(|(_, g)| g.clone()).collect();
-    e.spheres.extend(dots(task, &d_g, Color::rgb([0x9a, 0x6c, 0xff], 0.7), 0.015));
-    e.lines.extend(chains(task, &proposed, Color::rgb([0x3c, 0x78, 0xff], 0.8), 1.5));
+    e.spheres.extend(dots(task, &d_g, Color::rgb(palette::DG, 0.7), 0.015));
+    e.lines.extend(chains(task, &proposed, Color::rgb(palette::SUBGOAL, 0.8), 1.5));
     let pairs: Vec<Point3> = proposed.iter().zip(&reached).flat_map(|(p, r)| [vector(goal_point(task, p)), vector(goal_point(task, r))]).collect();
     if !pairs.is_empty() {
         e.lines.push(LinePrimitive {

@@ -7,12 +7,7 @@ use crisp_expert::Episode;
 
 use crate::raster::{Overlay, RasterError, Rgb, render};
 
-/// The stepper's colours (the workbench's palette).
-const PATH: [u8; 3] = [0xff, 0x7a, 0xd9];
-const REACHED: [u8; 3] = [0x3c, 0xc8, 0x5a];
-const MISSED: [u8; 3] = [0xe6, 0x46, 0x3c];
-const SUBGOAL: [u8; 3] = [0x9a, 0x6c, 0xff];
-const CANDIDATE: [u8; 3] = [0xf0, 0xa0, 0x28];
+use crisp_env::projection::palette::{DG, MISSED, PATH, REACHED, RUNNING as CANDIDATE};
 
 /// Why a video could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -55,7 +50,7 @@ pub fn pip_frames(task: TaskKind, demo: &Episode, parsed: &Parsed, width: u32, h
         for s in &parsed.trace.segments {
             let decided = k == attempts.len() || shown.iter().any(|a| a.from == s.start && a.candidate > s.end);
             if let Some(goal) = demo.achieved_goals.get(s.end).filter(|_| decided) {
-                overlays.push(Overlay::Dot { at: at(goal), rgb: SUBGOAL, radius: 0.015 });
+                overlays.push(Overlay::Dot { at: at(goal), rgb: DG, radius: 0.015 });
             }
         }
         frames.push(render(&scene, projection, width, height, &overlays)?);
