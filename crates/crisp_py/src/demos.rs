@@ -12,18 +12,17 @@ use pyo3::types::PyDict;
 
 use crate::value_error;
 
-/// Loads a demo file with the Rust loader (every array's presence, dtype, shape and values are
-/// checked) and checks its dimensions against its task's.
+/// Loads a demo file with the Rust loader: every array's presence, dtype, shape and values, and
+/// its dimensions against the task the file names.
 pub(crate) fn load(path: PathBuf) -> PyResult<(TaskKind, DemoSet)> {
-    let demos = DemoSet::load(&path, None).map_err(|e| match e.kind {
-        crisp_expert::demo::DemoErrorKind::Io(_) => PyOSError::new_err(e.to_string()),
-        _ => value_error(e),
-    })?;
-    let task = crate::task(&demos.task).map_err(|e| value_error(format!("{}: {e}", path.display())))?;
-    check_dims(&demos, task).map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+    let bytes = std::fs::read(&path).map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+    let name = DemoSet::task_of_npz_bytes(&path, &bytes).map_err(value_error)?;
+    let task = crate::task(&name).map_err(|e| value_error(format!("{}: {e}", path.display())))?;
+    let demos = DemoSet::from_npz_bytes(&path, &bytes, Some(task.make().spec())).map_err(value_error)?;
     Ok((task, demos))
 }
 
+/// The dimensions of demos built from arrays (not a file, so not the loader's) against `task`'s.
 fn check_dims(demos: &DemoSet, task: TaskKind) -> Result<(), String> {
     let env = task.make();
     let spec = env.spec();
