@@ -3,7 +3,9 @@
 over seeds with its 95 % bootstrap confidence band (2000 resamples; Agarwal et al. 2021, the
 statistics `crisp sweep collect` computes), the evaluation interval read from the runs' configs.
 Usage: task_report.py RESULTS_DIR EPOCHS JOBS TASK [NAME]
-NAME (default TASK) names the outputs: <NAME>.md, <NAME>_curves.csv, <NAME>_success.png/.pdf."""
+NAME (default TASK) names the outputs: <NAME>.md, <NAME>_curves.csv, <NAME>_success.png/.pdf.
+CRISP_FIGURES_ONLY=1 redraws the CSV and the figure and leaves <NAME>.md as it is (a report
+whose text was extended by hand)."""
 import json
 import os
 import sys
@@ -92,6 +94,9 @@ plt.grid(alpha=0.3)
 plt.tight_layout()
 plt.savefig(os.path.join(root, f"{name}_success.png"), dpi=110)
 plt.savefig(os.path.join(root, f"{name}_success.pdf"))
+if os.environ.get("CRISP_FIGURES_ONLY") == "1":
+    print(f"wrote {name}_curves.csv, {name}_success.png and .pdf; {name}.md left as it is")
+    sys.exit(0)
 with open(os.path.join(root, f"{name}.md"), "w") as f:
     f.write(f"# {title} benchmark" + (f" ({name})" if name != task else "") + "\n\n")
     sweep = os.environ.get("CRISP_SWEEP", name)
