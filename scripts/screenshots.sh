@@ -31,6 +31,10 @@ shot pip-rope --task rope --tab pip --demo 2 --pip-steps 2 --shot-delay 8
 # both rules, its element bars beside the scene.
 shot scene-kitchen --task kitchen --tab scene --demo 0
 shot pip-kitchen --task kitchen --tab pip --demo 0 --compare --pip-steps 2
+# The 3-D view: a pick demo, the kitchen with each part in its colour, PIP on hollow.
+shot scene-pick-3d --task pick --tab scene --demo 3 --view 3d
+shot scene-kitchen-3d --task kitchen --tab scene --demo 0 --view 3d
+shot pip-hollow-3d --task hollow --tab pip --demo 1 --pip-steps 20 --view 3d
 # The protocol benchmark's runs compared: each method's mean and seed band per preset and task.
 shot compare --tab training --results docs/results/protocol --shot-delay 3
 # Two small runs training side by side; their curves after half a minute.

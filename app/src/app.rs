@@ -80,6 +80,8 @@ pub struct AppState {
     pub train: TrainForm,
     /// Where runs started here write checkpoints, and where exports go (native).
     pub work_dir: PathBuf,
+    /// How the Export menu's figures are made.
+    pub figure: crate::export::FigureSettings,
 }
 
 impl Default for AppState {
@@ -94,6 +96,7 @@ impl Default for AppState {
             pip: PipSettings::default(),
             train: TrainForm::default(),
             work_dir: PathBuf::from("workbench-output"),
+            figure: crate::export::FigureSettings::default(),
         }
     }
 }
@@ -192,6 +195,15 @@ impl WorkbenchApp {
     pub fn screenshot_and_quit(&mut self, path: std::path::PathBuf, delay: web_time::Duration) {
         self.autoshot = Some((path, web_time::Instant::now() + delay, false));
         self.screenshot_run = true;
+    }
+
+    /// Opens the Scene tab's, the PIP stepper's and the curriculum's scenes in `view`.
+    pub fn set_view(&mut self, view: crate::scene_view::ViewChoice) {
+        view.apply(&mut self.scene_view);
+        for side in &mut self.pip.sides {
+            view.apply(side.view_mut());
+        }
+        self.curriculum.set_view(view);
     }
 
     /// Switches the workbench to another task: the Scene environment and view, the PIP stepper

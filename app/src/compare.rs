@@ -8,11 +8,13 @@ use egui_plot::{Line, Plot, Polygon};
 
 use crate::WorkbenchApp;
 
-/// The colour of the `i`-th group: ten well-separated hues, then again.
+/// The colour of the `i`-th group ([`crisp_record::figure::SERIES_RGB`], the figures' too).
+fn group_rgb(i: usize) -> [u8; 3] {
+    crisp_record::figure::SERIES_RGB[i % crisp_record::figure::SERIES_RGB.len()]
+}
+
 fn group_color(i: usize) -> egui::Color32 {
-    const HUES: [(u8, u8, u8); 10] =
-        [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)];
-    let (r, g, b) = HUES[i % HUES.len()];
+    let [r, g, b] = group_rgb(i);
     egui::Color32::from_rgb(r, g, b)
 }
 
@@ -53,6 +55,17 @@ impl ComparePanel {
             (None, None) if self.job.is_some() => "reading…".to_owned(),
             (None, None) => "no folder opened".to_owned(),
         }
+    }
+
+    /// The plot as a figure: one mean line and lowest-to-highest-seed band per group shown, in
+    /// the plot's colours; `None` when no folder is loaded.
+    pub fn figure(&self) -> Option<Result<crisp_record::figure::Figure, String>> {
+        let (_, _, curves) = self.loaded.as_ref()?;
+        let groups: Vec<crisp_record::figure::BandGroup> =
+            curves.iter().enumerate().filter(|(_, c)| !self.hidden.contains(&c.group)).map(|(i, c)| (c.label(), group_rgb(i), c.points(self.by_steps))).collect();
+        let folder = self.folder.trim_end_matches('/').rsplit('/').next().unwrap_or(&self.folder);
+        let title = format!("{folder} · {} (mean, band from the lowest to the highest seed)", self.column);
+        Some(crisp_record::figure::band_curves(&title, if self.by_steps { "env steps" } else { "epoch" }, &self.column, &groups).map_err(|e| e.to_string()))
     }
 
     /// Whether a folder is being read (tests wait for it).
@@ -139,7 +152,7 @@ impl WorkbenchApp {
             ui.horizontal_top(|ui| {
                 let list_width = 260.0_f32.min(ui.available_width() * 0.4);
                 let plot_width = ui.available_width() - list_width - 16.0;
-                Plot::new("compare-plot")
+                crate::training::ticked(Plot::new("compare-plot"))
                     .height(260.0)
                     .width(plot_width.max(120.0))
                     .x_axis_label(if by_steps { "env steps" } else { "epoch" })

@@ -2,11 +2,12 @@
 //! slider over training with the paper's initial / mid / final phases marked, the distribution
 //! of subgoal distances per phase, and the non-stationarity distance over time.
 
-use crisp::history::{Phase, d_g_subgoal_distances, proposed_subgoal_distances};
+use crisp::history::Phase;
+use crisp_record::figure::{HISTOGRAM_BINS as BINS, PHASE_RGB, distance_axis, histogram_fractions};
 use egui_plot::{Bar, BarChart, Line, Plot, VLine};
 
 use crate::WorkbenchApp;
-use crate::scene_view::{Layer, SceneView, colors, xyz};
+use crate::scene_view::{Layer, SceneView};
 
 /// State of the curriculum tab.
 #[derive(Default)]
@@ -22,25 +23,89 @@ pub struct CurriculumPanel {
     pub show_d_g: bool,
     /// The demo layout whose `D_g` subgoals are drawn.
     pub d_g_layout: u64,
+    /// A second run drawn beside the first, at the same phase of its training (index into the
+    /// runs); `None` for one run with its histograms.
+    pub beside: Option<usize>,
+    /// The first run's scene.
+    side: CurriculumScene,
+    /// The second run's scene.
+    side_b: CurriculumScene,
+}
+
+/// One scene of the curriculum tab: its view, an environment of the run's task and the scene
+/// of the layout last drawn (built once per layout, not every frame).
+#[derive(Default)]
+struct CurriculumScene {
     view: SceneView,
-    /// An environment of the shown run's task, for drawing its layouts.
     env: Option<(crisp_env::TaskKind, Box<dyn crisp_env::Env>)>,
+    scene: Option<((crisp_env::TaskKind, u64), crisp_env::Scene)>,
+    /// The view asked for before the first draw (which picks the task's usual view).
+    requested: Option<crate::scene_view::ViewChoice>,
 }
 
-const PHASE_COLORS: [egui::Color32; 3] = [egui::Color32::from_rgb(0x6a, 0xa8, 0xff), egui::Color32::from_rgb(0xf0, 0xa0, 0x28), egui::Color32::from_rgb(0xe0, 0x50, 0x80)];
+/// What one curriculum scene shows.
+struct Shown<'a> {
+    task: crisp_env::TaskKind,
+    snap: &'a crisp::trainer::CurriculumSnapshot,
+    episode: usize,
+    show_d_g: bool,
+    d_g_layout: u64,
+}
 
-/// The fraction of `values` in each of `bins` equal bins of `[0, max]`; values at or past `max`
-/// count in the last bin, negative ones in the first. The view model of the distance histogram.
-pub fn histogram_fractions(values: &[f32], max: f32, bins: usize) -> Vec<f64> {
-    let bins = bins.max(1);
-    let mut counts = vec![0usize; bins];
-    for &v in values.iter().filter(|v| v.is_finite()) {
-        let b = if max > 0.0 { ((v / max) * bins as f32).floor().max(0.0) as usize } else { 0 };
-        counts[b.min(bins - 1)] += 1;
+impl CurriculumScene {
+    /// The subgoal metric of the task drawn (L2 before anything is drawn).
+    fn metric(&self) -> crisp_env::GoalMetric {
+        self.env.as_ref().map_or(crisp_env::GoalMetric::L2, |(_, env)| env.spec().subgoal_metric.clone())
     }
-    let n = values.len().max(1) as f64;
-    counts.iter().map(|&c| c as f64 / n).collect()
+
+    /// Draws the episode's layout (or the demo layout's `D_g`) with its subgoals in `size`.
+    fn show(&mut self, ui: &mut egui::Ui, shown: &Shown<'_>, size: egui::Vec2) {
+        let Shown { task, snap, episode, show_d_g, d_g_layout } = *shown;
+        let layout = if show_d_g { d_g_layout } else { snap.proposed.get(episode).map_or(crisp_env::Split::Test.range().start, |p| p.0) };
+        if self.env.as_ref().is_none_or(|(t, _)| *t != task) {
+            self.env = Some((task, task.make()));
+            self.view = SceneView::for_task(task);
+            if let Some(v) = self.requested.take() {
+                v.apply(&mut self.view);
+            }
+        }
+        if self.scene.as_ref().is_none_or(|(key, _)| *key != (task, layout))
+            && let Some((_, env)) = self.env.as_mut()
+        {
+            env.reset(layout);
+            self.scene = Some(((task, layout), env.scene()));
+        }
+        let Some((_, scene)) = &self.scene else { return };
+        let (_, marks) = crisp_record::figure::curriculum_marks(task, snap, episode, show_d_g, d_g_layout);
+        let layers: Vec<Layer> = marks.iter().map(Layer::from).collect();
+        self.view.show(ui, size, scene, &layers);
+    }
 }
+
+/// The snapshot of `history` that matches snapshot `shown` of `reference` (`reference_epochs`
+/// long): the same phase where `shown` is a phase's snapshot, else the one nearest the same
+/// fraction of training. Two runs of different lengths are compared where each stands.
+pub fn matching_snapshot(reference: &crisp::history::RunHistory, reference_epochs: usize, shown: usize, history: &crisp::history::RunHistory, epochs: usize) -> Option<usize> {
+    if history.snapshots.is_empty() {
+        return None;
+    }
+    if let Some(&phase) = Phase::ALL.iter().find(|&&p| reference.phase_index(p, reference_epochs) == Some(shown))
+        && let Some(i) = history.phase_index(phase, epochs)
+    {
+        return Some(i);
+    }
+    let fraction = reference.snapshots.get(shown).map_or(0.0, |s| s.epoch as f64 / reference_epochs.max(1) as f64);
+    (0..history.snapshots.len()).min_by(|&a, &b| {
+        let d = |i: usize| (history.snapshots[i].epoch as f64 / epochs.max(1) as f64 - fraction).abs();
+        d(a).total_cmp(&d(b))
+    })
+}
+
+const PHASE_COLORS: [egui::Color32; 3] = [
+    egui::Color32::from_rgb(PHASE_RGB[0][0], PHASE_RGB[0][1], PHASE_RGB[0][2]),
+    egui::Color32::from_rgb(PHASE_RGB[1][0], PHASE_RGB[1][1], PHASE_RGB[1][2]),
+    egui::Color32::from_rgb(PHASE_RGB[2][0], PHASE_RGB[2][1], PHASE_RGB[2][2]),
+];
 
 /// A histogram of `values` over `bins` equal bins in `[0, max]`, as bars offset by `shift`
 /// within each bin.
@@ -50,7 +115,28 @@ fn histogram(name: &str, values: &[f32], max: f32, bins: usize, shift: f64, colo
     BarChart::new(name, bars).color(color)
 }
 
+impl CurriculumPanel {
+    /// Opens both curriculum scenes in `view`.
+    pub fn set_view(&mut self, view: crate::scene_view::ViewChoice) {
+        for side in [&mut self.side, &mut self.side_b] {
+            view.apply(&mut side.view);
+            side.requested = Some(view);
+        }
+    }
+}
+
 impl WorkbenchApp {
+    /// The curriculum tab's histograms as a figure (the Export menu's *Curriculum histograms*):
+    /// the shown run's subgoal steps per phase, proposed and `D_g`, with a name stem for the
+    /// file.
+    pub(crate) fn curriculum_figure(&self) -> Result<(String, crisp_record::figure::Figure), String> {
+        let run =
+            self.runs.list.get(self.curriculum.run).filter(|r| !r.history.snapshots.is_empty()).ok_or("no curriculum: no run with snapshots is shown in the Curriculum tab")?;
+        let epochs = run.config.budget.epochs.max(run.history.metrics.last().map_or(0, |m| m.epoch));
+        let figure = crisp_record::figure::curriculum_histograms(&run.name, &run.history, epochs, run.config.task.name).map_err(|e| e.to_string())?;
+        Ok((run.name.clone(), figure))
+    }
+
     /// The curriculum tab's state (tests move it).
     pub fn curriculum_mut(&mut self) -> &mut CurriculumPanel {
         &mut self.curriculum
@@ -77,6 +163,20 @@ impl WorkbenchApp {
                 })
                 .response
                 .labelled_by(l.id);
+            let mut beside = self.curriculum.beside.is_some();
+            if ui.checkbox(&mut beside, "beside it").on_hover_text("a second run's curriculum at the same phase of its training").changed() {
+                self.curriculum.beside = beside.then(|| with_snapshots.iter().copied().find(|&i| i != self.curriculum.run).unwrap_or(self.curriculum.run));
+            }
+            if let Some(b) = &mut self.curriculum.beside {
+                if !with_snapshots.contains(b) {
+                    *b = self.curriculum.run;
+                }
+                egui::ComboBox::from_id_salt("curriculum-run-beside").selected_text(self.runs.list[*b].name.clone()).show_ui(ui, |ui| {
+                    for &i in &with_snapshots {
+                        ui.selectable_value(b, i, &self.runs.list[i].name);
+                    }
+                });
+            }
         });
         let run = &self.runs.list[self.curriculum.run];
         let history = &run.history;
@@ -126,86 +226,62 @@ impl WorkbenchApp {
         });
 
         let avail = ui.available_size();
+        let caption = "blue: proposed subgoals (numbered), pink: states the primitive reached, red: subgoal-to-reached gap, purple: D_g subgoals of this layout";
+        let shown = Shown { task: run.config.task.name, snap: &snap, episode: self.curriculum.episode, show_d_g: self.curriculum.show_d_g, d_g_layout: self.curriculum.d_g_layout };
+        if let Some(b) = self.curriculum.beside {
+            // Two runs side by side, each at the same phase of its own training.
+            let other = &self.runs.list[b];
+            let b_epochs = other.config.budget.epochs.max(other.history.metrics.last().map_or(0, |m| m.epoch));
+            let Some(k) = matching_snapshot(history, epochs, self.curriculum.snapshot, &other.history, b_epochs) else { return };
+            let snap_b = &other.history.snapshots[k];
+            let shown_b = Shown { task: other.config.task.name, snap: snap_b, ..shown };
+            let w = ((avail.x - 12.0) * 0.5).max(200.0);
+            let h = (ui.available_height() - 50.0).max(200.0);
+            ui.horizontal_top(|ui| {
+                for (side, name, s, epoch) in [(&mut self.curriculum.side, &run.name, &shown, snap.epoch), (&mut self.curriculum.side_b, &other.name, &shown_b, snap_b.epoch)] {
+                    ui.vertical(|ui| {
+                        ui.set_width(w);
+                        ui.label(egui::RichText::new(format!("{name} · epoch {epoch}")).strong());
+                        side.show(ui, s, egui::vec2(w, h));
+                    });
+                }
+            });
+            ui.small(caption);
+            return;
+        }
         let scene_w = (avail.x * 0.5).max(250.0);
         ui.horizontal_top(|ui| {
             // Left: the scene of the episode's layout with its subgoals.
             ui.vertical(|ui| {
                 ui.set_width(scene_w);
-                let layout = if self.curriculum.show_d_g {
-                    self.curriculum.d_g_layout
-                } else {
-                    snap.proposed.get(self.curriculum.episode).map_or(crisp_env::Split::Test.range().start, |p| p.0)
-                };
-                let task = run.config.task.name;
-                if self.curriculum.env.as_ref().is_none_or(|(t, _)| *t != task) {
-                    self.curriculum.env = Some((task, task.make()));
-                    self.curriculum.view = SceneView::for_task(task);
-                }
-                let scene = self.curriculum.env.as_mut().map(|(_, env)| {
-                    env.reset(layout);
-                    env.scene()
-                });
-                let Some(scene) = scene else { return };
-                let mut layers = Vec::new();
-                let d_g: Vec<[f32; 3]> = snap.d_g.iter().filter(|(l, _)| *l == layout).map(|(_, g)| xyz(task, g)).collect();
-                let d_g_path = Layer::Path { points: d_g.clone(), color: colors::DG.gamma_multiply(0.5), width: 1.0 };
-                layers.push(Layer::Dots { points: d_g, color: colors::DG, radius: 0.01 });
-                if self.curriculum.show_d_g {
-                    layers.push(d_g_path);
-                } else if let Some((_, subgoals, reached)) = snap.proposed.get(self.curriculum.episode) {
-                    let sg: Vec<[f32; 3]> = subgoals.iter().map(|g| xyz(task, g)).collect();
-                    let rs: Vec<[f32; 3]> = reached.iter().map(|g| xyz(task, g)).collect();
-                    layers.push(Layer::Path { points: rs.clone(), color: colors::PATH, width: 2.0 });
-                    layers.push(Layer::Links { pairs: sg.iter().copied().zip(rs.iter().copied()).collect(), color: colors::MISSED.gamma_multiply(0.6), width: 1.0 });
-                    layers.push(Layer::Dots { points: sg.clone(), color: colors::SUBGOAL, radius: 0.01 });
-                    // Rope subgoals are whole configurations: draw each as its chain.
-                    for g in subgoals {
-                        if let Some(points) = crate::scene_view::chain(task, g) {
-                            layers.push(Layer::Path { points, color: colors::SUBGOAL.gamma_multiply(0.5), width: 1.5 });
-                        }
-                    }
-                    for (i, p) in sg.iter().enumerate() {
-                        layers.push(Layer::Label { at: *p, text: format!("{}", i + 1), color: colors::SUBGOAL });
-                    }
-                }
                 let h = (ui.available_height() - 30.0).max(200.0);
-                let mut view = std::mem::take(&mut self.curriculum.view);
-                view.show(ui, egui::vec2(scene_w, h), &scene, &layers);
-                self.curriculum.view = view;
-                ui.small("blue: proposed subgoals (numbered), pink: states the primitive reached, red: subgoal-to-reached gap, purple: D_g subgoals of this layout");
+                self.curriculum.side.show(ui, &shown, egui::vec2(scene_w, h));
+                ui.small(caption);
             });
             // Right: distances per phase and non-stationarity over training.
             ui.vertical(|ui| {
                 let h = ((ui.available_height() - 60.0) / 3.0).max(110.0);
-                // The task's subgoal metric: metres on most tasks, the scaled per-element
-                // distance on the kitchen (where angles and metres mix).
-                let metric = self.curriculum.env.as_ref().map_or(crisp_env::GoalMetric::L2, |(_, env)| env.spec().subgoal_metric.clone());
+                let metric = self.curriculum.side.metric();
                 let per_phase: Vec<(Phase, Vec<f32>, Vec<f32>)> =
-                    phases.iter().map(|&(p, i)| (p, proposed_subgoal_distances(&history.snapshots[i], &metric), d_g_subgoal_distances(&history.snapshots[i], &metric))).collect();
-                let task = self.curriculum.env.as_ref().map(|(t, _)| *t);
-                let l2 = metric == crisp_env::GoalMetric::L2;
-                let unit = match task.map(crisp_env::TaskKind::distance_unit) {
-                    Some("rad") if l2 => "radians (L2 over the hinge angles)",
-                    Some("rad") => "radians (largest element distance)",
-                    _ if l2 => "metres",
-                    _ => "subgoal metric (largest scaled element distance)",
-                };
+                    crisp_record::figure::phase_distances(history, epochs, &metric).into_iter().map(|(p, _, a, b)| (p, a, b)).collect();
+                let task = self.curriculum.side.env.as_ref().map(|(t, _)| *t);
+                let unit = distance_axis(task, &metric);
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);
                 ui.label("Proposed subgoal step (distance from the previous reached state), fraction per bin");
-                Plot::new("proposed-distances").height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
+                crate::training::ticked(Plot::new("proposed-distances")).height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, d, _)) in per_phase.iter().enumerate() {
-                        p.bar_chart(histogram(phase.name(), d, max, 12, k as f64 * 0.3, PHASE_COLORS[k]));
+                        p.bar_chart(histogram(phase.name(), d, max, BINS, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("D_g subgoal step (distance between consecutive D_g subgoals)");
-                Plot::new("dg-distances").height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
+                crate::training::ticked(Plot::new("dg-distances")).height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, _, d)) in per_phase.iter().enumerate() {
-                        p.bar_chart(histogram(phase.name(), d, max, 12, k as f64 * 0.3, PHASE_COLORS[k]));
+                        p.bar_chart(histogram(phase.name(), d, max, BINS, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("Non-stationarity: mean distance between subgoal and reached state");
                 let current_epoch = snap.epoch as f64;
-                Plot::new("nonstationarity").height(h).include_y(0.0).legend(crate::training::legend()).x_axis_label("epoch").show(ui, |p| {
+                crate::training::ticked(Plot::new("nonstationarity")).height(h).include_y(0.0).legend(crate::training::legend()).x_axis_label("epoch").show(ui, |p| {
                     p.line(Line::new("non-stationarity", history.nonstationarity_curve()));
                     for (k, &(phase, i)) in phases.iter().enumerate() {
                         p.vline(VLine::new(phase.name(), history.snapshots[i].epoch as f64).color(PHASE_COLORS[k]));
@@ -214,19 +290,5 @@ impl WorkbenchApp {
                 });
             });
         });
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::histogram_fractions;
-
-    #[test]
-    fn histogram_fractions_bin_each_value_once_and_clamp_the_ends() {
-        let f = histogram_fractions(&[0.0, 0.1, 0.5, 0.99, 1.0, 7.0, -0.2, f32::NAN], 1.0, 2);
-        // NaN is counted in the total but in no bin, so a broken value shows as a gap.
-        assert_eq!(f, vec![3.0 / 8.0, 4.0 / 8.0]);
-        assert_eq!(histogram_fractions(&[], 1.0, 3), vec![0.0; 3]);
-        assert_eq!(histogram_fractions(&[0.3], 0.0, 2), vec![1.0, 0.0], "a zero range puts everything in the first bin");
     }
 }

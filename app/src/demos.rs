@@ -119,6 +119,8 @@ pub struct DemosPanel {
     dialog: Option<crate::file_dialog::PendingDialog>,
     /// Files dropped on the window.
     drops: crate::platform::Drops,
+    /// Where the web build's *Open file…* button was drawn (the status hook reports it).
+    pub(crate) open_file_button: Option<egui::Rect>,
 }
 
 impl DemosPanel {
@@ -432,12 +434,14 @@ impl WorkbenchApp {
             }
         }
         #[cfg(target_arch = "wasm32")]
-        if ui
-            .button("Open file…")
-            .on_hover_text("demos (.npz), a policy (.safetensors) or a run history (.jsonl) from the browser's file picker; dropping one on the page works too")
-            .clicked()
         {
-            self.demos.drops.pick(ui.ctx());
+            let button = ui
+                .button("Open file…")
+                .on_hover_text("demos (.npz), a policy (.safetensors) or a run history (.jsonl) from the browser's file picker; dropping one on the page works too");
+            self.demos.open_file_button = Some(button.rect);
+            if button.clicked() {
+                self.demos.drops.pick(ui.ctx());
+            }
         }
         ui.horizontal(|ui| {
             if ui.button("Bundled demos").clicked() {

@@ -1,5 +1,6 @@
 //! Exports: the selected run or the PIP stepper's trace as a rerun `.rrd` (native) or as MCAP,
-//! the training config as TOML, generated demos as `.npz`, and the window as PNG. Natively files
+//! the training config as TOML, generated demos as `.npz`, the window as PNG, and one panel as a
+//! figure for a paper (SVG, PDF or PNG at a chosen size, light or dark; [`crisp_record::figure`]). Natively files
 //! go to the export folder, written to a temporary name, then renamed; on the web they are
 //! downloads ([`crate::platform::deliver`]).
 
@@ -8,6 +9,31 @@ use std::sync::{Arc, Mutex};
 use crisp::pip::Parsed;
 
 use crate::WorkbenchApp;
+use crisp_record::figure::{Figure, Format, Size, Theme};
+
+/// How the Export menu's figures are made (persisted with the app's state).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct FigureSettings {
+    /// SVG, PDF or PNG.
+    pub format: Format,
+    /// Width and height in pixels (the PDF page at 96 per inch).
+    pub size: Size,
+    /// Light (papers) or dark.
+    pub theme: Theme,
+}
+
+/// Which panel a figure shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FigurePanel {
+    /// The open tab's scene view with its overlays (Scene, PIP stepper, Curriculum).
+    Scene,
+    /// The curriculum tab's distance histograms per phase.
+    Histograms,
+    /// Success curves: the compared results folder (mean and band per group), else the runs
+    /// shown in the Training tab.
+    Success,
+}
 
 /// Where the integration delivers a requested screenshot.
 #[derive(Clone, Default)]
@@ -29,7 +55,9 @@ impl ScreenshotSlot {
 
 impl WorkbenchApp {
     pub(crate) fn export_menu(&mut self, ui: &mut egui::Ui) {
-        ui.menu_button("Export", |ui| {
+        // Stays open while the figure's format, theme and size are chosen; each export closes it.
+        let config = egui::containers::menu::MenuConfig::new().close_behavior(egui::PopupCloseBehavior::CloseOnClickOutside);
+        egui::containers::menu::MenuButton::new("Export").config(config).ui(ui, |ui| {
             #[cfg(not(target_arch = "wasm32"))]
             ui.horizontal(|ui| {
                 let l = ui.label("to folder");
@@ -76,6 +104,9 @@ impl WorkbenchApp {
                 self.export_config();
                 ui.close();
             }
+            ui.separator();
+            self.figure_menu(ui);
+            ui.separator();
             if ui.button("Window as PNG").clicked() {
                 self.screenshot.request(ui.ctx());
                 ui.close();
@@ -84,6 +115,89 @@ impl WorkbenchApp {
                 ui.label(egui::RichText::new(RRD_ON_THE_WEB).weak());
             }
         });
+    }
+
+    fn figure_menu(&mut self, ui: &mut egui::Ui) {
+        ui.label("Figure for a paper");
+        let settings = &mut self.state.figure;
+        ui.horizontal(|ui| {
+            for f in Format::ALL {
+                ui.selectable_value(&mut settings.format, f, f.extension().to_uppercase());
+            }
+            ui.separator();
+            ui.selectable_value(&mut settings.theme, Theme::Light, "light");
+            ui.selectable_value(&mut settings.theme, Theme::Dark, "dark");
+        });
+        ui.horizontal(|ui| {
+            let max = crisp_record::figure::MAX_SIDE;
+            ui.add(egui::DragValue::new(&mut settings.size.width).range(64..=max).suffix(" px"));
+            ui.label("x");
+            ui.add(egui::DragValue::new(&mut settings.size.height).range(64..=max).suffix(" px"));
+        });
+        let has_scene = matches!(self.state.tab, crate::app::Tab::Scene | crate::app::Tab::Pip | crate::app::Tab::Curriculum);
+        if ui.add_enabled(has_scene, egui::Button::new("Scene panel")).on_disabled_hover_text("open the Scene, PIP stepper or Curriculum tab").clicked() {
+            self.export_figure(FigurePanel::Scene, ui.ctx());
+            ui.close();
+        }
+        if ui.button("Curriculum histograms").clicked() {
+            self.export_figure(FigurePanel::Histograms, ui.ctx());
+            ui.close();
+        }
+        if ui.button("Success curves").on_hover_text("the compared results folder (mean and band), else the runs shown").clicked() {
+            self.export_figure(FigurePanel::Success, ui.ctx());
+            ui.close();
+        }
+    }
+
+    /// Makes a figure of `panel` with the Export menu's settings and delivers it. The scene's
+    /// figure is made by the next scene view drawn (it holds the scene and the overlays): it is
+    /// delivered one frame later.
+    pub fn export_figure(&mut self, panel: FigurePanel, ctx: &egui::Context) {
+        let settings = self.state.figure;
+        let ext = settings.format.extension();
+        let task = self.task().name();
+        match panel {
+            FigurePanel::Scene => {
+                let tab = self.state.tab;
+                let title = match tab {
+                    crate::app::Tab::Curriculum => self.export_run_index().map_or_else(|| format!("{task} · curriculum"), |i| format!("{} · curriculum", self.runs.list[i].name)),
+                    _ => format!("{task} · {}", tab.label()),
+                };
+                let name = Self::export_name(&format!("figure-{task}-{}", tab.name()), ext);
+                let request = crate::scene_view::FigureRequest { title, name, settings };
+                ctx.data_mut(|d| d.insert_temp(egui::Id::unique(crate::scene_view::FIGURE_REQUEST), request));
+                ctx.request_repaint();
+            }
+            FigurePanel::Histograms => {
+                let made = self.curriculum_figure();
+                let name = made.as_ref().map_or_else(|_| format!("figure-curriculum.{ext}"), |(stem, _)| Self::export_name(&format!("figure-curriculum-{stem}"), ext));
+                let bytes = made.and_then(|(_, f)| crisp_record::figure::render(&f, settings.format, settings.size, settings.theme).map_err(|e| e.to_string()));
+                self.deliver(&name, bytes);
+            }
+            FigurePanel::Success => {
+                let figure = self.compare.figure().unwrap_or_else(|| self.success_figure());
+                let name = Self::export_name("figure-success", ext);
+                let bytes = figure.and_then(|f| crisp_record::figure::render(&f, settings.format, settings.size, settings.theme).map_err(|e| e.to_string()));
+                self.deliver(&name, bytes);
+            }
+        }
+    }
+
+    /// The test success of the runs shown in the Training tab, one line each.
+    fn success_figure(&self) -> Result<Figure, String> {
+        let runs: Vec<(String, &crisp::history::RunHistory)> = self.runs.list.iter().filter(|r| r.visible).map(|r| (r.name.clone(), &r.history)).collect();
+        crisp_record::figure::success_curves(&format!("{} · test success", self.task().name()), &runs).map_err(|e| format!("{e} (or open a results folder to compare)"))
+    }
+
+    /// Delivers a scene figure made by a scene view (see [`Self::export_figure`]), or says that
+    /// no scene view was drawn to make it.
+    fn figure_logic(&mut self, ctx: &egui::Context) {
+        if let Some(crate::scene_view::FigureDone(name, bytes)) = crate::scene_view::take_temp(ctx, crate::scene_view::FIGURE_DONE) {
+            self.deliver(&name, bytes);
+        }
+        if crate::scene_view::take_temp::<crate::scene_view::FigureRequest>(ctx, crate::scene_view::FIGURE_REQUEST).is_some() {
+            self.report_export(Err("no scene figure: this tab drew no scene (open a demo, a PIP parse or a curriculum)".into()));
+        }
     }
 
     /// The run an export refers to: the one on the curriculum tab, else the newest.
@@ -196,6 +310,7 @@ impl WorkbenchApp {
     /// and then for the window to settle: no PIP parse running or policy being read, its
     /// `--pip-steps` taken, no demo file loading (for at most a minute more, so a slow build still gets its shot).
     pub(crate) fn export_logic(&mut self, ctx: &egui::Context) {
+        self.figure_logic(ctx);
         let settled = !self.pip.parsing() && !self.pip.opening() && self.pip.pending_steps == 0 && !self.loading_demos() && !self.compare.reading();
         if let Some((_, deadline, requested)) = &mut self.autoshot
             && !*requested

@@ -4,7 +4,8 @@
 //!
 //! Query keys, each the desktop flag of the same name (`-` may be written `_`): `task`, `tab`
 //! (`scene`, `pip`, `curriculum`, `training`), `demo` (an index), `pip-steps` (a count),
-//! `compare` (`1`/`true`), `train` (a method; repeatable, or comma-separated), `reset`.
+//! `compare` (`1`/`true`), `train` (a method; repeatable, or comma-separated), `reset`,
+//! `generate` (a demo count), `view` (`top`, `front`, `side`, `3d`).
 
 use crisp::config::Method;
 use crisp_env::TaskKind;
@@ -33,6 +34,8 @@ pub struct Launch {
     /// Open this results folder in the Training tab's comparison (native only: the web has no
     /// file system).
     pub results: Option<String>,
+    /// Open the Scene tab's and the PIP stepper's scenes in this view.
+    pub view: Option<crate::scene_view::ViewChoice>,
 }
 
 /// Epochs of a run started by `train` (the desktop's `--train`).
@@ -94,8 +97,9 @@ impl Launch {
                     .filter(|n| (1..=500).contains(n))
                     .map(|n| launch.generate = Some(n))
                     .ok_or_else(|| format!("generate: expected a demo count 1..=500, got `{value}`")),
+                "view" => value.parse().map(|v| launch.view = Some(v)),
                 "train" => value.split(',').filter(|m| !m.is_empty()).try_for_each(|m| m.parse::<Method>().map(|m| launch.train.push(m)).map_err(|e| format!("train: {e}"))),
-                other => Err(format!("unknown query key `{other}` (known: task, tab, demo, pip-steps, compare, train, reset, generate)")),
+                other => Err(format!("unknown query key `{other}` (known: task, tab, demo, pip-steps, compare, train, reset, generate, view)")),
             };
             if let Err(e) = result {
                 errors.push(e);
@@ -123,6 +127,9 @@ impl Launch {
         if let Some(n) = self.generate {
             app.run_expert(n);
         }
+        if let Some(view) = self.view {
+            app.set_view(view);
+        }
         if let Some(folder) = &self.results {
             app.compare.open(folder.clone(), None);
         }
@@ -147,8 +154,9 @@ mod tests {
 
     #[test]
     fn a_query_names_task_tab_demo_steps_and_runs() {
-        let (l, errors) = Launch::from_query("?task=pick&tab=pip&demo=3&pip_steps=4&compare=1&train=crisp-irl,bc&train=flat&generate=12");
+        let (l, errors) = Launch::from_query("?task=pick&tab=pip&demo=3&pip_steps=4&compare=1&train=crisp-irl,bc&train=flat&generate=12&view=3d");
         assert_eq!(l.generate, Some(12));
+        assert_eq!(l.view, Some(crate::scene_view::ViewChoice::ThreeD));
         assert!(errors.is_empty(), "{errors:?}");
         assert_eq!(l.task, Some(TaskKind::Pick));
         assert_eq!(l.tab, Some(Tab::Pip));
@@ -160,11 +168,11 @@ mod tests {
 
     #[test]
     fn each_bad_key_is_an_error_naming_it_and_the_good_keys_stay() {
-        let (l, errors) = Launch::from_query("task=nowhere&tab=pip&demo=x&colour=red&compare=maybe&generate=0");
+        let (l, errors) = Launch::from_query("task=nowhere&tab=pip&demo=x&colour=red&compare=maybe&generate=0&view=iso");
         assert_eq!(l.tab, Some(Tab::Pip));
         assert_eq!(l.task, None);
-        assert_eq!(errors.len(), 5, "{errors:?}");
-        for (e, key) in errors.iter().zip(["task", "demo", "colour", "compare", "generate"]) {
+        assert_eq!(errors.len(), 6, "{errors:?}");
+        for (e, key) in errors.iter().zip(["task", "demo", "colour", "compare", "generate", "view"]) {
             assert!(e.contains(key), "{e} names {key}");
         }
     }

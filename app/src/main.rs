@@ -42,6 +42,9 @@ struct Flags {
     /// comparison: every method's mean and seed band.
     #[arg(long, value_name = "FOLDER")]
     results: Option<String>,
+    /// Open the Scene tab's and the PIP stepper's scenes in this view (3d: the perspective view).
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(crisp_workbench::scene_view::ViewChoice::NAMES))]
+    view: Option<String>,
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -57,8 +60,9 @@ fn main() -> anyhow::Result<()> {
     if !flags.shot_delay.is_finite() || flags.shot_delay < 0.0 {
         anyhow::bail!("--shot-delay: seconds are finite and non-negative, got {}", flags.shot_delay);
     }
+    let view = flags.view.as_deref().map(str::parse::<crisp_workbench::scene_view::ViewChoice>).transpose().map_err(|e| anyhow::anyhow!("--{e}"))?;
     let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, results, generate, .. } = flags;
-    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, generate: generate.map(usize::from), results };
+    let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, generate: generate.map(usize::from), results, view };
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
         viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("CRISP Workbench"),

@@ -59,6 +59,9 @@ pub struct PipSide {
     /// Playback position in `frames`.
     pub cursor: usize,
     view: SceneView,
+    /// The scene of the state last shown (its observation and goal, and the scene), so the env
+    /// is reset once per state shown, not every frame.
+    scene_cache: Option<(Vec<f32>, Vec<f32>, crisp_env::Scene)>,
 }
 
 impl PipSide {
@@ -71,6 +74,11 @@ impl PipSide {
 }
 
 impl PipSide {
+    /// The side's scene view (pan, zoom, projection, the 3-D camera).
+    pub fn view_mut(&mut self) -> &mut SceneView {
+        &mut self.view
+    }
+
     /// Playback position and the parse's length, in frames (rollout steps).
     pub fn progress(&self) -> (usize, usize) {
         (self.cursor, self.frames.len())
@@ -659,15 +667,22 @@ impl WorkbenchApp {
         };
         ui.colored_label(color, status);
 
-        // Scene: reset to s_in.
+        // Scene: reset to s_in, once per state shown (not every frame: a reset rebuilds physics).
         let from = attempt.map_or(0, |a| a.from);
-        let scene = match self.pip.env.reset_to_state(&demo.observations[from], &demo.desired_goals[from]) {
-            Ok(_) => self.pip.env.scene(),
-            Err(e) => {
-                ui.colored_label(ui.visuals().error_fg_color, e.to_string());
-                return;
+        let (obs, goal) = (&demo.observations[from], &demo.desired_goals[from]);
+        let cached = side.scene_cache.as_ref().is_some_and(|(o, g, _)| o == obs && g == goal);
+        if !cached {
+            match self.pip.env.reset_to_state(obs, goal) {
+                Ok(_) => side.scene_cache = Some((obs.clone(), goal.clone(), self.pip.env.scene())),
+                Err(e) => {
+                    side.scene_cache = None;
+                    ui.colored_label(ui.visuals().error_fg_color, e.to_string());
+                    return;
+                }
             }
-        };
+        }
+        let Some((_, _, scene)) = &side.scene_cache else { return };
+        let scene = scene.clone();
         let path: Vec<[f32; 3]> = demo.achieved_goals.iter().map(|g| xyz(task, g)).collect();
         let mut layers = vec![
             Layer::Path { points: path.clone(), color: colors::PATH.gamma_multiply(0.7), width: 2.0 },

@@ -31,6 +31,9 @@ pub struct WorkbenchStatus {
     pub frames: FrameStatus,
     /// The status bar's last message, and whether it is an error.
     pub notice: Option<(String, bool)>,
+    /// Where the web build's *Open file…* button was drawn last, `[left, top, width, height]`
+    /// in points from the canvas' corner (the browser test clicks it); `None` natively.
+    pub open_file_button: Option<[f32; 4]>,
 }
 
 /// The PIP stepper's first side.
@@ -139,6 +142,7 @@ impl WorkbenchApp {
                 longest_ms: self.longest_frame_ms,
             },
             notice: self.notices.back().cloned(),
+            open_file_button: self.demos.open_file_button.map(|r| [r.left(), r.top(), r.width(), r.height()]),
         }
     }
 

@@ -519,6 +519,51 @@ impl WorkbenchApp {
     }
 }
 
+/// The largest of 1, 2 or 5 times a power of ten that is at most `x` (> 0).
+fn step_at_most(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    let m = x / p;
+    if m >= 5.0 {
+        5.0 * p
+    } else if m >= 2.0 {
+        2.0 * p
+    } else {
+        p
+    }
+}
+
+/// Every plot's grid: labelled marks at a 1-2-5 step at most half the visible range, so each
+/// axis has at least two labelled ticks however short its range (`egui_plot`'s default tenfold
+/// steps can leave a short axis one), with finer and coarser unlabelled lines.
+// By value: egui_plot calls a grid spacer with its input.
+#[allow(clippy::needless_pass_by_value)]
+pub(crate) fn ticks(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
+    let (lo, hi) = (input.bounds.0.min(input.bounds.1), input.bounds.0.max(input.bounds.1));
+    let range = hi - lo;
+    if !(range.is_finite() && range > 0.0) {
+        return Vec::new();
+    }
+    let label = step_at_most(range / 2.0);
+    let mut marks: Vec<egui_plot::GridMark> = Vec::new();
+    for step in [label / 5.0, label, label * 10.0] {
+        let first = (lo / step).ceil() as i64;
+        let last = (hi / step).floor() as i64;
+        for k in first..=last.min(first + 1000) {
+            let value = k as f64 * step;
+            // A coarser step's mark replaces a finer one at the same value.
+            marks.retain(|m| (m.value - value).abs() > 1e-9 * step);
+            marks.push(egui_plot::GridMark { value, step_size: step });
+        }
+    }
+    marks.sort_by(|a, b| a.value.total_cmp(&b.value));
+    marks
+}
+
+/// A plot with [`ticks`] on both axes.
+pub(crate) fn ticked(plot: Plot<'_>) -> Plot<'_> {
+    plot.x_grid_spacer(ticks).y_grid_spacer(ticks)
+}
+
 /// One line per run of a per-epoch metric, with a legend, `height` points tall.
 /// Every plot's legend: its entries in the order they were added (phases initial, mid, final;
 /// runs as started), not alphabetically.
@@ -527,7 +572,7 @@ pub(crate) fn legend() -> Legend {
 }
 
 fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], value: impl Fn(&crisp::trainer::EpochMetrics) -> Option<f32>) {
-    plot.height(height).width(ui.available_width()).legend(legend()).x_axis_label("epoch").show(ui, |p| {
+    ticked(plot).height(height).width(ui.available_width()).legend(legend()).x_axis_label("epoch").show(ui, |p| {
         for r in runs {
             p.line(Line::new(r.name.clone(), r.history.curve(&value)));
         }
@@ -537,6 +582,21 @@ fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], va
 #[cfg(test)]
 mod form_tests {
     use super::*;
+
+    #[test]
+    fn every_range_gets_at_least_two_labelled_ticks_inside_it() {
+        for (lo, hi) in [(0.0, 1.0), (0.0213, 0.0891), (-3.0, 410.0), (0.49, 0.51), (1e5, 1.8e5), (0.0, 0.05)] {
+            let marks = ticks(egui_plot::GridInput { bounds: (lo, hi), base_step_size: (hi - lo) / 100.0 });
+            let label = step_at_most((hi - lo) / 2.0);
+            let labelled = marks.iter().filter(|m| m.step_size >= label).count();
+            assert!(labelled >= 2, "[{lo}, {hi}]: {marks:?}");
+            assert!(marks.iter().all(|m| m.value >= lo - 1e-9 && m.value <= hi + 1e-9), "[{lo}, {hi}]");
+            assert!(marks.windows(2).all(|w| w[0].value < w[1].value), "sorted, no duplicates");
+        }
+        assert!(ticks(egui_plot::GridInput { bounds: (1.0, 1.0), base_step_size: 1.0 }).is_empty());
+        assert_eq!(step_at_most(0.034), 0.02);
+        assert_eq!(step_at_most(7.0), 5.0);
+    }
 
     #[test]
     fn a_saved_form_reads_back_and_an_older_layout_is_migrated() {

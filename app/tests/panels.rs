@@ -389,6 +389,24 @@ fn snapshots_of_the_scene_and_pip_tabs() {
 }
 
 #[test]
+fn the_kitchen_in_3d_names_each_part_in_its_legend() {
+    let mut h = harness_with(AppState { task: crisp_env::TaskKind::Kitchen, ..AppState::default() });
+    h.state_mut().set_show_frame_time(false);
+    step_until(&mut h, Duration::from_mins(2), "the demos' replay check", |app| !app.demos_checking());
+    h.get_by_label("3-D").click();
+    h.run_ok();
+    h.run_ok();
+    for part in ["microwave", "slide cabinet", "light switch", "hinge cabinet/left", "hinge cabinet/right", "knob/0", "object", "gripper", "goal", "trajectory"] {
+        h.get_by_label(part);
+    }
+    h.snapshot("kitchen_3d");
+    // Back to a flat view.
+    h.get_by_label("Front").click();
+    h.run_ok();
+    h.get_by_label("3-D");
+}
+
+#[test]
 fn the_task_picker_opens_pick_with_its_demos_views_and_hand_made_primitive() {
     let mut h = harness();
     h.get_by_label("Task").click();
@@ -523,4 +541,55 @@ fn the_training_tab_compares_a_committed_results_folder_by_method() {
     h.state_mut().compare.open(empty.path().display().to_string(), None);
     step_until(&mut h, Duration::from_mins(1), "the folder's read", |app| !app.compare.reading());
     assert!(h.state().compare.summary().contains("no run folders"), "{}", h.state().compare.summary());
+}
+
+#[test]
+fn figures_of_a_scene_the_curriculum_and_the_success_curves_are_written_as_svg_pdf_and_png() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let state = AppState { work_dir: dir.path().to_path_buf(), ..AppState::default() };
+    let mut h = harness_with(state);
+    step_until(&mut h, Duration::from_mins(1), "the bundled demos", |app| !app.loading_demos());
+    // The curriculum tab draws the bundled run's scene with its numbered subgoals.
+    h.get_by_label(Tab::Curriculum.label()).click();
+    h.run_ok();
+    for (format, magic) in [("SVG", &b"<svg"[..]), ("PDF", &b"%PDF-"[..]), ("PNG", &b"\x89PNG"[..])] {
+        for panel in ["Scene panel", "Curriculum histograms", "Success curves"] {
+            h.get_by_label("Export").click();
+            h.run_ok();
+            h.get_by_label(format).click();
+            h.run_ok();
+            h.get_by_label(panel).click();
+            // The scene's figure is made while the view draws and delivered the frame after.
+            h.run_ok();
+            h.run_ok();
+            let notice = h.state().last_notice().unwrap_or_default().to_owned();
+            assert!(notice.starts_with("wrote "), "{panel} as {format}: {notice}");
+        }
+        let ext = format.to_lowercase();
+        let mut written: Vec<String> =
+            std::fs::read_dir(dir.path()).expect("dir").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(&format!(".{ext}"))).collect();
+        written.sort();
+        assert_eq!(
+            written,
+            [format!("figure-curriculum-bundled_maze_run.{ext}"), format!("figure-maze-curriculum.{ext}"), format!("figure-success.{ext}")]
+                .map(|n| n.replace("bundled_maze_run", &bundled_stem())),
+            "{ext}"
+        );
+        for name in &written {
+            let bytes = std::fs::read(dir.path().join(name)).expect("read");
+            assert!(bytes.starts_with(magic), "{name}");
+        }
+    }
+    // Light by default: the scene figure's background is white, and its legend names the walls
+    // and the subgoals.
+    let svg = std::fs::read_to_string(dir.path().join("figure-maze-curriculum.svg")).expect("svg");
+    assert!(svg.contains("fill=\"#FFFFFF\""));
+    let text = |word: &str| svg.split("</text>").any(|t| t.rsplit('>').next().map(str::trim) == Some(word));
+    assert!(text("walls") && text("subgoals"), "legend");
+}
+
+/// The bundled run's name as an export file name stem.
+fn bundled_stem() -> String {
+    let h = harness();
+    h.state().runs().first().map(|r| r.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()).expect("a bundled run")
 }

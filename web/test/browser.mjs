@@ -174,6 +174,25 @@ try {
       s = await until(page, 60, (s) => s.demo_source.includes(dropFile) && !s.loading_demos);
       check(s !== null && s.demos > 0 && s.demos !== before.demos && s.task === dropFile.replace(".npz", ""), `${task}: dropping ${dropFile} loads its demos (${before.demos} -> ${s?.demos}, task ${s?.task})`);
 
+      // The browser's file picker: the canvas' Open file… button (where the status hook says it
+      // is) opens rfd's dialog, whose file input gets a bundled file, then Ok.
+      {
+        await open(page, `task=${task}&tab=scene&reset=1`);
+        let p = await until(page, 60, (s) => s.demos > 0 && !s.loading_demos && s.open_file_button !== null);
+        const pickFile = task === "maze" ? "pick.npz" : "maze.npz";
+        if (check(p !== null, `${task}: the Open file… button is drawn`)) {
+          const box = await page.locator("#workbench").boundingBox();
+          const [x, y, w, h] = p.open_file_button;
+          await page.mouse.click(box.x + x + w / 2, box.y + y + h / 2);
+          const input = page.locator("#rfd-input");
+          await input.waitFor({ state: "attached", timeout: 10000 });
+          await input.setInputFiles(join(root, "assets/demos", pickFile));
+          await page.locator("button.rfd-button", { hasText: "Ok" }).click();
+          p = await until(page, 60, (s) => s.demo_source.includes(pickFile) && !s.loading_demos);
+          check(p !== null && p.demos === 100 && p.task === pickFile.replace(".npz", ""), `${task}: the file picker opens ${pickFile} (${p?.demos} demos, task ${p?.task})`);
+        }
+      }
+
       // Run expert, from the URL: the task's expert makes 4 demos inside the page's frames.
       await open(page, `task=${task}&tab=scene&generate=4&reset=1`);
       s = await until(page, 120, (s) => !s.generating && s.demo_source.startsWith("generated") && !s.loading_demos);

@@ -202,6 +202,39 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Draw a figure for a paper: of a run folder (`crisp train`'s), its test success curve, its
+    /// curriculum's subgoal-step histograms per phase, or a curriculum scene with the numbered
+    /// subgoals of one evaluation episode; of a results folder (`docs/results/<name>/`, a sweep
+    /// folder), every method's mean and seed band for a column of metrics.csv (`compare`). SVG,
+    /// PDF or PNG by --out's extension; light unless --dark.
+    Figure {
+        /// The run folder (its config.toml and history.jsonl), or for `compare` a results folder.
+        run: PathBuf,
+        /// Which panel: success, histograms, scene or compare.
+        #[arg(long, default_value = "success")]
+        panel: String,
+        /// --panel compare: the metrics.csv column.
+        #[arg(long, default_value = "test_success")]
+        column: String,
+        /// --panel compare: against env steps instead of epochs.
+        #[arg(long)]
+        steps: bool,
+        /// The file to write: .svg, .pdf or .png.
+        #[arg(long)]
+        out: PathBuf,
+        /// Width x height in pixels (the PDF page at 96 per inch).
+        #[arg(long, default_value = "800x500")]
+        size: String,
+        /// The workbench's dark theme instead of the light one.
+        #[arg(long)]
+        dark: bool,
+        /// --panel scene: the curriculum snapshot (default: the last).
+        #[arg(long)]
+        snapshot: Option<usize>,
+        /// --panel scene: the evaluation episode of the snapshot.
+        #[arg(long, default_value_t = 0)]
+        episode: usize,
+    },
     /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes and
     /// write the results to --out (JSON).
     Bench {
@@ -307,6 +340,12 @@ fn run(command: Command) -> Result<()> {
         }
         Command::ExportPrimitive { checkpoint, out } => export_primitive(&checkpoint, &out),
         Command::Export { run, mcap, rrd: _, out } => export(&run, mcap, out),
+        Command::Figure { run, panel, column, steps, out, size, dark, snapshot, episode } => {
+            let size = figure_size(&size)?;
+            let theme = if dark { crisp_record::figure::Theme::Dark } else { crisp_record::figure::Theme::Light };
+            let figure = if panel == "compare" { compare_figure(&run, &column, steps)? } else { run_figure(&run, &panel, snapshot, episode)? };
+            write_figure(&figure, &out, size, theme)
+        }
         Command::Sweep { command } => sweep::run(command),
     }
 }
@@ -784,6 +823,56 @@ fn export(run: &Path, mcap: bool, out: Option<PathBuf>) -> Result<()> {
         bail!("--rrd: this crisp was built without rerun (--no-default-features); build it with the default features");
     }
     out!("wrote {} ({} epochs, {} curriculum snapshots)", out.display(), history.metrics.len(), history.snapshots.len());
+    Ok(())
+}
+
+/// `crisp figure --size`: `WIDTHxHEIGHT` in pixels.
+fn figure_size(size: &str) -> Result<crisp_record::figure::Size> {
+    let (w, h) = size.split_once(['x', 'X']).with_context(|| format!("--size {size}: expected WIDTHxHEIGHT, e.g. 800x500"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().with_context(|| format!("--size {size}: {v:?} is not a whole number of pixels"));
+    Ok(crisp_record::figure::Size { width: parse(w)?, height: parse(h)? })
+}
+
+/// `crisp figure` of a run folder: `success`, `histograms` or `scene`.
+fn run_figure(run: &Path, panel: &str, snapshot: Option<usize>, episode: usize) -> Result<crisp_record::figure::Figure> {
+    let config = crisp::checkpoint::read_config(run)?;
+    let path = run.join("history.jsonl");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("{} (for a results folder use --panel compare)", path.display()))?;
+    let history = crisp::history::RunHistory::from_jsonl(&path.display().to_string(), &text).map_err(anyhow::Error::msg)?;
+    let name = run.file_name().map_or_else(|| "run".to_owned(), |n| n.to_string_lossy().into_owned());
+    let task = config.task.name;
+    let epochs = config.budget.epochs.max(history.metrics.last().map_or(0, |m| m.epoch));
+    Ok(match panel {
+        "success" => crisp_record::figure::success_curves(&format!("{} · {} · test success", task.name(), config.method), &[(name, &history)])?,
+        "histograms" => crisp_record::figure::curriculum_histograms(&name, &history, epochs, task)?,
+        "scene" => {
+            let last = history.snapshots.len().checked_sub(1).with_context(|| format!("{}: no curriculum snapshots", path.display()))?;
+            crisp_record::figure::curriculum_scene(&name, &history, snapshot.unwrap_or(last), episode, task)?
+        }
+        other => bail!("--panel {other}: expected success, histograms, scene or compare"),
+    })
+}
+
+/// `crisp figure --panel compare`: a results folder's groups, mean and seed band of `column`.
+fn compare_figure(folder: &Path, column: &str, by_steps: bool) -> Result<crisp_record::figure::Figure> {
+    let runs = crisp_sweep::compare::find_runs(folder)?;
+    if runs.is_empty() {
+        bail!("{}: no run folders (<method>-seed<k>/metrics.csv) inside", folder.display());
+    }
+    let curves = crisp_sweep::compare::curves(&runs, column)?;
+    let palette = crisp_record::figure::SERIES_RGB;
+    let groups: Vec<crisp_record::figure::BandGroup> = curves.iter().enumerate().map(|(i, c)| (c.label(), palette[i % palette.len()], c.points(by_steps))).collect();
+    let name = folder.file_name().map_or_else(|| folder.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let title = format!("{name} · {column} (mean, band from the lowest to the highest seed)");
+    Ok(crisp_record::figure::band_curves(&title, if by_steps { "env steps" } else { "epoch" }, column, &groups)?)
+}
+
+/// Writes `figure` to `out` in the format its extension names, atomically.
+fn write_figure(figure: &crisp_record::figure::Figure, out: &Path, size: crisp_record::figure::Size, theme: crisp_record::figure::Theme) -> Result<()> {
+    let format: crisp_record::figure::Format = out.extension().and_then(|e| e.to_str()).unwrap_or_default().parse().with_context(|| format!("--out {}", out.display()))?;
+    let bytes = crisp_record::figure::render(figure, format, size, theme)?;
+    crisp_expert::write_atomically(out, &bytes).with_context(|| format!("{}", out.display()))?;
+    out!("wrote {} ({} {}x{})", out.display(), format.extension(), size.width, size.height);
     Ok(())
 }
 

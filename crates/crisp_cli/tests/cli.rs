@@ -373,3 +373,28 @@ fn export_writes_a_run_folder_as_mcap_and_rrd_and_names_a_missing_one() {
     assert_one_line_error(&["export", &missing, "--mcap"], 1, "nowhere");
     assert_one_line_error(&["export", &run.display().to_string()], 2, "--mcap");
 }
+
+#[test]
+fn figure_draws_a_run_and_a_results_folder_in_each_format_and_refuses_bad_flags_by_name() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = train_small(dir.path(), "version = 2\n[budget]\neval_episodes = 2\n", &["--task", "maze-easy", "--method", "crisp-irl"]);
+    for (panel, file, magic) in [("success", "s.svg", &b"<svg"[..]), ("histograms", "h.pdf", &b"%PDF-"[..]), ("scene", "c.png", &b"\x89PNG"[..])] {
+        let out_path = dir.path().join(file);
+        let out = crisp().arg("figure").arg(&run).args(["--panel", panel, "--size", "640x400", "--out"]).arg(&out_path).output().expect("runs");
+        assert!(out.status.success(), "{panel}: {}", String::from_utf8_lossy(&out.stderr));
+        let bytes = std::fs::read(&out_path).expect("the figure");
+        assert!(bytes.starts_with(magic), "{panel}");
+    }
+    // A committed benchmark folder: every method's mean and band.
+    let results = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/results/protocol/maze-easy-cpu");
+    let svg = dir.path().join("protocol.svg");
+    let out = crisp().args(["figure", results, "--panel", "compare", "--dark", "--out"]).arg(&svg).output().expect("runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&svg).expect("svg");
+    assert!(text.contains("crisp-irl (3 seeds)") && text.contains("bc (3 seeds)"), "the methods are in the legend");
+    let run = run.display().to_string();
+    assert_one_line_error(&["figure", &run, "--out", "f.jpeg"], 1, "jpeg");
+    assert_one_line_error(&["figure", &run, "--size", "big", "--out", "f.svg"], 1, "--size big");
+    assert_one_line_error(&["figure", &run, "--panel", "pie", "--out", "f.svg"], 1, "--panel pie");
+    assert_one_line_error(&["figure", &run, "--size", "10x10", "--out", "f.svg"], 1, "10x10");
+}

@@ -735,23 +735,24 @@ impl Env for KitchenEnv {
                 rotation: identity,
             });
         }
-        let mut boxes_of = |name: &str, body: RigidBodyHandle, boxes: &[([f32; 3], [f32; 3])]| {
+        let mut boxes_of = |name: &str, kind: BodyKind, body: RigidBodyHandle, boxes: &[([f32; 3], [f32; 3])]| {
             let body = &self.world.bodies[body];
             let (at, rot) = (body.translation(), *body.rotation());
             for (j, &(centre, half)) in boxes.iter().enumerate() {
                 bodies.push(SceneBody {
                     name: format!("{name}/{j}"),
-                    kind: BodyKind::Object,
+                    kind,
                     shape: SceneShape::Cuboid { half_extents: half },
                     translation: (at + rot * Vector::from_array(centre)).to_array(),
                     rotation: rot.to_array(),
                 });
             }
         };
-        for (part, &(body, _)) in c.parts.iter().zip(&self.parts) {
-            boxes_of(&part.name, body, &part.boxes);
+        // Each part in its own colour (and legend entry); the kettle is the object moved.
+        for (k, (part, &(body, _))) in c.parts.iter().zip(&self.parts).enumerate() {
+            boxes_of(&part.name, BodyKind::Part(u8::try_from(k).unwrap_or(u8::MAX)), body, &part.boxes);
         }
-        boxes_of("kettle", self.kettle, &c.kettle_boxes);
+        boxes_of("kettle", BodyKind::Object, self.kettle, &c.kettle_boxes);
         bodies.extend(self.gripper.scene_bodies(&self.world, &c.gripper));
         Scene { bodies, markers: self.goal_markers(), bounds: [[-0.6, -0.3, 0.0], [0.6, 0.45, 0.5]] }
     }

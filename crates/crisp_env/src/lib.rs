@@ -23,6 +23,7 @@ mod env;
 pub mod kitchen;
 pub mod maze;
 pub mod motion;
+pub mod perspective;
 pub mod projection;
 pub mod rope;
 mod scene;

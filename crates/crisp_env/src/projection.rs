@@ -157,6 +157,21 @@ pub mod palette {
     /// `D_g` subgoals.
     pub const DG: [u8; 3] = [0x9a, 0x6c, 0xff];
 
+    /// Articulated parts (the kitchen's knobs, switch, cabinets and microwave door), one colour
+    /// each, in the parts' order: a categorical set that avoids the walls' yellow, the goal's red,
+    /// the gripper's blue and the object's orange.
+    pub const PARTS: [[u8; 3]; 10] = [
+        [0x17, 0xbe, 0xcf],
+        [0x2c, 0xa0, 0x2c],
+        [0x94, 0x67, 0xbd],
+        [0x8c, 0x56, 0x4b],
+        [0xbc, 0xbd, 0x22],
+        [0x7f, 0x7f, 0x7f],
+        [0xf7, 0x81, 0xbf],
+        [0x00, 0x6d, 0x5b],
+        [0xa6, 0xcf, 0xe3],
+        [0xb1, 0x59, 0x28],
+    ];
     /// The colour of a body of `kind`.
     pub const fn body(kind: BodyKind) -> [u8; 3] {
         match kind {
@@ -164,7 +179,75 @@ pub mod palette {
             BodyKind::Table => TABLE,
             BodyKind::Gripper => GRIPPER,
             BodyKind::Object => OBJECT,
+            BodyKind::Part(k) => PARTS[k as usize % PARTS.len()],
         }
+    }
+}
+
+/// One entry of a scene's colour legend: what is drawn in a colour.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LegendEntry {
+    /// What it is (`"walls"`, `"gripper"`, `"microwave"`).
+    pub label: String,
+    /// Its colour, sRGB.
+    pub rgb: [u8; 3],
+}
+
+/// The colour legend of `scene`: one entry per colour its bodies are drawn in, in the order the
+/// bodies first use it, then the goal marker. A part is named as the task names it (its body's
+/// name without the trailing `/k` of its box); walls are "walls" when every wall body is named so
+/// (the maze), "fixtures" otherwise (the kitchen's microwave body and burners).
+pub fn legend(scene: &Scene) -> Vec<LegendEntry> {
+    let walls_only = scene.bodies.iter().filter(|b| b.kind == BodyKind::Wall).all(|b| b.name.starts_with("wall"));
+    let mut entries: Vec<LegendEntry> = Vec::new();
+    for body in &scene.bodies {
+        let label = match body.kind {
+            BodyKind::Wall if walls_only => "walls".to_owned(),
+            BodyKind::Wall => "fixtures".to_owned(),
+            BodyKind::Table => "table".to_owned(),
+            BodyKind::Gripper => "gripper".to_owned(),
+            BodyKind::Object => "object".to_owned(),
+            BodyKind::Part(_) => part_name(&body.name).to_owned(),
+        };
+        let rgb = palette::body(body.kind);
+        if !entries.iter().any(|e| e.rgb == rgb && e.label == label) {
+            entries.push(LegendEntry { label, rgb });
+        }
+    }
+    if !scene.markers.is_empty() {
+        entries.push(LegendEntry { label: "goal".into(), rgb: palette::GOAL });
+    }
+    entries
+}
+
+/// What an overlay drawn in a palette colour means, for legends: `None` for a colour that is not
+/// one of the overlay colours. Faded variants (an overlay at half opacity) match their colour
+/// within 3 levels per channel once unmultiplied.
+pub fn overlay_meaning(rgb: [u8; 3]) -> Option<&'static str> {
+    const MEANINGS: [([u8; 3], &str); 7] = [
+        (palette::PATH, "trajectory"),
+        (palette::START, "start, s_in"),
+        (palette::SUBGOAL, "subgoals"),
+        (palette::REACHED, "reached"),
+        (palette::MISSED, "missed, subgoal-to-reached gap"),
+        (palette::RUNNING, "rollout, candidate"),
+        (palette::DG, "D_g subgoals"),
+    ];
+    MEANINGS.iter().find(|(c, _)| c.iter().zip(rgb).all(|(&a, b)| a.abs_diff(b) <= 3)).map(|&(_, name)| name)
+}
+
+/// The palette colour of an overlay meaning ([`overlay_meaning`]'s inverse), for legends drawn
+/// from faded overlays.
+pub fn palette_rgb_of(meaning: &str) -> Option<[u8; 3]> {
+    [palette::PATH, palette::START, palette::SUBGOAL, palette::REACHED, palette::MISSED, palette::RUNNING, palette::DG].into_iter().find(|&c| overlay_meaning(c) == Some(meaning))
+}
+
+/// A part body's name without the index of its box: `"hinge cabinet/left/1"` is
+/// `"hinge cabinet/left"`.
+fn part_name(name: &str) -> &str {
+    match name.rsplit_once('/') {
+        Some((head, tail)) if !tail.is_empty() && tail.bytes().all(|b| b.is_ascii_digit()) => head,
+        _ => name,
     }
 }
 
@@ -177,6 +260,34 @@ pub fn marker_radius(scene: &Scene) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_legend_names_each_colour_once_and_each_kitchen_part_apart() {
+        let maze = legend(&TaskKind::Maze.make().scene());
+        let labels: Vec<&str> = maze.iter().map(|e| e.label.as_str()).collect();
+        assert_eq!(labels, ["table", "walls", "gripper", "goal"], "{maze:?}");
+
+        let kitchen = TaskKind::Kitchen.make().scene();
+        let entries = legend(&kitchen);
+        let labels: Vec<&str> = entries.iter().map(|e| e.label.as_str()).collect();
+        for part in
+            ["knob/0", "knob/3", "light switch", "slide cabinet", "hinge cabinet/left", "hinge cabinet/right", "microwave", "object", "fixtures", "table", "gripper", "goal"]
+        {
+            assert!(labels.contains(&part), "{part} missing from {labels:?}");
+        }
+        // Nine parts, nine colours, none of them a colour the other bodies or the goal use.
+        let parts: Vec<[u8; 3]> = kitchen.bodies.iter().filter(|b| matches!(b.kind, BodyKind::Part(_))).map(|b| palette::body(b.kind)).collect();
+        let distinct: std::collections::HashSet<[u8; 3]> = parts.iter().copied().collect();
+        assert_eq!(distinct.len(), 9);
+        for other in [palette::WALL, palette::TABLE, palette::GRIPPER, palette::OBJECT, palette::GOAL] {
+            assert!(!distinct.contains(&other), "{other:?}");
+        }
+        assert_eq!(part_name("knob/2/0"), "knob/2");
+        assert_eq!(overlay_meaning(palette::DG), Some("D_g subgoals"));
+        assert_eq!(overlay_meaning([0xfe, 0x79, 0xd9]), Some("trajectory"), "a faded path still reads as one");
+        assert_eq!(overlay_meaning(palette::WALL), None);
+        assert_eq!(part_name("light switch"), "light switch");
+    }
 
     #[test]
     fn bodies_are_drawn_far_first_with_their_footprints() {

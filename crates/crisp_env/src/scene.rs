@@ -43,6 +43,9 @@ pub enum BodyKind {
     Gripper,
     /// A movable object.
     Object,
+    /// An articulated part with its own colour and legend entry (the kitchen's knobs, doors and
+    /// switch): the part's index, into [`crate::projection::palette::PARTS`].
+    Part(u8),
 }
 
 /// One body of the scene.

@@ -10,7 +10,9 @@
 //!   when it reached its candidate, red when it missed) and `pip/demo_<i>/subgoals`, at each
 //!   PIP rebuild.
 //!
-//! [`mcap_export`] writes the same runs and traces as MCAP (JSON channels).
+//! [`mcap_export`] writes the same runs and traces as MCAP (JSON channels). [`figure`] draws one
+//! panel (a scene, histograms, curves) as SVG, PNG or PDF for papers, [`raster`] a scene as
+//! pixels and [`video`] a PIP playback as a GIF.
 //!
 //! A recording is written to `<file>.tmp` and renamed when finished, so a crash never leaves a
 //! truncated file under the final name. The `.rrd` side is native only (rerun's SDK does not
@@ -19,6 +21,7 @@
 
 use std::path::PathBuf;
 
+pub mod figure;
 pub mod foxglove;
 pub mod mcap_export;
 pub mod raster;

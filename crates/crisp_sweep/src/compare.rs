@@ -53,6 +53,19 @@ pub struct GroupCurve {
     pub bands: Vec<Band>,
 }
 
+impl GroupCurve {
+    /// Its legend entry: the group and its seed count (`maze-easy-cpu/flat (3 seeds)`).
+    pub fn label(&self) -> String {
+        format!("{} ({} seed{})", self.group, self.seeds, if self.seeds == 1 { "" } else { "s" })
+    }
+
+    /// `[x, mean, low, high]` per epoch, x the epoch or (`by_steps`) the mean env steps there:
+    /// what a plot of the group draws.
+    pub fn points(&self, by_steps: bool) -> Vec<[f64; 4]> {
+        self.bands.iter().map(|b| [if by_steps { b.env_steps } else { b.epoch as f64 }, b.mean, b.low, b.high]).collect()
+    }
+}
+
 /// Every run folder under `root`, sorted by group and seed.
 pub fn find_runs(root: &Path) -> Result<Vec<RunFolder>, SweepError> {
     if !root.is_dir() {
