@@ -39,4 +39,10 @@ shot pip-hollow-3d --task hollow --tab pip --demo 1 --pip-steps 20 --view 3d
 shot compare --tab training --results docs/results/protocol --shot-delay 3
 # Two small runs training side by side; their curves after half a minute.
 shot training --tab training --train crisp-irl --train flat --shot-delay 30
+# A figure for a paper: the protocol benchmark as SVG (`crisp figure`), rendered by Chromium, an
+# independent reader of the SVG.
+cargo build --profile "$profile" -p crisp_cli
+fig="$(mktemp -d)/protocol.svg"
+"${CARGO_TARGET_DIR:-target}/$dir/crisp" figure docs/results/protocol/maze-easy-cpu --panel compare --size 900x520 --out "$fig"
+chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=900,520 --screenshot=screenshots/figure-protocol.png "file://$fig" 2>/dev/null
 ls -la screenshots

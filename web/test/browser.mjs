@@ -175,7 +175,7 @@ try {
       check(s !== null && s.demos > 0 && s.demos !== before.demos && s.task === dropFile.replace(".npz", ""), `${task}: dropping ${dropFile} loads its demos (${before.demos} -> ${s?.demos}, task ${s?.task})`);
 
       // The browser's file picker: the canvas' Open file… button (where the status hook says it
-      // is) opens rfd's dialog, whose file input gets a bundled file, then Ok.
+      // is) opens the browser's file chooser, which is given a bundled file.
       {
         await open(page, `task=${task}&tab=scene&reset=1`);
         let p = await until(page, 60, (s) => s.demos > 0 && !s.loading_demos && s.open_file_button !== null);
@@ -183,11 +183,15 @@ try {
         if (check(p !== null, `${task}: the Open file… button is drawn`)) {
           const box = await page.locator("#workbench").boundingBox();
           const [x, y, w, h] = p.open_file_button;
-          await page.mouse.click(box.x + x + w / 2, box.y + y + h / 2);
-          const input = page.locator("#rfd-input");
-          await input.waitFor({ state: "attached", timeout: 10000 });
-          await input.setInputFiles(join(root, "assets/demos", pickFile));
-          await page.locator("button.rfd-button", { hasText: "Ok" }).click();
+          // A real click gives the page user activation, so rfd opens the browser's file
+          // chooser at once (Playwright's filechooser event) instead of its own Ok dialog.
+          const chooser = page.waitForEvent("filechooser", { timeout: 15000 });
+          await page.mouse.move(box.x + x + w / 2, box.y + y + h / 2);
+          await page.waitForTimeout(100);
+          await page.mouse.down();
+          await page.waitForTimeout(50);
+          await page.mouse.up();
+          await (await chooser).setFiles(join(root, "assets/demos", pickFile));
           p = await until(page, 60, (s) => s.demo_source.includes(pickFile) && !s.loading_demos);
           check(p !== null && p.demos === 100 && p.task === pickFile.replace(".npz", ""), `${task}: the file picker opens ${pickFile} (${p?.demos} demos, task ${p?.task})`);
         }
