@@ -101,6 +101,9 @@ pub fn matching_snapshot(reference: &crisp::history::RunHistory, reference_epoch
     })
 }
 
+/// The non-stationarity curve's colour.
+const NONSTATIONARITY: egui::Color32 = egui::Color32::from_rgb(0x3c, 0xc8, 0x5a);
+
 const PHASE_COLORS: [egui::Color32; 3] = [
     egui::Color32::from_rgb(PHASE_RGB[0][0], PHASE_RGB[0][1], PHASE_RGB[0][2]),
     egui::Color32::from_rgb(PHASE_RGB[1][0], PHASE_RGB[1][1], PHASE_RGB[1][2]),
@@ -267,22 +270,29 @@ impl WorkbenchApp {
                 let task = self.curriculum.side.env.as_ref().map(|(t, _)| *t);
                 let unit = distance_axis(task, &metric);
                 let max = per_phase.iter().flat_map(|(_, a, b)| a.iter().chain(b)).copied().fold(0.05f32, f32::max);
+                let phase_legend: Vec<(String, egui::Color32)> = per_phase.iter().enumerate().map(|(k, (phase, _, _))| (phase.name().to_owned(), PHASE_COLORS[k])).collect();
                 ui.label("Proposed subgoal step (distance from the previous reached state), fraction per bin");
-                crate::training::ticked(Plot::new("proposed-distances")).height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
+                crate::training::legend_above(ui, &phase_legend);
+                crate::training::ticked(Plot::new("proposed-distances")).height(h).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, d, _)) in per_phase.iter().enumerate() {
                         p.bar_chart(histogram(phase.name(), d, max, BINS, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("D_g subgoal step (distance between consecutive D_g subgoals)");
-                crate::training::ticked(Plot::new("dg-distances")).height(h).legend(crate::training::legend()).x_axis_label(unit).show(ui, |p| {
+                crate::training::legend_above(ui, &phase_legend);
+                crate::training::ticked(Plot::new("dg-distances")).height(h).x_axis_label(unit).show(ui, |p| {
                     for (k, (phase, _, d)) in per_phase.iter().enumerate() {
                         p.bar_chart(histogram(phase.name(), d, max, BINS, k as f64 * 0.3, PHASE_COLORS[k]));
                     }
                 });
                 ui.label("Non-stationarity: mean distance between subgoal and reached state");
                 let current_epoch = snap.epoch as f64;
-                crate::training::ticked(Plot::new("nonstationarity")).height(h).include_y(0.0).legend(crate::training::legend()).x_axis_label("epoch").show(ui, |p| {
-                    p.line(Line::new("non-stationarity", history.nonstationarity_curve()));
+                let mut marks = vec![("non-stationarity".to_owned(), NONSTATIONARITY)];
+                marks.extend(phases.iter().enumerate().map(|(k, (phase, _))| (phase.name().to_owned(), PHASE_COLORS[k])));
+                marks.push(("shown".to_owned(), egui::Color32::GRAY));
+                crate::training::legend_above(ui, &marks);
+                crate::training::ticked(Plot::new("nonstationarity")).height(h).include_y(0.0).x_axis_label("epoch").show(ui, |p| {
+                    p.line(Line::new("non-stationarity", history.nonstationarity_curve()).color(NONSTATIONARITY));
                     for (k, &(phase, i)) in phases.iter().enumerate() {
                         p.vline(VLine::new(phase.name(), history.snapshots[i].epoch as f64).color(PHASE_COLORS[k]));
                     }

@@ -5,7 +5,7 @@ use crisp::config::{Method, TrainConfig};
 use crisp::history::RunHistory;
 use crisp::pip::Parsed;
 use crisp::run::{Command, Event, RunOptions, TrainerHandle};
-use egui_plot::{Legend, Line, Plot};
+use egui_plot::{Line, Plot};
 
 use crate::WorkbenchApp;
 
@@ -559,22 +559,45 @@ pub(crate) fn ticks(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
     marks
 }
 
-/// A plot with [`ticks`] on both axes.
+/// A tick's text: as many decimals as its step needs (`egui_plot`'s own rounding drops one at
+/// steps of 5 x 10^k, writing 0.5 as "0").
+fn tick_text(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (-mark.step_size.log10()).ceil().clamp(0.0, 8.0) as usize;
+    format!("{:.*}", decimals, mark.value)
+}
+
+/// A plot with [`ticks`] on both axes and their labels written by [`tick_text`].
 pub(crate) fn ticked(plot: Plot<'_>) -> Plot<'_> {
-    plot.x_grid_spacer(ticks).y_grid_spacer(ticks)
+    plot.x_grid_spacer(ticks).y_grid_spacer(ticks).x_axis_formatter(tick_text).y_axis_formatter(tick_text)
 }
 
-/// One line per run of a per-epoch metric, with a legend, `height` points tall.
-/// Every plot's legend: its entries in the order they were added (phases initial, mid, final;
-/// runs as started), not alphabetically.
-pub(crate) fn legend() -> Legend {
-    Legend::default().follow_insertion_order(true)
+/// A legend drawn as one wrapped row of swatches above a plot, so it covers none of the data
+/// (`egui_plot`'s own legend sits inside the plot's frame); entries in the order given.
+pub(crate) fn legend_above(ui: &mut egui::Ui, entries: &[(String, egui::Color32)]) {
+    ui.horizontal_wrapped(|ui| {
+        ui.spacing_mut().item_spacing.x = 4.0;
+        for (name, color) in entries {
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(14.0, 4.0), egui::Sense::hover());
+            ui.painter().rect_filled(rect, 1.0, *color);
+            ui.small(name);
+            ui.add_space(6.0);
+        }
+    });
 }
 
+/// The colour of the `i`-th run in the training plots.
+fn run_color(i: usize) -> egui::Color32 {
+    let [r, g, b] = crisp_record::figure::SERIES_RGB[i % crisp_record::figure::SERIES_RGB.len()];
+    egui::Color32::from_rgb(r, g, b)
+}
+
+/// One line per run of a per-epoch metric, `height` points tall, its legend above it (runs as
+/// started).
 fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], value: impl Fn(&crisp::trainer::EpochMetrics) -> Option<f32>) {
-    ticked(plot).height(height).width(ui.available_width()).legend(legend()).x_axis_label("epoch").show(ui, |p| {
-        for r in runs {
-            p.line(Line::new(r.name.clone(), r.history.curve(&value)));
+    legend_above(ui, &runs.iter().enumerate().map(|(i, r)| (r.name.clone(), run_color(i))).collect::<Vec<_>>());
+    ticked(plot).height(height).width(ui.available_width()).x_axis_label("epoch").show(ui, |p| {
+        for (i, r) in runs.iter().enumerate() {
+            p.line(Line::new(r.name.clone(), r.history.curve(&value)).color(run_color(i)));
         }
     });
 }
@@ -582,6 +605,16 @@ fn metric_plot(ui: &mut egui::Ui, plot: Plot<'_>, height: f32, runs: &[&Run], va
 #[cfg(test)]
 mod form_tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_keep_the_decimals_their_step_needs() {
+        let at = |value: f64, step_size: f64| tick_text(egui_plot::GridMark { value, step_size }, &(0.0..=1.0));
+        assert_eq!(at(0.5, 0.5), "0.5");
+        assert_eq!(at(0.2, 0.2), "0.2");
+        assert_eq!(at(0.05, 0.05), "0.05");
+        assert_eq!(at(300.0, 100.0), "300");
+        assert_eq!(at(250.0, 50.0), "250");
+    }
 
     #[test]
     fn every_range_gets_at_least_two_labelled_ticks_inside_it() {
