@@ -2,12 +2,15 @@
 # Regenerates screenshots/*.png: the real workbench in a virtual X window (Xvfb, wgpu on
 # lavapipe), one start per panel, each saving its window with --screenshot.
 #   bash scripts/screenshots.sh            (CRISP_PROFILE=dev uses the debug build)
+# CRISP_BIN_DIR=DIR takes the crisp_workbench and crisp binaries already built there (the test
+# build's target/debug, say) instead of building them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 profile="${CRISP_PROFILE:-release}"
-cargo build --profile "$profile" -p crisp_workbench
 dir=$([ "$profile" = dev ] && echo debug || echo "$profile")
-bin="${CARGO_TARGET_DIR:-target}/$dir/crisp_workbench"
+bins="${CRISP_BIN_DIR:-${CARGO_TARGET_DIR:-target}/$dir}"
+[ -n "${CRISP_BIN_DIR:-}" ] || cargo build --profile "$profile" -p crisp_workbench -p crisp_cli
+bin="$bins/crisp_workbench"
 display=":$((90 + RANDOM % 100))"
 Xvfb "$display" -screen 0 1280x800x24 -nolisten tcp >/dev/null 2>&1 &
 xvfb=$!
@@ -41,8 +44,7 @@ shot compare --tab training --results docs/results/protocol --shot-delay 3
 shot training --tab training --train crisp-irl --train flat --shot-delay 30
 # A figure for a paper: the protocol benchmark as SVG (`crisp figure`), rendered by Chromium, an
 # independent reader of the SVG.
-cargo build --profile "$profile" -p crisp_cli
 fig="$(mktemp -d)/protocol.svg"
-"${CARGO_TARGET_DIR:-target}/$dir/crisp" figure docs/results/protocol/maze-easy-cpu --panel compare --size 900x520 --out "$fig"
+"$bins/crisp" figure docs/results/protocol/maze-easy-cpu --panel compare --size 900x520 --out "$fig"
 chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=900,520 --screenshot=screenshots/figure-protocol.png "file://$fig" 2>/dev/null
 ls -la screenshots
