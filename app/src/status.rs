@@ -34,6 +34,8 @@ pub struct WorkbenchStatus {
     /// Where the web build's *Open file…* button was drawn last, `[left, top, width, height]`
     /// in points from the canvas' corner (the browser test clicks it); `None` natively.
     pub open_file_button: Option<[f32; 4]>,
+    /// The Scene tab's view as drawn last: `top`, `front`, `side` or `3d`.
+    pub scene_view: String,
 }
 
 /// The PIP stepper's first side.
@@ -143,6 +145,7 @@ impl WorkbenchApp {
             },
             notice: self.notices.back().cloned(),
             open_file_button: self.demos.open_file_button.map(|r| [r.left(), r.top(), r.width(), r.height()]),
+            scene_view: if self.scene_view.camera.is_some() { "3d".to_owned() } else { self.scene_view.projection.label().to_lowercase() },
         }
     }
 

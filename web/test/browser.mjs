@@ -2,8 +2,11 @@
 // drives Debian's Chromium with playwright-core (no browser download) through the workbench on
 // the maze and pick:
 // - the canvas is drawn (not blank, the dark theme's panel colour present);
+// - the 3-D view opens by URL (`view=3d`) and is drawn;
 // - the PIP stepper opens by URL and steps a parse;
 // - a bundled .npz dropped on the page (a DataTransfer drop event) changes the demos;
+// - the canvas' Open file… button opens the browser's file chooser, and the chosen file loads;
+// - Run expert generates demos in the page;
 // - a smoke-preset training run's epoch counter moves while frames keep coming, and the longest
 //   frame is reported (the app's own CPU time per frame, and the page's longest gap between
 //   animation frames);
@@ -146,6 +149,14 @@ try {
       if (check(s !== null && s.task === task, `${task}: the workbench starts with its bundled demos`)) {
         const c = await colours(page, await shot(page, `${task}-scene`));
         check(c.distinct > 50 && c.panel > 0.2, `${task}: the canvas is drawn (${c.distinct} colours, ${(c.panel * 100).toFixed(0)} % panel grey)`);
+      }
+
+      // The 3-D view, opened by URL: the scene in perspective, drawn.
+      await open(page, `task=${task}&tab=scene&view=3d&reset=1`);
+      s = await until(page, 60, (s) => s.demos > 0 && !s.loading_demos && s.scene_view === "3d" && s.frames.count > 20);
+      if (check(s !== null, `${task}: the 3-D view opens from the URL (view ${s?.scene_view})`)) {
+        const c = await colours(page, await shot(page, `${task}-3d`));
+        check(c.distinct > 50, `${task}: the 3-D view is drawn (${c.distinct} colours)`);
       }
 
       // The PIP stepper, opened by URL, parses demo 0 and takes 5 steps (each to the end of
