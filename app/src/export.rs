@@ -168,6 +168,19 @@ impl WorkbenchApp {
                 ctx.data_mut(|d| d.insert_temp(egui::Id::unique(crate::scene_view::FIGURE_REQUEST), request));
                 ctx.request_repaint();
             }
+            FigurePanel::Histograms | FigurePanel::Success => self.export_data_figure(panel, settings.format),
+        }
+    }
+
+    /// The figures made from data alone (the curriculum histograms, the success curves), in
+    /// `format` with the menu's size and theme, delivered at once (the web page's
+    /// `crispHandle.export_figure` calls this). The scene panel's goes through
+    /// [`Self::export_figure`].
+    pub fn export_data_figure(&mut self, panel: FigurePanel, format: Format) {
+        let settings = FigureSettings { format, ..self.state.figure };
+        let ext = format.extension();
+        match panel {
+            FigurePanel::Scene => self.report_export(Err("the scene panel's figure is made by its view: use export_figure".into())),
             FigurePanel::Histograms => {
                 let made = self.curriculum_figure();
                 let name = made.as_ref().map_or_else(|_| format!("figure-curriculum.{ext}"), |(stem, _)| Self::export_name(&format!("figure-curriculum-{stem}"), ext));

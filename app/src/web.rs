@@ -70,6 +70,21 @@ impl WebHandle {
         }
     }
 
+    /// Downloads a figure, as *Export > Figure for a paper* does: `panel` is `histograms` or
+    /// `success`, `format` is `svg`, `pdf` or `png` (the browser test checks the download).
+    pub fn export_figure(&self, panel: &str, format: &str) -> Result<(), JsValue> {
+        let panel = match panel {
+            "histograms" => crate::export::FigurePanel::Histograms,
+            "success" => crate::export::FigurePanel::Success,
+            other => return Err(JsValue::from_str(&format!("panel {other:?}: expected histograms or success"))),
+        };
+        let format: crisp_record::figure::Format = format.parse().map_err(|e: crisp_record::figure::FigureError| JsValue::from_str(&e.to_string()))?;
+        if let Some(mut app) = self.runner.app_mut::<WorkbenchApp>() {
+            app.export_data_figure(panel, format);
+        }
+        Ok(())
+    }
+
     /// Whether the app has panicked (the page then shows the message).
     pub fn has_panicked(&self) -> bool {
         self.runner.has_panicked()

@@ -259,6 +259,12 @@ try {
       await page.evaluate(() => window.crispHandle.export_config());
       const file = await download;
       check(file !== null && file.suggestedFilename().endsWith(".toml"), `${task}: Export > Training config downloads ${file?.suggestedFilename()}`);
+      // Figures for papers are downloads too: the bundled run's curriculum histograms as PDF.
+      const figure = page.waitForEvent("download", { timeout: 20_000 }).catch(() => null);
+      await page.evaluate(() => window.crispHandle.export_figure("histograms", "pdf"));
+      const pdf = await figure;
+      const head = pdf ? (await readFile(await pdf.path())).subarray(0, 5).toString() : "";
+      check(pdf !== null && pdf.suggestedFilename().endsWith(".pdf") && head === "%PDF-", `${task}: Export > Figure downloads ${pdf?.suggestedFilename()} (${head})`);
     } catch (e) {
       check(false, `${task}: ${e}`);
     }
