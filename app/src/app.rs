@@ -146,6 +146,13 @@ pub struct WorkbenchApp {
     pub(crate) frames_seen: u64,
     /// The longest frame's CPU time after the warm-up ([`WARM_UP_FRAMES`], [`WARM_UP`]), ms.
     pub(crate) longest_frame_ms: f32,
+    /// The last frame's `ui` time, ms: what the next frame's training slice leaves room for
+    /// ([`crate::platform::training_budget`]).
+    pub(crate) last_ui_ms: f32,
+    /// The longest parts of a frame after the warm-up, ms: `logic` (on the web: training inside
+    /// the frame) and `ui` (layout and painting into shapes).
+    pub(crate) longest_logic_ms: f32,
+    pub(crate) longest_ui_ms: f32,
     /// When the app started (the warm-up's clock).
     pub(crate) started: web_time::Instant,
     screenshot_run: bool,
@@ -177,6 +184,9 @@ impl WorkbenchApp {
             show_frame_time: true,
             frames_seen: 0,
             longest_frame_ms: 0.0,
+            last_ui_ms: 0.0,
+            longest_logic_ms: 0.0,
+            longest_ui_ms: 0.0,
             started: web_time::Instant::now(),
             screenshot_run: false,
             state,
@@ -321,7 +331,11 @@ impl eframe::App for WorkbenchApp {
         self.compare.logic(ctx);
         self.pip_logic(ctx);
         self.export_logic(ctx);
-        self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, true);
+        let ms = t0.elapsed().as_secs_f32() * 1e3;
+        self.record_frame_time(ms, true);
+        if !self.warming_up() {
+            self.longest_logic_ms = self.longest_logic_ms.max(ms);
+        }
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
@@ -335,13 +349,16 @@ impl eframe::App for WorkbenchApp {
             Tab::Curriculum => self.curriculum_ui(ui),
             Tab::Training => self.training_ui(ui),
         });
-        self.record_frame_time(t0.elapsed().as_secs_f32() * 1e3, false);
+        let ms = t0.elapsed().as_secs_f32() * 1e3;
+        self.record_frame_time(ms, false);
+        self.last_ui_ms = ms;
         self.frames_seen += 1;
         if self.warming_up() {
             // The statistics start after the warm-up.
             self.frame_ms.clear();
         } else {
             self.longest_frame_ms = self.longest_frame_ms.max(self.frame_ms.back().copied().unwrap_or(0.0));
+            self.longest_ui_ms = self.longest_ui_ms.max(ms);
         }
     }
 

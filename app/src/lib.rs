@@ -9,6 +9,8 @@
 //! - [`platform`]: what differs between desktop and web: [`platform::BackgroundJob`], the one
 //!   way work runs off the UI thread (demo generation, PIP parses, file dialogs), drops and the
 //!   file picker, and how exports reach the user.
+//! - `scene_gpu` (native only): the 3-D view's bodies drawn by wgpu in a paint callback, with a
+//!   depth buffer; the web build and the snapshot tests fill the painter's polygons instead.
 //! - [`launch`]: what a start opens, from the desktop's flags or the page's URL query.
 //! - [`status`]: the state at a glance, which the web page's `crispStatus()` returns as JSON.
 //! - `web` (wasm32 only): the page's entry point, `WebHandle`, over `eframe::WebRunner`.
@@ -26,6 +28,8 @@ pub mod file_dialog;
 pub mod launch;
 pub mod pip_view;
 pub mod platform;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod scene_gpu;
 pub mod scene_view;
 pub mod status;
 pub mod training;

@@ -65,6 +65,8 @@ fn main() -> anyhow::Result<()> {
     let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, generate: generate.map(usize::from), results, view };
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
+        // The 3-D view draws its bodies with a depth test inside egui's render pass.
+        depth_buffer: crisp_workbench::scene_gpu::DEPTH_BITS,
         viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]).with_title("CRISP Workbench"),
         ..Default::default()
     };
@@ -74,6 +76,8 @@ fn main() -> anyhow::Result<()> {
         Box::new(move |cc| {
             let mut app = if launch.reset || screenshot.is_some() { WorkbenchApp::with_state(crisp_workbench::AppState::default()) } else { WorkbenchApp::new(cc) };
             launch.apply(&mut app).map_err(|e| anyhow::anyhow!("--{e}"))?;
+            let depth = eframe::egui_wgpu::depth_format_from_bits(crisp_workbench::scene_gpu::DEPTH_BITS, 0);
+            crisp_workbench::scene_gpu::install(cc, depth);
             if let Some(path) = screenshot {
                 app.screenshot_and_quit(path, std::time::Duration::from_secs_f64(delay));
             }

@@ -183,12 +183,30 @@ impl Drops {
 }
 
 /// Drives a training run for one frame: natively it trains on its own thread and this does
-/// nothing; on the web the trainer runs here, in slices, within a 20 ms budget (leaving the
-/// rest of a 50 ms frame to drawing).
+/// nothing; on the web the trainer runs here, in slices, for `budget`
+/// ([`training_budget`]).
 #[cfg_attr(not(target_arch = "wasm32"), allow(unused_variables))]
-pub fn drive_run(handle: &mut crisp::run::TrainerHandle) {
+pub fn drive_run(handle: &mut crisp::run::TrainerHandle, budget: Duration) {
     #[cfg(target_arch = "wasm32")]
-    handle.tick(Duration::from_millis(20));
+    handle.tick(budget);
+}
+
+/// A frame's CPU time on the web that training and the UI share, ms: 40 of the 50 ms the page
+/// may take, the rest left to the browser's painting (our measurement: egui's tessellation and
+/// WebGL calls after `ui`).
+pub const FRAME_BUDGET_MS: f32 = 40.0;
+
+/// The most and the least a frame spends training, ms, all runs together: at most 20 so a
+/// quick UI still paints at 30 fps or more, at least 2 so a run still moves under a slow UI.
+pub const TRAINING_MS: (f32, f32) = (2.0, 20.0);
+
+/// Each of `runs` running runs' share of this frame's training on the web: what
+/// [`FRAME_BUDGET_MS`] leaves after the last frame's `ui` took `ui_ms`, within [`TRAINING_MS`],
+/// split evenly.
+pub fn training_budget(ui_ms: f32, runs: usize) -> Duration {
+    let (least, most) = TRAINING_MS;
+    let total = if ui_ms.is_finite() { (FRAME_BUDGET_MS - ui_ms).clamp(least, most) } else { least };
+    Duration::from_secs_f32(total / 1e3 / runs.max(1) as f32)
 }
 
 /// Whether `.rrd` exports exist: rerun's SDK writes them natively and does not build for the web.
@@ -225,6 +243,16 @@ mod tests {
             assert!(start.elapsed() < Duration::from_secs(30), "the job never answered");
             std::thread::sleep(Duration::from_millis(1));
         }
+    }
+
+    #[test]
+    fn training_takes_what_the_ui_leaves_of_the_frame_split_between_runs() {
+        let ms = |d: Duration| d.as_secs_f32() * 1e3;
+        assert!((ms(training_budget(5.0, 1)) - 20.0).abs() < 1e-3, "a quick UI: the most");
+        assert!((ms(training_budget(30.0, 1)) - 10.0).abs() < 1e-3, "40 - 30");
+        assert!((ms(training_budget(30.0, 2)) - 5.0).abs() < 1e-3, "split between two runs");
+        assert!((ms(training_budget(80.0, 1)) - 2.0).abs() < 1e-3, "a slow UI: the least");
+        assert!((ms(training_budget(f32::NAN, 0)) - 2.0).abs() < 1e-3);
     }
 
     #[test]

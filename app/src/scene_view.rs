@@ -433,8 +433,9 @@ impl SceneView {
         }
     }
 
-    /// The scene in perspective: the bodies' shaded faces far to near
-    /// ([`crisp_env::perspective::faces`]), the goal markers and the layers on top. Drag to
+    /// The scene in perspective: the bodies (through wgpu, [`crate::scene_gpu`], or as shaded
+    /// faces far to near, [`crisp_env::perspective::faces`]), the goal markers and the layers on
+    /// top. Drag to
     /// orbit, drag with the secondary button (or with shift) to pan, scroll to zoom, double-click
     /// to reset.
     fn show_3d(&mut self, ui: &egui::Ui, response: &egui::Response, painter: &egui::Painter, scene: &Scene, layers: &[Layer]) {
@@ -461,11 +462,15 @@ impl SceneView {
         let project = |p: [f32; 3]| camera.project(p, aspect).map(|(q, depth)| (to_screen(q), depth));
         let ppm = |depth: f32| camera.pixels_per_metre(depth, rect.height());
         let painter = painter.with_clip_rect(rect);
-        let outline = Stroke::new(0.6, Color32::from_black_alpha(50));
-        for face in crisp_env::perspective::faces(scene, &camera, aspect) {
-            let [r, g, b] = face.rgb;
-            let points = face.points.iter().map(|&q| to_screen(q)).collect();
-            painter.add(egui::Shape::convex_polygon(points, Color32::from_rgb(r, g, b), outline));
+        // The bodies: through wgpu with a depth buffer where the renderer has one, otherwise
+        // as the painter's polygons.
+        if !paint_bodies_gpu(ui.ctx(), &painter, rect, response.id, scene, &camera) {
+            let outline = Stroke::new(0.6, Color32::from_black_alpha(50));
+            for face in crisp_env::perspective::faces(scene, &camera, aspect) {
+                let [r, g, b] = face.rgb;
+                let points = face.points.iter().map(|&q| to_screen(q)).collect();
+                painter.add(egui::Shape::convex_polygon(points, Color32::from_rgb(r, g, b), outline));
+            }
         }
         let marker_radius = crisp_env::projection::marker_radius(scene);
         for marker in &scene.markers {
@@ -517,6 +522,18 @@ impl SceneView {
             );
         }
     }
+}
+
+/// The bodies through wgpu ([`crate::scene_gpu::paint_bodies`]); the web build draws with glow.
+#[cfg(not(target_arch = "wasm32"))]
+fn paint_bodies_gpu(ctx: &egui::Context, painter: &egui::Painter, rect: Rect, view: egui::Id, scene: &Scene, camera: &crisp_env::perspective::OrbitCamera) -> bool {
+    crate::scene_gpu::paint_bodies(ctx, painter, rect, view, scene, camera)
+}
+
+/// The web build draws with glow: always the painter's polygons.
+#[cfg(target_arch = "wasm32")]
+fn paint_bodies_gpu(_: &egui::Context, _: &egui::Painter, _: Rect, _: egui::Id, _: &Scene, _: &crisp_env::perspective::OrbitCamera) -> bool {
+    false
 }
 
 #[cfg(test)]

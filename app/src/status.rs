@@ -92,6 +92,11 @@ pub struct FrameStatus {
     /// The longest frame since the warm-up ([`crate::WARM_UP_FRAMES`] and [`crate::WARM_UP`]: they build fonts and
     /// the first scene), ms.
     pub longest_ms: f32,
+    /// The longest `logic` part of a frame since the warm-up (on the web: the training slices
+    /// run inside it), ms.
+    pub longest_logic_ms: f32,
+    /// The longest `ui` part of a frame since the warm-up, ms.
+    pub longest_ui_ms: f32,
 }
 
 impl WorkbenchApp {
@@ -142,6 +147,8 @@ impl WorkbenchApp {
                 mean_ms: self.frame_ms.iter().sum::<f32>() / n,
                 max_ms: self.frame_ms.iter().copied().fold(0.0, f32::max),
                 longest_ms: self.longest_frame_ms,
+                longest_logic_ms: self.longest_logic_ms,
+                longest_ui_ms: self.longest_ui_ms,
             },
             notice: self.notices.back().cloned(),
             open_file_button: self.demos.open_file_button.map(|r| [r.left(), r.top(), r.width(), r.height()]),

@@ -298,10 +298,11 @@ impl WorkbenchApp {
         }
         let mut primitives = Vec::new();
         let mut notes = Vec::new();
+        let budget = crate::platform::training_budget(self.last_ui_ms, self.runs.running_count());
         for run in &mut self.runs.list {
             let Some(h) = run.handle.as_mut() else { continue };
             if run.status == RunStatus::Running {
-                crate::platform::drive_run(h);
+                crate::platform::drive_run(h, budget);
             }
             for event in h.drain() {
                 match event {

@@ -1,7 +1,13 @@
-//! A perspective view of a [`Scene`]: an orbiting camera, and each body's visible faces as
-//! shaded polygons in normalized device coordinates, sorted far to near (the painter's
-//! algorithm). Renderer-independent: the workbench's 3-D panel fills these polygons with egui
-//! (through wgpu natively, WebGL on the web), and tests read them.
+//! A perspective view of a [`Scene`]: an orbiting camera, and the bodies in two forms.
+//! Renderer-independent; tests read both.
+//! - [`mesh`]: every body as flat-shaded triangles in world coordinates, with
+//!   [`OrbitCamera::clip_matrix`], for a renderer with a depth buffer. The desktop workbench
+//!   draws it with wgpu inside egui (a paint callback, `app/src/scene_gpu.rs`).
+//! - [`faces`]: each body's visible faces as shaded polygons in normalized device coordinates,
+//!   sorted far to near (the painter's algorithm), for a renderer without one: the workbench on
+//!   the web (egui over WebGL) and in the snapshot tests fills these polygons.
+//!
+//! Both shade a face alike ([`shade`]).
 //!
 //! The painter's algorithm sorts whole faces by the depth of their centre, which is exact for the
 //! separated boxes, cylinders and spheres of our tasks and can misorder two faces that
@@ -31,6 +37,13 @@ pub const MAX_PITCH: f32 = 1.5;
 
 /// Points nearer the eye than this (metres) are not drawn.
 pub const NEAR: f32 = 0.01;
+
+/// Points farther from the eye than this (metres) are clipped by [`OrbitCamera::clip_matrix`]:
+/// twice the farthest zoom.
+pub const FAR: f32 = 100.0;
+
+/// The key light's direction (toward the light), from above and the front-left.
+pub const LIGHT: [f32; 3] = [0.35, -0.55, 0.75];
 
 impl OrbitCamera {
     /// A camera that frames `scene`'s bounds from the front-left, 35 degrees up.
@@ -94,6 +107,33 @@ impl OrbitCamera {
         Some(([dot(v, right) / (z * t * aspect.max(1e-6)), dot(v, up) / (z * t)], z))
     }
 
+    /// The matrix (column-major: `m[column][row]`) that takes a world point `[x, y, z, 1]` to
+    /// clip coordinates for a view `aspect` wide: after the division by `w`, x and y are
+    /// [`Self::project`]'s, and z runs from 0 at [`NEAR`] to 1 at [`FAR`] (wgpu's depth range).
+    pub fn clip_matrix(&self, aspect: f32) -> [[f32; 4]; 4] {
+        let (right, up, forward) = self.basis();
+        let eye = self.eye();
+        let t = (0.5 * self.fov_y).tan();
+        let sx = 1.0 / (t * aspect.max(1e-6));
+        let sy = 1.0 / t;
+        let a = FAR / (FAR - NEAR);
+        let b = -NEAR * FAR / (FAR - NEAR);
+        // Rows: x' = sx (right . (p - eye)), y' = sy (up . (p - eye)), z' = a f + b, w' = f with
+        // f = forward . (p - eye).
+        let rows = [
+            [sx * right[0], sx * right[1], sx * right[2], -sx * dot(right, eye)],
+            [sy * up[0], sy * up[1], sy * up[2], -sy * dot(up, eye)],
+            [a * forward[0], a * forward[1], a * forward[2], -a * dot(forward, eye) + b],
+            [forward[0], forward[1], forward[2], -dot(forward, eye)],
+        ];
+        std::array::from_fn(|c| std::array::from_fn(|r| rows[r][c]))
+    }
+
+    /// The view's forward unit vector (from the eye to the target).
+    pub fn forward(&self) -> [f32; 3] {
+        self.basis().2
+    }
+
     /// How many pixels a metre at `depth` spans in a view `height` pixels tall.
     pub fn pixels_per_metre(&self, depth: f32, height: f32) -> f32 {
         0.5 * height / (depth.max(NEAR) * (0.5 * self.fov_y).tan())
@@ -113,13 +153,57 @@ pub struct Face {
     pub body: usize,
 }
 
+/// How bright a face with outward unit normal `n` is, seen along `forward`: an ambient 0.42, up
+/// to 0.43 from the key light [`LIGHT`], and up to 0.15 from the eye. The wgpu renderer's
+/// fragment shader (`app/src/scene_gpu.wgsl`) computes the same.
+pub fn shade(n: [f32; 3], forward: [f32; 3]) -> f32 {
+    0.42 + 0.43 * dot(n, normalize(LIGHT)).max(0.0) + 0.15 * (-dot(n, forward)).max(0.0)
+}
+
+/// One corner of a [`SceneMesh`] triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshVertex {
+    /// World position (metres).
+    pub position: [f32; 3],
+    /// The face's outward unit normal (flat shading: every corner of a face has its normal).
+    pub normal: [f32; 3],
+    /// The body's colour, sRGB.
+    pub rgb: [u8; 3],
+}
+
+/// A scene's bodies as triangles: `indices` in threes into `vertices`, counter-clockwise seen
+/// from outside.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneMesh {
+    /// The corners, each face's own (flat shading).
+    pub vertices: Vec<MeshVertex>,
+    /// Three per triangle.
+    pub indices: Vec<u32>,
+}
+
+/// Every face of every body of `scene`, as flat-shaded triangles (fans over each face's corners)
+/// in world coordinates. Unlike [`faces`], nothing is culled or sorted: a depth buffer does that.
+pub fn mesh(scene: &Scene) -> SceneMesh {
+    let mut out = SceneMesh::default();
+    for body in &scene.bodies {
+        let rgb = palette::body(body.kind);
+        for (corners, normal) in polygons(&body.shape) {
+            let normal = rotate(body.rotation, normal);
+            let first = u32::try_from(out.vertices.len()).unwrap_or(u32::MAX);
+            out.vertices.extend(corners.iter().map(|&c| MeshVertex { position: add(rotate(body.rotation, c), body.translation), normal, rgb }));
+            for k in 1..corners.len().saturating_sub(1) as u32 {
+                out.indices.extend([first, first + k, first + k + 1]);
+            }
+        }
+    }
+    out
+}
+
 /// The faces of `scene` that face `camera`, shaded, in drawing order: table-like bodies first,
 /// then the rest far to near. Faces with a corner behind the eye are left out.
 pub fn faces(scene: &Scene, camera: &OrbitCamera, aspect: f32) -> Vec<Face> {
     let eye = camera.eye();
     let (_, _, forward) = camera.basis();
-    // A key light from above and the front-left, and a little light from the eye.
-    let light = normalize([0.35, -0.55, 0.75]);
     let mut out: Vec<(bool, Face)> = Vec::new();
     for (index, body) in scene.bodies.iter().enumerate() {
         let base = palette::body(body.kind);
@@ -133,7 +217,7 @@ pub fn faces(scene: &Scene, camera: &OrbitCamera, aspect: f32) -> Vec<Face> {
             let projected: Option<Vec<([f32; 2], f32)>> = world.iter().map(|&p| camera.project(p, aspect)).collect();
             let Some(projected) = projected else { continue };
             let Some((_, depth)) = camera.project(centre, aspect) else { continue };
-            let intensity = 0.42 + 0.43 * dot(n, light).max(0.0) + 0.15 * (-dot(n, forward)).max(0.0);
+            let intensity = shade(n, forward);
             let rgb = base.map(|c| (f32::from(c) * intensity).round().clamp(0.0, 255.0) as u8);
             out.push((body.kind == BodyKind::Table, Face { points: projected.into_iter().map(|(q, _)| q).collect(), depth, rgb, body: index }));
         }
@@ -309,6 +393,60 @@ mod tests {
             let seen: std::collections::HashSet<usize> = faces.iter().map(|f| f.body).collect();
             assert!(seen.len() * 10 >= scene.bodies.len() * 7, "{task}: {} of {} bodies seen", seen.len(), scene.bodies.len());
             assert!(faces.iter().flat_map(|f| &f.points).all(|p| p[0].is_finite() && p[1].is_finite()), "{task}");
+        }
+    }
+
+    #[test]
+    fn the_clip_matrix_projects_as_project_does_with_depth_from_near_to_far() {
+        let mut camera = OrbitCamera::for_scene(&one_box());
+        camera.orbit(0.7, -0.2);
+        camera.pan(0.05, 0.02);
+        let aspect = 1.7;
+        let m = camera.clip_matrix(aspect);
+        let clip = |p: [f32; 3]| -> [f32; 4] { std::array::from_fn(|r| m[0][r] * p[0] + m[1][r] * p[1] + m[2][r] * p[2] + m[3][r]) };
+        for p in [[0.1, -0.2, 0.05], [0.3, 0.3, -0.1], camera.target, [-0.4, 0.1, 0.2]] {
+            let (q, depth) = camera.project(p, aspect).expect("in front");
+            let c = clip(p);
+            assert!((c[3] - depth).abs() < 1e-4, "w {} is the depth {depth}", c[3]);
+            assert!((c[0] / c[3] - q[0]).abs() < 1e-4 && (c[1] / c[3] - q[1]).abs() < 1e-4, "{c:?} vs {q:?}");
+            let z = c[2] / c[3];
+            assert!(z > 0.0 && z < 1.0, "{z}");
+        }
+        // Depth grows away from the eye, 0 at NEAR and 1 at FAR along the view.
+        let eye = camera.eye();
+        let f = camera.forward();
+        let along = |d: f32| clip(std::array::from_fn(|i| eye[i] + d * f[i]));
+        let (n, far) = (along(NEAR), along(FAR));
+        assert!((n[2] / n[3]).abs() < 1e-4 && (far[2] / far[3] - 1.0).abs() < 1e-4);
+        assert!(along(0.5)[2] / along(0.5)[3] < along(2.0)[2] / along(2.0)[3]);
+    }
+
+    #[test]
+    fn the_mesh_holds_every_face_as_a_fan_with_the_faces_shading() {
+        let scene = one_box();
+        let m = mesh(&scene);
+        assert_eq!((m.vertices.len(), m.indices.len()), (24, 36), "6 quads, 2 triangles each");
+        assert!(m.indices.iter().all(|&i| (i as usize) < m.vertices.len()));
+        assert!(m.vertices.iter().all(|v| v.rgb == palette::body(BodyKind::Object)));
+        // Each triangle winds counter-clockwise seen from outside: its normal is the face's.
+        for t in m.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| m.vertices[t[k] as usize].position);
+            let n = cross(sub(b, a), sub(c, a));
+            assert!(dot(n, m.vertices[t[0] as usize].normal) > 0.0);
+        }
+        // The faces the painter's algorithm shows are shaded as `shade` says.
+        let camera = OrbitCamera::for_scene(&scene);
+        let base = palette::body(BodyKind::Object);
+        for face in faces(&scene, &camera, 1.0) {
+            let lit = (0..6).map(|k| m.vertices[4 * k].normal).map(|n| base.map(|c| (f32::from(c) * shade(n, camera.forward())).round() as u8));
+            assert!(lit.into_iter().any(|rgb| rgb == face.rgb), "{face:?}");
+        }
+        // Every task's scene makes a finite mesh.
+        for task in [crate::TaskKind::Pick, crate::TaskKind::Kitchen, crate::TaskKind::Rope] {
+            let mut env = task.make();
+            env.reset(0);
+            let m = mesh(&env.scene());
+            assert!(!m.indices.is_empty() && m.vertices.iter().all(|v| v.position.iter().all(|x| x.is_finite())), "{task}");
         }
     }
 

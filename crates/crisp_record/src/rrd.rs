@@ -10,11 +10,18 @@ use crisp_expert::Episode;
 
 use crate::RecordError;
 
-const GREEN: [u8; 4] = [60, 200, 90, 255];
-const RED: [u8; 4] = [230, 70, 60, 255];
-const BLUE: [u8; 4] = [70, 130, 230, 255];
-const ORANGE: [u8; 4] = [240, 160, 40, 255];
-const GREY: [u8; 4] = [150, 150, 150, 255];
+/// The workbench's overlay colours (`crisp_env::projection::palette`), opaque, as the MCAP
+/// exports' Foxglove scenes use them.
+const fn opaque(rgb: [u8; 3]) -> [u8; 4] {
+    [rgb[0], rgb[1], rgb[2], 255]
+}
+const REACHED: [u8; 4] = opaque(palette::REACHED);
+const MISSED: [u8; 4] = opaque(palette::MISSED);
+const SUBGOAL: [u8; 4] = opaque(palette::SUBGOAL);
+const DG: [u8; 4] = opaque(palette::DG);
+const PATH: [u8; 4] = opaque(palette::PATH);
+/// The links from a proposed subgoal to the state reached for it.
+const LINK: [u8; 4] = [0xa0, 0xa0, 0xa0, 255];
 
 /// A `.rrd` recording being written.
 pub struct Recording {
@@ -187,11 +194,11 @@ impl Recording {
             let proposed: Vec<Vec<f32>> = s.proposed.iter().flat_map(|(_, p, _)| p.iter().cloned()).collect();
             let reached: Vec<Vec<f32>> = s.proposed.iter().flat_map(|(_, _, r)| r.iter().cloned()).collect();
             let d_g: Vec<Vec<f32>> = s.d_g.iter().map(|(_, g)| g.clone()).collect();
-            self.points("curriculum/proposed", &proposed, ORANGE, 0.012)?;
-            self.points("curriculum/reached", &reached, BLUE, 0.008)?;
-            self.points("curriculum/d_g", &d_g, GREEN, 0.008)?;
+            self.points("curriculum/proposed", &proposed, SUBGOAL, 0.012)?;
+            self.points("curriculum/reached", &reached, REACHED, 0.008)?;
+            self.points("curriculum/d_g", &d_g, DG, 0.008)?;
             // Each proposed subgoal linked to the state the primitive reached for it.
-            let links: Vec<(Vec<Vec<f32>>, [u8; 4])> = proposed.iter().zip(&reached).map(|(p, r)| (vec![p.clone(), r.clone()], GREY)).collect();
+            let links: Vec<(Vec<Vec<f32>>, [u8; 4])> = proposed.iter().zip(&reached).map(|(p, r)| (vec![p.clone(), r.clone()], LINK)).collect();
             if !links.is_empty() {
                 self.strips("curriculum/links", &links)?;
             }
@@ -214,16 +221,16 @@ impl Recording {
             self.scene(&format!("pip/demo_{i}/scene"), &env.scene())?;
             for (k, a) in p.trace.attempts.iter().enumerate() {
                 self.stream.set_time_sequence("pip_attempt", k as i64);
-                self.strips(&format!("pip/demo_{i}/attempt"), &[(a.path.clone(), if a.reached { GREEN } else { RED })])?;
+                self.strips(&format!("pip/demo_{i}/attempt"), &[(a.path.clone(), if a.reached { REACHED } else { MISSED })])?;
             }
             self.stream.disable_timeline("pip_attempt");
-            self.strips(&format!("pip/demo_{i}/demo"), &[(demo.achieved_goals.clone(), GREY)])?;
-            let attempts: Vec<(Vec<Vec<f32>>, [u8; 4])> = p.trace.attempts.iter().map(|a| (a.path.clone(), if a.reached { GREEN } else { RED })).collect();
+            self.strips(&format!("pip/demo_{i}/demo"), &[(demo.achieved_goals.clone(), PATH)])?;
+            let attempts: Vec<(Vec<Vec<f32>>, [u8; 4])> = p.trace.attempts.iter().map(|a| (a.path.clone(), if a.reached { REACHED } else { MISSED })).collect();
             if !attempts.is_empty() {
                 self.strips(&format!("pip/demo_{i}/attempts"), &attempts)?;
             }
             let subgoals: Vec<Vec<f32>> = p.trace.segments.iter().map(|s| demo.achieved_goals[s.end].clone()).collect();
-            self.points(&format!("pip/demo_{i}/subgoals"), &subgoals, ORANGE, 0.012)?;
+            self.points(&format!("pip/demo_{i}/subgoals"), &subgoals, DG, 0.012)?;
         }
         Ok(())
     }
