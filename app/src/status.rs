@@ -78,6 +78,11 @@ pub struct RunView {
     pub epochs: usize,
     /// The last evaluated success rate.
     pub success: Option<f64>,
+    /// The longest slice of its epochs trained inside the page's frames (the web; 0 natively,
+    /// where runs train on their own threads in one go per epoch), ms, and the epoch's phase it
+    /// was in.
+    pub longest_slice_ms: f32,
+    pub longest_slice_phase: String,
 }
 
 /// CPU time per frame (logic and ui: what the app itself spends, training slices included).
@@ -140,6 +145,8 @@ impl WorkbenchApp {
                     epoch: r.history.metrics.last().map_or(0, |m| m.epoch),
                     epochs: r.config.budget.epochs,
                     success: r.history.success_curve().last().map(|p| p[1]),
+                    longest_slice_ms: 1e3 * r.longest_slice.0,
+                    longest_slice_phase: r.longest_slice.1.to_owned(),
                 })
                 .collect(),
             frames: FrameStatus {

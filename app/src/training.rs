@@ -89,6 +89,9 @@ pub struct Run {
     pub demos: Vec<crisp_expert::Episode>,
     /// Drawn in the plots.
     pub visible: bool,
+    /// The longest slice of its epochs trained inside the frame (the web), seconds, and its
+    /// phase ([`crisp::trainer::EpochProfile::longest_slice`]).
+    pub longest_slice: (f32, &'static str),
     handle: Option<TrainerHandle>,
 }
 
@@ -131,7 +134,7 @@ impl Run {
     /// epoch.
     fn loaded_with(name: String, history: RunHistory, config: Option<TrainConfig>) -> Self {
         let config = config.unwrap_or_else(|| TrainConfig::default().with(|w| w.budget.epochs = history.metrics.last().map_or(0, |m| m.epoch)));
-        Self { name, config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, handle: None }
+        Self { name, config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, longest_slice: (0.0, ""), handle: None }
     }
 
     fn live(&self) -> bool {
@@ -217,6 +220,7 @@ impl WorkbenchApp {
             history: RunHistory::default(),
             status: RunStatus::Running,
             last_pip: None,
+            longest_slice: (0.0, ""),
             demos: Vec::new(),
             visible: true,
             handle: Some(handle),
@@ -309,6 +313,9 @@ impl WorkbenchApp {
                     Event::Started { demos } => run.demos = demos,
                     Event::Epoch(report) => {
                         run.history.push(&report);
+                        if report.profile.longest_slice > run.longest_slice.0 {
+                            run.longest_slice = (report.profile.longest_slice, report.profile.longest_slice_phase);
+                        }
                         if let Some(p) = report.pip {
                             run.last_pip = Some(p);
                         }

@@ -247,6 +247,8 @@ pub struct RopeEnv {
     pusher: RigidBodyHandle,
     goal: Vec<f32>,
     steps: usize,
+    /// Pokes undone because the physics came out of them not finite ([`RopeEnv::unstable_pokes`]).
+    unstable_pokes: usize,
 }
 
 impl std::fmt::Debug for RopeEnv {
@@ -302,7 +304,7 @@ impl RopeEnv {
             subgoal_snap: None,
         };
         let goal = vec![0.0; config.goal_dim()];
-        let mut env = Self { world: PhysicsWorld::new(), links: Vec::new(), pusher: RigidBodyHandle::invalid(), goal, steps: 0, spec, config };
+        let mut env = Self { world: PhysicsWorld::new(), links: Vec::new(), pusher: RigidBodyHandle::invalid(), goal, steps: 0, unstable_pokes: 0, spec, config };
         env.reset(0);
         env
     }
@@ -487,6 +489,26 @@ impl RopeEnv {
         self.steps = 0;
     }
 
+    /// How many pokes this env has undone because the physics came out of them not finite
+    /// (`Env::step` then leaves the rope where it was before the poke).
+    pub fn unstable_pokes(&self) -> usize {
+        self.unstable_pokes
+    }
+
+    /// Puts the rope back in `before` (an observation vector of this env) after a poke whose
+    /// physics came out not finite, keeping the episode's step count; whether the rebuilt
+    /// state is finite.
+    fn undo_poke(&mut self, before: &[f32]) -> bool {
+        if before.len() != self.spec.obs_dim || before.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        let steps = self.steps;
+        self.build(before);
+        self.steps = steps;
+        self.unstable_pokes += 1;
+        self.observe_vector().into_iter().all(f32::is_finite)
+    }
+
     /// Runs one poke through the physics, then lets the rope settle.
     pub fn poke(&mut self, poke: Poke) {
         let (s, c) = poke.angle.sin_cos();
@@ -534,11 +556,19 @@ impl Env for RopeEnv {
 
     fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
         EnvError::check_vector("action", action, 3)?;
+        let before = self.observe_vector();
         self.poke(Poke::from_action(&self.config, action));
         self.steps += 1;
-        let obs = self.observe();
+        let mut obs = self.observe();
         if let Some((index, &value)) = obs.observation.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(EnvError::NotFinite { what: "rope state after a poke", index, value });
+            // Rarely, rapier's solver turns the anchored chain's state NaN during a poke (seen
+            // once in about 100 epochs of crisp-irl training, under both presets). The poke is
+            // undone: the rope is rebuilt in its state before it, exactly as `reset_to_state`
+            // rebuilds a state, and the step goes on from there, counted.
+            if !self.undo_poke(&before) {
+                return Err(EnvError::NotFinite { what: "rope state after a poke", index, value });
+            }
+            obs = self.observe();
         }
         Ok(Step::scored(self, obs, self.steps))
     }
@@ -699,6 +729,29 @@ mod tests {
             let d = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
             assert!((d - 0.03).abs() < 0.005, "the chain holds together: {d}");
         }
+    }
+
+    #[test]
+    fn an_undone_poke_leaves_the_anchored_rope_exactly_where_it_was_and_keeps_the_step_count() {
+        let mut env = RopeEnv::with_config(RopeConfig::anchored());
+        let start = env.reset(4);
+        let moved = env.step(&[0.3, -0.2, 0.9]).expect("a poke").obs;
+        assert_ne!(moved.observation, start.observation, "the poke moves the rope");
+        // What `step` does when a poke's physics comes out not finite.
+        assert!(env.undo_poke(&start.observation));
+        let back = env.observe().observation;
+        assert!(back.iter().zip(&start.observation).all(|(a, b)| (a - b).abs() < 1e-4), "{back:?} vs {:?}", start.observation);
+        assert_eq!((env.steps, env.unstable_pokes()), (1, 1));
+        // The episode goes on from there as from a fresh reset to that state.
+        let mut fresh = RopeEnv::with_config(RopeConfig::anchored());
+        fresh.reset_to_state(&start.observation, &start.desired_goal).expect("a feasible state");
+        let a = env.step(&[-0.5, 0.4, 0.1]).expect("a poke").obs;
+        let b = fresh.step(&[-0.5, 0.4, 0.1]).expect("a poke").obs;
+        assert_eq!(a.observation, b.observation);
+        // A state that is itself not finite cannot be put back.
+        let mut bad = start.observation.clone();
+        bad[3] = f32::NAN;
+        assert!(!env.undo_poke(&bad));
     }
 
     #[test]

@@ -40,6 +40,20 @@ enum Phase {
     Done,
 }
 
+impl Phase {
+    /// The phase's name, as `EpochProfile::longest_slice_phase` gives it.
+    fn name(&self) -> &'static str {
+        match self {
+            Phase::Start => "start",
+            Phase::Pip(_) => "pip",
+            Phase::Collect(_) => "collect",
+            Phase::Update { .. } => "update",
+            Phase::Eval(_) => "eval",
+            Phase::Done => "done",
+        }
+    }
+}
+
 /// An epoch in progress ([`EpochWork::new`], [`Trainer::work_on`]).
 pub struct EpochWork {
     sliced: bool,
@@ -117,8 +131,22 @@ impl Trainer {
         }
     }
 
-    /// One slice of `w` (a whole phase when it is not sliced).
+    /// One slice of `w` (a whole phase when it is not sliced), its time kept when it is the
+    /// epoch's longest (`EpochProfile::longest_slice`).
     fn slice(&mut self, w: &mut EpochWork) -> Result<(), TrainError> {
+        let phase = w.phase.name();
+        let t = Instant::now();
+        let result = self.slice_of_phase(w);
+        let s = t.elapsed().as_secs_f32();
+        if w.sliced && s > w.report.profile.longest_slice {
+            w.report.profile.longest_slice = s;
+            w.report.profile.longest_slice_phase = phase;
+        }
+        result
+    }
+
+    /// [`Self::slice`]'s work.
+    fn slice_of_phase(&mut self, w: &mut EpochWork) -> Result<(), TrainError> {
         let t = Instant::now();
         match std::mem::replace(&mut w.phase, Phase::Done) {
             Phase::Start => {
@@ -285,6 +313,10 @@ mod tests {
                 assert!(work.done());
                 // Each slice is an attempt, a few env steps or one update: an epoch is many.
                 assert!(slices > 10, "{method} epoch {epoch}: {slices} slices");
+                // The sliced epoch names its longest slice; the epoch in one go has none.
+                let names = ["start", "pip", "collect", "update", "eval"];
+                assert!(b.profile.longest_slice > 0.0 && names.contains(&b.profile.longest_slice_phase), "{:?}", b.profile);
+                assert_eq!((a.profile.longest_slice, a.profile.longest_slice_phase), (0.0, ""));
                 assert_eq!(untimed(a), untimed(b), "{method} epoch {epoch}");
             }
         }

@@ -118,6 +118,11 @@ pub struct EpochProfile {
     pub update_high: Option<f32>,
     /// The deterministic evaluation (zero in epochs that do not evaluate).
     pub eval: f32,
+    /// The longest slice of an epoch trained in slices ([`Trainer::work_on`], the web's
+    /// training inside its frames), seconds, and the phase it was in (`start`, `pip`, `collect`,
+    /// `update`, `eval`); zero and empty for an epoch trained in one go.
+    pub longest_slice: f32,
+    pub longest_slice_phase: &'static str,
 }
 
 impl EpochProfile {
