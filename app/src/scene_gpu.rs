@@ -12,7 +12,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use crisp_env::perspective::{LIGHT, OrbitCamera, SceneMesh};
+use crisp_env::perspective::{OrbitCamera, SceneMesh};
 use eframe::egui_wgpu::{self, wgpu};
 
 /// The depth buffer's bits the app asks eframe for (`NativeOptions::depth_buffer`).
@@ -80,14 +80,10 @@ impl SceneCallback {
 
     /// The uniform block, as `scene_gpu.wgsl` reads it.
     fn uniforms(&self, srgb_target: bool) -> Vec<u8> {
-        let light = {
-            let n = LIGHT.iter().map(|v| v * v).sum::<f32>().sqrt();
-            LIGHT.map(|v| v / n)
-        };
         let mut out: Vec<f32> = self.clip.iter().flatten().copied().collect();
         out.extend(self.forward);
         out.push(0.0);
-        out.extend(light);
+        out.extend(crisp_env::perspective::light());
         out.push(0.0);
         out.extend([if srgb_target { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]);
         out.iter().flat_map(|v| v.to_le_bytes()).collect()
@@ -207,11 +203,12 @@ impl ScenePipeline {
                 layout: &self.layout,
                 entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() }],
             });
+            // The smallest buffers; they grow to the mesh below.
             ViewBuffers {
                 uniform,
                 bind_group,
-                vertices: buffer("crisp_scene_vertices", vertex_bytes.len() as u64, wgpu::BufferUsages::VERTEX),
-                indices: buffer("crisp_scene_indices", index_bytes.len() as u64, wgpu::BufferUsages::INDEX),
+                vertices: buffer("crisp_scene_vertices", 0, wgpu::BufferUsages::VERTEX),
+                indices: buffer("crisp_scene_indices", 0, wgpu::BufferUsages::INDEX),
                 index_count: 0,
                 last_frame: draw.frame,
             }

@@ -157,7 +157,12 @@ pub struct Face {
 /// to 0.43 from the key light [`LIGHT`], and up to 0.15 from the eye. The wgpu renderer's
 /// fragment shader (`app/src/scene_gpu.wgsl`) computes the same.
 pub fn shade(n: [f32; 3], forward: [f32; 3]) -> f32 {
-    0.42 + 0.43 * dot(n, normalize(LIGHT)).max(0.0) + 0.15 * (-dot(n, forward)).max(0.0)
+    0.42 + 0.43 * dot(n, light()).max(0.0) + 0.15 * (-dot(n, forward)).max(0.0)
+}
+
+/// [`LIGHT`] as a unit vector, as [`shade`] and the wgpu renderer's uniforms use it.
+pub fn light() -> [f32; 3] {
+    normalize(LIGHT)
 }
 
 /// One corner of a [`SceneMesh`] triangle.

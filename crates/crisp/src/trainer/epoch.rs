@@ -41,7 +41,7 @@ enum Phase {
 }
 
 impl Phase {
-    /// The phase's name, as `EpochProfile::longest_slice_phase` gives it.
+    /// The phase's name, as `EpochProfile::longest_slice_phase` and `EpochWork`'s `Debug` give it.
     fn name(&self) -> &'static str {
         match self {
             Phase::Start => "start",
@@ -66,15 +66,7 @@ pub struct EpochWork {
 
 impl std::fmt::Debug for EpochWork {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let phase = match &self.phase {
-            Phase::Start => "start",
-            Phase::Pip(_) => "pip",
-            Phase::Collect(_) => "collect",
-            Phase::Update { .. } => "update",
-            Phase::Eval(_) => "eval",
-            Phase::Done => "done",
-        };
-        f.debug_struct("EpochWork").field("sliced", &self.sliced).field("phase", &phase).finish_non_exhaustive()
+        f.debug_struct("EpochWork").field("sliced", &self.sliced).field("phase", &self.phase.name()).finish_non_exhaustive()
     }
 }
 
