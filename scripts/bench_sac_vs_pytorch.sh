@@ -3,6 +3,7 @@
 # Installs torch from PyPI into a venv (CRISP_BENCH_VENV, default /var/cache/crisp-bench/venv),
 # builds `crisp` in release, times both, and writes docs/results/sac_vs_pytorch.{json,md}.
 #   bash scripts/bench_sac_vs_pytorch.sh [UPDATES]
+# CRISP_BIN=path/to/crisp uses a release binary built already instead of building one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 updates="${1:-50}"
@@ -11,11 +12,12 @@ if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import torch" 2>/dev/
   python3 -m venv "$venv"
   "$venv/bin/pip" install -q torch
 fi
-cargo build --release -p crisp_cli
+bin="${CRISP_BIN:-${CARGO_TARGET_DIR:-target}/release/crisp}"
+[ -n "${CRISP_BIN:-}" ] || cargo build --release -p crisp_cli
 out=docs/results
 mkdir -p "$out"
 tmp="$(mktemp -d)"
-./target/release/crisp bench --updates "$updates" --out "$tmp/ours.json" > "$tmp/ours.txt"
+"$bin" bench --updates "$updates" --out "$tmp/ours.json" > "$tmp/ours.txt"
 # PyTorch on one thread, and on both cores (the same budget our two learners get).
 "$venv/bin/python" scripts/sac_torch.py --threads 1 --updates "$updates" > "$tmp/torch.jsonl"
 "$venv/bin/python" scripts/sac_torch.py --threads 2 --updates "$updates" >> "$tmp/torch.jsonl"
@@ -32,16 +34,20 @@ for o in ours:
     t2 = next(t for t in torch_rows if shape(t) == k and t["threads"] == 2)
     rows.append({"shape": f"{k[1]}x{k[0]} {k[2]} batch {k[3]}", "ours_learners": o["learners"], "ours_updates_per_s": o["updates_per_s"],
                  "pytorch_1_thread": t1["updates_per_s"], "pytorch_2_threads": t2["updates_per_s"],
-                 "ratio_vs_pytorch_same_cores": o["updates_per_s"] / (t1 if o["learners"] == 1 else t2)["updates_per_s"]})
+                 "ratio_vs_pytorch_same_cores": o["updates_per_s"] / (t1 if o["learners"] == 1 else t2)["updates_per_s"],
+                 "gflop_per_update": o["flops_per_update"] / 1e9, "ours_gemm_gflops": o["gemm_gflops"], "ours_roofline_fraction": o["roofline_fraction"],
+                 "pytorch_gemm_gflops": (t1 if o["learners"] == 1 else t2)["gemm_gflops"],
+                 "pytorch_roofline_fraction": (t1 if o["learners"] == 1 else t2)["updates_per_s"] * o["flops_per_update"] / 1e9 / (t1 if o["learners"] == 1 else t2)["gemm_gflops"]})
 json.dump({"updates_timed": int(updates), "torch": torch_rows[0]["torch"], "machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "rows": rows}, open(f"{out}/sac_vs_pytorch.json", "w"), indent=2)
 with open(f"{out}/sac_vs_pytorch.md", "w") as f:
     f.write("# SAC update throughput: burn (ours) against PyTorch, CPU\n\n")
     f.write(f"Written by `bash scripts/bench_sac_vs_pytorch.sh {updates}` ({updates} timed updates per cell; torch {torch_rows[0]['torch']} from PyPI; {os.cpu_count()} CPUs).\n")
     f.write("One update = critic step, actor step, soft target update, on the maze low level's shapes (127 inputs, 4 actions).\n")
     f.write("Ours with 1 learner runs on one core; with 2 learners, two SAC learners update at once on the two cores (what the trainer does with the two levels), counted together. It is compared with PyTorch on 1 thread and on 2 threads respectively.\n\n")
-    f.write("| shape | our learners | ours (updates/s) | PyTorch 1 thread | PyTorch 2 threads | ours / PyTorch (same cores) |\n|---|---|---|---|---|---|\n")
+    f.write("Roofline: each update's matrix-multiply FLOPs (`crisp_learn::bench::sac_update_flops`: 4 actor and 14 critic forward passes' worth) at the measured rate, as a share of the sustained f32 GEMM rate at the update's main shape, `[batch, hidden] x [hidden, hidden]`, on as many threads: ours through burn-flex (the `gemm` crate), PyTorch's through its own BLAS.\n\n")
+    f.write("| shape | our learners | ours (updates/s) | PyTorch 1 thread | PyTorch 2 threads | ours / PyTorch (same cores) | GFLOP per update | ours: % of our GEMM (GFLOP/s) | PyTorch: % of its GEMM (GFLOP/s) |\n|---|---|---|---|---|---|---|---|---|\n")
     for r in rows:
-        f.write(f"| {r['shape']} | {r['ours_learners']} | {r['ours_updates_per_s']:.1f} | {r['pytorch_1_thread']:.1f} | {r['pytorch_2_threads']:.1f} | {r['ratio_vs_pytorch_same_cores']:.2f}x |\n")
+        f.write(f"| {r['shape']} | {r['ours_learners']} | {r['ours_updates_per_s']:.1f} | {r['pytorch_1_thread']:.1f} | {r['pytorch_2_threads']:.1f} | {r['ratio_vs_pytorch_same_cores']:.2f}x | {r['gflop_per_update']:.2f} | {100 * r['ours_roofline_fraction']:.0f} % ({r['ours_gemm_gflops']:.0f}) | {100 * r['pytorch_roofline_fraction']:.0f} % ({r['pytorch_gemm_gflops']:.0f}) |\n")
 print(open(f"{out}/sac_vs_pytorch.md").read())
 PY
 rm -rf "$tmp"

@@ -69,6 +69,17 @@ class Sac:
                     pt.mul_(0.8).add_(0.2 * po)
 
 
+def gemm_gflops(m, n, seconds=1.0):
+    """PyTorch's sustained f32 GEMM rate at [m, n] x [n, n] on its threads, in GFLOP/s."""
+    a, b = torch.randn(m, n), torch.randn(n, n)
+    a @ b
+    count, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        a @ b
+        count += 1
+    return 2.0 * m * n * n * count / (time.perf_counter() - t0) / 1e9
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=1)
@@ -89,7 +100,7 @@ def main():
             for _ in range(args.updates):
                 sac.update(obs, actions, rewards, nxt)
             dt = time.perf_counter() - t0
-            print(json.dumps({"impl": "pytorch", "torch": torch.__version__, "hidden": hidden, "activation": name, "batch": batch, "threads": args.threads, "updates_per_s": args.updates / dt}), flush=True)
+            print(json.dumps({"impl": "pytorch", "torch": torch.__version__, "hidden": hidden, "activation": name, "batch": batch, "threads": args.threads, "updates_per_s": args.updates / dt, "gemm_gflops": gemm_gflops(batch, hidden[0])}), flush=True)
 
 
 if __name__ == "__main__":

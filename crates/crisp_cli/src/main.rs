@@ -235,8 +235,9 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         episode: usize,
     },
-    /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes and
-    /// write the results to --out (JSON).
+    /// Measure SAC update throughput (updates/s) at the paper's and the CPU preset's shapes,
+    /// each beside its roofline (the update's GEMM FLOPs against this machine's sustained GEMM
+    /// rate at its main shape), and write the results to --out (JSON).
     Bench {
         /// Updates timed per learner and shape.
         #[arg(long, default_value_t = 50)]
@@ -1035,7 +1036,20 @@ fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
         for activation in [crisp_learn::nn::Activation::Tanh, crisp_learn::nn::Activation::Relu] {
             for learners in [1, 2] {
                 let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners);
-                out!("{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s", hidden.len(), hidden[0], activation, batch, learners, r.updates_per_s);
+                // The roofline: the GEMM rate of as many threads at the update's main shape.
+                let r = crisp_learn::bench::with_roofline(r, 1.0);
+                out!(
+                    "{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s, {:.2} GFLOP each, {:.1} % of {:.1} GFLOP/s GEMM",
+                    hidden.len(),
+                    hidden[0],
+                    activation,
+                    batch,
+                    learners,
+                    r.updates_per_s,
+                    r.flops_per_update / 1e9,
+                    100.0 * r.roofline_fraction,
+                    r.gemm_gflops
+                );
                 results.push(r);
             }
         }

@@ -22,6 +22,82 @@ pub struct SacThroughput {
     pub updates: usize,
     /// Total updates per second, all learners together.
     pub updates_per_s: f64,
+    /// Matrix-multiply FLOPs of one update ([`sac_update_flops`]).
+    pub flops_per_update: f64,
+    /// The sustained GEMM rate of as many threads as learners at the update's main shape
+    /// (`[batch, hidden] x [hidden, hidden]`, [`gemm_gflops`]): the roofline the update is read
+    /// against. Filled by [`with_roofline`]; 0 until then.
+    pub gemm_gflops: f64,
+    /// `updates_per_s * flops_per_update` as a fraction of `gemm_gflops`.
+    pub roofline_fraction: f64,
+}
+
+/// Matrix-multiply FLOPs of one forward pass of a fully connected network with layer widths
+/// `dims` (input first, output last) at `batch` rows: `2 * batch * sum_i d_i * d_(i+1)`.
+pub fn mlp_forward_flops(dims: &[usize], batch: usize) -> f64 {
+    2.0 * batch as f64 * dims.windows(2).map(|w| (w[0] * w[1]) as f64).sum::<f64>()
+}
+
+/// Matrix-multiply FLOPs of one SAC update ([`Sac::update`]), counting a backward pass as twice
+/// its forward pass (the gradients of each layer's input and of its weights):
+/// - the target: the actor on `s'` and both target critics, forward only: `F_a + 2 F_c`;
+/// - the critic step: both critics forward and backward: `3 * 2 F_c`;
+/// - the actor step: the actor and both critics forward, then backward through both:
+///   `3 * (F_a + 2 F_c)`.
+///
+/// In all `4 F_a + 14 F_c`, with `F_a` the actor's forward FLOPs (`obs_dim -> hidden ->
+/// 2 action_dim`) and `F_c` one critic's (`obs_dim + action_dim -> hidden -> 1`). Bias adds,
+/// activations and Adam are left out: Adam's ten-odd FLOPs per parameter are about 0.3 % of the
+/// products at 3 x 256, batch 256.
+pub fn sac_update_flops(obs_dim: usize, action_dim: usize, hidden: &[usize], batch: usize) -> f64 {
+    let with_ends = |d_in: usize, d_out: usize| -> Vec<usize> { std::iter::once(d_in).chain(hidden.iter().copied()).chain(std::iter::once(d_out)).collect() };
+    let actor = mlp_forward_flops(&with_ends(obs_dim, 2 * action_dim), batch);
+    let critic = mlp_forward_flops(&with_ends(obs_dim + action_dim, 1), batch);
+    4.0 * actor + 14.0 * critic
+}
+
+/// The sustained f32 GEMM rate, in GFLOP/s, of `threads` threads at once, each multiplying
+/// `[m, k] x [k, n]` on the plain burn-flex device (the GEMM every SAC update runs on) for about
+/// `seconds`, after one warm-up product; all threads together.
+pub fn gemm_gflops(m: usize, k: usize, n: usize, threads: usize, seconds: f64) -> f64 {
+    use burn::tensor::{Device, Tensor, TensorData};
+    let device = Device::flex();
+    let operands = |seed: u64| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut v = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random_range(-1.0..1.0)).collect() };
+        let a = Tensor::<2>::from_data(TensorData::new(v(m * k), [m, k]), &device);
+        let b = Tensor::<2>::from_data(TensorData::new(v(k * n), [k, n]), &device);
+        (a, b)
+    };
+    let products = std::sync::atomic::AtomicUsize::new(0);
+    let start = Instant::now();
+    std::thread::scope(|scope| {
+        for i in 0..threads.max(1) {
+            let (a, b) = operands(i as u64);
+            let products = &products;
+            let _ = std::thread::Builder::new().name(format!("crisp-bench-gemm-{i}")).spawn_scoped(scope, move || {
+                let _ = crate::values(a.clone().matmul(b.clone()));
+                let t = Instant::now();
+                while t.elapsed().as_secs_f64() < seconds {
+                    // Reading the values back makes the product happen (and counts its copy,
+                    // as the update's reads do).
+                    let _ = crate::values(a.clone().matmul(b.clone()));
+                    products.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    let secs = start.elapsed().as_secs_f64();
+    2.0 * (m * k * n) as f64 * products.into_inner() as f64 / secs / 1e9
+}
+
+/// `r` with its roofline: the GEMM rate of `r.learners` threads at the update's main shape,
+/// measured for `seconds`, and the fraction of it the update reaches.
+pub fn with_roofline(mut r: SacThroughput, seconds: f64) -> SacThroughput {
+    let width = r.hidden.first().copied().unwrap_or(1);
+    r.gemm_gflops = gemm_gflops(r.batch, width, width, r.learners, seconds);
+    r.roofline_fraction = if r.gemm_gflops > 0.0 { r.updates_per_s * r.flops_per_update / (r.gemm_gflops * 1e9) } else { 0.0 };
+    r
 }
 
 fn random_batch(rows: usize, obs_dim: usize, action_dim: usize, rng: &mut ChaCha8Rng) -> Batch {
@@ -72,5 +148,39 @@ pub fn sac_throughput(hidden: &[usize], activation: crate::nn::Activation, batch
         }
     });
     let secs = start.elapsed().as_secs_f64();
-    SacThroughput { hidden: hidden.to_vec(), activation, batch, learners, updates, updates_per_s: (updates * learners) as f64 / secs }
+    let flops_per_update = sac_update_flops(obs_dim, action_dim, hidden, batch);
+    SacThroughput {
+        hidden: hidden.to_vec(),
+        activation,
+        batch,
+        learners,
+        updates,
+        updates_per_s: (updates * learners) as f64 / secs,
+        flops_per_update,
+        gemm_gflops: 0.0,
+        roofline_fraction: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_updates_flops_are_four_actor_passes_and_fourteen_critic_passes() {
+        // 127 -> 256 -> 256 -> 8 and 131 -> 256 -> 256 -> 1 at 10 rows, counted by hand.
+        let actor = 2.0 * 10.0 * (127.0 * 256.0 + 256.0 * 256.0 + 256.0 * 8.0);
+        let critic = 2.0 * 10.0 * (131.0 * 256.0 + 256.0 * 256.0 + 256.0 * 1.0);
+        assert_eq!(mlp_forward_flops(&[127, 256, 256, 8], 10), actor);
+        assert_eq!(sac_update_flops(127, 4, &[256, 256], 10), 4.0 * actor + 14.0 * critic);
+    }
+
+    #[test]
+    fn a_gemm_rate_and_a_roofline_come_out_positive_and_finite() {
+        let g = gemm_gflops(64, 64, 64, 1, 0.02);
+        assert!(g.is_finite() && g > 0.0, "{g}");
+        let r = with_roofline(sac_throughput(&[16], crate::nn::Activation::Relu, 8, 6, 2, 2, 1), 0.02);
+        assert!(r.gemm_gflops > 0.0 && r.roofline_fraction > 0.0 && r.roofline_fraction.is_finite(), "{r:?}");
+        assert_eq!(r.flops_per_update, sac_update_flops(6, 2, &[16], 8));
+    }
 }

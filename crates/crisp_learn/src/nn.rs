@@ -18,6 +18,38 @@ pub enum Activation {
     Relu,
 }
 
+/// `tanh` of every value in place, eight lanes at a time (`wide`'s `f32x8::tanh`, which is
+/// `exp_m1`-based and within a few ulp of libm's `tanhf`). burn-flex computes `tanh` with one
+/// scalar `tanhf` call per value, and its autodiff recomputes it in the backward pass: at 3 x 256
+/// that was 41 % of a SAC update (`docs/results/sac_vs_pytorch.md`).
+pub fn tanh_in_place(values: &mut [f32]) {
+    let mut chunks = values.chunks_exact_mut(8);
+    for c in &mut chunks {
+        let v = wide::f32x8::new([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]).tanh();
+        c.copy_from_slice(&v.to_array());
+    }
+    for v in chunks.into_remainder() {
+        *v = v.tanh();
+    }
+}
+
+/// `tanh(x)` with `tanh`'s gradient: the values from [`tanh_in_place`], and, where `x` is in an
+/// autodiff graph, `y + (x - detach(x)) * detach(1 - y^2)`. That term is exactly zero, and its
+/// derivative with respect to `x` is `1 - y^2`, which is `tanh'(x)`; the backward pass is one
+/// vectorized multiply instead of a second round of scalar `tanhf`.
+pub fn tanh(x: Tensor<2>) -> Tensor<2> {
+    let (dims, device) = (x.dims(), x.device());
+    let mut y = crate::values(x.clone().detach());
+    tanh_in_place(&mut y);
+    if !x.is_tracked() {
+        return Tensor::from_data(TensorData::new(y, dims), &device);
+    }
+    let slope: Vec<f32> = y.iter().map(|v| 1.0 - v * v).collect();
+    let y = Tensor::from_data(TensorData::new(y, dims), &device);
+    let slope = Tensor::from_data(TensorData::new(slope, dims), &device);
+    y + (x.clone() - x.detach()) * slope
+}
+
 /// A fully connected network: `hidden.len()` hidden layers with an activation, then a linear
 /// output layer.
 #[derive(Module, Debug)]
@@ -56,7 +88,7 @@ impl Mlp {
             x = layer.forward(x);
             if i < last {
                 x = match self.activation {
-                    Activation::Tanh => x.tanh(),
+                    Activation::Tanh => tanh(x),
                     Activation::Relu => burn::tensor::activation::relu(x),
                 };
             }
@@ -180,5 +212,60 @@ impl Mlp {
             l.bias = Some(if trainable { b } else { b.set_require_grad(false) });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_eight_lane_tanh_is_libms_tanh_to_a_few_ulp() {
+        let mut xs: Vec<f32> = (-24_000..=24_000).map(|i| i as f32 * 5e-4).collect();
+        xs.extend([0.0, -0.0, 1e-6, -1e-6, 1e-30, 3e-4, 8.9, 9.02, -9.02, 30.0, -30.0, 1e30, f32::MAX, f32::MIN]);
+        let mut ys = xs.clone();
+        tanh_in_place(&mut ys);
+        for (&x, &y) in xs.iter().zip(&ys) {
+            let want = x.tanh();
+            assert!((y - want).abs() <= 4.0 * f32::EPSILON * want.abs().max(f32::MIN_POSITIVE), "tanh({x}) = {y}, libm {want}");
+            assert_eq!(y.is_sign_negative(), want.is_sign_negative(), "sign of tanh({x})");
+        }
+        // A NaN stays NaN, whichever lane it falls in.
+        let mut v = [0.5, f32::NAN, 0.1, 0.2, 0.3, 0.4, 0.6, 0.7, f32::NAN];
+        tanh_in_place(&mut v);
+        assert!(v[1].is_nan() && v[8].is_nan() && !v[0].is_nan());
+    }
+
+    #[test]
+    fn tanh_has_tanhs_values_and_gradient_on_the_autodiff_device() {
+        let device = crate::train_device();
+        let n = 37 * 5;
+        let raw: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin() * 4.0).collect();
+        let weights: Vec<f32> = (0..n).map(|i| (i as f32 * 0.11).cos()).collect();
+        let leaf = || crate::matrix(&raw, 37, 5, &device).require_grad();
+        let w = crate::matrix(&weights, 37, 5, &device);
+
+        let (x_ours, x_burn) = (leaf(), leaf());
+        let ours = tanh(x_ours.clone() * 0.7);
+        let burn = (x_burn.clone() * 0.7).tanh();
+        let (yo, yb) = (crate::values(ours.clone().detach()), crate::values(burn.clone().detach()));
+        for (a, b) in yo.iter().zip(&yb) {
+            assert!((a - b).abs() <= 1e-6, "{a} vs {b}");
+        }
+        // A loss that weights each value differently, so every entry of the gradient counts.
+        let go = x_ours.grad(&(ours * w.clone()).sum().backward()).map(crate::values);
+        let gb = x_burn.grad(&(burn * w).sum().backward()).map(crate::values);
+        let (go, gb) = (go.expect("a gradient through nn::tanh"), gb.expect("a gradient through burn's tanh"));
+        assert_eq!(go.len(), n);
+        for (a, b) in go.iter().zip(&gb) {
+            assert!((a - b).abs() <= 1e-5, "gradient {a} vs {b}");
+        }
+
+        // Off the graph (the plain device the policy acts on) it is the values alone.
+        let plain = crate::matrix(&raw, 37, 5, &Device::flex());
+        assert!(!plain.is_tracked());
+        let mut want = raw.clone();
+        tanh_in_place(&mut want);
+        assert_eq!(crate::values(tanh(plain)), want);
     }
 }

@@ -281,7 +281,7 @@ impl TrainerHandle {
     }
 
     /// For inline runs: apply queued commands, then train until `budget` is spent, an epoch in
-    /// slices of a few milliseconds (one PIP attempt, a few env steps, one update of each
+    /// slices of a few milliseconds (one PIP attempt, a few env steps, one update of one
     /// level), so a tick overruns its budget by at most one slice; at least one slice when not
     /// paused. Native threaded runs need no ticking.
     pub fn tick(&mut self, budget: Duration) {

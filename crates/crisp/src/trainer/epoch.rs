@@ -3,7 +3,7 @@
 //! phase runs whole ([`Trainer::step_epoch`]: PIP over every demo in parallel, the two levels'
 //! updates on two threads). The web build has no threads and must give each frame back within
 //! its budget, so there an [`EpochWork`] is [`sliced`](EpochWork::sliced): one PIP attempt,
-//! a few env steps or one update of each level per slice. Both forms give the same epoch
+//! a few env steps or one update of one level per slice. Both forms give the same epoch
 //! (`an_epoch_in_slices_is_the_epoch_in_one_go` checks it).
 
 use web_time::{Duration, Instant};
@@ -35,7 +35,13 @@ enum Phase {
     Start,
     Pip(Box<PipWork>),
     Collect(Box<RolloutRun>),
-    Update { done: usize, sums: UpdateSums },
+    /// `done` updates of both levels so far, and whether the high level's half of the next one
+    /// comes next (sliced epochs update one level per slice).
+    Update {
+        done: usize,
+        high_next: bool,
+        sums: UpdateSums,
+    },
     Eval(Box<EvalRun>),
     Done,
 }
@@ -181,24 +187,24 @@ impl Trainer {
                     w.collected = self.store_collected(run.finish());
                     self.env_steps += w.collected.0 as u64;
                     self.refresh_expert_rows(true);
-                    Phase::Update { done: 0, sums: UpdateSums::default() }
+                    Phase::Update { done: 0, high_next: false, sums: UpdateSums::default() }
                 } else {
                     Phase::Collect(run)
                 };
             }
-            Phase::Update { done, mut sums } => {
+            Phase::Update { done, high_next, mut sums } => {
                 let updates = self.config.budget.updates_per_epoch;
-                let ((low, high, disc_low, disc_high), (low_s, high_s)) = if w.sliced && done + 1 < updates {
-                    self.update_once(&mut sums)?;
-                    add_since(&mut w.report.profile.update, t);
-                    w.phase = Phase::Update { done: done + 1, sums };
-                    return Ok(());
-                } else if w.sliced {
-                    // The epoch's last update (none when it has none).
+                let ((low, high, disc_low, disc_high), (low_s, high_s)) = if w.sliced {
                     if done < updates {
-                        self.update_once(&mut sums)?;
+                        self.update_once(&mut sums, high_next)?;
                     }
                     add_since(&mut w.report.profile.update, t);
+                    // One level per slice: the low level's update, then the high level's.
+                    let (done, high_next) = if high_next || self.high.is_none() { (done + 1, false) } else { (done, true) };
+                    if done < updates {
+                        w.phase = Phase::Update { done, high_next, sums };
+                        return Ok(());
+                    }
                     self.finish_update(sums)
                 } else {
                     let stats = self.update()?;

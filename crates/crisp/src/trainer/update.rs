@@ -3,7 +3,7 @@
 //! discriminator of Eq. 1 / Eq. 2 where the level's regularizer is the LSGAN one, and the
 //! actor's regularized loss (Eq. 3-4 adversarial, Eq. 5-6 BC). The two levels update at the
 //! same time, the high level on a named scoped thread; the web build's epochs in slices update
-//! them one batch at a time ([`Trainer::update_once`]).
+//! them one batch of one level at a time ([`Trainer::update_once`]).
 
 use crisp_learn::bc::{Bc, Reduction};
 use crisp_learn::discriminator::{Discriminator, DiscriminatorStats, ExpertAndPolicy};
@@ -107,20 +107,21 @@ impl Trainer {
         Ok(((low_losses, high_losses, disc_low_stats, disc_high_stats), (low_s, high_s)))
     }
 
-    /// One update of each level, the low level first, added to `sums`: an epoch's updates in
-    /// slices for the web build (each level draws only from its own stream, so the order of the
-    /// levels' updates changes nothing).
-    pub(super) fn update_once(&mut self, sums: &mut UpdateSums) -> Result<(), TrainError> {
+    /// One update of one level (the high level's when `high`, which a flat agent has not),
+    /// added to `sums`: an epoch's updates in slices for the web build, each level's update in a
+    /// slice of its own. Each level draws only from its own stream, so the order of the levels'
+    /// updates changes nothing.
+    pub(super) fn update_once(&mut self, sums: &mut UpdateSums, high: bool) -> Result<(), TrainError> {
         let epoch = self.epoch + 1;
-        self.with_levels(|low, high, config| {
+        self.with_levels(|low, high_job, config| {
+            let (job, sums, name) = match (high, high_job) {
+                (false, _) => (low, &mut sums.low, "low"),
+                (true, Some(h)) => (h, &mut sums.high, "high"),
+                (true, None) => return Ok(()),
+            };
             let t0 = web_time::Instant::now();
-            update_once(low.level, low.disc, &low.job, config, &mut sums.low).map_err(|e| e.in_level("low", epoch))?;
-            sums.low.seconds += t0.elapsed().as_secs_f32();
-            if let Some(high) = high {
-                let t0 = web_time::Instant::now();
-                update_once(high.level, high.disc, &high.job, config, &mut sums.high).map_err(|e| e.in_level("high", epoch))?;
-                sums.high.seconds += t0.elapsed().as_secs_f32();
-            }
+            update_once(job.level, job.disc, &job.job, config, sums).map_err(|e| e.in_level(name, epoch))?;
+            sums.seconds += t0.elapsed().as_secs_f32();
             Ok(())
         })
     }
