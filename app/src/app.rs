@@ -156,6 +156,10 @@ pub struct WorkbenchApp {
     /// When the app started (the warm-up's clock).
     pub(crate) started: web_time::Instant,
     screenshot_run: bool,
+    /// When this frame's `logic()` began.
+    frame_start: web_time::Instant,
+    /// `--frame-times`: every frame after the warm-up, written when the screenshot run quits.
+    pub(crate) frame_log: Option<crate::frame_log::FrameLog>,
 }
 
 impl WorkbenchApp {
@@ -189,6 +193,8 @@ impl WorkbenchApp {
             longest_ui_ms: 0.0,
             started: web_time::Instant::now(),
             screenshot_run: false,
+            frame_start: web_time::Instant::now(),
+            frame_log: None,
             state,
         };
         app.open_initial_demos();
@@ -205,6 +211,13 @@ impl WorkbenchApp {
     pub fn screenshot_and_quit(&mut self, path: std::path::PathBuf, delay: web_time::Duration) {
         self.autoshot = Some((path, web_time::Instant::now() + delay, false));
         self.screenshot_run = true;
+    }
+
+    /// Records every frame's CPU time and the time between frame starts after the warm-up, and
+    /// writes their percentiles to `path` when the `--screenshot` run quits (`--frame-times`).
+    /// The app then repaints back to back.
+    pub fn log_frames(&mut self, path: std::path::PathBuf) {
+        self.frame_log = Some(crate::frame_log::FrameLog::new(path));
     }
 
     /// Opens the Scene tab's, the PIP stepper's and the curriculum's scenes in `view`.
@@ -325,6 +338,7 @@ impl WorkbenchApp {
 impl eframe::App for WorkbenchApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         let t0 = web_time::Instant::now();
+        self.frame_start = t0;
         self.handle_dropped_files(ctx);
         self.demos_logic(ctx);
         self.runs_logic(ctx);
@@ -353,6 +367,15 @@ impl eframe::App for WorkbenchApp {
         self.record_frame_time(ms, false);
         self.last_ui_ms = ms;
         self.frames_seen += 1;
+        let warming_up = self.warming_up();
+        if let (Some(log), Some(&cpu)) = (&mut self.frame_log, self.frame_ms.back()) {
+            log.frame(self.frame_start, cpu, warming_up);
+        }
+        if self.frame_log.is_some() {
+            // Frames back to back, as while a person orbits a view or scrubs a slider: the
+            // intervals then say how fast the app can draw, not how often it chose to.
+            ui.ctx().request_repaint();
+        }
         if self.warming_up() {
             // The statistics start after the warm-up.
             self.frame_ms.clear();

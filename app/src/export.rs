@@ -345,6 +345,12 @@ impl WorkbenchApp {
                 Ok(()) => eprintln!("wrote {}", path.display()),
                 Err(e) => eprintln!("screenshot failed: {}: {e}", path.display()),
             }
+            if let Some(log) = &self.frame_log {
+                match log.write() {
+                    Ok(()) => eprintln!("wrote {}", log.path().display()),
+                    Err(e) => eprintln!("frame times failed: {e}"),
+                }
+            }
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }

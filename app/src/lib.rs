@@ -25,6 +25,7 @@ pub mod demos;
 pub mod export;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod file_dialog;
+pub mod frame_log;
 pub mod launch;
 pub mod pip_view;
 pub mod platform;

@@ -29,6 +29,11 @@ struct Flags {
     /// load running), then quit; headless checks under Xvfb use it.
     #[arg(long, value_name = "FILE.png")]
     screenshot: Option<std::path::PathBuf>,
+    /// With --screenshot: repaint back to back, and write the percentiles of every frame's CPU
+    /// time and of the time between frames after the first second to this file when the run
+    /// quits.
+    #[arg(long, value_name = "FILE.json", requires = "screenshot")]
+    frame_times: Option<std::path::PathBuf>,
     /// Seconds to wait before the screenshot.
     #[arg(long, value_name = "SECONDS", default_value_t = 1.5)]
     shot_delay: f64,
@@ -61,7 +66,7 @@ fn main() -> anyhow::Result<()> {
         anyhow::bail!("--shot-delay: seconds are finite and non-negative, got {}", flags.shot_delay);
     }
     let view = flags.view.as_deref().map(str::parse::<crisp_workbench::scene_view::ViewChoice>).transpose().map_err(|e| anyhow::anyhow!("--{e}"))?;
-    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, results, generate, .. } = flags;
+    let Flags { demo, pip_steps, compare, screenshot, shot_delay: delay, reset, results, generate, frame_times, .. } = flags;
     let launch = Launch { task, tab, demo, pip_steps, compare, train, reset, generate: generate.map(usize::from), results, view };
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
@@ -80,6 +85,9 @@ fn main() -> anyhow::Result<()> {
             crisp_workbench::scene_gpu::install(cc, depth);
             if let Some(path) = screenshot {
                 app.screenshot_and_quit(path, std::time::Duration::from_secs_f64(delay));
+            }
+            if let Some(path) = frame_times {
+                app.log_frames(path);
             }
             Ok(Box::new(app))
         }),

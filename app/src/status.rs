@@ -83,6 +83,8 @@ pub struct RunView {
     /// was in.
     pub longest_slice_ms: f32,
     pub longest_slice_phase: String,
+    /// Each epoch's longest slice, ms, in epoch order (the web; empty natively).
+    pub longest_slice_by_epoch_ms: Vec<f32>,
 }
 
 /// CPU time per frame (logic and ui: what the app itself spends, training slices included).
@@ -147,6 +149,7 @@ impl WorkbenchApp {
                     success: r.history.success_curve().last().map(|p| p[1]),
                     longest_slice_ms: 1e3 * r.longest_slice.0,
                     longest_slice_phase: r.longest_slice.1.to_owned(),
+                    longest_slice_by_epoch_ms: r.slice_by_epoch.iter().map(|s| 1e3 * s).collect(),
                 })
                 .collect(),
             frames: FrameStatus {

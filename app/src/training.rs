@@ -92,6 +92,9 @@ pub struct Run {
     /// The longest slice of its epochs trained inside the frame (the web), seconds, and its
     /// phase ([`crisp::trainer::EpochProfile::longest_slice`]).
     pub longest_slice: (f32, &'static str),
+    /// Each epoch's longest slice, seconds, in epoch order (the web; empty natively): whether a
+    /// long slice comes once (the page compiling code on its first call) or every epoch.
+    pub slice_by_epoch: Vec<f32>,
     handle: Option<TrainerHandle>,
 }
 
@@ -134,7 +137,18 @@ impl Run {
     /// epoch.
     fn loaded_with(name: String, history: RunHistory, config: Option<TrainConfig>) -> Self {
         let config = config.unwrap_or_else(|| TrainConfig::default().with(|w| w.budget.epochs = history.metrics.last().map_or(0, |m| m.epoch)));
-        Self { name, config, history, status: RunStatus::Loaded, last_pip: None, demos: Vec::new(), visible: true, longest_slice: (0.0, ""), handle: None }
+        Self {
+            name,
+            config,
+            history,
+            status: RunStatus::Loaded,
+            last_pip: None,
+            demos: Vec::new(),
+            visible: true,
+            longest_slice: (0.0, ""),
+            slice_by_epoch: Vec::new(),
+            handle: None,
+        }
     }
 
     fn live(&self) -> bool {
@@ -221,6 +235,7 @@ impl WorkbenchApp {
             status: RunStatus::Running,
             last_pip: None,
             longest_slice: (0.0, ""),
+            slice_by_epoch: Vec::new(),
             demos: Vec::new(),
             visible: true,
             handle: Some(handle),
@@ -313,6 +328,9 @@ impl WorkbenchApp {
                     Event::Started { demos } => run.demos = demos,
                     Event::Epoch(report) => {
                         run.history.push(&report);
+                        if report.profile.longest_slice > 0.0 {
+                            run.slice_by_epoch.push(report.profile.longest_slice);
+                        }
                         if report.profile.longest_slice > run.longest_slice.0 {
                             run.longest_slice = (report.profile.longest_slice, report.profile.longest_slice_phase);
                         }

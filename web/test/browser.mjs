@@ -242,8 +242,8 @@ try {
         check(epochs >= 2 && frames > epochs, `${task}: the epoch counter moves while frames keep coming (${epochs} epochs in ${frames} frames, status ${last.run.status})`);
         const page_max = await page.evaluate(() => window.__frames.max);
         const f = last.s.frames;
-        r.training = { epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, page_longest_gap_ms: page_max };
-        console.log(`  the run's longest training slice: ${last.run.longest_slice_ms.toFixed(1)} ms, in its ${last.run.longest_slice_phase} phase`);
+        r.training = { epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, longest_slice_by_epoch_ms: last.run.longest_slice_by_epoch_ms, page_longest_gap_ms: page_max };
+        console.log(`  the run's longest training slice: ${last.run.longest_slice_ms.toFixed(1)} ms, in its ${last.run.longest_slice_phase} phase; by epoch: ${last.run.longest_slice_by_epoch_ms.map((v) => v.toFixed(1)).join(", ")} ms`);
         console.log(`  frames: mean ${f.mean_ms.toFixed(1)} ms, longest ${f.longest_ms.toFixed(1)} ms of the app's CPU time (longest logic, with training, ${f.longest_logic_ms.toFixed(1)}, longest ui ${f.longest_ui_ms.toFixed(1)}); longest gap between animation frames ${page_max.toFixed(1)} ms`);
         await shot(page, `${task}-training`);
       }

@@ -1034,17 +1034,20 @@ fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
     let mut results = Vec::new();
     for (hidden, batch) in [(vec![256, 256, 256], 256), (vec![512, 512, 512], 1024)] {
         for activation in [crisp_learn::nn::Activation::Tanh, crisp_learn::nn::Activation::Relu] {
-            for learners in [1, 2] {
-                let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners);
-                // The roofline: the GEMM rate of as many threads at the update's main shape.
+            // One learner on one core and on both; two learners (the hierarchy's two levels)
+            // on a core each, and each with a pool of two (four threads on two cores).
+            for (learners, threads) in [(1, 1), (1, 2), (2, 1), (2, 2)] {
+                let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners, threads);
+                // The roofline: the GEMM rate on the same threads at the update's main shape.
                 let r = crisp_learn::bench::with_roofline(r, 1.0);
                 out!(
-                    "{}x{} {:?} batch {:>4}, {} learner(s) at once: {:>7.1} updates/s, {:.2} GFLOP each, {:.1} % of {:.1} GFLOP/s GEMM",
+                    "{}x{} {:?} batch {:>4}, {} learner(s) at once, {} thread(s) each: {:>7.1} updates/s, {:.2} GFLOP each, {:.1} % of {:.1} GFLOP/s GEMM",
                     hidden.len(),
                     hidden[0],
                     activation,
                     batch,
                     learners,
+                    threads,
                     r.updates_per_s,
                     r.flops_per_update / 1e9,
                     100.0 * r.roofline_fraction,

@@ -36,7 +36,8 @@ pub fn matrix(values: &[f32], rows: usize, cols: usize, device: &Device) -> Tens
 
 /// The values of a tensor, row-major.
 pub fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+    // `try_into_vec` hands over the data's own buffer where it can (`try_to_vec` copies it).
+    t.into_data().try_into_vec::<f32>().unwrap_or_default()
 }
 
 /// A loss that came out NaN or infinite.

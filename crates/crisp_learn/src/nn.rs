@@ -33,21 +33,46 @@ pub fn tanh_in_place(values: &mut [f32]) {
     }
 }
 
+/// For each `x`, `tanh`'s slope `s = 1 - tanh(x)^2` and the offset `c = tanh(x) - x s`, so that
+/// `x s + c` is `tanh(x)` (to an ulp) with slope `s`: in one pass, eight lanes at a time. Returns
+/// `(s, c)`.
+fn tanh_slope_and_offset(xs: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let (mut slope, mut offset) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
+    let one = wide::f32x8::splat(1.0);
+    let mut chunks = xs.chunks_exact(8);
+    for (i, c) in (&mut chunks).enumerate() {
+        let x = wide::f32x8::new([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+        let y = x.tanh();
+        let s = one - y * y;
+        slope[8 * i..8 * i + 8].copy_from_slice(&s.to_array());
+        offset[8 * i..8 * i + 8].copy_from_slice(&(y - x * s).to_array());
+    }
+    let done = xs.len() - chunks.remainder().len();
+    for (k, &x) in chunks.remainder().iter().enumerate() {
+        let y = x.tanh();
+        let s = 1.0 - y * y;
+        (slope[done + k], offset[done + k]) = (s, y - x * s);
+    }
+    (slope, offset)
+}
+
 /// `tanh(x)` with `tanh`'s gradient: the values from [`tanh_in_place`], and, where `x` is in an
-/// autodiff graph, `y + (x - detach(x)) * detach(1 - y^2)`. That term is exactly zero, and its
-/// derivative with respect to `x` is `1 - y^2`, which is `tanh'(x)`; the backward pass is one
-/// vectorized multiply instead of a second round of scalar `tanhf`.
+/// autodiff graph, `x * s + c` with `s = 1 - tanh(x)^2` and `c = tanh(x) - x s` computed off the
+/// graph in one vectorized pass ([`tanh_slope_and_offset`]). Its value is `tanh(x)` to an ulp
+/// and its derivative with respect to `x` is `s`, `tanh'(x)`: two graph operations forward
+/// and one multiply backward, where burn's own `tanh` computes scalar `tanhf` forward and again
+/// backward, then three more passes for `1 - y^2`.
 pub fn tanh(x: Tensor<2>) -> Tensor<2> {
     let (dims, device) = (x.dims(), x.device());
-    let mut y = crate::values(x.clone().detach());
-    tanh_in_place(&mut y);
+    let mut values = crate::values(x.clone().detach());
     if !x.is_tracked() {
-        return Tensor::from_data(TensorData::new(y, dims), &device);
+        tanh_in_place(&mut values);
+        return Tensor::from_data(TensorData::new(values, dims), &device);
     }
-    let slope: Vec<f32> = y.iter().map(|v| 1.0 - v * v).collect();
-    let y = Tensor::from_data(TensorData::new(y, dims), &device);
+    let (slope, offset) = tanh_slope_and_offset(&values);
     let slope = Tensor::from_data(TensorData::new(slope, dims), &device);
-    y + (x.clone() - x.detach()) * slope
+    let offset = Tensor::from_data(TensorData::new(offset, dims), &device);
+    x * slope + offset
 }
 
 /// A fully connected network: `hidden.len()` hidden layers with an activation, then a linear

@@ -30,8 +30,9 @@ use crate::{NonFinite, finite, matrix, values};
 pub struct SacConfig {
     /// Hidden layer widths (paper: 3 x 512; default CPU preset: 3 x 256).
     pub hidden: Vec<usize>,
-    /// Hidden activation (paper: tanh; CPU preset: relu, because burn-flex computes tanh with
-    /// scalar libm calls: 41% of an update's time at 3x256, see docs/results/).
+    /// Hidden activation (paper: tanh; CPU preset: relu, our measurement: with the vectorized
+    /// [`crate::nn::tanh`] a tanh update at 3 x 256 still takes about 1.4 times a relu update's
+    /// time on this project's CPU, `docs/results/sac_vs_pytorch.md`).
     pub activation: Activation,
     /// Actor learning rate (1e-3).
     pub actor_lr: f64,
@@ -411,11 +412,15 @@ impl Sac {
         let grads = GradientsParams::from_grads(loss_q.backward(), &self.critic);
         self.critic = self.critic_opt.step(self.config.critic_lr, self.critic.clone(), grads);
 
-        // actor
+        // actor, through the just-updated critics with their weights out of the graph: the
+        // actor's gradient needs the critics' input gradients, not their weight gradients,
+        // which a tracked critic would compute in the backward pass and the actor's step would
+        // throw away (2 of the update's 14 critic passes of FLOPs, `bench::sac_update_flops`).
+        let critic = self.critic.clone().no_grad();
         let eps = self.noise(n);
         let (mu, log_std) = self.actor.forward(obs.clone());
         let (a_pi, logp) = squashed_gaussian(mu, log_std, eps);
-        let (q1_pi, q2_pi) = self.critic.forward(obs, a_pi.clone());
+        let (q1_pi, q2_pi) = critic.forward(obs, a_pi.clone());
         let entropy = -values(logp.clone().mean().detach())[0];
         let rl = actor_rl_loss(q1_pi, q2_pi, logp.clone(), a_pi, alpha, self.config.action_l2) * self.config.rl_weight;
         let (loss_pi, reg_value) = match regularizer {
@@ -427,7 +432,7 @@ impl Sac {
                     let v: Vec<f32> = (0..rows * action_dim).map(|_| StandardNormal.sample(rng)).collect();
                     matrix(&v, rows, action_dim, &device)
                 };
-                let term = r.loss(&self.actor, &self.critic, &mut noise);
+                let term = r.loss(&self.actor, &critic, &mut noise);
                 let value = values(term.clone().detach())[0];
                 (rl + term * r.weight(), value)
             }

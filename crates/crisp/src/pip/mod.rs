@@ -189,11 +189,26 @@ pub struct Parsed {
     pub trace: PipTrace,
 }
 
+/// The achieved goal a reset to demo state `from` gave, kept for the later attempts from `from`.
+#[derive(Clone, Debug)]
+struct StartGoal {
+    from: usize,
+    achieved_goal: Vec<f32>,
+}
+
 /// Rolls the primitive out for at most `budget` steps from demo state `from` toward demo state
-/// `candidate`.
-fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: usize, candidate: usize, budget: usize) -> Result<Attempt, EnvError> {
-    let mut obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
+/// `candidate`. `start` is the achieved goal an earlier reset to some demo state gave: where it
+/// is `from`'s and already within reach of the candidate, the attempt is the one a reset would
+/// give (reached, zero steps, a path of the start alone) without the reset, as resets are
+/// deterministic. Otherwise the attempt resets and `start` becomes `from`'s.
+fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: usize, candidate: usize, budget: usize, start: &mut Option<StartGoal>) -> Result<Attempt, EnvError> {
     let subgoal = &demo.achieved_goals[candidate];
+    if let Some(s) = start.as_ref().filter(|s| s.from == from && env.subgoal_reached(&s.achieved_goal, subgoal)) {
+        let closest_distance = env.distance_to_subgoal(&s.achieved_goal, subgoal);
+        return Ok(Attempt { from, candidate, reached: true, closest_distance, steps_used: 0, path: vec![s.achieved_goal.clone()] });
+    }
+    let mut obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
+    *start = Some(StartGoal { from, achieved_goal: obs.achieved_goal.clone() });
     let mut path = vec![obs.achieved_goal.clone()];
     let mut closest = env.distance_to_subgoal(&obs.achieved_goal, subgoal);
     // A state already within reach counts as reached with zero steps.
@@ -252,6 +267,8 @@ pub struct Parser {
     /// The next candidate.
     i: usize,
     stage: Stage,
+    /// The achieved goal of the last reset, for attempts already within reach of it.
+    start: Option<StartGoal>,
 }
 
 impl Parser {
@@ -259,7 +276,7 @@ impl Parser {
     pub fn new(demo: &Episode, index: usize, config: &PipConfig) -> Self {
         let last = demo.observations.len().saturating_sub(1);
         let out = Parsed { transitions: Vec::new(), trace: PipTrace { demo: index, ..PipTrace::default() } };
-        Self { config: config.clone(), out, last, s_in: 0, last_reached: 0, i: 1, stage: Stage::Start }
+        Self { config: config.clone(), out, last, s_in: 0, last_reached: 0, i: 1, stage: Stage::Start, start: None }
     }
 
     /// Whether the parse has ended ([`Parser::finish`] then holds everything).
@@ -323,7 +340,7 @@ impl Parser {
                         self.i += 1;
                         continue;
                     }
-                    let a = attempt(env, primitive, demo, self.s_in, i, self.config.reach_budget)?;
+                    let a = attempt(env, primitive, demo, self.s_in, i, self.config.reach_budget, &mut self.start)?;
                     let reached = a.reached;
                     self.out.trace.attempts.push(a);
                     if self.config.variant == PipVariant::Authors {
@@ -371,7 +388,7 @@ impl Parser {
                     let reached = if let Some(reached) = tried {
                         reached
                     } else {
-                        let a = attempt(env, primitive, demo, s_in, last, self.config.reach_budget)?;
+                        let a = attempt(env, primitive, demo, s_in, last, self.config.reach_budget, &mut self.start)?;
                         let reached = a.reached;
                         self.out.trace.attempts.push(a);
                         reached

@@ -188,3 +188,53 @@ fn a_parser_makes_one_attempt_per_step_and_ends_where_parse_ends() {
         }
     }
 }
+
+/// `Line`, counting its resets.
+struct CountingLine {
+    line: Line,
+    resets: usize,
+}
+
+impl Env for CountingLine {
+    fn spec(&self) -> &EnvSpec {
+        self.line.spec()
+    }
+    fn reset(&mut self, seed: u64) -> Observation {
+        self.line.reset(seed)
+    }
+    fn step(&mut self, action: &[f32]) -> Result<Step, EnvError> {
+        self.line.step(action)
+    }
+    fn reset_to_state(&mut self, observation: &[f32], desired_goal: &[f32]) -> Result<Observation, EnvError> {
+        self.resets += 1;
+        self.line.reset_to_state(observation, desired_goal)
+    }
+    fn observe(&self) -> Observation {
+        self.line.observe()
+    }
+    fn scene(&self) -> Scene {
+        self.line.scene()
+    }
+}
+
+#[test]
+fn attempts_within_reach_of_a_start_already_reset_skip_the_reset_and_match_a_fresh_one() {
+    // The achieved goal rests at 0 for four states (an object before the gripper reaches it),
+    // then moves 0.1 per state.
+    let xs: Vec<Vec<f32>> = [0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7].iter().map(|&x| vec![x]).collect();
+    let n = xs.len();
+    let demo = Episode { layout: 0, observations: xs.clone(), achieved_goals: xs, desired_goals: vec![vec![0.7]; n], actions: vec![vec![1.0]; n - 1] };
+    let config = PipConfig { variant: PipVariant::Paper, reach_budget: 3, ..PipConfig::default() };
+    let mut env = CountingLine { line: Line::new(), resets: 0 };
+    let parsed = parse(&mut env, &primitive, &demo, 0, &config).expect("parses");
+    // Every attempt is the one a reset to its start gives.
+    for a in &parsed.trace.attempts {
+        let fresh = attempt(&mut Line::new(), &primitive, &demo, a.from, a.candidate, config.reach_budget, &mut None).expect("rolls out");
+        assert_eq!(a, &fresh);
+    }
+    // Only the first attempt from each start, and those that must roll out, reset.
+    let zero_step_repeats = parsed.trace.attempts.windows(2).filter(|w| w[1].from == w[0].from && w[1].steps_used == 0).count();
+    // From state 0: candidates 2, 3 and 4 (still at 0) after candidate 1, which reset.
+    assert_eq!(zero_step_repeats, 3, "{:?}", parsed.trace.attempts);
+    assert_eq!(env.resets, parsed.trace.attempts.len() - zero_step_repeats);
+}

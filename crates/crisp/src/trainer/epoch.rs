@@ -101,18 +101,22 @@ fn add_since(slot: &mut f32, t: Instant) {
 
 impl Trainer {
     /// Works on `work` for about `budget` (at least one slice); returns the epoch's report once
-    /// it is done. A `work` that is done already returns an empty report.
+    /// it is done. A `work` that is done already returns an empty report. A further slice starts
+    /// only if one as long as the last would still end within `budget`, so a call overruns its
+    /// budget only when a slice is longer than the one before it.
     pub fn work_on(&mut self, work: &mut EpochWork, budget: Duration) -> Result<Option<EpochReport>, TrainError> {
         let start = Instant::now();
         loop {
             if work.done() {
                 return Ok(Some(std::mem::take(&mut work.report)));
             }
+            let t = Instant::now();
             self.slice(work)?;
+            let last = t.elapsed();
             if work.done() {
                 return Ok(Some(std::mem::take(&mut work.report)));
             }
-            if start.elapsed() >= budget {
+            if start.elapsed() + last >= budget {
                 return Ok(None);
             }
         }

@@ -11,6 +11,7 @@
 //! fingers, so it never changes the squeeze). Without it, two saturated motors leave a held block
 //! free to slide sideways with the fingers.
 
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier3d::prelude::*;
 
 /// Dimensions and strengths of the gripper. Metres, kilograms, newtons.
@@ -84,6 +85,16 @@ impl GripperConfig {
     /// Height of the palm centre above the grip point.
     pub fn palm_offset(&self) -> f32 {
         self.finger_half_extents[2] + self.palm_half_extents[2]
+    }
+
+    /// The box around [`GripperConfig::swept_shape`] at opening `width`, in the grip point's
+    /// frame, without building the shape.
+    pub fn swept_local_aabb(&self, width: f32) -> Aabb {
+        let [fx, fy, fz] = self.finger_half_extents;
+        let [px, py, pz] = self.palm_half_extents;
+        let (off, palm) = (self.finger_offset(width), self.palm_offset());
+        let (x, y) = (px.max(fx), py.max(off + fy));
+        Aabb::new(Vector::new(-x, -y, (palm - pz).min(-fz)), Vector::new(x, y, (palm + pz).max(fz)))
     }
 
     /// The shape swept against fixed scenery when the gripper moves: palm and both fingers at
@@ -222,6 +233,14 @@ impl Gripper {
     }
 }
 
+/// Below this length (m) the character controller leaves a move undone (rapier's
+/// `try_normalize_and_get_length` threshold in `move_shape`).
+const SWEEP_THRESHOLD: f32 = 1.0e-5;
+
+/// How far (m) beyond the box of a sweep a fixture must stay for the sweep to skip the character
+/// controller: ten times the controller's 1 mm offset.
+const SWEEP_MARGIN: f32 = 0.01;
+
 /// How a gripper task moves its grip point: the end-effector action of every gripper task
 /// (table-top, kitchen), with the sweep against fixed scenery and the workspace bounds.
 ///
@@ -236,6 +255,8 @@ pub struct Drive {
     /// colliders stepped once, so its query structures are filled and never change.
     pub scenery: PhysicsWorld,
     sweeps: bool,
+    /// The box around each fixed collider of `scenery`.
+    scenery_boxes: Vec<Aabb>,
     controller: rapier3d::control::KinematicCharacterController,
     /// The grip point stays inside `[min, max]`.
     pub min: Vector,
@@ -265,7 +286,8 @@ impl Drive {
             world.insert_collider(collider, Some(fixed));
         }
         world.step();
-        Self { scenery: world, sweeps, controller, min, max }
+        let scenery_boxes = world.colliders.iter().map(|(_, c)| c.compute_aabb()).collect();
+        Self { scenery: world, sweeps, scenery_boxes, controller, min, max }
     }
 
     /// One action: moves the grip point by `d` from velocity `velocity` over `substeps`
@@ -359,13 +381,31 @@ impl Drive {
         let mut movement = delta;
         if self.sweeps {
             let (opening, _) = gripper.opening(world, config);
-            let shape = config.swept_shape(opening);
-            let queries = self.scenery.query_pipeline();
-            movement = self.controller.move_shape(dt, &queries, &*shape, &pose, delta, |_| {}).translation;
+            movement = if self.clear_of_scenery(config, opening, &pose, delta) {
+                // What the character controller returns when nothing is within reach of the
+                // sweep: the whole move, or none below its 1e-5 m threshold.
+                if delta.length() > SWEEP_THRESHOLD { Vector::ZERO + delta } else { Vector::ZERO }
+            } else {
+                let shape = config.swept_shape(opening);
+                let queries = self.scenery.query_pipeline();
+                self.controller.move_shape(dt, &queries, &*shape, &pose, delta, |_| {}).translation
+            };
         }
         let next = (pose.translation + movement).clamp(self.min, self.max);
         world.bodies[gripper.palm].set_next_kinematic_translation(next);
         next - pose.translation
+    }
+
+    /// Whether the box around the gripper's sweep from `pose` by `delta` at opening `width`,
+    /// grown by [`SWEEP_MARGIN`], misses the box of every fixture. The character controller
+    /// then finds nothing to stop at (its shape cast reports hits within its 1 mm offset, its
+    /// depenetration looks within the same offset of the shape), so a move can skip it.
+    fn clear_of_scenery(&self, config: &GripperConfig, width: f32, pose: &Pose, delta: Vector) -> bool {
+        let local = config.swept_local_aabb(width);
+        let start = local.transform_by(pose);
+        let end = local.transform_by(&(Pose::from_translation(delta) * *pose));
+        let swept = start.merged(&end).loosened(SWEEP_MARGIN);
+        !self.scenery_boxes.iter().any(|b| b.intersects(&swept))
     }
 
     /// Whether the gripper (palm and fingers at opening `width`) with its grip point at `at`
@@ -383,5 +423,41 @@ impl Drive {
             let pose = *body.position() * *collider.position_wrt_parent().unwrap_or(&Pose::IDENTITY);
             self.scenery.intersect_shape(pose, collider.shape(), QueryFilter::default()).next().is_some()
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_swept_box_is_the_swept_shapes_box() {
+        let config = GripperConfig::default();
+        for width in [0.0, 0.013, 0.05, config.max_opening] {
+            let ours = config.swept_local_aabb(width);
+            let shapes = config.swept_shape(width).compute_local_aabb();
+            assert!((ours.mins - shapes.mins).abs().max_element() < 1e-6 && (ours.maxs - shapes.maxs).abs().max_element() < 1e-6, "{width}: {ours:?} against {shapes:?}");
+        }
+    }
+
+    #[test]
+    fn a_sweep_far_from_the_scenery_skips_the_controller_and_one_near_it_does_not() {
+        let config = GripperConfig::default();
+        // A wall 1 cm thick at x = 0.3, from the table up.
+        let wall = ColliderBuilder::cuboid(0.005, 0.5, 0.2).translation(Vector::new(0.3, 0.0, 0.2));
+        let drive = Drive::new(vec![wall], Vector::splat(-1.0), Vector::splat(1.0));
+        let at = |x: f32| Pose::from_translation(Vector::new(x, 0.0, 0.1));
+        let step = Vector::new(0.002, 0.0, 0.0);
+        assert!(drive.clear_of_scenery(&config, 0.05, &at(0.0), step));
+        // Within the margin of the wall's face: the controller decides.
+        let half = config.swept_local_aabb(0.05).maxs.x;
+        assert!(!drive.clear_of_scenery(&config, 0.05, &at(0.295 - half - 0.5 * SWEEP_MARGIN), step));
+        // The controller, asked, agrees far away: the whole move.
+        let shape = config.swept_shape(0.05);
+        let queries = drive.scenery.query_pipeline();
+        let moved = drive.controller.move_shape(0.002, &queries, &*shape, &at(0.0), step, |_| {}).translation;
+        assert_eq!(moved, Vector::ZERO + step);
+        let tiny = Vector::new(5e-6, 0.0, 0.0);
+        assert_eq!(drive.controller.move_shape(0.002, &queries, &*shape, &at(0.0), tiny, |_| {}).translation, Vector::ZERO);
     }
 }
