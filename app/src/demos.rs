@@ -220,18 +220,22 @@ impl WorkbenchApp {
         self.pip_demos_changed();
     }
 
-    /// Replays unchecked demos until `budget` is spent.
+    /// Replays unchecked demos for about `budget`: a further step starts only if one as long as
+    /// the last would still end within it (at least one step is taken).
     fn check_replays(&mut self, budget: web_time::Duration) {
         let start = web_time::Instant::now();
         let (Some(set), Some(env)) = (self.demos.set.clone(), self.demos.replay_env.as_mut()) else { return };
         while let Some(e) = set.episodes.get(self.demos.replays.len()) {
-            // A few steps at a time, so a slow task's episode never holds a frame for long.
-            let step = self.demos.replaying.get_or_insert_default().advance(env.as_mut(), e, 4);
+            let t = web_time::Instant::now();
+            // One step at a time, so a slow task's episode never holds a frame for long: four
+            // rope steps at a time (about 28 ms of physics alone, more with trainings on the
+            // same cores) held every rope frame for about 100 ms (docs/results/workbench.md).
+            let step = self.demos.replaying.get_or_insert_default().advance(env.as_mut(), e, 1);
             if !matches!(step, Ok(None)) {
                 self.demos.replaying = None;
                 self.demos.replays.push(step.ok().flatten().map(|r| r.success));
             }
-            if start.elapsed() > budget {
+            if start.elapsed() + t.elapsed() > budget {
                 return;
             }
         }

@@ -18,41 +18,83 @@ pub enum Activation {
     Relu,
 }
 
-/// `tanh` of every value in place, eight lanes at a time (`wide`'s `f32x8::tanh`, which is
-/// `exp_m1`-based and within a few ulp of libm's `tanhf`). burn-flex computes `tanh` with one
-/// scalar `tanhf` call per value, and its autodiff recomputes it in the backward pass: at 3 x 256
-/// that was 41 % of a SAC update (`docs/results/sac_vs_pytorch.md`).
-pub fn tanh_in_place(values: &mut [f32]) {
-    let mut chunks = values.chunks_exact_mut(8);
-    for c in &mut chunks {
-        let v = wide::f32x8::new([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]).tanh();
-        c.copy_from_slice(&v.to_array());
-    }
-    for v in chunks.into_remainder() {
-        *v = v.tanh();
+/// `tanh(x)` in operations a compiler vectorizes (no calls, no branches): with `m =
+/// expm1(-2|x|)`, `tanh(|x|) = -m / (m + 2)`, the sign restored. `expm1` by the usual range
+/// reduction, `-2|x| = n ln 2 + r` with `|r| <= ln 2 / 2`, so `expm1 = 2^n expm1(r) + (2^n - 1)`,
+/// and `expm1(r)` by its Taylor series to `r^7` (truncation below 6e-9). `|x|` is capped at 9,
+/// beyond which `tanh` is 1 in `f32`; a NaN stays NaN. Within a few ulp of libm's `tanhf`.
+#[inline(always)]
+fn tanh_one(x: f32) -> f32 {
+    const LOG2_E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 in two parts, so that `n * LN2_HI` is exact for the n here (|n| <= 26).
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    // Adding and taking away 1.5 * 2^23 rounds to the nearest integer without a call.
+    const ROUND: f32 = 12_582_912.0;
+    let a = x.abs();
+    // A comparison, not `min`, so that a NaN passes through.
+    let a = if a > 9.0 { 9.0 } else { a };
+    let z = -2.0 * a;
+    let n = (z * LOG2_E + ROUND) - ROUND;
+    let r = (z - n * LN2_HI) - n * LN2_LO;
+    let p = r + r * r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0))))));
+    // 2^n from its exponent bits (n is in [-26, 0]; a NaN's n converts to 0).
+    let two_n = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    let m = two_n * p + (two_n - 1.0);
+    (-m / (m + 2.0)).copysign(x)
+}
+
+/// [`tanh_one`] of every value in place. Run through `pulp`'s runtime dispatch, so the loop is
+/// compiled for the best instruction set this CPU has (AVX2 here) and vectorizes eight lanes
+/// wide; the results do not depend on which (no fused multiply-adds).
+struct TanhInPlace<'a>(&'a mut [f32]);
+
+impl pulp::WithSimd for TanhInPlace<'_> {
+    type Output = ();
+
+    // Inlined into pulp's dispatch, whose target features (AVX2) then apply to the loop.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        for v in self.0.iter_mut() {
+            *v = tanh_one(*v);
+        }
     }
 }
 
+/// `tanh`'s slope `s = 1 - tanh(x)^2` and the offset `c = tanh(x) - x s` of every `x`, dispatched
+/// as [`TanhInPlace`] is.
+struct SlopeAndOffset<'a> {
+    xs: &'a [f32],
+    slope: &'a mut [f32],
+    offset: &'a mut [f32],
+}
+
+impl pulp::WithSimd for SlopeAndOffset<'_> {
+    type Output = ();
+
+    // Inlined into pulp's dispatch, whose target features (AVX2) then apply to the loop.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        for ((&x, s), c) in self.xs.iter().zip(self.slope.iter_mut()).zip(self.offset.iter_mut()) {
+            let y = tanh_one(x);
+            *s = 1.0 - y * y;
+            *c = y - x * *s;
+        }
+    }
+}
+
+/// `tanh` of every value in place ([`tanh_one`], vectorized).
+pub fn tanh_in_place(values: &mut [f32]) {
+    pulp::Arch::new().dispatch(TanhInPlace(values));
+}
+
 /// For each `x`, `tanh`'s slope `s = 1 - tanh(x)^2` and the offset `c = tanh(x) - x s`, so that
-/// `x s + c` is `tanh(x)` (to an ulp) with slope `s`: in one pass, eight lanes at a time. Returns
-/// `(s, c)`.
+/// `x s + c` is `tanh(x)` (to an ulp) with slope `s`: in one vectorized pass. Returns `(s, c)`.
 fn tanh_slope_and_offset(xs: &[f32]) -> (Vec<f32>, Vec<f32>) {
     let (mut slope, mut offset) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
-    let one = wide::f32x8::splat(1.0);
-    let mut chunks = xs.chunks_exact(8);
-    for (i, c) in (&mut chunks).enumerate() {
-        let x = wide::f32x8::new([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
-        let y = x.tanh();
-        let s = one - y * y;
-        slope[8 * i..8 * i + 8].copy_from_slice(&s.to_array());
-        offset[8 * i..8 * i + 8].copy_from_slice(&(y - x * s).to_array());
-    }
-    let done = xs.len() - chunks.remainder().len();
-    for (k, &x) in chunks.remainder().iter().enumerate() {
-        let y = x.tanh();
-        let s = 1.0 - y * y;
-        (slope[done + k], offset[done + k]) = (s, y - x * s);
-    }
+    pulp::Arch::new().dispatch(SlopeAndOffset { xs, slope: &mut slope, offset: &mut offset });
     (slope, offset)
 }
 
@@ -245,7 +287,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_eight_lane_tanh_is_libms_tanh_to_a_few_ulp() {
+    fn the_vectorized_tanh_is_libms_tanh_to_a_few_ulp() {
         let mut xs: Vec<f32> = (-24_000..=24_000).map(|i| i as f32 * 5e-4).collect();
         xs.extend([0.0, -0.0, 1e-6, -1e-6, 1e-30, 3e-4, 8.9, 9.02, -9.02, 30.0, -30.0, 1e30, f32::MAX, f32::MIN]);
         let mut ys = xs.clone();

@@ -30,9 +30,9 @@ use crate::{NonFinite, finite, matrix, values};
 pub struct SacConfig {
     /// Hidden layer widths (paper: 3 x 512; default CPU preset: 3 x 256).
     pub hidden: Vec<usize>,
-    /// Hidden activation (paper: tanh; CPU preset: relu, our measurement: with the vectorized
-    /// [`crate::nn::tanh`] a tanh update at 3 x 256 still takes about 1.4 times a relu update's
-    /// time on this project's CPU, `docs/results/sac_vs_pytorch.md`).
+    /// Hidden activation (paper: tanh; CPU preset: relu, kept from when burn-flex's scalar
+    /// `tanhf` took 41 % of a tanh update; with the vectorized [`crate::nn::tanh`] a
+    /// tanh update takes 1.00-1.17 times a relu update's time, `docs/results/sac_vs_pytorch.md`).
     pub activation: Activation,
     /// Actor learning rate (1e-3).
     pub actor_lr: f64,
