@@ -33,8 +33,9 @@ for task in "${tasks[@]}"; do
   t0=$(date +%s.%N)
   if "$CRISP_BIN" parse --hand-made --demos "assets/demos/$task.npz" > "$dir.parse.log" 2>&1; then
     t1=$(date +%s.%N)
-    python3 -c "import json,sys; json.dump({'seconds': float(sys.argv[2]) - float(sys.argv[1])}, open(sys.argv[3], 'w'))" "$t0" "$t1" "$results/pip_hand_made.json"
-    echo "$task: a rebuild with the hand-made primitive took $(python3 -c "import json,sys; print(round(json.load(open(sys.argv[1]))['seconds'], 2))" "$results/pip_hand_made.json") s"
+    secs=$(python3 -c "import sys; print(float(sys.argv[2]) - float(sys.argv[1]))" "$t0" "$t1")
+    echo "{\"seconds\": $secs}" > "$results/pip_hand_made.json"
+    echo "$task: a rebuild with the hand-made primitive took $secs s"
   else
     echo "$task: no hand-made primitive ($(tail -1 "$dir.parse.log"))"
   fi

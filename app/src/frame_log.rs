@@ -1,6 +1,6 @@
 //! `--frame-times FILE.json`: every frame's CPU time and the wall time between frame starts,
 //! after the warm-up, written as percentiles when the `--screenshot` run quits. What
-//! `scripts/frame_times.sh` reads into `docs/results/workbench_frames.md`.
+//! `scripts/frame_times.sh` reads into the frame-time table of `docs/results/workbench.md`.
 
 use web_time::Instant;
 
