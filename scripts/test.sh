@@ -6,9 +6,10 @@
 # (scripts/slurm_test.sh), the Python package's pytest suite on a wheel of the extension the
 # workspace build made (scripts/python.sh --test), then the browser test (web/test/browser.mjs)
 # in Debian's Chromium.
+# Beside them it type-checks the GPU backend (crisp_learn's `wgpu` feature).
 # Arguments go to `cargo test` (e.g. `-p crisp`); with a package or test filter among them the
-# web, Slurm and Python tests are left out; CRISP_SKIP_WEB=1, CRISP_SKIP_SLURM=1 and
-# CRISP_SKIP_PYTHON=1 leave out each.
+# web, GPU, Slurm and Python checks are left out; CRISP_SKIP_WEB=1, CRISP_SKIP_GPU=1,
+# CRISP_SKIP_SLURM=1 and CRISP_SKIP_PYTHON=1 leave out each.
 # Idempotent: with everything installed, setup takes a few seconds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,6 +29,24 @@ if [ "$web" = 1 ] && [ "${CRISP_SKIP_WEB:-0}" != 1 ]; then
   web_pid=$!
   trap 'kill "$web_pid" 2>/dev/null || true' EXIT
   t_web=$(date +%s)
+fi
+# The GPU backend (crisp_learn's `wgpu` feature: burn's wgpu backend, cubecl and its kernels)
+# is type-checked in a target directory of its own, niced, so that it takes the cores only when
+# the builds and tests beside it leave them idle (links, single-threaded tests, the Slurm test's
+# requeue wait). A cold check costs about 10 CPU minutes here. `CRISP_DEVICE=wgpu cargo test -p
+# crisp_learn --features wgpu` runs the SAC tests on a GPU (README.md, "On a GPU").
+gpu_pid=""
+gpu_log="${CARGO_TARGET_DIR:-target}-gpu.log"
+if [ "$web" = 1 ] && [ "${CRISP_SKIP_GPU:-0}" != 1 ]; then
+  mkdir -p "$(dirname "$gpu_log")"
+  locked=()
+  for a in "$@"; do [ "$a" = --locked ] && locked+=(--locked); done
+  # CI's clippy wrapper (.ci/run), where set, lints the feature's code too.
+  CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}-gpu" nice -n 19 \
+    cargo check -p crisp_learn --features wgpu --lib --tests "${locked[@]}" > "$gpu_log" 2>&1 &
+  gpu_pid=$!
+  trap 'kill "$web_pid" "$gpu_pid" 2>/dev/null || true' EXIT
+  t_gpu=$(date +%s)
 fi
 # crisp_py is an extension module: built with the workspace (the same features, so nothing is
 # rebuilt for it) but with pyo3 told not to link libpython, as maturin would build it.
@@ -59,6 +78,14 @@ else
   t0=$(date +%s)
   bash scripts/slurm_test.sh
   echo "test.sh: the Slurm test took $(( $(date +%s) - t0 )) s"
+fi
+if [ -n "$gpu_pid" ]; then
+  if ! wait "$gpu_pid"; then
+    cat "$gpu_log" >&2
+    echo "test.sh: the wgpu feature's check failed (log: $gpu_log)" >&2
+    exit 1
+  fi
+  echo "test.sh: the wgpu feature's check ended $(( $(date +%s) - t_gpu )) s after it started"
 fi
 if [ -z "$web_pid" ]; then
   echo "test.sh: the web build and browser test left out"

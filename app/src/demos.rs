@@ -92,6 +92,49 @@ fn read_demo_file(path: &std::path::Path, current: TaskKind) -> Result<(TaskKind
     DemoSet::from_npz_bytes(&name, &bytes, Some(task.make().spec())).map(|d| (task, d)).map_err(|e| e.to_string())
 }
 
+/// The loaded demos' replay check: each demo's actions replayed from its first state, to see
+/// whether they reach its goal. Natively it runs on a thread of its own, so no frame waits on
+/// physics (it held the rope's frames at 24-30 ms when it ran a step per frame on the UI thread,
+/// docs/results/workbench.md). On the web it runs a step at a time within each frame's 10 ms.
+struct ReplayCheck {
+    /// Each demo's result so far, in order; the job pushes, the panel copies.
+    results: Arc<std::sync::Mutex<Vec<Option<bool>>>>,
+    job: BackgroundJob<()>,
+}
+
+impl ReplayCheck {
+    fn start(set: Arc<DemoSet>, mut env: Box<dyn crisp_env::Env>) -> Self {
+        let results = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let shared = Arc::clone(&results);
+        let mut replaying: Option<crisp_expert::Replayer> = None;
+        let job = BackgroundJob::stepwise("crisp-replay-check", move |budget| {
+            let start = web_time::Instant::now();
+            loop {
+                // The panel dropped the check (other demos came): stop.
+                if Arc::strong_count(&shared) == 1 {
+                    return Some(());
+                }
+                let done = shared.lock().map_or(set.episodes.len(), |r| r.len());
+                let Some(e) = set.episodes.get(done) else { return Some(()) };
+                let t = web_time::Instant::now();
+                // One step at a time: a further step starts only if one as long as the last would
+                // still end within the budget (at least one step is taken).
+                let step = replaying.get_or_insert_default().advance(env.as_mut(), e, 1);
+                if !matches!(step, Ok(None)) {
+                    replaying = None;
+                    if let Ok(mut r) = shared.lock() {
+                        r.push(step.ok().flatten().map(|r| r.success));
+                    }
+                }
+                if start.elapsed() + t.elapsed() > budget {
+                    return None;
+                }
+            }
+        });
+        Self { results, job }
+    }
+}
+
 /// State of the demos panel.
 #[derive(Default)]
 pub struct DemosPanel {
@@ -99,12 +142,10 @@ pub struct DemosPanel {
     pub(crate) source: DemoSource,
     error: Option<String>,
     /// Replay success of each episode checked so far (expert actions from the first state;
-    /// `None`: the env refused it); the rest are checked a few per frame.
+    /// `None`: the env refused it), as the frame last read them from the check.
     replays: Vec<Option<bool>>,
-    /// The env the replay check steps (the current task's).
-    replay_env: Option<Box<dyn crisp_env::Env>>,
-    /// The demo being replayed, a few steps per frame.
-    replaying: Option<crisp_expert::Replayer>,
+    /// The loaded demos' replay check, while it goes on.
+    replay_check: Option<ReplayCheck>,
     /// The Scene tab's last scene and what it showed: (task, layout, demo, frame, demo set).
     #[allow(clippy::type_complexity)]
     scene_cache: Option<((TaskKind, u64, Option<usize>, usize, Option<usize>), Scene)>,
@@ -147,7 +188,7 @@ impl WorkbenchApp {
 
     /// Whether the loaded demos' replay check is still going on.
     pub fn demos_checking(&self) -> bool {
-        self.demos.replay_env.is_some()
+        self.demos.replay_check.is_some()
     }
 
     /// Whether a demo file is being loaded (tests wait for it).
@@ -209,37 +250,34 @@ impl WorkbenchApp {
         let n = demos.episodes.len();
         self.demos.set = Some(Arc::new(demos));
         self.demos.replays.clear();
-        self.demos.replaying = None;
-        self.demos.replay_env = Some(self.state.task.make());
-        // Natively most files check within a second; the rest (a slow task's) goes on frame by
-        // frame, as all of it does on the web, where no frame may hold the page for long.
-        self.check_replays(web_time::Duration::from_millis(if cfg!(target_arch = "wasm32") { 10 } else { 1000 }));
+        // Replacing the check drops the old one's handle, which stops its thread.
+        self.demos.replay_check = self.demos.set.clone().map(|set| ReplayCheck::start(set, self.state.task.make()));
         self.demos.source = source;
         self.demos.error = None;
         self.select_demo(self.state.selected_demo.filter(|&i| i < n).or(Some(0)).filter(|_| n > 0));
         self.pip_demos_changed();
     }
 
-    /// Replays unchecked demos for about `budget`: a further step starts only if one as long as
-    /// the last would still end within it (at least one step is taken).
-    fn check_replays(&mut self, budget: web_time::Duration) {
-        let start = web_time::Instant::now();
-        let (Some(set), Some(env)) = (self.demos.set.clone(), self.demos.replay_env.as_mut()) else { return };
-        while let Some(e) = set.episodes.get(self.demos.replays.len()) {
-            let t = web_time::Instant::now();
-            // One step at a time, so a slow task's episode never holds a frame for long: four
-            // rope steps at a time (about 28 ms of physics alone, more with trainings on the
-            // same cores) held every rope frame for about 100 ms (docs/results/workbench.md).
-            let step = self.demos.replaying.get_or_insert_default().advance(env.as_mut(), e, 1);
-            if !matches!(step, Ok(None)) {
-                self.demos.replaying = None;
-                self.demos.replays.push(step.ok().flatten().map(|r| r.success));
+    /// Reads the replay check's results so far into the panel; the check ends with its job
+    /// (a panic in it leaves the rest unchecked and says so).
+    fn follow_replay_check(&mut self, ctx: &egui::Context) {
+        let Some(check) = self.demos.replay_check.as_mut() else { return };
+        let answer = check.job.poll(web_time::Duration::from_millis(10));
+        if let Ok(results) = check.results.lock() {
+            self.demos.replays.clone_from(&results);
+        }
+        match answer {
+            None => {
+                // The web checks inside frames, so it wants the next one at once; natively the
+                // thread goes on alone and the list only needs to be read now and then.
+                if cfg!(target_arch = "wasm32") { ctx.request_repaint() } else { ctx.request_repaint_after(web_time::Duration::from_millis(100)) }
             }
-            if start.elapsed() + t.elapsed() > budget {
-                return;
+            Some(Ok(())) => self.demos.replay_check = None,
+            Some(Err(e)) => {
+                self.demos.replay_check = None;
+                self.demos.error = Some(format!("the replay check stopped: {e}"));
             }
         }
-        self.demos.replay_env = None;
     }
 
     /// Loads a demo file from disk (native), off the UI thread; the demos on screen stay until
@@ -361,10 +399,7 @@ impl WorkbenchApp {
                 self.file_loaded(path, answer.and_then(|r| r));
             }
         }
-        if self.demos.replay_env.is_some() {
-            self.check_replays(web_time::Duration::from_millis(10));
-            ctx.request_repaint();
-        }
+        self.follow_replay_check(ctx);
         #[cfg(not(target_arch = "wasm32"))]
         match crate::file_dialog::PendingDialog::settle(&mut self.demos.dialog, ctx) {
             Some(crate::file_dialog::DialogAnswer::Picked(path)) => {

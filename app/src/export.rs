@@ -321,10 +321,11 @@ impl WorkbenchApp {
 
     /// Saves a delivered screenshot as PNG; drives `--screenshot`. The shot waits for its delay
     /// and then for the window to settle: no PIP parse running or policy being read, its
-    /// `--pip-steps` taken, no demo file loading (for at most a minute more, so a slow build still gets its shot).
+    /// `--pip-steps` taken, no demo file loading and the demos' replay check done (for at most a
+    /// minute more, so a slow build still gets its shot).
     pub(crate) fn export_logic(&mut self, ctx: &egui::Context) {
         self.figure_logic(ctx);
-        let settled = !self.pip.parsing() && !self.pip.opening() && self.pip.pending_steps == 0 && !self.loading_demos() && !self.compare.reading();
+        let settled = !self.pip.parsing() && !self.pip.opening() && self.pip.pending_steps == 0 && !self.loading_demos() && !self.demos_checking() && !self.compare.reading();
         if let Some((_, deadline, requested)) = &mut self.autoshot
             && !*requested
         {

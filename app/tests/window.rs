@@ -6,12 +6,12 @@ use egui_kittest::kittest::Queryable;
 
 fn harness(state: AppState) -> Harness<'static, WorkbenchApp> {
     let mut harness = Harness::builder().with_size(egui::vec2(1200.0, 800.0)).build_eframe(move |_cc| WorkbenchApp::with_state(state));
-    // A saved demo file loads on a thread, and the demos replay a few milliseconds a frame:
-    // step until both are done.
-    for _ in 0..2000 {
-        if !harness.state().demos_checking() && !harness.state().loading_demos() {
-            break;
-        }
+    // A saved demo file loads on a thread, and the demos' replay check runs on another: step
+    // until both are done.
+    let t0 = std::time::Instant::now();
+    while harness.state().demos_checking() || harness.state().loading_demos() {
+        assert!(t0.elapsed() < std::time::Duration::from_mins(2), "timed out waiting for the demos");
+        std::thread::sleep(std::time::Duration::from_millis(20));
         harness.step();
     }
     harness.run();

@@ -80,6 +80,11 @@ enum Command {
         /// Seed of the run; without the flag, the --config file's, else 0.
         #[arg(long)]
         seed: Option<u64>,
+        /// Where the learners train: cpu, wgpu or cuda (the GPU backends need a build with the
+        /// cargo feature of that name); without the flag, the --config file's, else cpu. With
+        /// --resume it moves the run to that device.
+        #[arg(long)]
+        device: Option<crisp::config::Compute>,
         /// A TOML file with any `TrainConfig` fields, laid over the task's preset (a resolved
         /// config.toml of a run is read as written); task, method and seed flags given override
         /// it, flags not given never do.
@@ -242,6 +247,11 @@ enum Command {
         /// Updates timed per learner and shape.
         #[arg(long, default_value_t = 50)]
         updates: usize,
+        /// Where the learners train: cpu, wgpu or cuda (a build with that cargo feature). On a
+        /// GPU the learners' thread pools hold only the host's side, so only one thread each is
+        /// measured.
+        #[arg(long, default_value = "cpu")]
+        device: crisp::config::Compute,
         /// Where to write the results.
         #[arg(long, default_value = "docs/results/sac_throughput.json")]
         out: PathBuf,
@@ -328,12 +338,12 @@ fn run(command: Command) -> Result<()> {
         Command::Demos { task, count, seed, instances, out } => demos(task, count, seed, instances, &out),
         Command::Inspect { file, episodes } => inspect(&file, episodes),
         Command::Oracle { task, checkpoint } => oracle(&task, checkpoint.as_deref()),
-        Command::Bench { updates, out } => bench(updates, &out),
+        Command::Bench { updates, device, out } => bench(updates, device, &out),
         Command::BenchEnv { tasks, seconds, out } => bench_env(&tasks, seconds, &out),
-        Command::Train { task, method, seed, config, paper, preset, epochs, checkpoint_every, resume, keep_last, no_recording, profile, out } => {
+        Command::Train { task, method, seed, device, config, paper, preset, epochs, checkpoint_every, resume, keep_last, no_recording, profile, out } => {
             let options = TrainOptions { checkpoint_every, resume, recording: !no_recording, keep_last: keep_last.map(|n| usize::try_from(n).unwrap_or(usize::MAX)), profile };
             let base = Base { paper, presets: preset };
-            train(task, method, seed, config.as_deref(), &base, epochs, &options, &out)
+            train(task, method, seed, device, config.as_deref(), &base, epochs, &options, &out)
         }
         Command::Eval { checkpoint, instances, episodes, redraw_goals, json, hand_made_low } => eval(&checkpoint, &instances, episodes, redraw_goals, json, hand_made_low),
         Command::Parse { demos, checkpoint, hand_made: _, variant, attempts, rrd, gif, gif_demo } => {
@@ -522,6 +532,7 @@ fn train(
     task: Option<TaskKind>,
     method: Option<crisp::config::Method>,
     seed: Option<u64>,
+    device: Option<crisp::config::Compute>,
     config_file: Option<&std::path::Path>,
     base: &Base,
     epochs: Option<usize>,
@@ -541,6 +552,9 @@ fn train(
         let mut config = crisp::checkpoint::read_config(&dir)?;
         if let Some(e) = epochs {
             config.budget.epochs = e;
+        }
+        if let Some(d) = device {
+            config.device = d;
         }
         if task.is_some_and(|t| t != config.task.name) || method.is_some_and(|m| m != config.method) || seed.is_some_and(|s| s != config.seed) {
             bail!("{} holds a {} run of {} with seed {}; --task/--method/--seed disagree", out.display(), config.method, config.task.name, config.seed);
@@ -576,6 +590,9 @@ fn train(
         }
         if let Some(s) = seed {
             config.seed = s;
+        }
+        if let Some(d) = device {
+            config.device = d;
         }
         if let Some(e) = epochs {
             config.budget.epochs = e;
@@ -1028,7 +1045,7 @@ fn bench_env(tasks: &[TaskKind], seconds: f64, out: &std::path::Path) -> Result<
     Ok(())
 }
 
-fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
+fn bench(updates: usize, device: crisp::config::Compute, out: &std::path::Path) -> Result<()> {
     // The maze's low level: 124 observation + 3 goal inputs, 4 actions.
     let (obs_dim, action_dim) = (127, 4);
     let mut results = Vec::new();
@@ -1036,12 +1053,15 @@ fn bench(updates: usize, out: &std::path::Path) -> Result<()> {
         for activation in [crisp_learn::nn::Activation::Tanh, crisp_learn::nn::Activation::Relu] {
             // One learner on one core and on both; two learners (the hierarchy's two levels)
             // on a core each, and each with a pool of two (four threads on two cores).
-            for (learners, threads) in [(1, 1), (1, 2), (2, 1), (2, 2)] {
-                let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners, threads);
+            let layouts: &[(usize, usize)] = if device == crisp::config::Compute::Cpu { &[(1, 1), (1, 2), (2, 1), (2, 2)] } else { &[(1, 1), (2, 1)] };
+            for &(learners, threads) in layouts {
+                let r = crisp_learn::bench::sac_throughput(&hidden, activation, batch, obs_dim, action_dim, updates, learners, threads, device)
+                    .with_context(|| format!("--device {device}"))?;
                 // The roofline: the GEMM rate on the same threads at the update's main shape.
-                let r = crisp_learn::bench::with_roofline(r, 1.0);
+                let r = crisp_learn::bench::with_roofline(r, 1.0).with_context(|| format!("--device {device}"))?;
                 out!(
-                    "{}x{} {:?} batch {:>4}, {} learner(s) at once, {} thread(s) each: {:>7.1} updates/s, {:.2} GFLOP each, {:.1} % of {:.1} GFLOP/s GEMM",
+                    "{} {}x{} {:?} batch {:>4}, {} learner(s) at once, {} thread(s) each: {:>7.1} updates/s, {:.2} GFLOP each, {:.1} % of {:.1} GFLOP/s GEMM",
+                    device,
                     hidden.len(),
                     hidden[0],
                     activation,

@@ -10,6 +10,8 @@ use crate::sac::{Batch, Sac, SacConfig};
 /// One SAC throughput measurement.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct SacThroughput {
+    /// The device the learners trained on.
+    pub device: crate::Compute,
     /// Hidden widths.
     pub hidden: Vec<usize>,
     /// Hidden activation.
@@ -82,17 +84,27 @@ fn pool(name: &str, threads: usize) -> rayon::ThreadPool {
 }
 
 /// The sustained f32 GEMM rate, in GFLOP/s, of `learners` products at once, each in its own
-/// pool of `threads_per_learner` threads, multiplying `[m, k] x [k, n]` on the plain burn-flex
-/// device (the GEMM every SAC update runs on) for about `seconds`, after one warm-up product;
-/// all together.
-pub fn gemm_gflops(m: usize, k: usize, n: usize, learners: usize, threads_per_learner: usize, seconds: f64) -> f64 {
-    use burn::tensor::{Device, Tensor, TensorData};
-    let device = Device::flex();
+/// pool of `threads_per_learner` threads, multiplying `[m, k] x [k, n]` on the plain `device`
+/// (the GEMM every SAC update runs on: burn-flex's on the CPU) for about `seconds`, after one
+/// warm-up product; all together. On the CPU each product's values are read back (as the
+/// update's reads are); on a GPU the device is synchronized instead, so the rate is the
+/// kernel's, not the transfer's.
+pub fn gemm_gflops(m: usize, k: usize, n: usize, learners: usize, threads_per_learner: usize, seconds: f64, device: &burn::tensor::Device) -> f64 {
+    use burn::tensor::{Tensor, TensorData};
+    let on_cpu = crate::compute::is_cpu(device);
+    let product = |a: &Tensor<2>, b: &Tensor<2>| {
+        let c = a.clone().matmul(b.clone());
+        if on_cpu {
+            let _ = crate::values(c);
+        } else {
+            let _ = device.sync();
+        }
+    };
     let operands = |seed: u64| {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut v = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random_range(-1.0..1.0)).collect() };
-        let a = Tensor::<2>::from_data(TensorData::new(v(m * k), [m, k]), &device);
-        let b = Tensor::<2>::from_data(TensorData::new(v(k * n), [k, n]), &device);
+        let a = Tensor::<2>::from_data(TensorData::new(v(m * k), [m, k]), device);
+        let b = Tensor::<2>::from_data(TensorData::new(v(k * n), [k, n]), device);
         (a, b)
     };
     let products = std::sync::atomic::AtomicUsize::new(0);
@@ -101,15 +113,13 @@ pub fn gemm_gflops(m: usize, k: usize, n: usize, learners: usize, threads_per_le
     std::thread::scope(|scope| {
         for (i, pool) in pools.iter().enumerate() {
             let (a, b) = operands(i as u64);
-            let products = &products;
+            let (products, product) = (&products, &product);
             let _ = std::thread::Builder::new().name(format!("crisp-bench-gemm-{i}")).spawn_scoped(scope, move || {
                 pool.install(|| {
-                    let _ = crate::values(a.clone().matmul(b.clone()));
+                    product(&a, &b);
                     let t = Instant::now();
                     while t.elapsed().as_secs_f64() < seconds {
-                        // Reading the values back makes the product happen (and counts its
-                        // copy, as the update's reads do).
-                        let _ = crate::values(a.clone().matmul(b.clone()));
+                        product(&a, &b);
                         products.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     }
                 });
@@ -122,12 +132,13 @@ pub fn gemm_gflops(m: usize, k: usize, n: usize, learners: usize, threads_per_le
 
 /// `r` with its roofline: the GEMM rate of `r.learners` products at once on as many threads as
 /// the update had, at the update's main shape, measured for `seconds`, and the fraction of it
-/// the update reaches.
-pub fn with_roofline(mut r: SacThroughput, seconds: f64) -> SacThroughput {
+/// the update reaches, on the update's device.
+pub fn with_roofline(mut r: SacThroughput, seconds: f64) -> Result<SacThroughput, crate::compute::ComputeError> {
     let width = r.hidden.first().copied().unwrap_or(1);
-    r.gemm_gflops = gemm_gflops(r.batch, width, width, r.learners, r.threads_per_learner, seconds);
+    let device = r.device.plain_device()?;
+    r.gemm_gflops = gemm_gflops(r.batch, width, width, r.learners, r.threads_per_learner, seconds, &device);
     r.roofline_fraction = if r.gemm_gflops > 0.0 { r.updates_per_s * r.flops_per_update / (r.gemm_gflops * 1e9) } else { 0.0 };
-    r
+    Ok(r)
 }
 
 fn random_batch(rows: usize, obs_dim: usize, action_dim: usize, rng: &mut ChaCha8Rng) -> Batch {
@@ -144,7 +155,8 @@ fn random_batch(rows: usize, obs_dim: usize, action_dim: usize, rng: &mut ChaCha
 
 /// Times `updates` SAC updates (actor, twin critics, targets, Adam) of `learners` learners
 /// running at once on named threads, each inside its own pool of `threads_per_learner`
-/// threads, after 3 warm-up updates each.
+/// threads (on a GPU the pool runs only the host's side), after 3 warm-up updates each, on
+/// `compute`'s device.
 #[allow(clippy::too_many_arguments)]
 pub fn sac_throughput(
     hidden: &[usize],
@@ -155,12 +167,14 @@ pub fn sac_throughput(
     updates: usize,
     learners: usize,
     threads_per_learner: usize,
-) -> SacThroughput {
+    compute: crate::Compute,
+) -> Result<SacThroughput, crate::compute::ComputeError> {
+    let device = compute.train_device()?;
     let config = SacConfig { hidden: hidden.to_vec(), activation, ..SacConfig::default() };
     let mut sacs: Vec<(Sac, Batch)> = (0..learners)
         .map(|i| {
             let mut rng = ChaCha8Rng::seed_from_u64(i as u64);
-            (Sac::new(obs_dim, action_dim, config.clone(), i as u64), random_batch(batch, obs_dim, action_dim, &mut rng))
+            (Sac::on(&device, obs_dim, action_dim, config.clone(), i as u64), random_batch(batch, obs_dim, action_dim, &mut rng))
         })
         .collect();
     let pools: Vec<rayon::ThreadPool> = (0..learners).map(|i| pool(&format!("sac{i}"), threads_per_learner)).collect();
@@ -196,7 +210,8 @@ pub fn sac_throughput(
     });
     let secs = start.elapsed().as_secs_f64();
     let flops_per_update = sac_update_flops(obs_dim, action_dim, hidden, batch);
-    SacThroughput {
+    Ok(SacThroughput {
+        device: compute,
         hidden: hidden.to_vec(),
         activation,
         batch,
@@ -208,7 +223,7 @@ pub fn sac_throughput(
         tracked_critic_flops_per_update: tracked_critic_sac_update_flops(obs_dim, action_dim, hidden, batch),
         gemm_gflops: 0.0,
         roofline_fraction: 0.0,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -227,9 +242,11 @@ mod tests {
 
     #[test]
     fn a_gemm_rate_and_a_roofline_come_out_positive_and_finite() {
-        let g = gemm_gflops(64, 64, 64, 1, 1, 0.02);
+        let g = gemm_gflops(64, 64, 64, 1, 1, 0.02, &burn::tensor::Device::flex());
         assert!(g.is_finite() && g > 0.0, "{g}");
-        let r = with_roofline(sac_throughput(&[16], crate::nn::Activation::Relu, 8, 6, 2, 2, 1, 1), 0.02);
+        let compute = crate::compute::test_compute();
+        let r = with_roofline(sac_throughput(&[16], crate::nn::Activation::Relu, 8, 6, 2, 2, 1, 1, compute).expect("the test device opens"), 0.02).expect("the test device opens");
+        assert_eq!(r.device, compute);
         assert_eq!(r.threads_per_learner, 1);
         assert!(r.gemm_gflops > 0.0 && r.roofline_fraction > 0.0 && r.roofline_fraction.is_finite(), "{r:?}");
         assert_eq!(r.flops_per_update, sac_update_flops(6, 2, &[16], 8));

@@ -106,8 +106,15 @@ impl std::fmt::Debug for Discriminator {
 
 impl Discriminator {
     /// A discriminator over `obs_dim` (observation and goal) plus `action_dim` inputs.
+    /// On the CPU.
     pub fn new(obs_dim: usize, action_dim: usize, config: DiscriminatorConfig, seed: u64) -> Self {
-        let device = crate::train_device();
+        Self::on(&crate::train_device(), obs_dim, action_dim, config, seed)
+    }
+
+    /// [`Discriminator::new`] training on `device` (an autodiff device,
+    /// [`crate::Compute::train_device`]).
+    pub fn on(device: &Device, obs_dim: usize, action_dim: usize, config: DiscriminatorConfig, seed: u64) -> Self {
+        let device = device.clone();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let net = Net { mlp: Mlp::new(obs_dim + action_dim, &config.hidden, 1, config.activation, &mut rng, &device) };
         Self { opt: AdamConfig::new().with_epsilon(1e-8).init(), config, obs_dim, action_dim, device, net }

@@ -1,4 +1,5 @@
-//! The learning pieces of CRISP, on [burn] (flex CPU backend, autodiff).
+//! The learning pieces of CRISP, on [burn] (autodiff over the flex CPU backend, or a GPU
+//! backend: [`compute`]).
 //!
 //! Part of CRISP Workbench. One file per algorithm core, each citing what it implements:
 //! - [`nn`]: MLPs with seeded initialization, soft target updates.
@@ -8,6 +9,7 @@
 //! - [`normalizer`]: running observation normalization.
 //! - [`replay`]: episodic replay with HER "future" relabeling.
 //! - [`checkpoint`]: checkpoint archives (safetensors weights, burn optimizer records, JSON state).
+//! - [`compute`]: the device the learners train on (CPU, wgpu, CUDA).
 //!
 //! Everything here is deterministic given a seed: network initialization and every sampled
 //! noise come from seeded `ChaCha8` streams, never from burn's global RNG.
@@ -15,15 +17,21 @@
 pub mod bc;
 pub mod bench;
 pub mod checkpoint;
+pub mod compute;
 pub mod discriminator;
 pub mod nn;
 pub mod normalizer;
 pub mod replay;
 pub mod sac;
 
-use burn::tensor::{Device, Tensor, TensorData};
+/// burn's device handle: where tensors live ([`Compute::train_device`] makes one).
+pub use burn::tensor::Device;
+use burn::tensor::{Tensor, TensorData};
 
-/// The device everything trains on: burn's pure-Rust CPU backend with autodiff.
+pub use compute::Compute;
+
+/// The CPU training device: burn's pure-Rust CPU backend with autodiff (what
+/// [`Compute::Cpu`] gives; the other devices come from [`Compute::train_device`]).
 pub fn train_device() -> Device {
     Device::flex().autodiff()
 }

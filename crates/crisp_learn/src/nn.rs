@@ -104,8 +104,14 @@ fn tanh_slope_and_offset(xs: &[f32]) -> (Vec<f32>, Vec<f32>) {
 /// and its derivative with respect to `x` is `s`, `tanh'(x)`: two graph operations forward
 /// and one multiply backward, where burn's own `tanh` computes scalar `tanhf` forward and again
 /// backward, then three more passes for `1 - y^2`.
+///
+/// Off the CPU ([`crate::compute::is_cpu`]) it is burn's own `tanh`, a kernel on the device:
+/// reading the tensor back to the host would cost more than the op.
 pub fn tanh(x: Tensor<2>) -> Tensor<2> {
     let (dims, device) = (x.dims(), x.device());
+    if !crate::compute::is_cpu(&device) {
+        return x.tanh();
+    }
     let mut values = crate::values(x.clone().detach());
     if !x.is_tracked() {
         tanh_in_place(&mut values);

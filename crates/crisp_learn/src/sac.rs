@@ -181,6 +181,14 @@ impl Actor {
     }
 }
 
+/// The actor's acting copy: off the autodiff graph and on the CPU, where a policy acts one row
+/// at a time ([`crate::compute`]). On the CPU the move is a no-op.
+fn acting_copy(actor: &Actor) -> Actor {
+    let plain = actor.valid();
+    let on_cpu = plain.devices().iter().all(crate::compute::is_cpu);
+    if on_cpu { plain } else { plain.to_device(&Device::flex()) }
+}
+
 /// What one update measured.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 pub struct SacLosses {
@@ -304,14 +312,22 @@ impl std::fmt::Debug for Sac {
 }
 
 impl Sac {
-    /// A learner for `obs_dim` inputs (observation and goal) and `action_dim` outputs.
+    /// A learner for `obs_dim` inputs (observation and goal) and `action_dim` outputs, on the
+    /// CPU.
     pub fn new(obs_dim: usize, action_dim: usize, config: SacConfig, seed: u64) -> Self {
-        let device = crate::train_device();
+        Self::on(&crate::train_device(), obs_dim, action_dim, config, seed)
+    }
+
+    /// [`Sac::new`] training on `device` (an autodiff device, [`crate::Compute::train_device`]).
+    /// The same seed draws the same initial weights on every device; the acting copy of the
+    /// actor stays on the CPU.
+    pub fn on(device: &Device, obs_dim: usize, action_dim: usize, config: SacConfig, seed: u64) -> Self {
+        let device = device.clone();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let actor = Actor::new(obs_dim, action_dim, &config, &mut rng, &device);
         let critic = TwinCritic::new(obs_dim, action_dim, &config, &mut rng, &device);
         let target = TwinCritic::copy_of(&critic);
-        let policy = actor.valid();
+        let policy = acting_copy(&actor);
         let adam = |_lr: f64| AdamConfig::new().with_beta_1(config.betas.0).with_beta_2(config.betas.1).with_epsilon(1e-8).init();
         Self {
             actor_opt: adam(config.actor_lr),
@@ -442,7 +458,7 @@ impl Sac {
         let grads = GradientsParams::from_grads(loss_pi.backward(), &self.actor);
         self.actor = self.actor_opt.step(self.config.actor_lr, self.actor.clone(), grads);
 
-        self.policy = self.actor.valid();
+        self.policy = acting_copy(&self.actor);
         if self.config.auto_alpha {
             self.tune_alpha(entropy);
         }
@@ -469,7 +485,7 @@ impl Sac {
     /// Restores what [`Sac::save`] stored into a learner built with the same configuration.
     pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
         self.actor.body.load(&format!("{prefix}.actor"), archive, true)?;
-        self.policy = self.actor.valid();
+        self.policy = acting_copy(&self.actor);
         self.critic.q1.load(&format!("{prefix}.critic.q1"), archive, true)?;
         self.critic.q2.load(&format!("{prefix}.critic.q2"), archive, true)?;
         self.target.q1.load(&format!("{prefix}.target.q1"), archive, false)?;
@@ -505,8 +521,9 @@ impl Sac {
 mod tests {
     use super::*;
 
+    /// On the test device ([`crate::Compute::for_tests`]), without autodiff.
     fn t(v: &[f32], rows: usize, cols: usize) -> Tensor<2> {
-        matrix(v, rows, cols, &Device::flex())
+        matrix(v, rows, cols, &crate::compute::test_compute().plain_device().expect("the test device opens"))
     }
 
     fn close(a: &[f32], b: &[f32]) {
@@ -564,12 +581,47 @@ mod tests {
             next_obs: (0..4 * 5).map(|i| (i as f32 * 0.41).cos()).collect(),
             dones: vec![0.0; 4],
         };
+        let device = crate::compute::test_compute().train_device().expect("the test device opens");
         let run = || {
-            let mut sac = Sac::new(5, 2, SacConfig { hidden: vec![16, 16], ..SacConfig::default() }, 3);
+            let mut sac = Sac::on(&device, 5, 2, SacConfig { hidden: vec![16, 16], ..SacConfig::default() }, 3);
             (0..5).map(|_| sac.update(&batch, None).expect("finite")).collect::<Vec<_>>()
         };
         let a = run();
         assert_eq!(a, run());
         assert!(a[4].critic < a[0].critic, "the critic learns the batch: {a:?}");
+    }
+
+    /// The same learner on the test device ([`crate::Compute::for_tests`]: a GPU where the build
+    /// has its backend and the machine a device, else the CPU) and on the CPU: the same losses
+    /// and actions to float rounding, with the acting copy on the CPU either way.
+    #[test]
+    fn updates_on_the_test_device_track_the_cpus() {
+        let compute = crate::compute::test_compute();
+        let device = compute.train_device().expect("the test device opens");
+        eprintln!("SAC tests on {compute}");
+        let batch = Batch {
+            len: 8,
+            obs: (0..8 * 5).map(|i| (i as f32 * 0.37).sin()).collect(),
+            actions: (0..8 * 2).map(|i| (i as f32 * 0.11).cos() * 0.5).collect(),
+            rewards: (0..8).map(|i| if i % 3 == 0 { 0.0 } else { -1.0 }).collect(),
+            next_obs: (0..8 * 5).map(|i| (i as f32 * 0.41).cos()).collect(),
+            dones: vec![0.0; 8],
+        };
+        let near = |a: f32, b: f32| (a - b).abs() <= 1e-3 * b.abs().max(1.0);
+        for activation in [Activation::Relu, Activation::Tanh] {
+            let config = SacConfig { hidden: vec![16, 16], activation, ..SacConfig::default() };
+            let mut cpu = Sac::new(5, 2, config.clone(), 3);
+            let mut there = Sac::on(&device, 5, 2, config, 3);
+            for step in 0..5 {
+                let (a, b) = (cpu.update(&batch, None).expect("finite"), there.update(&batch, None).expect("finite"));
+                let pairs = [(a.critic, b.critic), (a.actor, b.actor), (a.entropy, b.entropy), (a.q_mean, b.q_mean)];
+                assert!(pairs.iter().all(|&(x, y)| near(y, x)), "{activation:?} update {step} on {compute}: {b:?} against the CPU's {a:?}");
+            }
+            let obs = &batch.obs;
+            let (x, y) = (cpu.act_deterministic(obs, 8), there.act_deterministic(obs, 8));
+            assert!(x.iter().zip(&y).all(|(&p, &q)| near(q, p)), "{activation:?} actions on {compute}: {y:?} against {x:?}");
+            let snapshot = there.policy_snapshot();
+            assert!(snapshot.actor.devices().iter().all(crate::compute::is_cpu), "the acting copy is on the CPU");
+        }
     }
 }

@@ -7,6 +7,7 @@
 //! preset = "authors"   # optional, partial files only: cpu, paper, authors, or a list
 //! method = "crisp-irl"
 //! seed = 0
+//! device = "cpu"       # where the learners train: cpu, wgpu, cuda
 //! [task]         # name, demos, demo_count, train_instances
 //! [budget]       # epochs, updates, batch rows, replay, evaluation
 //! [protocol]     # success rule, the low level's stop, the table-top view, exploration, relabelling
@@ -32,6 +33,7 @@
 use std::path::{Path, PathBuf};
 
 use crisp_env::TaskKind;
+pub use crisp_learn::Compute;
 use crisp_learn::sac::SacConfig;
 
 pub use crate::method::Method;
@@ -128,6 +130,10 @@ pub struct TrainConfig {
     pub method: Method,
     /// Seed of everything random in the run.
     pub seed: u64,
+    /// Where the learners train: `cpu` (burn's flex backend; our default, the one device every
+    /// build has), `wgpu` or `cuda` (burn's GPU backends, builds with the feature of that name).
+    /// Policies act on the CPU whatever this says (`crisp_learn::compute`).
+    pub device: Compute,
     /// The task and its instances.
     pub task: TaskSettings,
     /// How much the run trains and evaluates.
@@ -160,6 +166,7 @@ impl Default for TrainConfig {
         Self {
             method: Method::CrispIrl,
             seed: 0,
+            device: Compute::Cpu,
             task: TaskSettings::default(),
             budget: Budget::default(),
             protocol: Protocol::default(),

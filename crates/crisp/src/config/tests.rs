@@ -107,6 +107,7 @@ fn bad_fields_and_versions_are_named() {
         ("version = 3\n", "version"),
         ("version = \"two\"\n", "version"),
         ("version = 2\nbatch_size = 8\n", "batch_size"),
+        ("version = 2\ndevice = \"tpu\"\n", "device"),
     ] {
         let e = TrainConfig::from_toml(text, &base).expect_err(text);
         assert!(e.to_string().contains(named), "{text:?}: {e}");
@@ -117,6 +118,14 @@ fn bad_fields_and_versions_are_named() {
     assert_eq!(bad.validate().expect_err("zero batch").field.as_deref(), Some("budget.batch_size"));
     let bad = TrainConfig::default().with(|c| c.regularizer.psi = f32::NAN);
     assert!(bad.validate().expect_err("nan").to_string().starts_with("regularizer.psi: "));
+    // A device this build has no backend for is named, with the feature that would add it.
+    let gpu = TrainConfig::from_toml("version = 2\ndevice = \"cuda\"\n", &base).expect("cuda is a device");
+    assert_eq!(gpu.device, Compute::Cuda);
+    if !Compute::Cuda.is_built() {
+        let e = gpu.validate().expect_err("no CUDA backend in this build");
+        assert_eq!(e.field.as_deref(), Some("device"));
+        assert!(e.to_string().contains("--features cuda"), "{e}");
+    }
 }
 
 /// Every `config.toml` the repository holds (each run's resolved config, version 1) loads, and

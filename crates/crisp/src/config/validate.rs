@@ -8,6 +8,9 @@ use super::{ConfigError, TrainConfig};
 impl TrainConfig {
     /// Checks the values that would make a run meaningless or panic; the error names the field.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if !self.device.is_built() {
+            return Err(ConfigError::field("device", crisp_learn::compute::ComputeError::NotBuilt(self.device).to_string()));
+        }
         let (b, p) = (&self.budget, &self.pip);
         let positive = [
             ("budget.epochs", b.epochs),

@@ -35,12 +35,13 @@ pub(crate) struct Level {
 impl Level {
     /// `her_window`: relabeled goals from at most this many steps ahead (`None`: HER's rest of
     /// the episode).
-    pub(crate) fn new(spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, her_window: Option<usize>, seed: u64) -> Self {
+    /// The learner trains on `device` (the run's, [`TrainConfig::device`]).
+    pub(crate) fn new(device: &crisp_learn::Device, spec: &EnvSpec, action_dim: usize, sac: SacConfig, config: &TrainConfig, her_window: Option<usize>, seed: u64) -> Self {
         let (obs_dim, goal_dim) = (spec.obs_dim, spec.goal_dim);
         let view = config.view();
         let view_dim = view.dim(spec);
         Self {
-            sac: Sac::new(view_dim + goal_dim, action_dim, sac, seed),
+            sac: Sac::on(device, view_dim + goal_dim, action_dim, sac, seed),
             obs_norm: Normalizer::new(view_dim, config.normalizer.learner()).with_scale(view.grid_dims(spec), config.normalizer.grid_scale),
             goal_norm: Normalizer::new(goal_dim, config.normalizer.learner()),
             replay: Replay::new(Dims { obs: obs_dim, goal: goal_dim, action: action_dim }, config.budget.replay_capacity, true).with_future_window(her_window),
@@ -173,7 +174,7 @@ mod tests {
             w.protocol.random_eps = 0.0;
             w.protocol.noise_eps = 0.0;
         });
-        let level = Level::new(&spec, spec.action_dim, quiet.low_sac(), &quiet, None, 3);
+        let level = Level::new(&crisp_learn::train_device(), &spec, spec.action_dim, quiet.low_sac(), &quiet, None, 3);
         let obs: Vec<f32> = (0..spec.obs_dim).map(|i| (i as f32 * 0.37).sin()).collect();
         let goal = vec![0.1, -0.1, 0.3];
         let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(9), ChaCha8Rng::seed_from_u64(9));

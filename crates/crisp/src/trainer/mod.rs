@@ -124,12 +124,14 @@ impl Trainer {
         // The primitive of a hierarchy relabels within its own reach (0: no window, which
         // `with_future_window` takes care of); a flat agent over the whole episode.
         let low_window = method.hierarchical().then_some(config.diagnostics.low_her_window);
-        let low = Level::new(&spec, spec.action_dim, config.low_sac(), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
-        let high = method.hierarchical().then(|| Level::new(&spec, spec.goal_dim, config.high_sac(), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
+        // Every learner of the run trains on one device; a machine without it is a config error.
+        let device = config.device.train_device().map_err(|e| TrainError::Config(format!("device: {e}")))?;
+        let low = Level::new(&device, &spec, spec.action_dim, config.low_sac(), &config, low_window, seed.wrapping_mul(2).wrapping_add(1));
+        let high = method.hierarchical().then(|| Level::new(&device, &spec, spec.goal_dim, config.high_sac(), &config, None, seed.wrapping_mul(2).wrapping_add(2)));
         let in_dim = low.in_dim();
-        let disc_low = (method.low == Regularizer::Lsgan).then(|| Discriminator::new(in_dim, spec.action_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0001));
-        let disc_high =
-            (method.high == Regularizer::Lsgan && high.is_some()).then(|| Discriminator::new(in_dim, spec.goal_dim, config.regularizer.discriminator.clone(), seed ^ 0xd15c_0002));
+        let disc = config.regularizer.discriminator.clone();
+        let disc_low = (method.low == Regularizer::Lsgan).then(|| Discriminator::on(&device, in_dim, spec.action_dim, disc.clone(), seed ^ 0xd15c_0001));
+        let disc_high = (method.high == Regularizer::Lsgan && high.is_some()).then(|| Discriminator::on(&device, in_dim, spec.goal_dim, disc, seed ^ 0xd15c_0002));
         let goals = level::GoalBox::of(&spec);
         let mut trainer = Self {
             rng: ChaCha8Rng::seed_from_u64(seed),
