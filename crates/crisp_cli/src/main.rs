@@ -80,8 +80,7 @@ enum Command {
         /// Seed of the run; without the flag, the --config file's, else 0.
         #[arg(long)]
         seed: Option<u64>,
-        /// Where the learners train: cpu, wgpu or cuda (the GPU backends need a build with the
-        /// cargo feature of that name); without the flag, the --config file's, else cpu. With
+        /// Where the learners train: cpu or wgpu (a build with the `wgpu` cargo feature); without the flag, the --config file's, else cpu. With
         /// --resume it moves the run to that device.
         #[arg(long)]
         device: Option<crisp::config::Compute>,
@@ -247,7 +246,7 @@ enum Command {
         /// Updates timed per learner and shape.
         #[arg(long, default_value_t = 50)]
         updates: usize,
-        /// Where the learners train: cpu, wgpu or cuda (a build with that cargo feature). On a
+        /// Where the learners train: cpu or wgpu (a build with the `wgpu` cargo feature). On a
         /// GPU the learners' thread pools hold only the host's side, so only one thread each is
         /// measured.
         #[arg(long, default_value = "cpu")]

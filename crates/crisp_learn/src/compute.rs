@@ -1,6 +1,10 @@
 //! Where the learners' tensors live: [`Compute`], the one choice between burn's CPU backend
-//! (flex, always built) and its GPU backends (wgpu, CUDA; each behind the cargo feature of the
-//! same name).
+//! (flex, always built) and its wgpu backend (behind the `wgpu` cargo feature): cubecl's kernels
+//! over Vulkan (NVIDIA and AMD GPUs included), Metal or DirectX.
+//!
+//! burn's CUDA backend is left out on purpose: its build fetches a prebuilt LLVM from the
+//! network (cubecl-cuda's build dependency `tracel-llvm-bundler`), and nothing this project
+//! builds may download anything. `--device cuda` says so and points at wgpu.
 //!
 //! Only the training graph moves. The acting copy of a policy ([`crate::sac::Policy`], the
 //! actor PIP, evaluation and the workbench act with) always stays on the CPU: it runs one row
@@ -8,7 +12,7 @@
 
 use burn::tensor::Device;
 
-/// A compute device for the learners: `device = "cpu" | "wgpu" | "cuda"` in a config file,
+/// A compute device for the learners: `device = "cpu" | "wgpu"` in a config file,
 /// `--device` on the command line. The default, the CPU, is our choice: it is the only device
 /// every build has, and on this project's 2-core machines the one measured
 /// (`docs/results/sac_vs_pytorch.md`).
@@ -21,15 +25,13 @@ pub enum Compute {
     /// burn's wgpu backend (cubecl): Vulkan, Metal or DirectX, whichever adapter wgpu picks
     /// (`CUBECL_WGPU_DEFAULT_DEVICE` overrides). Needs the `wgpu` cargo feature.
     Wgpu,
-    /// burn's CUDA backend (cubecl), the first CUDA device. Needs the `cuda` cargo feature.
-    Cuda,
 }
 
 /// Why a [`Compute`] cannot be used here.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ComputeError {
     /// This build left the backend out.
-    #[error("this build has no {0} backend: rebuild with `--features {0}` (crisp_learn's feature, forwarded by crisp, crisp_cli and the workbench)")]
+    #[error("this build has no {0} backend: rebuild with `--features {0}` (crisp_learn's feature, forwarded by crisp and crisp_cli)")]
     NotBuilt(Compute),
     /// The backend is built, but the machine offers no device for it.
     #[error("no {0} device on this machine: {1}")]
@@ -38,23 +40,21 @@ pub enum ComputeError {
 
 impl Compute {
     /// Every device, in the order `--help` lists them.
-    pub const ALL: [Compute; 3] = [Compute::Cpu, Compute::Wgpu, Compute::Cuda];
+    pub const ALL: [Compute; 2] = [Compute::Cpu, Compute::Wgpu];
 
     /// The name on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
             Compute::Cpu => "cpu",
             Compute::Wgpu => "wgpu",
-            Compute::Cuda => "cuda",
         }
     }
 
-    /// Whether this build has the backend (the CPU always; the others with their feature).
+    /// Whether this build has the backend (the CPU always; wgpu with its feature).
     pub fn is_built(self) -> bool {
         match self {
             Compute::Cpu => true,
             Compute::Wgpu => cfg!(feature = "wgpu"),
-            Compute::Cuda => cfg!(feature = "cuda"),
         }
     }
 
@@ -68,7 +68,6 @@ impl Compute {
         match self {
             Compute::Cpu => Ok(Device::flex()),
             Compute::Wgpu => gpu::wgpu(),
-            Compute::Cuda => gpu::cuda(),
         }
     }
 
@@ -77,9 +76,8 @@ impl Compute {
         self.plain_device().map(Device::autodiff)
     }
 
-    /// The device the test suites train on: `CRISP_DEVICE` (cpu, wgpu or cuda) where it is set,
-    /// else the first of CUDA and wgpu that this build has and this machine offers, else the
-    /// CPU. So `cargo test -p crisp_learn --features wgpu` runs the SAC tests on a GPU where
+    /// The device the test suites train on: `CRISP_DEVICE` (cpu or wgpu) where it is set, else
+    /// wgpu where this build has it and this machine offers an adapter, else the CPU. So `cargo test -p crisp_learn --features wgpu` runs the SAC tests on a GPU where
     /// there is one (lavapipe's Vulkan counts).
     pub fn for_tests() -> Result<Compute, String> {
         if let Ok(name) = std::env::var("CRISP_DEVICE") {
@@ -87,7 +85,7 @@ impl Compute {
             compute.plain_device().map_err(|e| format!("CRISP_DEVICE={name}: {e}"))?;
             return Ok(compute);
         }
-        Ok([Compute::Cuda, Compute::Wgpu].into_iter().find(|c| c.plain_device().is_ok()).unwrap_or(Compute::Cpu))
+        Ok(if Compute::Wgpu.plain_device().is_ok() { Compute::Wgpu } else { Compute::Cpu })
     }
 }
 
@@ -105,6 +103,9 @@ pub fn is_cpu(device: &Device) -> bool {
     plain == Device::flex()
 }
 
+/// Why `cuda` is not a device here.
+const CUDA: &str = "no cuda device: burn's CUDA backend fetches a prebuilt LLVM from the network when it builds, which this project does not allow; on an NVIDIA GPU use wgpu (Vulkan), a build with `--features wgpu`";
+
 impl std::fmt::Display for Compute {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
@@ -114,61 +115,40 @@ impl std::fmt::Display for Compute {
 impl std::str::FromStr for Compute {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| format!("unknown device {s:?}; expected one of cpu, wgpu, cuda"))
+        if s == "cuda" {
+            return Err(CUDA.to_owned());
+        }
+        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| format!("unknown device {s:?}; expected cpu or wgpu"))
     }
 }
 
-#[cfg(any(feature = "wgpu", feature = "cuda"))]
+#[cfg(feature = "wgpu")]
 mod gpu {
     use super::{Compute, ComputeError};
-    use burn::tensor::{Device, DeviceType};
+    use burn::tensor::{Device, DeviceKind, DeviceType};
 
-    /// The first device of `filter`'s runtime, listed without panicking (a runtime that fails to
-    /// start, a driver library that is missing, is a machine without that device).
-    fn first(compute: Compute, filter: DeviceType, make: impl FnOnce() -> Device) -> Result<Device, ComputeError> {
-        let found = std::panic::catch_unwind(|| Device::enumerate(filter).into_vec().len()).map_err(|panic| ComputeError::NoDevice(compute, panic_text(&panic)))?;
+    /// The adapter wgpu picks, once its runtime lists one; listed without panicking (a runtime
+    /// that fails to start, a driver library that is missing, is a machine without a device).
+    pub(super) fn wgpu() -> Result<Device, ComputeError> {
+        let found = std::panic::catch_unwind(|| Device::enumerate(DeviceType::Wgpu).into_vec().len()).map_err(|panic| ComputeError::NoDevice(Compute::Wgpu, panic_text(&panic)))?;
         if found == 0 {
-            return Err(ComputeError::NoDevice(compute, "the runtime lists none".to_owned()));
+            return Err(ComputeError::NoDevice(Compute::Wgpu, "wgpu lists no adapter".to_owned()));
         }
-        Ok(make())
+        Ok(Device::wgpu(DeviceKind::DefaultDevice))
     }
 
     fn panic_text(panic: &Box<dyn std::any::Any + Send>) -> String {
         panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned())).unwrap_or_else(|| "its runtime failed to start".to_owned())
     }
-
-    #[cfg(feature = "wgpu")]
-    pub(super) fn wgpu() -> Result<Device, ComputeError> {
-        first(Compute::Wgpu, DeviceType::Wgpu, || Device::wgpu(burn::tensor::DeviceKind::DefaultDevice))
-    }
-
-    #[cfg(not(feature = "wgpu"))]
-    pub(super) fn wgpu() -> Result<Device, ComputeError> {
-        Err(ComputeError::NotBuilt(Compute::Wgpu))
-    }
-
-    #[cfg(feature = "cuda")]
-    pub(super) fn cuda() -> Result<Device, ComputeError> {
-        first(Compute::Cuda, DeviceType::Cuda, || Device::cuda(0))
-    }
-
-    #[cfg(not(feature = "cuda"))]
-    pub(super) fn cuda() -> Result<Device, ComputeError> {
-        Err(ComputeError::NotBuilt(Compute::Cuda))
-    }
 }
 
-#[cfg(not(any(feature = "wgpu", feature = "cuda")))]
+#[cfg(not(feature = "wgpu"))]
 mod gpu {
     use super::{Compute, ComputeError};
     use burn::tensor::Device;
 
     pub(super) fn wgpu() -> Result<Device, ComputeError> {
         Err(ComputeError::NotBuilt(Compute::Wgpu))
-    }
-
-    pub(super) fn cuda() -> Result<Device, ComputeError> {
-        Err(ComputeError::NotBuilt(Compute::Cuda))
     }
 }
 
@@ -182,18 +162,17 @@ mod tests {
             assert_eq!(c.name().parse::<Compute>(), Ok(c));
         }
         let e = "tpu".parse::<Compute>().unwrap_err();
-        assert!(e.contains("tpu") && e.contains("cpu, wgpu, cuda"), "{e}");
+        assert!(e.contains("tpu") && e.contains("cpu or wgpu"), "{e}");
+        assert!("cuda".parse::<Compute>().unwrap_err().contains("use wgpu"));
     }
 
     #[test]
     fn a_backend_this_build_lacks_is_an_error_that_names_its_feature() {
         assert!(Compute::Cpu.plain_device().is_ok());
-        for c in [Compute::Wgpu, Compute::Cuda] {
-            if !c.is_built() {
-                let e = c.train_device().unwrap_err();
-                assert_eq!(e, ComputeError::NotBuilt(c));
-                assert!(e.to_string().contains(&format!("--features {c}")), "{e}");
-            }
+        if !Compute::Wgpu.is_built() {
+            let e = Compute::Wgpu.train_device().unwrap_err();
+            assert_eq!(e, ComputeError::NotBuilt(Compute::Wgpu));
+            assert!(e.to_string().contains("--features wgpu"), "{e}");
         }
     }
 

@@ -9,7 +9,7 @@
 //! - [`normalizer`]: running observation normalization.
 //! - [`replay`]: episodic replay with HER "future" relabeling.
 //! - [`checkpoint`]: checkpoint archives (safetensors weights, burn optimizer records, JSON state).
-//! - [`compute`]: the device the learners train on (CPU, wgpu, CUDA).
+//! - [`compute`]: the device the learners train on (CPU or wgpu).
 //!
 //! Everything here is deterministic given a seed: network initialization and every sampled
 //! noise come from seeded `ChaCha8` streams, never from burn's global RNG.

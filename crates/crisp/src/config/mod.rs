@@ -7,7 +7,7 @@
 //! preset = "authors"   # optional, partial files only: cpu, paper, authors, or a list
 //! method = "crisp-irl"
 //! seed = 0
-//! device = "cpu"       # where the learners train: cpu, wgpu, cuda
+//! device = "cpu"       # where the learners train: cpu or wgpu
 //! [task]         # name, demos, demo_count, train_instances
 //! [budget]       # epochs, updates, batch rows, replay, evaluation
 //! [protocol]     # success rule, the low level's stop, the table-top view, exploration, relabelling
@@ -131,7 +131,7 @@ pub struct TrainConfig {
     /// Seed of everything random in the run.
     pub seed: u64,
     /// Where the learners train: `cpu` (burn's flex backend; our default, the one device every
-    /// build has), `wgpu` or `cuda` (burn's GPU backends, builds with the feature of that name).
+    /// build has) or `wgpu` (burn's GPU backend, in builds with the `wgpu` feature).
     /// Policies act on the CPU whatever this says (`crisp_learn::compute`).
     pub device: Compute,
     /// The task and its instances.

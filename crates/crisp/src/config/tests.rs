@@ -119,12 +119,12 @@ fn bad_fields_and_versions_are_named() {
     let bad = TrainConfig::default().with(|c| c.regularizer.psi = f32::NAN);
     assert!(bad.validate().expect_err("nan").to_string().starts_with("regularizer.psi: "));
     // A device this build has no backend for is named, with the feature that would add it.
-    let gpu = TrainConfig::from_toml("version = 2\ndevice = \"cuda\"\n", &base).expect("cuda is a device");
-    assert_eq!(gpu.device, Compute::Cuda);
-    if !Compute::Cuda.is_built() {
-        let e = gpu.validate().expect_err("no CUDA backend in this build");
+    let gpu = TrainConfig::from_toml("version = 2\ndevice = \"wgpu\"\n", &base).expect("wgpu is a device");
+    assert_eq!(gpu.device, Compute::Wgpu);
+    if !Compute::Wgpu.is_built() {
+        let e = gpu.validate().expect_err("no wgpu backend in this build");
         assert_eq!(e.field.as_deref(), Some("device"));
-        assert!(e.to_string().contains("--features cuda"), "{e}");
+        assert!(e.to_string().contains("--features wgpu"), "{e}");
     }
 }
 
