@@ -77,8 +77,9 @@ impl Compute {
     }
 
     /// The device the test suites train on: `CRISP_DEVICE` (cpu or wgpu) where it is set, else
-    /// wgpu where this build has it and this machine offers an adapter, else the CPU. So `cargo test -p crisp_learn --features wgpu` runs the SAC tests on a GPU where
-    /// there is one (lavapipe's Vulkan counts).
+    /// wgpu where this build has it and this machine offers an adapter, else the CPU. So
+    /// `cargo test -p crisp_learn --features wgpu` runs the SAC tests on a GPU where there is
+    /// one (lavapipe's Vulkan counts).
     pub fn for_tests() -> Result<Compute, String> {
         if let Ok(name) = std::env::var("CRISP_DEVICE") {
             let compute: Compute = name.parse()?;
