@@ -181,12 +181,11 @@ impl Actor {
     }
 }
 
-/// The actor's acting copy: off the autodiff graph and on the CPU, where a policy acts one row
-/// at a time ([`crate::compute`]). On the CPU the move is a no-op.
-fn acting_copy(actor: &Actor) -> Actor {
+/// The acting copy of an actor that trains on `device`: off the autodiff graph and on the CPU,
+/// where a policy acts one row at a time ([`crate::compute`]). On the CPU there is no move.
+fn acting_copy(actor: &Actor, device: &Device) -> Actor {
     let plain = actor.valid();
-    let on_cpu = plain.devices().iter().all(crate::compute::is_cpu);
-    if on_cpu { plain } else { plain.to_device(&Device::flex()) }
+    if crate::compute::is_cpu(device) { plain } else { plain.to_device(&Device::flex()) }
 }
 
 /// What one update measured.
@@ -327,7 +326,7 @@ impl Sac {
         let actor = Actor::new(obs_dim, action_dim, &config, &mut rng, &device);
         let critic = TwinCritic::new(obs_dim, action_dim, &config, &mut rng, &device);
         let target = TwinCritic::copy_of(&critic);
-        let policy = acting_copy(&actor);
+        let policy = acting_copy(&actor, &device);
         let adam = |_lr: f64| AdamConfig::new().with_beta_1(config.betas.0).with_beta_2(config.betas.1).with_epsilon(1e-8).init();
         Self {
             actor_opt: adam(config.actor_lr),
@@ -458,7 +457,7 @@ impl Sac {
         let grads = GradientsParams::from_grads(loss_pi.backward(), &self.actor);
         self.actor = self.actor_opt.step(self.config.actor_lr, self.actor.clone(), grads);
 
-        self.policy = acting_copy(&self.actor);
+        self.policy = acting_copy(&self.actor, &self.device);
         if self.config.auto_alpha {
             self.tune_alpha(entropy);
         }
@@ -485,7 +484,7 @@ impl Sac {
     /// Restores what [`Sac::save`] stored into a learner built with the same configuration.
     pub fn load(&mut self, prefix: &str, archive: &Archive) -> Result<(), CheckpointError> {
         self.actor.body.load(&format!("{prefix}.actor"), archive, true)?;
-        self.policy = acting_copy(&self.actor);
+        self.policy = acting_copy(&self.actor, &self.device);
         self.critic.q1.load(&format!("{prefix}.critic.q1"), archive, true)?;
         self.critic.q2.load(&format!("{prefix}.critic.q2"), archive, true)?;
         self.target.q1.load(&format!("{prefix}.target.q1"), archive, false)?;
