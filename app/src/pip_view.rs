@@ -166,13 +166,17 @@ type ParseResults = Vec<Result<Parsed, String>>;
 
 /// A parse in flight. Natively it runs on a `crisp-pip-parse` thread, so a task whose rollouts
 /// are slow (a rope demo's candidates are up to five pokes each) never stalls a frame; on the web
-/// (no threads) it goes on attempt by attempt ([`crisp::pip::Parser`]) within each frame's
-/// budget, to the same result.
+/// (no threads) it goes on a few env steps at a time ([`crisp::pip::Parser::step_within`])
+/// within each frame's budget, to the same result.
 struct ParseJob {
     /// The demo being parsed.
     demo: usize,
     job: BackgroundJob<ParseResults>,
 }
+
+/// Env steps of a primitive attempt per step of the web's parse: one attempt of a table-top
+/// task took up to 35 ms in a browser (`docs/results/workbench.md`), 4 steps take a few.
+const WEB_ENV_STEPS: usize = 4;
 
 impl ParseJob {
     /// Parses demo `index` with `primitive` once per config, each with a fresh env of `task`.
@@ -182,7 +186,8 @@ impl ParseJob {
             let mut env = task.make();
             whole_configs.iter().map(|c| crisp::pip::parse(env.as_mut(), whole_primitive.as_ref(), &whole_demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
         };
-        // The web's form: one side's parser after the other, a few attempts per frame. Its env
+        // The web's form: one side's parser after the other, a few env steps of an attempt at a
+        // time within the frame's budget. Its env
         // is made at the first step, so the native form (which never steps it) makes none.
         let mut env: Option<Box<dyn Env>> = None;
         let mut results: ParseResults = Vec::new();
@@ -192,7 +197,7 @@ impl ParseJob {
             while results.len() < configs.len() {
                 let config = &configs[results.len()];
                 let p = parser.get_or_insert_with(|| crisp::pip::Parser::new(&demo, index, config));
-                match p.step(env.get_or_insert_with(|| task.make()).as_mut(), primitive.as_ref(), &demo) {
+                match p.step_within(env.get_or_insert_with(|| task.make()).as_mut(), primitive.as_ref(), &demo, WEB_ENV_STEPS) {
                     Ok(false) => {}
                     Ok(true) => {
                         let done = parser.take().map(crisp::pip::Parser::finish).unwrap_or_default();

@@ -13,6 +13,8 @@ use crate::{AppState, Launch, WorkbenchApp};
 #[wasm_bindgen]
 pub struct WebHandle {
     runner: eframe::WebRunner,
+    /// How long [`crisp_learn::warm::warm_up`] took in [`WebHandle::start`], ms.
+    warm_up_ms: std::cell::Cell<f32>,
 }
 
 #[wasm_bindgen]
@@ -23,12 +25,22 @@ impl WebHandle {
     pub fn new() -> Self {
         // Set once per page; a second handle finds it set.
         let _already_set = eframe::WebLogger::init(log::LevelFilter::Info);
-        Self { runner: eframe::WebRunner::new() }
+        Self { runner: eframe::WebRunner::new(), warm_up_ms: std::cell::Cell::new(0.0) }
     }
 
     /// Starts the workbench on `canvas`, opening what the page's URL query names. A bad query
     /// key is an error in the status bar; the keys that parsed still open.
+    ///
+    /// First, while the page loads and before any frame, it runs the learners' warm-up
+    /// ([`crisp_learn::warm::warm_up`]), so that the browser's compiling of the gradient
+    /// updates' code does not land in a training slice.
     pub async fn start(&self, canvas: web_sys::HtmlCanvasElement) -> Result<(), JsValue> {
+        let t0 = web_time::Instant::now();
+        if let Err(e) = crisp_learn::warm::warm_up(&crisp_learn::train_device()) {
+            log::warn!("the learners' warm-up: {e}");
+        }
+        self.warm_up_ms.set(1e3 * t0.elapsed().as_secs_f32());
+        log::info!("the learners' warm-up took {:.1} ms", self.warm_up_ms.get());
         let query = web_sys::window().and_then(|w| w.location().search().ok()).unwrap_or_default();
         let (launch, errors) = Launch::from_query(&query);
         let options = eframe::WebOptions::default();
@@ -60,6 +72,11 @@ impl WebHandle {
             Some(app) => app.status_json(),
             None => serde_json::json!({ "starting": true }).to_string(),
         }
+    }
+
+    /// How long the learners' warm-up took while the page loaded, ms.
+    pub fn warm_up_ms(&self) -> f32 {
+        self.warm_up_ms.get()
     }
 
     /// Downloads the Training tab's config as TOML, as *Export > Training config as TOML* does

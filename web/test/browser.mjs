@@ -128,9 +128,13 @@ try {
     const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, colorScheme: "dark", acceptDownloads: true });
     // The page's own frame clock: the longest gap between animation frames.
     await context.addInitScript(() => {
-      const f = (window.__frames = { n: 0, last: 0, max: 0 });
+      // max: since the page loaded; recent: since the test last set it to 0.
+      const f = (window.__frames = { n: 0, last: 0, max: 0, recent: 0 });
       const tick = (t) => {
-        if (f.last) f.max = Math.max(f.max, t - f.last);
+        if (f.last) {
+          f.max = Math.max(f.max, t - f.last);
+          f.recent = Math.max(f.recent, t - f.last);
+        }
         f.last = t;
         f.n++;
         requestAnimationFrame(tick);
@@ -226,6 +230,7 @@ try {
       if (check(s !== null, `${task}: a crisp-irl run starts from the URL`)) {
         const run = () => status(page).then((s) => ({ s, run: s.runs.find(started) }));
         const first = await run();
+        await page.evaluate(() => (window.__frames.recent = 0));
         const seen = [];
         // Epoch 0 parses the run's 10 demos with PIP, a slice per attempt, before its episode.
         const end = Date.now() + 150_000;
@@ -241,10 +246,13 @@ try {
         const frames = last.s.frames.count - first.s.frames.count;
         check(epochs >= 2 && frames > epochs, `${task}: the epoch counter moves while frames keep coming (${epochs} epochs in ${frames} frames, status ${last.run.status})`);
         const page_max = await page.evaluate(() => window.__frames.max);
+        const training_gap = await page.evaluate(() => window.__frames.recent);
+        const warm_up_ms = await page.evaluate(() => window.crispHandle.warm_up_ms());
         const f = last.s.frames;
-        r.training = { epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, longest_slice_by_epoch_ms: last.run.longest_slice_by_epoch_ms, page_longest_gap_ms: page_max };
+        r.training = { warm_up_ms, epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, longest_slice_by_epoch_ms: last.run.longest_slice_by_epoch_ms, page_longest_gap_ms: page_max, training_longest_gap_ms: training_gap };
+        console.log(`  the learners' warm-up while the page loaded: ${warm_up_ms.toFixed(1)} ms`);
         console.log(`  the run's longest training slice: ${last.run.longest_slice_ms.toFixed(1)} ms, in its ${last.run.longest_slice_phase} phase; by epoch: ${last.run.longest_slice_by_epoch_ms.map((v) => v.toFixed(1)).join(", ")} ms`);
-        console.log(`  frames: mean ${f.mean_ms.toFixed(1)} ms, longest ${f.longest_ms.toFixed(1)} ms of the app's CPU time (longest logic, with training, ${f.longest_logic_ms.toFixed(1)}, longest ui ${f.longest_ui_ms.toFixed(1)}); longest gap between animation frames ${page_max.toFixed(1)} ms`);
+        console.log(`  frames: mean ${f.mean_ms.toFixed(1)} ms, longest ${f.longest_ms.toFixed(1)} ms of the app's CPU time (longest logic, with training, ${f.longest_logic_ms.toFixed(1)}, longest ui ${f.longest_ui_ms.toFixed(1)}); longest gap between animation frames ${training_gap.toFixed(1)} ms while it trained, ${page_max.toFixed(1)} ms since the page loaded`);
         await shot(page, `${task}-training`);
       }
 

@@ -10,6 +10,7 @@
 //! - [`replay`]: episodic replay with HER "future" relabeling.
 //! - [`checkpoint`]: checkpoint archives (safetensors weights, burn optimizer records, JSON state).
 //! - [`compute`]: the device the learners train on (CPU or wgpu).
+//! - [`warm`]: one update of every learner on tiny networks, the web build's warm-up.
 //!
 //! Everything here is deterministic given a seed: network initialization and every sampled
 //! noise come from seeded `ChaCha8` streams, never from burn's global RNG.
@@ -23,6 +24,7 @@ pub mod nn;
 pub mod normalizer;
 pub mod replay;
 pub mod sac;
+pub mod warm;
 
 /// burn's device handle: where tensors live ([`Compute::train_device`] makes one).
 pub use burn::tensor::Device;

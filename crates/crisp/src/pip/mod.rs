@@ -196,33 +196,69 @@ struct StartGoal {
     achieved_goal: Vec<f32>,
 }
 
-/// Rolls the primitive out for at most `budget` steps from demo state `from` toward demo state
-/// `candidate`. `start` is the achieved goal an earlier reset to some demo state gave: where it
-/// is `from`'s and already within reach of the candidate, the attempt is the one a reset would
-/// give (reached, zero steps, a path of the start alone) without the reset, as resets are
-/// deterministic. Otherwise the attempt resets and `start` becomes `from`'s.
+/// An attempt under way: the primitive rolled out for at most `budget` steps from demo state
+/// `from` toward demo state `candidate`, a few env steps at a time ([`Rollout::advance`]) so a
+/// caller without threads can spread one attempt over frames.
+#[derive(Clone, Debug)]
+struct Rollout {
+    attempt: Attempt,
+    /// The last observation (`None` for an attempt judged at its start without a reset).
+    obs: Option<crisp_env::Observation>,
+    budget: usize,
+}
+
+impl Rollout {
+    /// Begins an attempt. `start` is the achieved goal an earlier reset to some demo state gave:
+    /// where it is `from`'s and already within reach of the candidate, the attempt is the one a
+    /// reset would give (reached, zero steps, a path of the start alone) without the reset, as
+    /// resets are deterministic. Otherwise the attempt resets and `start` becomes `from`'s.
+    fn begin(env: &mut dyn Env, demo: &Episode, from: usize, candidate: usize, budget: usize, start: &mut Option<StartGoal>) -> Result<Self, EnvError> {
+        let subgoal = &demo.achieved_goals[candidate];
+        if let Some(s) = start.as_ref().filter(|s| s.from == from && env.subgoal_reached(&s.achieved_goal, subgoal)) {
+            let closest_distance = env.distance_to_subgoal(&s.achieved_goal, subgoal);
+            let attempt = Attempt { from, candidate, reached: true, closest_distance, steps_used: 0, path: vec![s.achieved_goal.clone()] };
+            return Ok(Self { attempt, obs: None, budget });
+        }
+        let obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
+        *start = Some(StartGoal { from, achieved_goal: obs.achieved_goal.clone() });
+        let closest_distance = env.distance_to_subgoal(&obs.achieved_goal, subgoal);
+        // A state already within reach counts as reached with zero steps.
+        let reached = env.subgoal_reached(&obs.achieved_goal, subgoal);
+        let attempt = Attempt { from, candidate, reached, closest_distance, steps_used: 0, path: vec![obs.achieved_goal.clone()] };
+        Ok(Self { attempt, obs: Some(obs), budget })
+    }
+
+    /// Whether the attempt is over: reached, or its budget spent.
+    fn finished(&self) -> bool {
+        self.attempt.reached || self.attempt.steps_used >= self.budget || self.obs.is_none()
+    }
+
+    /// Takes up to `steps` more env steps; returns whether the attempt is over. `env` must be
+    /// the one it began on, untouched since.
+    fn advance(&mut self, env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, steps: usize) -> Result<bool, EnvError> {
+        let subgoal = &demo.achieved_goals[self.attempt.candidate];
+        let mut taken = 0;
+        while !self.finished() && taken < steps {
+            let Some(obs) = self.obs.as_mut() else { break };
+            let action = primitive.act(&obs.observation, subgoal);
+            *obs = env.step(&action)?.obs;
+            taken += 1;
+            let a = &mut self.attempt;
+            a.steps_used += 1;
+            a.path.push(obs.achieved_goal.clone());
+            a.closest_distance = a.closest_distance.min(env.distance_to_subgoal(&obs.achieved_goal, subgoal));
+            a.reached = env.subgoal_reached(&obs.achieved_goal, subgoal);
+        }
+        Ok(self.finished())
+    }
+}
+
+/// One attempt run to its end, as a [`Parser`] makes it.
+#[cfg(test)]
 fn attempt(env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, from: usize, candidate: usize, budget: usize, start: &mut Option<StartGoal>) -> Result<Attempt, EnvError> {
-    let subgoal = &demo.achieved_goals[candidate];
-    if let Some(s) = start.as_ref().filter(|s| s.from == from && env.subgoal_reached(&s.achieved_goal, subgoal)) {
-        let closest_distance = env.distance_to_subgoal(&s.achieved_goal, subgoal);
-        return Ok(Attempt { from, candidate, reached: true, closest_distance, steps_used: 0, path: vec![s.achieved_goal.clone()] });
-    }
-    let mut obs = env.reset_to_state(&demo.observations[from], &demo.desired_goals[from])?;
-    *start = Some(StartGoal { from, achieved_goal: obs.achieved_goal.clone() });
-    let mut path = vec![obs.achieved_goal.clone()];
-    let mut closest = env.distance_to_subgoal(&obs.achieved_goal, subgoal);
-    // A state already within reach counts as reached with zero steps.
-    let mut reached = env.subgoal_reached(&obs.achieved_goal, subgoal);
-    let mut steps_used = 0;
-    while !reached && steps_used < budget {
-        let action = primitive.act(&obs.observation, subgoal);
-        obs = env.step(&action)?.obs;
-        steps_used += 1;
-        path.push(obs.achieved_goal.clone());
-        closest = closest.min(env.distance_to_subgoal(&obs.achieved_goal, subgoal));
-        reached = env.subgoal_reached(&obs.achieved_goal, subgoal);
-    }
-    Ok(Attempt { from, candidate, reached, closest_distance: closest, steps_used, path })
+    let mut r = Rollout::begin(env, demo, from, candidate, budget, start)?;
+    r.advance(env, primitive, demo, usize::MAX)?;
+    Ok(r.attempt)
 }
 
 /// The `D_g` transition from demo state `from` with subgoal `to`.
@@ -269,6 +305,9 @@ pub struct Parser {
     stage: Stage,
     /// The achieved goal of the last reset, for attempts already within reach of it.
     start: Option<StartGoal>,
+    /// The attempt under way, when a step ran out of env steps inside it
+    /// ([`Parser::step_within`]).
+    pending: Option<Rollout>,
 }
 
 impl Parser {
@@ -276,7 +315,7 @@ impl Parser {
     pub fn new(demo: &Episode, index: usize, config: &PipConfig) -> Self {
         let last = demo.observations.len().saturating_sub(1);
         let out = Parsed { transitions: Vec::new(), trace: PipTrace { demo: index, ..PipTrace::default() } };
-        Self { config: config.clone(), out, last, s_in: 0, last_reached: 0, i: 1, stage: Stage::Start, start: None }
+        Self { config: config.clone(), out, last, s_in: 0, last_reached: 0, i: 1, stage: Stage::Start, start: None, pending: None }
     }
 
     /// Whether the parse has ended ([`Parser::finish`] then holds everything).
@@ -308,6 +347,13 @@ impl Parser {
     /// Goes on until one primitive attempt has been made or the parse ends; returns whether it
     /// has ended. `env`, `primitive` and `demo` must be the same at every step.
     pub fn step(&mut self, env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode) -> Result<bool, EnvError> {
+        self.step_within(env, primitive, demo, usize::MAX)
+    }
+
+    /// [`Parser::step`], taking at most `env_steps` env steps of the primitive's attempt: a step
+    /// that runs out inside an attempt returns `false` and the next goes on with that attempt
+    /// where it stopped (`env` untouched in between). Any split of the steps gives the same parse.
+    pub fn step_within(&mut self, env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, env_steps: usize) -> Result<bool, EnvError> {
         loop {
             match self.stage {
                 Stage::Done => return Ok(true),
@@ -331,17 +377,22 @@ impl Parser {
                     self.stage = Stage::Scan;
                 }
                 Stage::Scan => {
-                    if self.i > self.last {
-                        self.stage = Stage::Close;
-                        continue;
+                    if self.pending.is_none() {
+                        if self.i > self.last {
+                            self.stage = Stage::Close;
+                            continue;
+                        }
+                        let i = self.i;
+                        if self.skipped(env, demo, i) {
+                            self.i += 1;
+                            continue;
+                        }
+                        self.pending = Some(Rollout::begin(env, demo, self.s_in, i, self.config.reach_budget, &mut self.start)?);
                     }
-                    let i = self.i;
-                    if self.skipped(env, demo, i) {
-                        self.i += 1;
-                        continue;
-                    }
-                    let a = attempt(env, primitive, demo, self.s_in, i, self.config.reach_budget, &mut self.start)?;
-                    let reached = a.reached;
+                    let Some(a) = self.advance_pending(env, primitive, demo, env_steps)? else {
+                        return Ok(false);
+                    };
+                    let (i, reached) = (a.candidate, a.reached);
                     self.out.trace.attempts.push(a);
                     if self.config.variant == PipVariant::Authors {
                         if !reached {
@@ -371,37 +422,49 @@ impl Parser {
                     return Ok(false);
                 }
                 Stage::Close => {
-                    self.stage = Stage::Done;
                     let (s_in, last) = (self.s_in, self.last);
-                    if s_in >= last {
-                        continue;
+                    if self.pending.is_none() {
+                        if s_in >= last {
+                            self.stage = Stage::Done;
+                            continue;
+                        }
+                        if self.config.variant == PipVariant::Authors {
+                            self.push_segment(demo, s_in, last, true);
+                            self.stage = Stage::Done;
+                            continue;
+                        }
+                        // The scan ends without a segment toward the final state: close it with
+                        // one when the primitive reaches the final state from s_in (reusing the
+                        // last attempt when it was exactly that one).
+                        let tried = self.out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last).map(|a| a.reached);
+                        if let Some(reached) = tried {
+                            if reached {
+                                self.push_segment(demo, s_in, last, false);
+                            }
+                            self.stage = Stage::Done;
+                            continue;
+                        }
+                        self.pending = Some(Rollout::begin(env, demo, s_in, last, self.config.reach_budget, &mut self.start)?);
                     }
-                    if self.config.variant == PipVariant::Authors {
-                        self.push_segment(demo, s_in, last, true);
-                        continue;
-                    }
-                    // The scan ends without a segment toward the final state: close it with one
-                    // when the primitive reaches the final state from s_in (reusing the last
-                    // attempt when it was exactly that one).
-                    let tried = self.out.trace.attempts.last().filter(|a| a.from == s_in && a.candidate == last).map(|a| a.reached);
-                    let attempted = tried.is_none();
-                    let reached = if let Some(reached) = tried {
-                        reached
-                    } else {
-                        let a = attempt(env, primitive, demo, s_in, last, self.config.reach_budget, &mut self.start)?;
-                        let reached = a.reached;
-                        self.out.trace.attempts.push(a);
-                        reached
+                    let Some(a) = self.advance_pending(env, primitive, demo, env_steps)? else {
+                        return Ok(false);
                     };
+                    let reached = a.reached;
+                    self.out.trace.attempts.push(a);
                     if reached {
                         self.push_segment(demo, s_in, last, false);
                     }
-                    if attempted {
-                        return Ok(true);
-                    }
+                    self.stage = Stage::Done;
+                    return Ok(true);
                 }
             }
         }
+    }
+
+    /// Advances the attempt under way by up to `env_steps`; its [`Attempt`] once it is over.
+    fn advance_pending(&mut self, env: &mut dyn Env, primitive: &dyn Primitive, demo: &Episode, env_steps: usize) -> Result<Option<Attempt>, EnvError> {
+        let Some(r) = self.pending.as_mut() else { return Ok(None) };
+        if r.advance(env, primitive, demo, env_steps)? { Ok(self.pending.take().map(|r| r.attempt)) } else { Ok(None) }
     }
 }
 

@@ -159,6 +159,29 @@ fn parse_all_is_parallel_and_deterministic() {
 }
 
 #[test]
+fn a_parse_split_into_a_few_env_steps_at_a_time_is_the_whole_parse() {
+    for variant in [PipVariant::Paper, PipVariant::Authors] {
+        for env_steps in [1, 2] {
+            let config = PipConfig { variant, reach_budget: 3, min_subgoal_step: 0.0 };
+            let (demo, mut env) = (demo(), Line::new());
+            let mut parser = Parser::new(&demo, 0, &config);
+            let mut steps = 0;
+            while !parser.step_within(&mut env, &primitive, &demo, env_steps).expect("steps") {
+                steps += 1;
+                assert!(steps < 1000, "{variant}: the parse ends");
+            }
+            let whole = parse(&mut Line::new(), &primitive, &demo, 0, &config).expect("parses");
+            let most = whole.trace.attempts.iter().map(|a| a.steps_used).max().unwrap_or(0);
+            assert!(most > env_steps, "{variant}: some attempt is longer than {env_steps} env steps ({most})");
+            // Steps that return without ending the parse: more than its attempts, since some
+            // stopped inside an attempt.
+            assert!(steps > whole.trace.attempts.len(), "{variant}, {env_steps} env steps: {steps} steps for {} attempts", whole.trace.attempts.len());
+            assert_eq!(parser.finish(), whole, "{variant}, {env_steps} env steps at a time");
+        }
+    }
+}
+
+#[test]
 fn a_parser_makes_one_attempt_per_step_and_ends_where_parse_ends() {
     for variant in [PipVariant::Paper, PipVariant::Authors, PipVariant::FixedWindow { k: 3 }] {
         for min_subgoal_step in [0.0, 0.25] {

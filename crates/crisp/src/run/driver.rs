@@ -15,6 +15,9 @@ pub(super) struct Driver {
     pub(super) done: bool,
     /// The epoch the inline driver is working on in slices, if one is under way.
     pub(super) work: Option<EpochWork>,
+    /// How long the last slice of training took ([`EpochWork::last_slice`]), what the inline
+    /// driver's tick expects the next one to take.
+    pub(super) last_slice: Duration,
 }
 
 impl Driver {
@@ -144,6 +147,7 @@ impl Driver {
         let trainer = &mut self.trainer;
         let work = self.work.get_or_insert_with(|| EpochWork::new(true));
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| trainer.work_on(work, budget)));
+        self.last_slice = work.last_slice();
         self.after_work(result, out);
     }
 

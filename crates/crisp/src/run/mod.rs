@@ -212,7 +212,7 @@ impl TrainerHandle {
                 if announce {
                     send(Event::Started { demos: trainer.demos().to_vec() });
                 }
-                let mut driver = Driver { trainer, options, paused: false, done: false, work: None };
+                let mut driver = Driver { trainer, options, paused: false, done: false, work: None, last_slice: Duration::ZERO };
                 while !driver.done && alive.get() {
                     let next = if driver.paused { command_rx.recv().ok() } else { command_rx.try_recv().ok() };
                     if let Some(c) = next {
@@ -234,7 +234,7 @@ impl TrainerHandle {
     /// does; native callers may use it too).
     pub fn inline(name: &str, trainer: Trainer, options: RunOptions) -> Self {
         let config = trainer.config().clone();
-        let driver = Box::new(Driver { trainer, options, paused: false, done: false, work: None });
+        let driver = Box::new(Driver { trainer, options, paused: false, done: false, work: None, last_slice: Duration::ZERO });
         Self { name: name.to_owned(), config, mode: Mode::Inline { driver, commands: VecDeque::new(), events: VecDeque::new() }, ended: false }
     }
 
@@ -281,8 +281,8 @@ impl TrainerHandle {
     }
 
     /// For inline runs: apply queued commands, then train until `budget` is spent, an epoch in
-    /// slices of a few milliseconds (one PIP attempt, a few env steps, one update of one
-    /// level), so a tick overruns its budget by at most one slice; at least one slice when not
+    /// slices of a few milliseconds (a few env steps of a PIP attempt or of an episode, one
+    /// update of one level), so a tick overruns its budget by at most one slice; at least one slice when not
     /// paused. Native threaded runs need no ticking.
     pub fn tick(&mut self, budget: Duration) {
         #[cfg_attr(target_arch = "wasm32", allow(irrefutable_let_patterns))]
@@ -294,7 +294,10 @@ impl TrainerHandle {
             let start = Instant::now();
             while !driver.done && !driver.paused {
                 driver.work(budget.saturating_sub(start.elapsed()), &mut push);
-                if start.elapsed() >= budget {
+                // Every call runs at least one slice; another call starts only if a slice as
+                // long as the last still ends within the budget (an epoch that ended early in
+                // the budget used to start the next with one slice more, whatever was left).
+                if start.elapsed() + driver.last_slice >= budget {
                     break;
                 }
             }

@@ -2,8 +2,8 @@
 //! for PIP methods), the training episode, the gradient updates, the evaluation. Natively each
 //! phase runs whole ([`Trainer::step_epoch`]: PIP over every demo in parallel, the two levels'
 //! updates on two threads). The web build has no threads and must give each frame back within
-//! its budget, so there an [`EpochWork`] is [`sliced`](EpochWork::sliced): one PIP attempt,
-//! a few env steps or one update of one level per slice. Both forms give the same epoch
+//! its budget, so there an [`EpochWork`] is [`sliced`](EpochWork::sliced): a few env steps
+//! (of a PIP attempt or of the episode) or one update of one level per slice. Both forms give the same epoch
 //! (`an_epoch_in_slices_is_the_epoch_in_one_go` checks it).
 
 use web_time::{Duration, Instant};
@@ -68,6 +68,8 @@ pub struct EpochWork {
     rebuild: bool,
     /// The training episode's steps, success and subgoal reach.
     collected: (usize, bool, Option<f32>),
+    /// How long the last slice took.
+    last_slice: Duration,
 }
 
 impl std::fmt::Debug for EpochWork {
@@ -80,7 +82,12 @@ impl EpochWork {
     /// An epoch not begun, to be run by [`Trainer::work_on`]: in whole phases, or `sliced` into
     /// pieces of a few milliseconds (what the web build does).
     pub fn new(sliced: bool) -> Self {
-        Self { sliced, phase: Phase::Start, report: EpochReport::default(), rebuild: false, collected: (0, false, None) }
+        Self { sliced, phase: Phase::Start, report: EpochReport::default(), rebuild: false, collected: (0, false, None), last_slice: Duration::ZERO }
+    }
+
+    /// How long the last slice of this epoch took (zero before the first).
+    pub fn last_slice(&self) -> Duration {
+        self.last_slice
     }
 
     /// Whether the epoch runs in small slices (the web build) rather than whole phases.
@@ -139,7 +146,8 @@ impl Trainer {
         let phase = w.phase.name();
         let t = Instant::now();
         let result = self.slice_of_phase(w);
-        let s = t.elapsed().as_secs_f32();
+        w.last_slice = t.elapsed();
+        let s = w.last_slice.as_secs_f32();
         if w.sliced && s > w.report.profile.longest_slice {
             w.report.profile.longest_slice = s;
             w.report.profile.longest_slice_phase = phase;
@@ -170,7 +178,7 @@ impl Trainer {
                 let i = p.parsed.len();
                 if let Some(demo) = self.demos.get(i) {
                     let parser = p.parser.get_or_insert_with(|| pip::Parser::new(demo, i, &p.config));
-                    if parser.step(p.env.as_mut(), &p.primitive, demo)? {
+                    if parser.step_within(p.env.as_mut(), &p.primitive, demo, SLICE_STEPS)? {
                         let done = p.parser.take().map(pip::Parser::finish).unwrap_or_default();
                         p.parsed.push(done);
                     }
