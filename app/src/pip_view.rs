@@ -187,8 +187,8 @@ impl ParseJob {
             whole_configs.iter().map(|c| crisp::pip::parse(env.as_mut(), whole_primitive.as_ref(), &whole_demo, index, c).map_err(|e| format!("demo {index}: {e}"))).collect()
         };
         // The web's form: one side's parser after the other, a few env steps of an attempt at a
-        // time within the frame's budget. Its env
-        // is made at the first step, so the native form (which never steps it) makes none.
+        // time within the frame's budget. Its env is made at the first step, so the native form
+        // (which never steps it) makes none.
         let mut env: Option<Box<dyn Env>> = None;
         let mut results: ParseResults = Vec::new();
         let mut parser: Option<crisp::pip::Parser> = None;

@@ -232,7 +232,7 @@ try {
         const first = await run();
         await page.evaluate(() => (window.__frames.recent = 0));
         const seen = [];
-        // Epoch 0 parses the run's 10 demos with PIP, a slice per attempt, before its episode.
+        // Epoch 0 parses the run's 10 demos with PIP, a slice per 4 env steps, before its episode.
         const end = Date.now() + 150_000;
         let last = first;
         while (Date.now() < end) {

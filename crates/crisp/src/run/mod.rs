@@ -282,8 +282,8 @@ impl TrainerHandle {
 
     /// For inline runs: apply queued commands, then train until `budget` is spent, an epoch in
     /// slices of a few milliseconds (a few env steps of a PIP attempt or of an episode, one
-    /// update of one level), so a tick overruns its budget by at most one slice; at least one slice when not
-    /// paused. Native threaded runs need no ticking.
+    /// update of one level), so a tick overruns its budget by at most one slice; at least one
+    /// slice when not paused. Native threaded runs need no ticking.
     pub fn tick(&mut self, budget: Duration) {
         #[cfg_attr(target_arch = "wasm32", allow(irrefutable_let_patterns))]
         if let Mode::Inline { driver, commands, events } = &mut self.mode {

@@ -3,8 +3,8 @@
 //! phase runs whole ([`Trainer::step_epoch`]: PIP over every demo in parallel, the two levels'
 //! updates on two threads). The web build has no threads and must give each frame back within
 //! its budget, so there an [`EpochWork`] is [`sliced`](EpochWork::sliced): a few env steps
-//! (of a PIP attempt or of the episode) or one update of one level per slice. Both forms give the same epoch
-//! (`an_epoch_in_slices_is_the_epoch_in_one_go` checks it).
+//! (of a PIP attempt or of the episode) or one update of one level per slice. Both forms give
+//! the same epoch (`an_epoch_in_slices_is_the_epoch_in_one_go` checks it).
 
 use web_time::{Duration, Instant};
 
