@@ -36,7 +36,7 @@ pub fn warm_up(device: &Device) -> Result<(), NonFinite> {
         let mut sac = Sac::on(device, OBS, ACT, config, 0);
         sac.update(&batch, None)?;
         let mut disc = Discriminator::on(device, OBS, ACT, DiscriminatorConfig { hidden: vec![4], activation, lr: 1e-3 }, 0);
-        let policy_actions = sac.act(&obs, ROWS, true, &mut rand_stream());
+        let policy_actions = sac.act(&obs, ROWS, true, &mut ChaCha8Rng::seed_from_u64(0));
         disc.update(&obs, &actions, &policy_actions, ROWS)?;
         sac.update(&batch, Some(&disc.regularizer(&obs, ROWS, 0.005)))?;
         for reduction in [Reduction::Mean, Reduction::Sum] {
@@ -45,10 +45,6 @@ pub fn warm_up(device: &Device) -> Result<(), NonFinite> {
         }
     }
     Ok(())
-}
-
-fn rand_stream() -> ChaCha8Rng {
-    ChaCha8Rng::seed_from_u64(0)
 }
 
 #[cfg(test)]

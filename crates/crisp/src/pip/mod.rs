@@ -230,7 +230,7 @@ impl Rollout {
 
     /// Whether the attempt is over: reached, or its budget spent.
     fn finished(&self) -> bool {
-        self.attempt.reached || self.attempt.steps_used >= self.budget || self.obs.is_none()
+        self.attempt.reached || self.attempt.steps_used >= self.budget
     }
 
     /// Takes up to `steps` more env steps; returns whether the attempt is over. `env` must be
