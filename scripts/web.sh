@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The workbench in a browser: builds the web module (the crisp_workbench library for
 # wasm32-unknown-unknown, cargo profile `web`) and runs wasm-bindgen over it, writing a
-# self-contained static site to dist/web/ (index.html, crisp_workbench.js,
+# self-contained static site to dist/web/ (index.html, worker.js, crisp_workbench.js,
 # crisp_workbench_bg.wasm) that any static file server can serve.
 #
 #   bash scripts/web.sh                  # build dist/web/
@@ -60,7 +60,7 @@ if [ "$build" = 1 ]; then
   rm -rf "$tmp"
   mkdir -p "$tmp"
   "$bindgen" --target web --no-typescript --out-dir "$tmp" --out-name crisp_workbench "$wasm"
-  cp web/index.html "$tmp/"
+  cp web/index.html web/worker.js "$tmp/"
   # The finished site replaces the old one only once it is complete.
   rm -rf "$OUT"
   mv "$tmp" "$OUT"

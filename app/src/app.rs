@@ -146,11 +146,8 @@ pub struct WorkbenchApp {
     pub(crate) frames_seen: u64,
     /// The longest frame's CPU time after the warm-up ([`WARM_UP_FRAMES`], [`WARM_UP`]), ms.
     pub(crate) longest_frame_ms: f32,
-    /// The last frame's `ui` time, ms: what the next frame's training slice leaves room for
-    /// ([`crate::platform::training_budget`]).
-    pub(crate) last_ui_ms: f32,
-    /// The longest parts of a frame after the warm-up, ms: `logic` (on the web: training inside
-    /// the frame) and `ui` (layout and painting into shapes).
+    /// The longest parts of a frame after the warm-up, ms: `logic` (reading the runs' reports, a
+    /// PIP parse's or a demo generation's slice) and `ui` (layout and painting into shapes).
     pub(crate) longest_logic_ms: f32,
     pub(crate) longest_ui_ms: f32,
     /// When the app started (the warm-up's clock).
@@ -188,7 +185,6 @@ impl WorkbenchApp {
             show_frame_time: true,
             frames_seen: 0,
             longest_frame_ms: 0.0,
-            last_ui_ms: 0.0,
             longest_logic_ms: 0.0,
             longest_ui_ms: 0.0,
             started: web_time::Instant::now(),
@@ -365,7 +361,6 @@ impl eframe::App for WorkbenchApp {
         });
         let ms = t0.elapsed().as_secs_f32() * 1e3;
         self.record_frame_time(ms, false);
-        self.last_ui_ms = ms;
         self.frames_seen += 1;
         let warming_up = self.warming_up();
         if let (Some(log), Some(&cpu)) = (&mut self.frame_log, self.frame_ms.back()) {

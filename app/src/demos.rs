@@ -34,8 +34,10 @@ impl DemoSource {
 }
 
 /// Demo generation in progress: on its own thread natively (in parallel, as
-/// [`crisp_expert::generate`]), attempt by attempt inside the frame loop on the web. Both follow
-/// [`crisp_expert::generate`]'s rule, so the same seed gives the same demos.
+/// [`crisp_expert::generate`]), in the page's worker on the web ([`BackgroundJob::offloaded`]:
+/// an attempt of the rope's expert takes most of a second), or attempt by attempt inside the
+/// frame loop where no worker starts. All follow [`crisp_expert::generate`]'s rule, so the same
+/// seed gives the same demos.
 pub struct Generation {
     count: usize,
     seed: u64,
@@ -43,26 +45,64 @@ pub struct Generation {
     job: BackgroundJob<DemoSet>,
 }
 
+/// [`crisp_expert::generate`]'s rule one attempt at a time, as the web makes demos (in its
+/// worker, or in frames): attempts `0, 1, ...` in order, the successful ones kept, until
+/// `count` are kept or [`crisp_expert::max_attempts`] were made.
+pub struct InOrder {
+    task: TaskKind,
+    count: usize,
+    seed: u64,
+    /// Attempts made.
+    pub next: u64,
+    kept: Vec<Episode>,
+}
+
+impl InOrder {
+    pub fn new(task: TaskKind, count: usize, seed: u64) -> Self {
+        Self { task, count, seed, next: 0, kept: Vec::new() }
+    }
+
+    /// Whether no attempt is left to make.
+    pub fn done(&self) -> bool {
+        self.kept.len() >= self.count || self.next >= crisp_expert::max_attempts(self.count)
+    }
+
+    /// Makes the next attempt (nothing once [`Self::done`]).
+    pub fn attempt(&mut self) {
+        if self.done() {
+            return;
+        }
+        if let Ok(e) = crisp_expert::attempt(self.task, self.seed, self.next) {
+            self.kept.push(e);
+        }
+        self.next += 1;
+    }
+
+    /// The demos kept so far, as a set.
+    pub fn take(&mut self) -> DemoSet {
+        crisp_expert::demo_set(self.task, self.seed, std::mem::take(&mut self.kept))
+    }
+}
+
 impl Generation {
     fn start(task: TaskKind, count: usize, seed: u64) -> Self {
         use std::sync::atomic::Ordering::Relaxed;
         let progress = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-        let (p, q) = (progress.clone(), progress.clone());
+        let (p, q, r) = (progress.clone(), progress.clone(), progress.clone());
         let native = move || crisp_expert::generate(task, count, seed, &|attempts, _| p.store(attempts, Relaxed)).demos;
-        let max_attempts = crisp_expert::max_attempts(count);
-        let (mut next, mut kept) = (0, Vec::new());
+        let mut in_order = InOrder::new(task, count, seed);
         let web = move |budget: web_time::Duration| {
             let t0 = web_time::Instant::now();
-            while kept.len() < count && next < max_attempts && t0.elapsed() < budget {
-                if let Ok(e) = crisp_expert::attempt(task, seed, next) {
-                    kept.push(e);
-                }
-                next += 1;
-                q.store(next as usize, Relaxed);
+            while !in_order.done() && t0.elapsed() < budget {
+                in_order.attempt();
+                q.store(in_order.next as usize, Relaxed);
             }
-            (kept.len() >= count || next >= max_attempts).then(|| crisp_expert::demo_set(task, seed, std::mem::take(&mut kept)))
+            in_order.done().then(|| in_order.take())
         };
-        Self { count, seed, progress, job: BackgroundJob::split("crisp-demos", native, web) }
+        let request = serde_json::json!({ "job": "demos", "task": task.name(), "count": count, "seed": seed.to_string() });
+        let decode = move |bytes: Vec<u8>| DemoSet::from_npz_bytes("generated.npz", &bytes, Some(task.make().spec())).map_err(|e| e.to_string());
+        let job = BackgroundJob::offloaded("crisp-demos", native, web, &request, decode, move |n| r.store(n as usize, Relaxed));
+        Self { count, seed, progress, job }
     }
 
     /// Attempts made so far.
@@ -153,6 +193,8 @@ pub struct DemosPanel {
     /// A demo file being loaded.
     file_load: Option<FileLoad>,
     generation: Option<Generation>,
+    /// Where the last demo generation ran ([`BackgroundJob::runs_in`]).
+    pub(crate) generated_in: Option<&'static str>,
     gen_count: usize,
     gen_seed: u64,
     /// A file dialog choosing a demo file (native).
@@ -200,7 +242,9 @@ impl WorkbenchApp {
     /// UI thread natively and attempt by attempt in the frames on the web.
     pub fn run_expert(&mut self, count: usize) {
         self.demos.gen_count = count.clamp(1, 500);
-        self.demos.generation = Some(Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed));
+        let generation = Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed);
+        self.demos.generated_in = Some(generation.job.runs_in());
+        self.demos.generation = Some(generation);
     }
 
     /// Whether the expert is generating demos.
@@ -612,5 +656,21 @@ mod tests {
         assert!(panel.summary().expect("demos").ends_with(&format!("; {n} replay to the goal")));
         assert_eq!(DemoSource::Generated { seed: 7 }.describe(TaskKind::Pick), "generated here (seed 7)");
         assert_eq!(DemoSource::Bundled.describe(TaskKind::Pick), "bundled assets/demos/pick.npz");
+    }
+
+    #[test]
+    fn the_webs_attempts_in_order_make_the_demos_the_desktop_makes() {
+        for (task, count, seed) in [(TaskKind::Maze, 3, 5), (TaskKind::Pick, 4, 11)] {
+            let mut in_order = InOrder::new(task, count, seed);
+            while !in_order.done() {
+                in_order.attempt();
+            }
+            let attempts = in_order.next;
+            let web = in_order.take();
+            let desktop = crisp_expert::generate(task, count, seed, &|_, _| {});
+            assert_eq!(web.episodes.len(), count, "{task:?}");
+            assert_eq!(web, desktop.demos, "{task:?}: the same seed, the same demos");
+            assert!(attempts >= count as u64, "{task:?}: {attempts} attempts");
+        }
     }
 }

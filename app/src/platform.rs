@@ -5,7 +5,8 @@
 //!
 //! Natively a job runs on a named thread and the UI polls its answer each frame. The web has no
 //! threads: a job runs on the UI thread when it is first polled, or, if it was made
-//! [`BackgroundJob::stepwise`], a slice at a time within each frame's budget. A panic inside a
+//! [`BackgroundJob::stepwise`], a slice at a time within each frame's budget, or, if it was made
+//! [`BackgroundJob::offloaded`], in the page's worker (a Web Worker with the same module). A panic inside a
 //! job becomes an `Err` with its message, never a dead UI.
 
 use web_time::Duration;
@@ -17,6 +18,9 @@ pub struct BackgroundJob<T> {
     answer: std::sync::mpsc::Receiver<Result<T, String>>,
     #[cfg(target_arch = "wasm32")]
     step: Option<Box<dyn FnMut(Duration) -> Option<T>>>,
+    /// The web's form of a job made [`BackgroundJob::offloaded`]: in the page's worker.
+    #[cfg(target_arch = "wasm32")]
+    worker: Option<InWorker<T>>,
 }
 
 impl<T> std::fmt::Debug for BackgroundJob<T> {
@@ -72,7 +76,7 @@ impl<T: Send + 'static> BackgroundJob<T> {
         }
         #[cfg(target_arch = "wasm32")]
         {
-            Self { name, step: Some(Box::new(step)) }
+            Self { name, step: Some(Box::new(step)), worker: None }
         }
     }
 
@@ -92,6 +96,52 @@ impl<T: Send + 'static> BackgroundJob<T> {
         }
     }
 
+    /// One job in three forms, for work too long for the page's thread even in steps (one
+    /// expert episode of the rope takes most of a second): natively `native` whole on a thread
+    /// named `name`; on the web in the page's worker (`web/worker.js`, the same module in a
+    /// Web Worker), which gets `request` (a JSON object whose `job` names the work), may send
+    /// progress counts (handed to `progress`) and answers with bytes that `decode` makes the
+    /// answer; where no worker starts, `web` a step at a time (as [`BackgroundJob::stepwise`]).
+    pub fn offloaded(
+        name: &'static str,
+        native: impl FnOnce() -> T + Send + 'static,
+        web: impl FnMut(Duration) -> Option<T> + Send + 'static,
+        request: &serde_json::Value,
+        decode: impl FnOnce(Vec<u8>) -> Result<T, String> + 'static,
+        progress: impl Fn(u64) + 'static,
+    ) -> Self {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            drop((web, decode, progress));
+            let _ = request;
+            Self::spawn(name, native)
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            drop(native);
+            match InWorker::start(request, Box::new(decode), Box::new(progress)) {
+                Ok(worker) => Self { name, step: None, worker: Some(worker) },
+                Err(why) => {
+                    log::warn!("{name}: no worker ({why}); the job runs in steps on the page's thread");
+                    Self::stepwise(name, web)
+                }
+            }
+        }
+    }
+
+    /// Where the job runs: `thread` (natively), `worker` (the page's worker) or `page` (on
+    /// the page's thread, in steps).
+    pub fn runs_in(&self) -> &'static str {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            "thread"
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            if self.worker.is_some() { "worker" } else { "page" }
+        }
+    }
+
     /// `Some` once the job is done: its answer, or why there is none (a panic, a thread that
     /// could not start). On the web, first works for up to `budget`.
     pub fn poll(&mut self, budget: Duration) -> Option<Result<T, String>> {
@@ -106,6 +156,13 @@ impl<T: Send + 'static> BackgroundJob<T> {
         }
         #[cfg(target_arch = "wasm32")]
         {
+            if let Some(worker) = self.worker.as_mut() {
+                let answer = worker.answer.borrow_mut().take()?;
+                let decode = worker.decode.take();
+                // Dropping it ends the worker.
+                self.worker = None;
+                return Some(answer.and_then(|bytes| decode.map_or_else(|| Err(format!("{} already answered", self.name)), |d| d(bytes))));
+            }
             let Some(step) = self.step.as_mut() else { return Some(Err(format!("{} already answered", self.name))) };
             match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| step(budget))) {
                 Ok(Some(answer)) => {
@@ -119,6 +176,63 @@ impl<T: Send + 'static> BackgroundJob<T> {
                 }
             }
         }
+    }
+}
+
+/// A job in the page's worker: a Web Worker running `web/worker.js`, which loads the same
+/// module and answers one request; ended (`terminate`) when the job is dropped.
+#[cfg(target_arch = "wasm32")]
+struct InWorker<T> {
+    worker: web_sys::Worker,
+    /// The worker's answer once it came: its bytes, or why there are none.
+    answer: std::rc::Rc<std::cell::RefCell<Option<Result<Vec<u8>, String>>>>,
+    decode: Option<Box<dyn FnOnce(Vec<u8>) -> Result<T, String>>>,
+    _on_message: wasm_bindgen::closure::Closure<dyn FnMut(web_sys::MessageEvent)>,
+    _on_error: wasm_bindgen::closure::Closure<dyn FnMut(web_sys::ErrorEvent)>,
+}
+
+#[cfg(target_arch = "wasm32")]
+impl<T> InWorker<T> {
+    /// The worker's script, beside the page (`scripts/web.sh` copies it into the site).
+    const SCRIPT: &'static str = "./worker.js";
+
+    fn start(request: &serde_json::Value, decode: Box<dyn FnOnce(Vec<u8>) -> Result<T, String>>, progress: Box<dyn Fn(u64)>) -> Result<Self, String> {
+        use wasm_bindgen::JsCast;
+        let js = |e: wasm_bindgen::JsValue| e.as_string().unwrap_or_else(|| format!("{e:?}"));
+        let options = web_sys::WorkerOptions::new();
+        options.set_type(web_sys::WorkerType::Module);
+        let worker = web_sys::Worker::new_with_options(Self::SCRIPT, &options).map_err(js)?;
+        let answer = std::rc::Rc::new(std::cell::RefCell::new(None));
+        let slot = answer.clone();
+        // `{progress: n}` any number of times, then `{bytes: Uint8Array}` or `{error: text}`.
+        let on_message = wasm_bindgen::closure::Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |event: web_sys::MessageEvent| {
+            let data = event.data();
+            let field = |key: &str| js_sys::Reflect::get(&data, &wasm_bindgen::JsValue::from_str(key)).ok().filter(|v| !v.is_undefined());
+            if let Some(n) = field("progress").and_then(|v| v.as_f64()) {
+                progress(n as u64);
+            } else if let Some(bytes) = field("bytes").and_then(|v| v.dyn_into::<js_sys::Uint8Array>().ok()) {
+                *slot.borrow_mut() = Some(Ok(bytes.to_vec()));
+            } else {
+                let why = field("error").and_then(|v| v.as_string()).unwrap_or_else(|| "an answer without bytes".to_owned());
+                *slot.borrow_mut() = Some(Err(format!("the worker: {why}")));
+            }
+        });
+        let slot = answer.clone();
+        let on_error = wasm_bindgen::closure::Closure::<dyn FnMut(web_sys::ErrorEvent)>::new(move |event: web_sys::ErrorEvent| {
+            *slot.borrow_mut() = Some(Err(format!("the worker failed: {}", event.message())));
+        });
+        worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
+        worker.set_onerror(Some(on_error.as_ref().unchecked_ref()));
+        let message = js_sys::JSON::parse(&request.to_string()).map_err(js)?;
+        worker.post_message(&message).map_err(js)?;
+        Ok(Self { worker, answer, decode: Some(decode), _on_message: on_message, _on_error: on_error })
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+impl<T> Drop for InWorker<T> {
+    fn drop(&mut self) {
+        self.worker.terminate();
     }
 }
 
@@ -182,31 +296,25 @@ impl Drops {
     }
 }
 
-/// Drives a training run for one frame: natively it trains on its own thread and this does
-/// nothing; on the web the trainer runs here, in slices, for `budget`
-/// ([`training_budget`]).
-#[cfg_attr(not(target_arch = "wasm32"), allow(unused_variables))]
+/// Trains a run for `budget` on the web, where it runs inline in slices (natively it trains
+/// on its own thread and is never ticked): the page's training task ([`crate::web`]) calls it.
+#[cfg(target_arch = "wasm32")]
 pub fn drive_run(handle: &mut crisp::run::TrainerHandle, budget: Duration) {
-    #[cfg(target_arch = "wasm32")]
     handle.tick(budget);
 }
 
-/// A frame's CPU time on the web that training and the UI share, ms: 40 of the 50 ms the page
-/// may take, the rest left to the browser's painting (our measurement: egui's tessellation and
-/// WebGL calls after `ui`).
-pub const FRAME_BUDGET_MS: f32 = 40.0;
+/// How much training one of the page's training tasks does, ms, all running runs together:
+/// one gradient update of the CPU preset (8-22 ms in Chromium, our measurement in
+/// `docs/results/workbench.md`) fits, and between tasks the browser has the main thread back
+/// for frames and input. Training is not part of a frame: the page repaints at its own pace.
+pub const TRAINING_TASK_MS: f32 = 16.0;
 
-/// The most and the least a frame spends training, ms, all runs together: at most 20 so a
-/// quick UI still paints at 30 fps or more, at least 2 so a run still moves under a slow UI.
-pub const TRAINING_MS: (f32, f32) = (2.0, 20.0);
+/// How often the page starts a training task, ms (browsers clamp repeated timers to about 4).
+pub const TRAINING_TASK_EVERY_MS: i32 = 4;
 
-/// Each of `runs` running runs' share of this frame's training on the web: what
-/// [`FRAME_BUDGET_MS`] leaves after the last frame's `ui` took `ui_ms`, within [`TRAINING_MS`],
-/// split evenly.
-pub fn training_budget(ui_ms: f32, runs: usize) -> Duration {
-    let (least, most) = TRAINING_MS;
-    let total = if ui_ms.is_finite() { (FRAME_BUDGET_MS - ui_ms).clamp(least, most) } else { least };
-    Duration::from_secs_f32(total / 1e3 / runs.max(1) as f32)
+/// Each of `runs` running runs' share of one training task ([`TRAINING_TASK_MS`], split evenly).
+pub fn training_budget(runs: usize) -> Duration {
+    Duration::from_secs_f32(TRAINING_TASK_MS / 1e3 / runs.max(1) as f32)
 }
 
 /// Whether `.rrd` exports exist: rerun's SDK writes them natively and does not build for the web.
@@ -246,13 +354,11 @@ mod tests {
     }
 
     #[test]
-    fn training_takes_what_the_ui_leaves_of_the_frame_split_between_runs() {
+    fn a_training_task_is_split_evenly_between_the_running_runs() {
         let ms = |d: Duration| d.as_secs_f32() * 1e3;
-        assert!((ms(training_budget(5.0, 1)) - 20.0).abs() < 1e-3, "a quick UI: the most");
-        assert!((ms(training_budget(30.0, 1)) - 10.0).abs() < 1e-3, "40 - 30");
-        assert!((ms(training_budget(30.0, 2)) - 5.0).abs() < 1e-3, "split between two runs");
-        assert!((ms(training_budget(80.0, 1)) - 2.0).abs() < 1e-3, "a slow UI: the least");
-        assert!((ms(training_budget(f32::NAN, 0)) - 2.0).abs() < 1e-3);
+        assert!((ms(training_budget(1)) - TRAINING_TASK_MS).abs() < 1e-3);
+        assert!((ms(training_budget(2)) - TRAINING_TASK_MS / 2.0).abs() < 1e-3, "split between two runs");
+        assert!((ms(training_budget(0)) - TRAINING_TASK_MS).abs() < 1e-3, "no runs: as one");
     }
 
     #[test]

@@ -19,6 +19,9 @@ pub struct WorkbenchStatus {
     pub loading_demos: bool,
     /// The expert is generating demos.
     pub generating: bool,
+    /// Where the last demo generation ran: `thread` (natively), `worker` (the page's worker)
+    /// or `page` (in steps on the page's thread, where no worker started).
+    pub generated_in: Option<String>,
     /// The last demo load's error.
     pub demo_error: Option<String>,
     /// The selected demo.
@@ -119,6 +122,7 @@ impl WorkbenchApp {
             demo_source: self.demos.source.describe(self.state.task),
             loading_demos: self.loading_demos(),
             generating: self.generating(),
+            generated_in: self.demos.generated_in.map(str::to_owned),
             demo_error: self.load_error().map(str::to_owned),
             selected_demo: self.state.selected_demo,
             pip: PipStatus {

@@ -304,6 +304,20 @@ impl WorkbenchApp {
         }
     }
 
+    /// One of the page's training tasks (web only; natively each run trains on its thread):
+    /// every live run is ticked, a paused one too, so that its commands (resume, stop) arrive,
+    /// and the running ones share [`crate::platform::TRAINING_TASK_MS`]. The next frame's
+    /// [`Self::runs_logic`] reads what they reported.
+    #[cfg(target_arch = "wasm32")]
+    pub(crate) fn runs_tick(&mut self) {
+        let budget = crate::platform::training_budget(self.runs.running_count());
+        for run in self.runs.list.iter_mut().filter(|r| r.live()) {
+            if let Some(h) = run.handle.as_mut() {
+                crate::platform::drive_run(h, budget);
+            }
+        }
+    }
+
     pub(crate) fn runs_logic(&mut self, ctx: &egui::Context) {
         if let Some(job) = &mut self.runs.history_open {
             match job.poll(web_time::Duration::from_millis(12)) {
@@ -317,12 +331,8 @@ impl WorkbenchApp {
         }
         let mut primitives = Vec::new();
         let mut notes = Vec::new();
-        let budget = crate::platform::training_budget(self.last_ui_ms, self.runs.running_count());
         for run in &mut self.runs.list {
             let Some(h) = run.handle.as_mut() else { continue };
-            if run.status == RunStatus::Running {
-                crate::platform::drive_run(h, budget);
-            }
             for event in h.drain() {
                 match event {
                     Event::Started { demos } => run.demos = demos,

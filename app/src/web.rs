@@ -15,6 +15,10 @@ pub struct WebHandle {
     runner: eframe::WebRunner,
     /// How long [`crisp_learn::warm::warm_up`] took in [`WebHandle::start`], ms.
     warm_up_ms: std::cell::Cell<f32>,
+    /// The page's training task ([`WorkbenchApp::runs_tick`] every
+    /// [`crate::platform::TRAINING_TASK_EVERY_MS`]): its timer and its closure, kept until
+    /// [`WebHandle::destroy`].
+    training: std::cell::RefCell<Option<(i32, Closure<dyn FnMut()>)>>,
 }
 
 #[wasm_bindgen]
@@ -25,7 +29,7 @@ impl WebHandle {
     pub fn new() -> Self {
         // Set once per page; a second handle finds it set.
         let _already_set = eframe::WebLogger::init(log::LevelFilter::Info);
-        Self { runner: eframe::WebRunner::new(), warm_up_ms: std::cell::Cell::new(0.0) }
+        Self { runner: eframe::WebRunner::new(), warm_up_ms: std::cell::Cell::new(0.0), training: std::cell::RefCell::new(None) }
     }
 
     /// Starts the workbench on `canvas`, opening what the page's URL query names. A bad query
@@ -33,8 +37,11 @@ impl WebHandle {
     ///
     /// First, while the page loads and before any frame, it runs the learners' warm-up
     /// ([`crisp_learn::warm::warm_up`]), so that the browser's compiling of the gradient
-    /// updates' code does not land in a training slice.
+    /// updates' code does not land in a training slice. It makes the canvas' WebGL2 context
+    /// itself ([`prepare_context`]) before eframe asks for it, and once the app runs, it starts
+    /// the page's training task: training runs in timer tasks of its own, not inside frames.
     pub async fn start(&self, canvas: web_sys::HtmlCanvasElement) -> Result<(), JsValue> {
+        prepare_context(&canvas);
         let t0 = web_time::Instant::now();
         if let Err(e) = crisp_learn::warm::warm_up(&crisp_learn::train_device()) {
             log::warn!("the learners' warm-up: {e}");
@@ -59,7 +66,26 @@ impl WebHandle {
                     Ok(Box::new(app))
                 }),
             )
-            .await
+            .await?;
+        self.start_training_task()
+    }
+
+    /// Starts the timer that runs [`WorkbenchApp::runs_tick`]: a training task every
+    /// [`crate::platform::TRAINING_TASK_EVERY_MS`], each at most
+    /// [`crate::platform::TRAINING_TASK_MS`] (and one slice) long. Between tasks the browser
+    /// draws frames and handles input; a frame reads what the runs reported. A task that finds
+    /// the app busy (or panicked) does nothing.
+    fn start_training_task(&self) -> Result<(), JsValue> {
+        let runner = self.runner.clone();
+        let task = Closure::<dyn FnMut()>::new(move || {
+            if let Some(mut app) = runner.app_mut::<WorkbenchApp>() {
+                app.runs_tick();
+            }
+        });
+        let window = web_sys::window().ok_or_else(|| JsValue::from_str("no browser window"))?;
+        let id = window.set_interval_with_callback_and_timeout_and_arguments_0(task.as_ref().unchecked_ref(), crate::platform::TRAINING_TASK_EVERY_MS)?;
+        *self.training.borrow_mut() = Some((id, task));
+        Ok(())
     }
 
     /// The workbench's state as JSON ([`crate::status::WorkbenchStatus`]); after a panic,
@@ -114,8 +140,46 @@ impl WebHandle {
 
     /// Shuts the workbench down and releases the canvas.
     pub fn destroy(&self) {
+        if let (Some((id, _task)), Some(window)) = (self.training.borrow_mut().take(), web_sys::window()) {
+            window.clear_interval_with_handle(id);
+        }
         self.runner.destroy();
     }
+}
+
+/// Makes `canvas`' WebGL2 context with multisampling and the depth buffer off, before eframe
+/// asks for one (a canvas hands a second request the context it already has). egui smooths
+/// its edges itself, and the web build draws no depth-tested geometry; the browser's default
+/// context multisamples every pixel, which doubled the swap of each frame under Chromium's
+/// software GL (SwiftShader: 129 ms median at 1280 x 800 with it, 62 without; our trace in
+/// `docs/results/workbench.md`). Where WebGL2 is missing, eframe falls back as before.
+fn prepare_context(canvas: &web_sys::HtmlCanvasElement) {
+    let attributes = js_sys::Object::new();
+    for key in ["antialias", "depth"] {
+        let _set = js_sys::Reflect::set(&attributes, &JsValue::from_str(key), &JsValue::FALSE);
+    }
+    match canvas.get_context_with_context_options("webgl2", &attributes) {
+        Ok(Some(_context)) => {}
+        Ok(None) => log::info!("no WebGL2 context here: eframe chooses one"),
+        Err(e) => log::warn!("{}", js_error("the canvas' WebGL2 context", &e)),
+    }
+}
+
+/// The page's worker's demo job (`web/worker.js`; [`crate::platform::BackgroundJob::offloaded`]):
+/// `count` demos of `task` by its expert with `seed`, by [`crisp_expert::generate`]'s rule
+/// ([`crate::demos::InOrder`]), as the bytes of an `.npz` demo file. `progress` hears the count
+/// of attempts after each. `seed` is a decimal string (a `u64` does not fit a JS number).
+#[wasm_bindgen]
+pub fn worker_generate_demos(task: &str, count: u32, seed: &str, progress: &js_sys::Function) -> Result<js_sys::Uint8Array, JsValue> {
+    let kind: crisp_env::TaskKind = task.parse().map_err(|e| JsValue::from_str(&format!("task {task:?}: {e}")))?;
+    let seed: u64 = seed.parse().map_err(|e| JsValue::from_str(&format!("seed {seed:?}: {e}")))?;
+    let mut in_order = crate::demos::InOrder::new(kind, count as usize, seed);
+    while !in_order.done() {
+        in_order.attempt();
+        let _ignored = progress.call1(&JsValue::NULL, &JsValue::from_f64(in_order.next as f64));
+    }
+    let bytes = in_order.take().to_npz_bytes().map_err(|e| JsValue::from_str(&format!("the demos of {task}: {e}")))?;
+    Ok(js_sys::Uint8Array::from(bytes.as_slice()))
 }
 
 fn js_error(what: &str, e: &JsValue) -> String {

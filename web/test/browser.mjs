@@ -6,10 +6,10 @@
 // - the PIP stepper opens by URL and steps a parse;
 // - a bundled .npz dropped on the page (a DataTransfer drop event) changes the demos;
 // - the canvas' Open file… button opens the browser's file chooser, and the chosen file loads;
-// - Run expert generates demos in the page;
+// - Run expert generates demos in the page's worker (a Web Worker with the same module);
 // - a smoke-preset training run's epoch counter moves while frames keep coming, and the longest
-//   frame is reported (the app's own CPU time per frame, and the page's longest gap between
-//   animation frames);
+//   frame is reported (the app's own CPU time per frame, the page's longest gap between
+//   animation frames, and the main thread's tasks over 50 ms);
 // - a screenshot of each view goes to screenshots/web-<task>-<view>.png, and what was measured
 //   to dist/browser-test.json.
 // State is read through the page's crispStatus() hook (crisp_workbench::status), never from
@@ -140,6 +140,12 @@ try {
         requestAnimationFrame(tick);
       };
       requestAnimationFrame(tick);
+      // The main thread's long tasks (the browser's Long Tasks API: over 50 ms each, the
+      // spans in which the page answers no input): since the test last emptied the list.
+      window.__long_tasks = [];
+      new PerformanceObserver((list) => {
+        for (const e of list.getEntries()) window.__long_tasks.push(e.duration);
+      }).observe({ type: "longtask" });
     });
     const page = await context.newPage();
     const logs = [];
@@ -215,7 +221,7 @@ try {
       // Run expert, from the URL: the task's expert makes 4 demos inside the page's frames.
       await open(page, `task=${task}&tab=scene&generate=4&reset=1`);
       s = await until(page, 120, (s) => !s.generating && s.demo_source.startsWith("generated") && !s.loading_demos);
-      check(s !== null && s.demos === 4, `${task}: Run expert generates 4 demos in the page (${s?.demos} demos, ${s?.demo_source})`);
+      check(s !== null && s.demos === 4 && s.generated_in === "worker", `${task}: Run expert generates 4 demos in the page's worker (${s?.demos} demos, ${s?.demo_source}, in the ${s?.generated_in})`);
 
       // The curriculum tab (the bundled example run).
       await open(page, `task=${task}&tab=curriculum&reset=1`);
@@ -230,7 +236,19 @@ try {
       if (check(s !== null, `${task}: a crisp-irl run starts from the URL`)) {
         const run = () => status(page).then((s) => ({ s, run: s.runs.find(started) }));
         const first = await run();
-        await page.evaluate(() => (window.__frames.recent = 0));
+        await page.evaluate(() => {
+          window.__frames.recent = 0;
+          window.__long_tasks = [];
+        });
+        // CRISP_WEB_TRACE=1 records a Chromium performance trace of the training to
+        // dist/web-trace-<task>.json (read by scripts/web_trace_report.py).
+        const tracing = process.env.CRISP_WEB_TRACE === "1";
+        if (tracing) {
+          await browser.startTracing(page, {
+            path: join(root, `dist/web-trace-${task}.json`),
+            categories: ["devtools.timeline", "disabled-by-default-devtools.timeline", "disabled-by-default-devtools.timeline.frame", "toplevel", "v8", "blink", "gpu", "cc", "viz", "benchmark", "renderer.scheduler"],
+          });
+        }
         const seen = [];
         // Epoch 0 parses the run's 10 demos with PIP, a slice per 4 env steps, before its episode.
         const end = Date.now() + 150_000;
@@ -241,18 +259,21 @@ try {
           seen.push([last.run.epoch, last.s.frames.count]);
           if (last.run.epoch >= first.run.epoch + 4 || last.run.status !== "running") break;
         }
+        if (tracing) await browser.stopTracing();
         // Frames kept coming while epochs went by: more than one frame per epoch.
         const epochs = last.run.epoch - first.run.epoch;
         const frames = last.s.frames.count - first.s.frames.count;
         check(epochs >= 2 && frames > epochs, `${task}: the epoch counter moves while frames keep coming (${epochs} epochs in ${frames} frames, status ${last.run.status})`);
         const page_max = await page.evaluate(() => window.__frames.max);
         const training_gap = await page.evaluate(() => window.__frames.recent);
+        const long_tasks = await page.evaluate(() => window.__long_tasks);
         const warm_up_ms = await page.evaluate(() => window.crispHandle.warm_up_ms());
         const f = last.s.frames;
-        r.training = { warm_up_ms, epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, longest_slice_by_epoch_ms: last.run.longest_slice_by_epoch_ms, page_longest_gap_ms: page_max, training_longest_gap_ms: training_gap };
+        r.training = { warm_up_ms, epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, longest_slice_by_epoch_ms: last.run.longest_slice_by_epoch_ms, page_longest_gap_ms: page_max, training_longest_gap_ms: training_gap, training_long_tasks: long_tasks.length, training_longest_task_ms: Math.max(0, ...long_tasks) };
         console.log(`  the learners' warm-up while the page loaded: ${warm_up_ms.toFixed(1)} ms`);
         console.log(`  the run's longest training slice: ${last.run.longest_slice_ms.toFixed(1)} ms, in its ${last.run.longest_slice_phase} phase; by epoch: ${last.run.longest_slice_by_epoch_ms.map((v) => v.toFixed(1)).join(", ")} ms`);
         console.log(`  frames: mean ${f.mean_ms.toFixed(1)} ms, longest ${f.longest_ms.toFixed(1)} ms of the app's CPU time (longest logic, with training, ${f.longest_logic_ms.toFixed(1)}, longest ui ${f.longest_ui_ms.toFixed(1)}); longest gap between animation frames ${training_gap.toFixed(1)} ms while it trained, ${page_max.toFixed(1)} ms since the page loaded`);
+        console.log(`  the main thread's tasks over 50 ms while it trained: ${long_tasks.length}${long_tasks.length ? `, the longest ${Math.max(...long_tasks).toFixed(1)} ms` : ""}`);
         await shot(page, `${task}-training`);
       }
 

@@ -122,16 +122,45 @@ fn an_inline_run_steps_in_ticks() {
 }
 
 #[test]
-fn a_stop_in_the_middle_of_an_inline_epoch_ends_after_that_epoch() {
+fn a_stop_in_the_middle_of_an_inline_epoch_ends_after_that_epoch_in_slices() {
     let trainer = Trainer::new(tiny(Method::CrispIrl, 5)).expect("valid");
     let mut h = TrainerHandle::inline("web-like", trainer, RunOptions::default());
     h.tick(Duration::ZERO);
     h.tick(Duration::ZERO);
     h.stop();
-    h.tick(Duration::ZERO);
-    let events = h.drain();
+    // The ticks go on with the epoch a slice at a time (a page never waits for the rest of
+    // it), and the stop comes once it ends.
+    let (events, ticks) = ticks_until_ended(&mut h);
+    assert!(ticks > 1, "the rest of the epoch took {ticks} tick(s)");
     assert!(matches!(events.as_slice(), [Event::Epoch(e), Event::Stopped { epochs: 1 }] if e.metrics.epoch == 1), "{events:?}");
-    assert!(h.ended());
+}
+
+#[test]
+fn a_stop_while_paused_inside_an_inline_epoch_finishes_that_epoch_then_stops() {
+    let trainer = Trainer::new(tiny(Method::CrispIrl, 5)).expect("valid");
+    let mut h = TrainerHandle::inline("web-like", trainer, RunOptions::default());
+    h.tick(Duration::ZERO);
+    h.pause();
+    h.tick(Duration::ZERO);
+    assert!(matches!(h.drain().as_slice(), [Event::Paused]));
+    h.tick(Duration::ZERO);
+    assert!(h.drain().is_empty(), "a paused run does not train");
+    h.stop();
+    let (events, _) = ticks_until_ended(&mut h);
+    assert!(matches!(events.as_slice(), [Event::Epoch(e), Event::Stopped { epochs: 1 }] if e.metrics.epoch == 1), "{events:?}");
+}
+
+/// Ticks `h` with no budget (one slice each) until its run ends: every event, and the ticks.
+fn ticks_until_ended(h: &mut TrainerHandle) -> (Vec<Event>, usize) {
+    let mut events = Vec::new();
+    let mut ticks = 0;
+    while !h.ended() {
+        h.tick(Duration::ZERO);
+        ticks += 1;
+        events.extend(h.drain());
+        assert!(ticks < 10_000, "the run ends");
+    }
+    (events, ticks)
 }
 
 #[test]

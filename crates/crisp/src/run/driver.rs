@@ -18,18 +18,19 @@ pub(super) struct Driver {
     /// How long the last slice of training took ([`EpochWork::last_slice`]), what the inline
     /// driver's tick expects the next one to take.
     pub(super) last_slice: Duration,
+    /// Stops and checkpoints that came while the inline driver was inside an epoch: applied,
+    /// in order, once the ticks have finished it (a page never waits for the rest of an epoch).
+    pub(super) deferred: Vec<Command>,
 }
 
 impl Driver {
     /// Applies a command; returns the events it caused.
     pub(super) fn command(&mut self, c: Command, out: &mut dyn FnMut(Event)) {
         // A stop or a checkpoint comes after the epoch under way, so that no checkpoint holds
-        // half an epoch.
+        // half an epoch; the ticks go on with that epoch, paused or not ([`Self::wants_work`]).
         if matches!(c, Command::Stop | Command::Checkpoint(_)) && self.work.is_some() {
-            self.finish_epoch(out);
-            if self.done {
-                return;
-            }
+            self.deferred.push(c);
+            return;
         }
         match c {
             Command::Pause if !self.paused => {
@@ -151,10 +152,19 @@ impl Driver {
         self.after_work(result, out);
     }
 
-    /// Finishes the epoch under way in slices, at once.
-    fn finish_epoch(&mut self, out: &mut dyn FnMut(Event)) {
-        while self.work.is_some() && !self.done {
-            self.work(Duration::MAX, out);
+    /// Whether the inline driver's ticks have work: a run not done and not paused, or a paused
+    /// one inside an epoch that a deferred stop or checkpoint waits on.
+    pub(super) fn wants_work(&self) -> bool {
+        !self.done && (!self.paused || (self.work.is_some() && !self.deferred.is_empty()))
+    }
+
+    /// Applies the stops and checkpoints deferred to the end of the epoch that just ended; a
+    /// checkpoint still comes after a run that finished with that epoch, a stop does not.
+    fn apply_deferred(&mut self, out: &mut dyn FnMut(Event)) {
+        for c in std::mem::take(&mut self.deferred) {
+            if !self.done || matches!(c, Command::Checkpoint(_)) {
+                self.command(c, out);
+            }
         }
     }
 
@@ -190,6 +200,7 @@ impl Driver {
                 {
                     self.save(&dir, out);
                 }
+                self.apply_deferred(out);
             }
             Ok(Ok(None)) => {}
             Ok(Err(e)) => {

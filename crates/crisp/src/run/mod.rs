@@ -212,7 +212,7 @@ impl TrainerHandle {
                 if announce {
                     send(Event::Started { demos: trainer.demos().to_vec() });
                 }
-                let mut driver = Driver { trainer, options, paused: false, done: false, work: None, last_slice: Duration::ZERO };
+                let mut driver = Driver { trainer, options, paused: false, done: false, work: None, last_slice: Duration::ZERO, deferred: Vec::new() };
                 while !driver.done && alive.get() {
                     let next = if driver.paused { command_rx.recv().ok() } else { command_rx.try_recv().ok() };
                     if let Some(c) = next {
@@ -234,7 +234,7 @@ impl TrainerHandle {
     /// does; native callers may use it too).
     pub fn inline(name: &str, trainer: Trainer, options: RunOptions) -> Self {
         let config = trainer.config().clone();
-        let driver = Box::new(Driver { trainer, options, paused: false, done: false, work: None, last_slice: Duration::ZERO });
+        let driver = Box::new(Driver { trainer, options, paused: false, done: false, work: None, last_slice: Duration::ZERO, deferred: Vec::new() });
         Self { name: name.to_owned(), config, mode: Mode::Inline { driver, commands: VecDeque::new(), events: VecDeque::new() }, ended: false }
     }
 
@@ -292,7 +292,7 @@ impl TrainerHandle {
                 driver.command(c, &mut push);
             }
             let start = Instant::now();
-            while !driver.done && !driver.paused {
+            while driver.wants_work() {
                 driver.work(budget.saturating_sub(start.elapsed()), &mut push);
                 // Every call runs at least one slice; another call starts only if a slice as
                 // long as the last still ends within the budget (an epoch that ended early in
