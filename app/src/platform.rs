@@ -1,6 +1,6 @@
 //! What differs between the desktop and the web, in one place: how work runs off the UI
 //! thread ([`BackgroundJob`]), how a dropped file arrives ([`Drops`]), and how a training run is
-//! driven ([`drive_run`]), and how an export reaches the user ([`deliver`]). The panels call these and hold no web-only code of their own; what
+//! driven on the web (`drive_run`), and how an export reaches the user ([`deliver`]). The panels call these and hold no web-only code of their own; what
 //! only the desktop has (paths, file dialogs, exports to a folder) they mark as native.
 //!
 //! Natively a job runs on a named thread and the UI polls its answer each frame. The web has no
