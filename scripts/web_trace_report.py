@@ -53,7 +53,8 @@ def report(path):
     tasks = complete(events, main, "RunTask")
     # A document's teardown (`LayerTreeHost::~LayerTreeHost`, the page navigated away from)
     # runs on the same thread; it is the browser's, not the page's, and is left out.
-    teardown = {id(t) for t in tasks for e in complete(events, main, "LayerTreeHost::~LayerTreeHost") if t["ts"] <= e["ts"] < t["ts"] + t["dur"]}
+    teardowns = complete(events, main, "LayerTreeHost::~LayerTreeHost")
+    teardown = {id(t) for t in tasks for e in teardowns if t["ts"] <= e["ts"] < t["ts"] + t["dur"]}
     tasks = [t for t in tasks if id(t) not in teardown]
     span = (tasks[-1]["ts"] + tasks[-1]["dur"] - tasks[0]["ts"]) / 1e3 if tasks else 0.0
     busy = sum(t["dur"] for t in tasks) / 1e3

@@ -239,7 +239,7 @@ impl WorkbenchApp {
     }
 
     /// *Run expert*: generates `count` demos of the task (1..=500) with the form's seed, off the
-    /// UI thread natively and attempt by attempt in the frames on the web.
+    /// UI thread natively and in the page's worker on the web ([`Generation`]).
     pub fn run_expert(&mut self, count: usize) {
         self.demos.gen_count = count.clamp(1, 500);
         let generation = Generation::start(self.state.task, self.demos.gen_count, self.demos.gen_seed);

@@ -1,6 +1,6 @@
 //! What differs between the desktop and the web, in one place: how work runs off the UI
-//! thread ([`BackgroundJob`]), how a dropped file arrives ([`Drops`]), and how a training run is
-//! driven on the web (`drive_run`), and how an export reaches the user ([`deliver`]). The panels call these and hold no web-only code of their own; what
+//! thread ([`BackgroundJob`]), how a dropped file arrives ([`Drops`]), how much a training task
+//! of the web trains ([`training_budget`]), and how an export reaches the user ([`deliver`]). The panels call these and hold no web-only code of their own; what
 //! only the desktop has (paths, file dialogs, exports to a folder) they mark as native.
 //!
 //! Natively a job runs on a named thread and the UI polls its answer each frame. The web has no
@@ -294,13 +294,6 @@ impl Drops {
             ctx.request_repaint();
         });
     }
-}
-
-/// Trains a run for `budget` on the web, where it runs inline in slices (natively it trains
-/// on its own thread and is never ticked): the page's training task ([`crate::web`]) calls it.
-#[cfg(target_arch = "wasm32")]
-pub fn drive_run(handle: &mut crisp::run::TrainerHandle, budget: Duration) {
-    handle.tick(budget);
 }
 
 /// How much training one of the page's training tasks does, ms, all running runs together:

@@ -1,5 +1,6 @@
-//! The Training tab: a config form, runs on their own named threads (ticked inside the frame
-//! loop on the web), live curves, and pause / resume / stop / checkpoint per run.
+//! The Training tab: a config form, runs on their own named threads (ticked in the page's
+//! training task on the web, `WorkbenchApp::runs_tick`), live curves, and pause / resume /
+//! stop / checkpoint per run.
 
 use crisp::config::{Method, TrainConfig};
 use crisp::history::RunHistory;
@@ -89,7 +90,7 @@ pub struct Run {
     pub demos: Vec<crisp_expert::Episode>,
     /// Drawn in the plots.
     pub visible: bool,
-    /// The longest slice of its epochs trained inside the frame (the web), seconds, and its
+    /// The longest slice of its epochs trained in slices (the web), seconds, and its
     /// phase ([`crisp::trainer::EpochProfile::longest_slice`]).
     pub longest_slice: (f32, &'static str),
     /// Each epoch's longest slice, seconds, in epoch order (the web; empty natively): whether a
@@ -313,7 +314,7 @@ impl WorkbenchApp {
         let budget = crate::platform::training_budget(self.runs.running_count());
         for run in self.runs.list.iter_mut().filter(|r| r.live()) {
             if let Some(h) = run.handle.as_mut() {
-                crate::platform::drive_run(h, budget);
+                h.tick(budget);
             }
         }
     }

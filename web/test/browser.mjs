@@ -218,7 +218,7 @@ try {
         }
       }
 
-      // Run expert, from the URL: the task's expert makes 4 demos inside the page's frames.
+      // Run expert, from the URL: the task's expert makes 4 demos in the page's worker.
       await open(page, `task=${task}&tab=scene&generate=4&reset=1`);
       s = await until(page, 120, (s) => !s.generating && s.demo_source.startsWith("generated") && !s.loading_demos);
       check(s !== null && s.demos === 4 && s.generated_in === "worker", `${task}: Run expert generates 4 demos in the page's worker (${s?.demos} demos, ${s?.demo_source}, in the ${s?.generated_in})`);
@@ -272,7 +272,7 @@ try {
         r.training = { warm_up_ms, epochs, frames, app_longest_ms: f.longest_ms, app_mean_ms: f.mean_ms, app_longest_logic_ms: f.longest_logic_ms, app_longest_ui_ms: f.longest_ui_ms, longest_slice_ms: last.run.longest_slice_ms, longest_slice_phase: last.run.longest_slice_phase, longest_slice_by_epoch_ms: last.run.longest_slice_by_epoch_ms, page_longest_gap_ms: page_max, training_longest_gap_ms: training_gap, training_long_tasks: long_tasks.length, training_longest_task_ms: Math.max(0, ...long_tasks) };
         console.log(`  the learners' warm-up while the page loaded: ${warm_up_ms.toFixed(1)} ms`);
         console.log(`  the run's longest training slice: ${last.run.longest_slice_ms.toFixed(1)} ms, in its ${last.run.longest_slice_phase} phase; by epoch: ${last.run.longest_slice_by_epoch_ms.map((v) => v.toFixed(1)).join(", ")} ms`);
-        console.log(`  frames: mean ${f.mean_ms.toFixed(1)} ms, longest ${f.longest_ms.toFixed(1)} ms of the app's CPU time (longest logic, with training, ${f.longest_logic_ms.toFixed(1)}, longest ui ${f.longest_ui_ms.toFixed(1)}); longest gap between animation frames ${training_gap.toFixed(1)} ms while it trained, ${page_max.toFixed(1)} ms since the page loaded`);
+        console.log(`  frames: mean ${f.mean_ms.toFixed(1)} ms, longest ${f.longest_ms.toFixed(1)} ms of the app's CPU time (longest logic ${f.longest_logic_ms.toFixed(1)}, longest ui ${f.longest_ui_ms.toFixed(1)}); longest gap between animation frames ${training_gap.toFixed(1)} ms while it trained, ${page_max.toFixed(1)} ms since the page loaded`);
         console.log(`  the main thread's tasks over 50 ms while it trained: ${long_tasks.length}${long_tasks.length ? `, the longest ${Math.max(...long_tasks).toFixed(1)} ms` : ""}`);
         await shot(page, `${task}-training`);
       }
