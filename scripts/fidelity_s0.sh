@@ -21,7 +21,7 @@ mkdir -p "$(dirname "$out")"
   echo
   echo "## The gripper's response (python3 scripts/fit_tracking.py)"
   python3 scripts/fit_tracking.py
-  for task in maze pick bin hollow kitchen maze-easy pick-easy bin-easy hollow-easy kitchen-easy; do
+  for task in maze pick bin hollow kitchen maze-easy pick-easy bin-easy hollow-easy kitchen-easy maze-small; do
     echo
     echo "## $task"
     "$lengths" "$task" 100 | sed -n 1p

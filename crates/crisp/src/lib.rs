@@ -46,5 +46,6 @@ pub fn bundled_demos(task: crisp_env::TaskKind) -> (&'static str, &'static [u8])
         TaskKind::HollowEasy => ("bundled hollow-easy.npz", include_bytes!("../../../assets/demos/hollow-easy.npz")),
         TaskKind::KitchenEasy => ("bundled kitchen-easy.npz", include_bytes!("../../../assets/demos/kitchen-easy.npz")),
         TaskKind::RopeFree => ("bundled rope-free.npz", include_bytes!("../../../assets/demos/rope-free.npz")),
+        TaskKind::MazeSmall => ("bundled maze-small.npz", include_bytes!("../../../assets/demos/maze-small.npz")),
     }
 }

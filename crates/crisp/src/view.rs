@@ -26,10 +26,13 @@ pub enum GridView {
 
 impl GridView {
     /// Whether this view applies to a task of `spec`; the egocentric view needs the maze's
-    /// observation (gripper xyz and the 11x11 grid).
+    /// observation (gripper xyz and the 11x11 grid) at its 0.1 m cells (not `maze-small`).
     pub fn check(self, spec: &EnvSpec) -> Result<(), String> {
         match self {
             GridView::Absolute => Ok(()),
+            GridView::Egocentric if spec.name == crisp_env::TaskKind::MazeSmall.name() => {
+                Err("grid_view = \"egocentric\" reads cells of 0.1 m, and maze-small's are 0.045 m".to_owned())
+            }
             GridView::Egocentric if spec.obs_dim >= OBS_DIM && spec.grid_dims == (3..OBS_DIM) => Ok(()),
             GridView::Egocentric => Err(format!("grid_view = \"egocentric\" needs the maze's wall grid, and this task's {}-D observation has none", spec.obs_dim)),
         }

@@ -41,6 +41,10 @@ impl Motion {
     }
 }
 
+/// The shortest move rapier's kinematic character controller makes in one substep (metres): it
+/// drops a desired translation shorter than this (`move_shape`'s 1e-5).
+pub const CONTROLLER_THRESHOLD: f32 = 1.0e-5;
+
 /// The damped spring of [`Motion::Tracking`]. Defaults: the fit to the authors' pick demo (see
 /// the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -50,11 +54,21 @@ pub struct Tracking {
     pub time_constant: f32,
     /// `zeta`: 1 is critical damping (0.9, fitted).
     pub damping_ratio: f32,
+    /// Whether a substep's move that the character controller drops for being under
+    /// [`CONTROLLER_THRESHOLD`] leaves the axis its velocity (true), so that the spring builds
+    /// up and the grip point creeps toward any target, as the authors' mocap arm does; or
+    /// counts as a stop, like a wall (false, the default: the physics every task was built and
+    /// benchmarked with). Without creep, on the tasks whose gripper moves through the
+    /// controller (`maze`, and `bin`, `hollow` and `kitchen`, which have scenery to sweep
+    /// against; not `pick`), an action under about 0.07 from rest never moves the gripper
+    /// (0.05 moves it 0 mm, 0.1 moves it 2.8 mm; docs/results/fidelity.md, "A dead band").
+    /// `maze-small` creeps.
+    pub creep: bool,
 }
 
 impl Default for Tracking {
     fn default() -> Self {
-        Self { time_constant: 0.0225, damping_ratio: 0.9 }
+        Self { time_constant: 0.0225, damping_ratio: 0.9, creep: false }
     }
 }
 
@@ -89,19 +103,31 @@ impl Tracking {
         for _ in 0..squarings {
             sum = mul(sum, sum);
         }
-        Transition(sum)
+        Transition { matrix: sum, creep: self.creep }
     }
 }
 
-/// One substep of [`Tracking`]: `(x - r, v)` after = `M (x - r, v)` before.
+/// One substep of [`Tracking`]: `(x - r, v)` after = `matrix (x - r, v)` before.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Transition(pub [[f64; 2]; 2]);
+pub struct Transition {
+    /// The spring's transition matrix over one substep.
+    pub matrix: [[f64; 2]; 2],
+    /// [`Tracking::creep`].
+    pub creep: bool,
+}
 
 impl Transition {
+    /// Whether an axis that was to move `wanted` this substep, and moved `moved`, was stopped
+    /// (and so loses its velocity): it moved otherwise than asked, unless under creep the whole
+    /// move (`wanted_length` long) was under [`CONTROLLER_THRESHOLD`] and dropped for that.
+    pub fn stopped(&self, wanted: f32, moved: f32, wanted_length: f32) -> bool {
+        (moved - wanted).abs() > 1e-7 && !(self.creep && wanted_length <= CONTROLLER_THRESHOLD)
+    }
+
     /// The displacement and the new velocity of one axis at offset `x - r` = `error` moving at
     /// `velocity`.
     pub fn advance(&self, error: f32, velocity: f32) -> (f32, f32) {
-        let [[a, b], [c, d]] = self.0;
+        let [[a, b], [c, d]] = self.matrix;
         let (e, v) = (f64::from(error), f64::from(velocity));
         let next = a * e + b * v;
         ((next - e) as f32, (c * e + d * v) as f32)
@@ -139,7 +165,7 @@ mod tests {
         let decay = (-z * w * h).exp();
         // x(t) from x(0) = 1, v(0) = 0.
         let x = decay * ((wd * h).cos() + z * w / wd * (wd * h).sin());
-        let m = t.transition(0.002).0;
+        let m = t.transition(0.002).matrix;
         assert!((m[0][0] - x).abs() < 1e-12, "{} vs {x}", m[0][0]);
         // x(t) from x(0) = 0, v(0) = 1.
         assert!((m[0][1] - decay * (wd * h).sin() / wd).abs() < 1e-12);

@@ -10,7 +10,7 @@ use crate::rope::{RopeConfig, RopeEnv};
 use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 
 /// The tasks this crate provides: the paper's six, the `-easy` variants of the four gripper
-/// tasks and the kitchen, and `rope-free`.
+/// tasks and the kitchen, `rope-free` and `maze-small`.
 ///
 /// The paper's names are the faithful tasks: a gripper that tracks its command with lag
 /// ([`crate::motion::Motion::Tracking`]) and experts that are proportional controllers, so
@@ -20,7 +20,7 @@ use crate::tabletop::{TabletopConfig, TabletopEnv, TabletopTask};
 /// `kitchen-easy` also keeps whole 30-D states as its goals and subgoals, where `kitchen` has
 /// the task elements' values ([`crate::kitchen::SubgoalSpace`]). `rope` is the authors'
 /// anchored rope with hinge-angle goals; `rope-free`, the free chain first built, keeps its
-/// demos.
+/// demos. `maze-small` is `maze` at the authors' scale (0.045 m cells where `maze` has 0.1 m).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, schemars::JsonSchema, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TaskKind {
@@ -38,6 +38,9 @@ pub enum TaskKind {
     Kitchen,
     /// The maze with exact motion and a full-speed expert.
     MazeEasy,
+    /// The faithful maze at the authors' scale: 0.045 m cells over 0.495 m, where `maze` has
+    /// 0.1 m cells over 1.1 m ([`MazeConfig::small`]).
+    MazeSmall,
     /// Pick and place with exact motion and a full-speed expert.
     PickEasy,
     /// Bin with exact motion and a full-speed expert.
@@ -51,8 +54,8 @@ pub enum TaskKind {
 }
 
 impl TaskKind {
-    /// All tasks: the paper's six, then the `-easy` variants.
-    pub const ALL: [TaskKind; 12] = [
+    /// All tasks: the paper's six, then the variants.
+    pub const ALL: [TaskKind; 13] = [
         TaskKind::Maze,
         TaskKind::Pick,
         TaskKind::Bin,
@@ -65,6 +68,7 @@ impl TaskKind {
         TaskKind::HollowEasy,
         TaskKind::KitchenEasy,
         TaskKind::RopeFree,
+        TaskKind::MazeSmall,
     ];
 
     /// The paper's six tasks.
@@ -85,6 +89,7 @@ impl TaskKind {
             TaskKind::HollowEasy => "hollow-easy",
             TaskKind::KitchenEasy => "kitchen-easy",
             TaskKind::RopeFree => "rope-free",
+            TaskKind::MazeSmall => "maze-small",
         }
     }
 
@@ -93,7 +98,7 @@ impl TaskKind {
     #[must_use]
     pub fn paper_task(self) -> TaskKind {
         match self {
-            TaskKind::MazeEasy => TaskKind::Maze,
+            TaskKind::MazeEasy | TaskKind::MazeSmall => TaskKind::Maze,
             TaskKind::PickEasy => TaskKind::Pick,
             TaskKind::BinEasy => TaskKind::Bin,
             TaskKind::HollowEasy => TaskKind::Hollow,
@@ -103,9 +108,10 @@ impl TaskKind {
         }
     }
 
-    /// Whether this is an `-easy` variant (`rope-free` is a variant, not an easy one).
+    /// Whether this is an `-easy` variant (`rope-free` and `maze-small` are variants, not easy
+    /// ones).
     pub fn is_easy(self) -> bool {
-        self != self.paper_task() && self != TaskKind::RopeFree
+        self != self.paper_task() && !matches!(self, TaskKind::RopeFree | TaskKind::MazeSmall)
     }
 
     /// Whether this is a maze (faithful or easy).
@@ -145,12 +151,14 @@ impl TaskKind {
         }
     }
 
-    /// The maze configuration of a maze variant: [`MazeConfig::easy`] for `maze-easy`, the
-    /// faithful default for `maze`; `None` for the other tasks. The one place where a maze
+    /// The maze configuration of a maze variant: [`MazeConfig::easy`] for `maze-easy`,
+    /// [`MazeConfig::small`] for `maze-small`, the faithful default for `maze`; `None` for the
+    /// other tasks. The one place where a maze
     /// variant's configuration is chosen (envs, experts, reference primitives).
     pub fn maze_config(self) -> Option<MazeConfig> {
         match self {
             TaskKind::MazeEasy => Some(MazeConfig::easy()),
+            TaskKind::MazeSmall => Some(MazeConfig::small()),
             TaskKind::Maze => Some(MazeConfig::default()),
             _ => None,
         }

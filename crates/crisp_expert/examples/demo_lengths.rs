@@ -6,7 +6,7 @@ fn main() {
     let task: TaskKind = std::env::args().nth(1).expect("TASK").parse().expect("a task name");
     let n: usize = std::env::args().nth(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let t0 = std::time::Instant::now();
-    // MAZE=clearance,tolerance,waypoints tries other maze expert settings.
+    // MAZE=clearance,tolerance,waypoints[,corners] tries other maze expert settings.
     let maze: Option<Vec<f32>> = std::env::var("MAZE").ok().map(|v| v.split(',').map(|x| x.parse().expect("a number")).collect());
     // KITCHEN=advance,tolerance,gain tries other kitchen expert settings.
     let kitchen: Option<Vec<f32>> = std::env::var("KITCHEN").ok().map(|v| v.split(',').map(|x| x.parse().expect("a number")).collect());
@@ -19,14 +19,18 @@ fn main() {
                 rng.set_stream(k);
                 crisp_expert::kitchen::demo(&mut crisp_env::kitchen::KitchenEnv::new(), k, &config, &mut rng)
             }
-            (Some(m), _) if task == TaskKind::Maze => {
-                let mut config = crisp_expert::maze::MazeExpertConfig::proportional();
+            (Some(m), _) if task.is_maze() && !task.is_easy() => {
+                let maze = task.maze_config().expect("a maze");
+                let mut config = crisp_expert::maze::MazeExpertConfig::for_task(&maze);
                 config.rrt.clearance_margin = m[0];
                 config.waypoint_tolerance = m[1];
                 config.waypoints = m[2] as usize;
+                if let Some(&corners) = m.get(3) {
+                    config.keep_corners = corners > 0.0;
+                }
                 let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
                 rng.set_stream(k);
-                crisp_expert::maze::demo(&mut crisp_env::maze::MazeEnv::new(), k, &config, &mut rng).map(|(e, _)| e)
+                crisp_expert::maze::demo(&mut crisp_env::maze::MazeEnv::with_config(maze), k, &config, &mut rng).map(|(e, _)| e)
             }
             _ => crisp_expert::attempt(task, 0, k),
         })

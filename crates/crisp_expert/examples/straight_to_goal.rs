@@ -2,7 +2,7 @@
 //! maze, straight toward the goal (the maze expert's controller, `a = clip(6 (goal - p))` on
 //! `maze`; the full-speed `clip((goal - p) / 0.05)` on `maze-easy`), run to `T` on the training
 //! instances 0..100 and the test instances 100..200, scored under both success rules:
-//! `cargo run --release -p crisp_expert --example straight_to_goal -- [maze|maze-easy]`.
+//! `cargo run --release -p crisp_expert --example straight_to_goal -- [maze|maze-easy|maze-small] [A..B]`.
 use crisp_env::{Split, TaskKind};
 
 fn main() {
@@ -11,9 +11,17 @@ fn main() {
     let gain = if task.is_easy() { None } else { crisp_expert::maze::MazeExpertConfig::proportional().gain };
     let mut env = task.make();
     let horizon = env.spec().max_episode_steps;
-    for split in [Split::Train, Split::Test] {
+    // An optional range `A..B` scores those instances instead of the two splits.
+    let ranges: Vec<(String, std::ops::Range<u64>)> = match std::env::args().nth(2) {
+        Some(r) => {
+            let (a, b) = r.split_once("..").expect("a range A..B");
+            vec![(format!("Instances {r}"), a.parse().expect("A")..b.parse().expect("B"))]
+        }
+        None => [Split::Train, Split::Test].into_iter().map(|s| (format!("{s:?} instances {:?}", s.range()), s.range())).collect(),
+    };
+    for (name, range) in ranges {
         let (mut ever, mut last) = (0, 0);
-        for instance in split.range() {
+        for instance in range.clone() {
             let mut obs = env.reset(instance);
             let mut reached = false;
             for _ in 0..horizon {
@@ -29,7 +37,7 @@ fn main() {
             ever += usize::from(reached);
             last += usize::from(env.is_success(&obs.achieved_goal, &obs.desired_goal));
         }
-        let n = split.range().count() as f64;
-        println!("{task} {split:?} instances {:?}: success ever {:.2}, final {:.2}", split.range(), ever as f64 / n, last as f64 / n);
+        let n = range.count() as f64;
+        println!("{task} {name}: success ever {:.2}, final {:.2}", ever as f64 / n, last as f64 / n);
     }
 }

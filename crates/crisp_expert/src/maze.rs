@@ -37,12 +37,17 @@ pub struct MazeExpertConfig {
     pub waypoints: usize,
     /// A waypoint counts as reached within this distance (m; 0.002, measured as `waypoints`).
     pub waypoint_tolerance: f32,
+    /// Whether the path's own vertices are waypoints too, between the equal pieces' ends
+    /// (false on `maze`; true on `maze-small`, where a chord that cuts a bend meets a wall
+    /// corner more often: 8 of its first 100 instances stuck without, measured in
+    /// docs/results/fidelity.md). With them every chord is a piece of the planned path.
+    pub keep_corners: bool,
 }
 
 impl Default for MazeExpertConfig {
     /// `maze-easy`'s expert (constant speed).
     fn default() -> Self {
-        Self { rrt: RrtConfig::default(), speed: 0.96, gain: None, waypoints: 10, waypoint_tolerance: 0.002 }
+        Self { rrt: RrtConfig::default(), speed: 0.96, gain: None, waypoints: 10, waypoint_tolerance: 0.002, keep_corners: false }
     }
 }
 
@@ -55,10 +60,26 @@ impl MazeExpertConfig {
         Self { rrt: RrtConfig { clearance_margin: 0.025, ..RrtConfig::default() }, gain: Some(6.0), ..Self::default() }
     }
 
-    /// The expert of a maze configuration: proportional on `maze`, constant speed on
-    /// `maze-easy`.
+    /// The expert of a maze configuration: proportional on `maze` and `maze-small`, constant
+    /// speed on `maze-easy`. On `maze-small` ([`Self::small`]) the planner is scaled to its
+    /// cells.
     pub fn for_task(maze: &crisp_env::maze::MazeConfig) -> Self {
-        if maze.easy { Self::default() } else { Self::proportional() }
+        match maze.variant {
+            crisp_env::maze::MazeVariant::Easy => Self::default(),
+            crisp_env::maze::MazeVariant::Faithful => Self::proportional(),
+            crisp_env::maze::MazeVariant::Small => Self::small(),
+        }
+    }
+
+    /// `maze-small`'s expert: [`Self::proportional`] with the planner at the maze's scale, its
+    /// edges 0.0225 m (half a cell, as 0.05 m is on `maze`) and its clearance 0.005 m beyond
+    /// the 0.01 m gripper (a 0.045 m gate admits at most 0.0125 m), 12 waypoints and the
+    /// path's corners among them. Measured over the first 100 training instances
+    /// (docs/results/fidelity.md, "maze-small"): 99 succeed, the median demo moves for 67 % of
+    /// `T`; with 10 waypoints 100 and 60 %, without the corners 90 and 54 %.
+    pub fn small() -> Self {
+        let rrt = RrtConfig { step_size: 0.0225, clearance_margin: 0.005, ..RrtConfig::default() };
+        Self { rrt, waypoints: 12, keep_corners: true, ..Self::proportional() }
     }
 }
 
@@ -112,7 +133,17 @@ pub fn demo(env: &mut MazeEnv, layout: u64, config: &MazeExpertConfig, rng: &mut
 fn follow_waypoints(env: &mut MazeEnv, layout: u64, first: crisp_env::Observation, path: &[[f32; 2]], gain: f32, config: &MazeExpertConfig) -> Result<Episode, DemoFailure> {
     let total = path_length(path);
     let pieces = config.waypoints.max(1);
-    let waypoints: Vec<[f32; 2]> = (1..=pieces).map(|k| point_at(path, total * k as f32 / pieces as f32)).collect();
+    let mut arcs: Vec<f32> = (1..=pieces).map(|k| total * k as f32 / pieces as f32).collect();
+    if config.keep_corners {
+        let mut s = 0.0;
+        for w in path.windows(2).take(path.len().saturating_sub(2)) {
+            s += (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            arcs.push(s);
+        }
+        arcs.sort_by(f32::total_cmp);
+        arcs.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    }
+    let waypoints: Vec<[f32; 2]> = arcs.into_iter().map(|s| point_at(path, s)).collect();
     let mut next = 0usize;
     let horizon = env.spec().max_episode_steps;
     crate::rollout_to_horizon(env, layout, first, horizon, |obs| {

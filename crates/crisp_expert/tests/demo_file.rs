@@ -134,10 +134,12 @@ fn bundled_of(task: TaskKind) -> std::path::PathBuf {
 #[test]
 fn bundled_files_are_what_the_documented_command_makes() {
     // `crisp demos --task T --count 100 --seed 0 --out assets/demos/T.npz` for T = maze, pick,
-    // bin, hollow and their -easy variants; the kitchen's and kitchen-easy's with `--count 28`, the paper's number
-    // of kitchen demos. An expert may fail on a few instances (the faithful maze's on one of the
-    // first 100); failed attempts are replaced by further ones.
-    let tasks = [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::MazeEasy, TaskKind::PickEasy, TaskKind::BinEasy, TaskKind::HollowEasy];
+    // bin, hollow, their -easy variants and maze-small; the kitchen's and kitchen-easy's with
+    // `--count 28`, the paper's number of kitchen demos. An expert may fail on a few instances
+    // (the faithful maze's on one of the first 100); failed attempts are replaced by further
+    // ones.
+    let tasks =
+        [TaskKind::Maze, TaskKind::Pick, TaskKind::Bin, TaskKind::Hollow, TaskKind::MazeEasy, TaskKind::PickEasy, TaskKind::BinEasy, TaskKind::HollowEasy, TaskKind::MazeSmall];
     for (task, count) in tasks.map(|t| (t, 100)).into_iter().chain([(TaskKind::Kitchen, 28), (TaskKind::KitchenEasy, 28)]) {
         let generated = crisp_expert::generate(task, count, 0, &|_, _| {});
         assert!(generated.failures.len() <= count / 20, "{task}: {:?}", generated.failures);
@@ -175,24 +177,39 @@ fn the_faithful_demos_fill_the_horizon_and_the_easy_ones_do_not() {
     let easy = TaskKind::KitchenEasy.make().spec().clone();
     let set = DemoSet::load(bundled_of(TaskKind::KitchenEasy), Some(&easy)).expect("bundled demos load");
     assert!(crisp_expert::LengthReport::of(&set, easy.max_episode_steps, easy.low_level_horizon).median_fill() < 0.25);
+    // maze-small fills the horizon at the median too; its demos whose goal is a cell or two
+    // from the start move under 2 mm a step throughout (at its scale a 2 mm step is 4 % of a
+    // cell), so its shortest count no window by that rule.
+    let small = TaskKind::MazeSmall.make().spec().clone();
+    let set = DemoSet::load(bundled_of(TaskKind::MazeSmall), Some(&small)).expect("bundled demos load");
+    let report = crisp_expert::LengthReport::of(&set, small.max_episode_steps, small.low_level_horizon);
+    assert!(report.median_fill() >= 0.6 && report.steps.iter().all(|&n| n == small.max_episode_steps), "maze-small: {:?}", report.lines());
 }
 
 #[test]
 fn every_bundled_demo_reaches_its_goal_when_replayed() {
-    let mut env = TaskKind::Maze.make();
-    let set = DemoSet::load(bundled(), Some(env.spec())).expect("bundled demos load");
-    assert_eq!(set.episodes.len(), 100);
-    for (i, e) in set.episodes.iter().enumerate() {
-        let r = crisp_expert::replay(env.as_mut(), e).expect("replay");
-        assert!(r.success, "demo {i} ends {} m from its goal", r.final_distance);
-        assert!(r.max_state_error <= 1e-4, "demo {i} drifts {}", r.max_state_error);
+    for task in [TaskKind::Maze, TaskKind::MazeSmall] {
+        let mut env = task.make();
+        let set = DemoSet::load(bundled_of(task), Some(env.spec())).expect("bundled demos load");
+        assert_eq!(set.episodes.len(), 100);
+        for (i, e) in set.episodes.iter().enumerate() {
+            let r = crisp_expert::replay(env.as_mut(), e).expect("replay");
+            assert!(r.success, "{task}: demo {i} ends {} m from its goal", r.final_distance);
+            assert!(r.max_state_error <= 1e-4, "{task}: demo {i} drifts {}", r.max_state_error);
+        }
     }
 }
 
 #[test]
 fn reset_to_any_demo_state_reproduces_the_rest_of_the_demo() {
-    let mut env = TaskKind::Maze.make();
-    let set = DemoSet::load(bundled(), Some(env.spec())).expect("bundled demos load");
+    for task in [TaskKind::Maze, TaskKind::MazeSmall] {
+        reset_reproduces(task);
+    }
+}
+
+fn reset_reproduces(task: TaskKind) {
+    let mut env = task.make();
+    let set = DemoSet::load(bundled_of(task), Some(env.spec())).expect("bundled demos load");
     let mut checked = 0;
     for e in set.episodes.iter().take(30) {
         for k in (0..e.len()).step_by(9) {
@@ -200,7 +217,7 @@ fn reset_to_any_demo_state_reproduces_the_rest_of_the_demo() {
             for t in k..e.len() {
                 let next = env.step(&e.actions[t]).expect("valid").obs.observation;
                 let err = next.iter().zip(&e.observations[t + 1]).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
-                assert!(err <= 1e-4, "layout {} from step {k}: step {t} off by {err}", e.layout);
+                assert!(err <= 1e-4, "{task}: layout {} from step {k}: step {t} off by {err}", e.layout);
             }
             checked += 1;
         }

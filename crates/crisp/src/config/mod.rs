@@ -241,7 +241,7 @@ impl TrainConfig {
         // `paper_task` maps each variant to its paper task; the variants are listed for the
         // match to be exhaustive.
         let (psi, epochs, period, reach_budget) = match task.paper_task() {
-            TaskKind::Maze | TaskKind::MazeEasy => (0.001, 2100, 50, 15),
+            TaskKind::Maze | TaskKind::MazeEasy | TaskKind::MazeSmall => (0.001, 2100, 50, 15),
             TaskKind::Pick | TaskKind::PickEasy => (0.005, 2100, 50, 15),
             TaskKind::Bin | TaskKind::BinEasy => (0.005, 2400, 50, 15),
             TaskKind::Hollow | TaskKind::HollowEasy => (0.005, 3500, 50, 15),

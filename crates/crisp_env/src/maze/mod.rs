@@ -11,6 +11,8 @@
 //!   authors' arm is stopped by contact; [`MazeConfig::slide_along_walls`] turns sliding on).
 //! - `maze-easy` ([`MazeConfig::easy`]): in free space one action moves it by exactly
 //!   `0.05 m * action[..2]`, and at a wall the controller stops it and slides it along the face.
+//! - `maze-small` ([`MazeConfig::small`]): the faithful maze at the authors' scale, 0.045 m
+//!   cells over 0.495 m and a 0.01 m gripper, where `maze` has 0.1 m cells over 1.1 m.
 //!
 //! - **Action** (4-D, each in `[-1, 1]`): xy offset scaled by 0.05 m per step (z is ignored:
 //!   the height is fixed), and the gripper command, accepted and ignored.
@@ -37,26 +39,42 @@ use crate::env::goal_distance;
 use crate::motion::{Motion, Tracking, Transition};
 use crate::{BodyKind, Env, EnvError, EnvSpec, Observation, Scene, SceneBody, SceneMarker, SceneShape, Step};
 
+/// Which maze task a [`MazeConfig`] is: its name in specs and demo files.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MazeVariant {
+    /// `maze`: tracking motion, stopped by walls, 0.1 m cells.
+    #[default]
+    Faithful,
+    /// `maze-easy`: exact motion, sliding along walls.
+    Easy,
+    /// `maze-small`: `maze` at the authors' scale (0.045 m cells, a 0.01 m gripper).
+    Small,
+}
+
 /// Physical and task parameters of the maze. Defaults follow paper-settings.md; the default is
-/// the faithful `maze`, [`MazeConfig::easy`] the `maze-easy` variant.
+/// the faithful `maze`, [`MazeConfig::easy`] the `maze-easy` variant and [`MazeConfig::small`]
+/// `maze-small`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MazeConfig {
-    /// Which task this configuration is: its name in specs and demo files (`maze` or
-    /// `maze-easy`).
-    pub easy: bool,
+    /// Which task this configuration is: its name in specs and demo files.
+    pub variant: MazeVariant,
     /// How an action moves the gripper: tracking with lag (the authors' arm, fitted in
     /// [`crate::motion`]) or exact (`maze-easy`).
     pub motion: Motion,
     /// Whether a wall that stops the gripper lets it slide along its face (true for
     /// `maze-easy`; false for `maze`: the authors' arm is stopped by contact).
     pub slide_along_walls: bool,
-    /// Side of one grid cell in metres (0.1: an 1.1 m square table; our choice, for both
-    /// variants. The authors' maze has 0.05 m cells over 0.5 m: `cell_size = 0.045` with a
-    /// 0.01 m gripper gives it. With 0.1 m cells the faithful expert's demos fill the horizon
-    /// as the authors' do, docs/results/fidelity.md).
+    /// Side of one grid cell in metres (0.1: an 1.1 m square table; our choice, for `maze` and
+    /// `maze-easy`. The authors' maze has 0.049 x 0.05 m cells over 0.50 x 0.54 m
+    /// (paper-settings.md): `maze-small` has 0.045 m, so that its 0.495 m side fits the same
+    /// table. With 0.1 m cells the faithful expert's demos fill the horizon as the authors' do,
+    /// docs/results/fidelity.md).
     pub cell_size: f32,
-    /// Radius of the gripper's collision ball in metres (0.02).
+    /// Radius of the gripper's collision ball in metres (0.02; 0.01 on `maze-small`, so that
+    /// it passes a 0.045 m gate with the same share of room as a 0.02 m ball in a 0.1 m one,
+    /// nearly).
     pub gripper_radius: f32,
     /// Height of the gripper centre above the table in metres (0.05).
     pub gripper_height: f32,
@@ -79,7 +97,7 @@ pub struct MazeConfig {
 impl Default for MazeConfig {
     fn default() -> Self {
         Self {
-            easy: false,
+            variant: MazeVariant::Faithful,
             motion: Motion::Tracking(Tracking::default()),
             slide_along_walls: false,
             cell_size: 0.1,
@@ -99,12 +117,28 @@ impl Default for MazeConfig {
 impl MazeConfig {
     /// The `maze-easy` variant: exact motion, sliding along walls, the 124-D observation.
     pub fn easy() -> Self {
-        Self { easy: true, motion: Motion::Exact, slide_along_walls: true, ..Self::default() }
+        Self { variant: MazeVariant::Easy, motion: Motion::Exact, slide_along_walls: true, ..Self::default() }
+    }
+
+    /// The `maze-small` variant: the faithful maze at the authors' scale, 0.045 m cells and a
+    /// 0.01 m gripper, and a gripper that creeps under small actions ([`Tracking::creep`]);
+    /// everything else (the spring, the threshold, the horizons) is `maze`'s.
+    pub fn small() -> Self {
+        Self { variant: MazeVariant::Small, motion: Motion::Tracking(Tracking { creep: true, ..Tracking::default() }), cell_size: 0.045, gripper_radius: 0.01, ..Self::default() }
+    }
+
+    /// Whether this is `maze-easy` (exact motion, the constant-speed expert).
+    pub fn is_easy(&self) -> bool {
+        self.variant == MazeVariant::Easy
     }
 
     /// The task name of this configuration.
     pub fn name(&self) -> &'static str {
-        if self.easy { "maze-easy" } else { "maze" }
+        match self.variant {
+            MazeVariant::Faithful => "maze",
+            MazeVariant::Easy => "maze-easy",
+            MazeVariant::Small => "maze-small",
+        }
     }
 
     /// Length of the observation: 124, plus the xy velocity under tracking motion.
@@ -398,7 +432,8 @@ impl Env for MazeEnv {
                 let (dy, vy) = transition.advance(p[1] - target[1], self.velocity[1]);
                 let moved = self.move_ball(Vector::new(dx, dy, 0.0));
                 // An axis the wall stopped loses its velocity.
-                self.velocity = [if (moved.x - dx).abs() > 1e-7 { 0.0 } else { vx }, if (moved.y - dy).abs() > 1e-7 { 0.0 } else { vy }];
+                let wanted = dx.hypot(dy);
+                self.velocity = [if transition.stopped(dx, moved.x, wanted) { 0.0 } else { vx }, if transition.stopped(dy, moved.y, wanted) { 0.0 } else { vy }];
             }
         } else {
             // The commanded xy offset, spread evenly over the substeps.
@@ -428,7 +463,7 @@ impl Env for MazeEnv {
         let mut layout = MazeLayout::from_walls(walls).ok_or_else(|| EnvError::InfeasibleState("the wall grid is not a closed four-room maze".into()))?;
         let p = [observation[0], observation[1], self.config.gripper_height];
         let margin = clearance(&self.config, &layout, p);
-        if margin < self.config.gripper_radius - 0.01 {
+        if margin < 0.5 * self.config.gripper_radius {
             return Err(EnvError::InfeasibleState(format!(
                 "gripper at ({:.3}, {:.3}) overlaps a wall (clearance {margin:.3} m, radius {} m)",
                 p[0], p[1], self.config.gripper_radius
@@ -510,7 +545,8 @@ mod tests {
 
     #[test]
     fn dimensions_match_the_paper() {
-        for (mut env, dim, name) in [(MazeEnv::with_config(MazeConfig::easy()), 124, "maze-easy"), (MazeEnv::new(), 126, "maze")] {
+        for (config, dim, name) in [(MazeConfig::easy(), 124, "maze-easy"), (MazeConfig::default(), 126, "maze"), (MazeConfig::small(), 126, "maze-small")] {
+            let mut env = MazeEnv::with_config(config);
             let obs = env.reset(3);
             assert_eq!(obs.observation.len(), dim);
             assert_eq!(env.spec().obs_dim, dim);
@@ -539,6 +575,27 @@ mod tests {
         assert!((0.032..0.035).contains(&moved[2]), "{moved:?}");
         assert!((0.002..0.008).contains(&moved[3]), "{moved:?}");
         assert!(moved[4].abs() < 0.002, "{moved:?}");
+    }
+
+    #[test]
+    fn a_small_action_from_rest_moves_only_a_creeping_gripper() {
+        // The first step's displacement from rest at action `a` along x.
+        let first_step = |config: MazeConfig, a: f32| {
+            let mut env = MazeEnv::with_config(config);
+            let start = env.reset(0).achieved_goal;
+            env.step(&[a, 0.0, 0.0, 0.0]).expect("valid action").obs.achieved_goal[0] - start[0]
+        };
+        // `maze`: the controller drops each substep's first move (under 1e-5 m), the axis counts
+        // as stopped, and the spring never builds up: a dead band.
+        for a in [0.02, 0.05] {
+            assert_eq!(first_step(MazeConfig::default(), a), 0.0, "maze at {a}");
+        }
+        assert!((0.0027..0.0030).contains(&first_step(MazeConfig::default(), 0.1)));
+        // `maze-small` creeps: the first step covers 56 % of the offset at any action.
+        for a in [0.02f32, 0.05, 0.1] {
+            let moved = first_step(MazeConfig::small(), a);
+            assert!((moved / (0.05 * a) - 0.564).abs() < 0.01, "maze-small at {a}: {moved}");
+        }
     }
 
     #[test]

@@ -235,7 +235,7 @@ impl Gripper {
 
 /// Below this length (m) the character controller leaves a move undone (rapier's
 /// `try_normalize_and_get_length` threshold in `move_shape`).
-const SWEEP_THRESHOLD: f32 = 1.0e-5;
+const SWEEP_THRESHOLD: f32 = crate::motion::CONTROLLER_THRESHOLD;
 
 /// How far (m) beyond the box of a sweep a fixture must stay for the sweep to skip the character
 /// controller: ten times the controller's 1 mm offset.
@@ -366,7 +366,7 @@ impl Drive {
             let wanted = Vector::from_array(wanted);
             let moved = self.move_grip(world, gripper, config, wanted, dt);
             for axis in 0..3 {
-                v[axis] = if (moved[axis] - wanted[axis]).abs() > 1e-7 { 0.0 } else { next_v[axis] };
+                v[axis] = if transition.stopped(wanted[axis], moved[axis], wanted.length()) { 0.0 } else { next_v[axis] };
             }
             gripper.center(world, config);
             world.step();

@@ -727,6 +727,27 @@ mod tests {
     }
 
     #[test]
+    fn a_small_action_from_rest_moves_a_sweeping_gripper_only_under_creep() {
+        // The first step's x displacement from rest at action 0.05 (an offset of 2.5 mm). Bin's
+        // gripper moves through the character controller (its fixtures are scenery to sweep
+        // against), which drops moves under 1e-5 m; pick has no scenery, so no dead band.
+        let first_step = |task: TabletopTask, creep: bool| {
+            let mut config = TabletopConfig::new(task);
+            let Motion::Tracking(tracking) = config.motion else { panic!("pick tracks its command") };
+            config.motion = Motion::Tracking(crate::motion::Tracking { creep, ..tracking });
+            let mut env = TabletopEnv::with_config(config);
+            env.reset(3);
+            let before = env.state().gripper;
+            step(&mut env, [0.05, 0.0, 0.0, 0.0]).gripper[0] - before[0]
+        };
+        assert_eq!(first_step(TabletopTask::Bin, false), 0.0, "the dead band bin was built with");
+        for (task, creep) in [(TabletopTask::Bin, true), (TabletopTask::Pick, false), (TabletopTask::Pick, true)] {
+            let moved = first_step(task, creep);
+            assert!((0.0013..0.0015).contains(&moved), "{task:?}, creep {creep}: {moved}");
+        }
+    }
+
+    #[test]
     fn a_dropped_block_comes_to_rest_on_the_table() {
         let mut env = TabletopEnv::new(TabletopTask::Pick);
         let obs = env.reset(1);
