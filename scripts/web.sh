@@ -51,7 +51,10 @@ if [ "$build" = 1 ]; then
   if ! "$bindgen" --version 2>/dev/null | grep -q " $version\$"; then
     echo "web.sh: installing wasm-bindgen-cli $version into $TOOLS"
     # No default features: they only add TLS (rustls and ring) for the test runner's downloads.
-    cargo install wasm-bindgen-cli --version "$version" --no-default-features --root "$TOOLS" --target-dir "$TOOLS/target"
+    # Unoptimized (`--debug`): a cold install costs 191 CPU seconds here against 395 for an
+    # optimized one, and binding the 32 MB module 16 s against 3 s, with the same output
+    # (docs/results/workbench.md, the web module's build cost).
+    cargo install wasm-bindgen-cli --version "$version" --no-default-features --debug --root "$TOOLS" --target-dir "$TOOLS/target"
   fi
   t0=$(date +%s)
   cargo rustc --locked -p crisp_workbench --lib --profile "$PROFILE" --target wasm32-unknown-unknown --crate-type cdylib
