@@ -233,10 +233,6 @@ impl Gripper {
     }
 }
 
-/// Below this length (m) the character controller leaves a move undone (rapier's
-/// `try_normalize_and_get_length` threshold in `move_shape`).
-const SWEEP_THRESHOLD: f32 = crate::motion::CONTROLLER_THRESHOLD;
-
 /// How far (m) beyond the box of a sweep a fixture must stay for the sweep to skip the character
 /// controller: ten times the controller's 1 mm offset.
 const SWEEP_MARGIN: f32 = 0.01;
@@ -384,7 +380,7 @@ impl Drive {
             movement = if self.clear_of_scenery(config, opening, &pose, delta) {
                 // What the character controller returns when nothing is within reach of the
                 // sweep: the whole move, or none below its 1e-5 m threshold.
-                if delta.length() > SWEEP_THRESHOLD { Vector::ZERO + delta } else { Vector::ZERO }
+                if delta.length() > crate::motion::CONTROLLER_THRESHOLD { Vector::ZERO + delta } else { Vector::ZERO }
             } else {
                 let shape = config.swept_shape(opening);
                 let queries = self.scenery.query_pipeline();

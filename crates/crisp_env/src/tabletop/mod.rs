@@ -733,7 +733,7 @@ mod tests {
         // against), which drops moves under 1e-5 m; pick has no scenery, so no dead band.
         let first_step = |task: TabletopTask, creep: bool| {
             let mut config = TabletopConfig::new(task);
-            let Motion::Tracking(tracking) = config.motion else { panic!("pick tracks its command") };
+            let Motion::Tracking(tracking) = config.motion else { panic!("{task:?} tracks its command") };
             config.motion = Motion::Tracking(crate::motion::Tracking { creep, ..tracking });
             let mut env = TabletopEnv::with_config(config);
             env.reset(3);
